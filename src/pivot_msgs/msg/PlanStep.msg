@@ -1,0 +1,8 @@
+# One pivot grasp of a reorientation plan.
+
+uint32 index                                 # 0-based position in the plan
+PivotGrasp grasp                             # the grasp, in the part frame
+uint32 pose_before                           # stable pose id before this step
+uint32 pose_after                            # stable pose id after this step
+geometry_msgs/Quaternion orientation_after   # expected part orientation after the step, world <- part
+                                             # (yaw of the part about the vertical set by the plan)
