@@ -1,0 +1,34 @@
+"""The one set of numerical tolerances of the planner core.
+
+All lengths are relative to the part's size (the diagonal of its bounding box), so the same
+tolerances work for a part in metres and for one in millimetres.
+"""
+
+from dataclasses import dataclass
+
+__all__ = ['Tolerances', 'DEFAULT_TOLERANCES']
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Numerical tolerances; lengths are fractions of the part's bounding-box diagonal."""
+
+    # Hull triangles whose normals differ by less than this angle [rad] and whose vertices lie
+    # within coplanar_distance of each other's plane are merged into one planar facet.
+    coplanar_angle: float = 1e-5
+    coplanar_distance: float = 1e-7
+    # A triangle whose area is below (degenerate_area * diagonal)^2 is degenerate and removed.
+    degenerate_area: float = 1e-9
+    # A facet is a stable pose when the projected COG lies at least this far inside it.
+    stability_margin: float = 1e-9
+    # Stable poses s, f with |s x f| below this are parallel or anti-parallel: no pivot axis.
+    parallel_sine: float = 1e-9
+    # Vertices within this distance of the grasp plane are taken as lying in it.
+    plane_distance: float = 1e-10
+    # Lambda-intervals shorter than this are measure-zero contacts (edges met end-on) and dropped.
+    interval_length: float = 1e-9
+    # Two required friction coefficients closer than this are equal (optimal-interval ties).
+    friction: float = 1e-9
+
+
+DEFAULT_TOLERANCES = Tolerances()

@@ -1,0 +1,231 @@
+"""The transition graph of pivot grasps and multi-step plans (paper Sec. V, VII).
+
+Nodes are stable poses; the arc (s, f) carries every accessible single pivot grasp from s to
+f. An arc is feasible at friction mu when its least-friction grasp needs at most mu.
+Plans minimise the number of grasps first, then the largest required friction along the
+plan (bottleneck); remaining ties go to the lower next pose id, so every query returns the
+same canonical plan.
+"""
+
+from dataclasses import dataclass
+import time
+from typing import Callable, Dict, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .errors import InvalidArgumentError, UnknownPoseError
+from .grasp_plane import NO_LIMITS, Grasp, GraspFamily, GripperLimits, grasp_family
+from .part_model import PartModel
+from .stable_poses import StablePose
+from .tolerances import DEFAULT_TOLERANCES, Tolerances
+
+__all__ = ['Transition', 'TransitionMatrix', 'Plan', 'transition', 'transition_matrix',
+           'plan_lengths', 'shortest_plan', 'plans_to_goal', 'UNREACHABLE', 'check_mu']
+
+UNREACHABLE = -1
+
+
+@dataclass(frozen=True)
+class Transition:
+    """One ordered pair of stable poses and its family of single pivot grasps."""
+
+    from_id: int
+    to_id: int
+    family: Optional[GraspFamily]   # None for parallel / anti-parallel normals
+    grasp: Optional[Grasp]          # the least-friction grasp, None if none is accessible
+
+    @property
+    def accessible(self) -> bool:
+        return self.grasp is not None
+
+    @property
+    def required_mu(self) -> float:
+        return self.grasp.required_mu if self.grasp is not None else float('inf')
+
+    def feasible(self, mu: float) -> bool:
+        return self.grasp is not None and self.grasp.required_mu <= mu
+
+
+@dataclass(frozen=True)
+class TransitionMatrix:
+    """The m x m matrix of single pivot grasps of a part at friction ``mu``."""
+
+    part: PartModel
+    poses: Tuple[StablePose, ...]
+    mu: float
+    transitions: Tuple[Tuple[Optional[Transition], ...], ...]   # [i][j], None on the diagonal
+    seconds: float
+
+    @property
+    def m(self) -> int:
+        return len(self.poses)
+
+    def required_mu(self) -> np.ndarray:
+        """(m, m) required friction, inf where no single grasp exists, nan on the diagonal."""
+        result = np.full((self.m, self.m), np.inf)
+        np.fill_diagonal(result, np.nan)
+        for i, row in enumerate(self.transitions):
+            for j, item in enumerate(row):
+                if item is not None and item.accessible:
+                    result[i, j] = item.required_mu
+        return result
+
+    def feasible(self) -> np.ndarray:
+        """(m, m) bool: a single pivot grasp from i to j holds at mu."""
+        required = self.required_mu()
+        with np.errstate(invalid='ignore'):
+            return required <= self.mu
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A sequence of pivot grasps from ``start`` to ``goal``; empty when start == goal."""
+
+    start: int
+    goal: int
+    steps: Tuple[Transition, ...]
+
+    @property
+    def worst_required_mu(self) -> float:
+        return max((step.required_mu for step in self.steps), default=0.0)
+
+    @property
+    def poses(self) -> Tuple[int, ...]:
+        return (self.start,) + tuple(step.to_id for step in self.steps)
+
+
+def check_mu(mu) -> float:
+    """Validate a static friction coefficient (inf allowed)."""
+    try:
+        value = float(mu)
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(f'friction coefficient must be a number, got {mu!r}') from None
+    if np.isnan(value) or value < 0.0:
+        raise InvalidArgumentError(f'friction coefficient must be >= 0, got {mu!r}')
+    return value
+
+
+def transition(part: PartModel, poses: Sequence[StablePose], from_id: int, to_id: int,
+               limits: GripperLimits = NO_LIMITS,
+               tolerances: Tolerances = DEFAULT_TOLERANCES) -> Transition:
+    """The single-pivot-grasp arc from pose ``from_id`` to pose ``to_id``."""
+    start, goal = _pose(poses, from_id), _pose(poses, to_id)
+    family = grasp_family(part, start.normal, goal.normal, limits=limits,
+                          start_com_height=start.com_height, tolerances=tolerances)
+    grasp = family.optimal_grasp(tolerances) if family is not None else None
+    return Transition(from_id, to_id, family, grasp)
+
+
+def transition_matrix(part: PartModel, poses: Sequence[StablePose], mu: float,
+                      limits: GripperLimits = NO_LIMITS,
+                      tolerances: Tolerances = DEFAULT_TOLERANCES) -> TransitionMatrix:
+    """Every arc of the transition graph: O(m^2 n log n)."""
+    mu = check_mu(mu)
+    begin = time.perf_counter()
+    rows = []
+    for i in range(len(poses)):
+        rows.append(tuple(None if i == j else transition(part, poses, i, j, limits, tolerances)
+                          for j in range(len(poses))))
+    return TransitionMatrix(part, tuple(poses), mu, tuple(rows), time.perf_counter() - begin)
+
+
+def plan_lengths(matrix: TransitionMatrix) -> np.ndarray:
+    """(m, m) int: fewest grasps from i to j at the matrix's mu, UNREACHABLE if none."""
+    result = np.full((matrix.m, matrix.m), UNREACHABLE, dtype=int)
+    for goal in range(matrix.m):
+        distance, _ = _backward_search(matrix.m, goal, _matrix_arc(matrix), matrix.mu)
+        result[:, goal] = distance
+    return result
+
+
+def shortest_plan(matrix: TransitionMatrix, start: int, goal: int,
+                  max_steps: Optional[int] = None) -> Optional[Plan]:
+    """The canonical plan from ``start`` to ``goal``, or None when none exists within
+    ``max_steps`` grasps."""
+    _pose(matrix.poses, start)
+    _pose(matrix.poses, goal)
+    arc = _matrix_arc(matrix)
+    distance, bottleneck = _backward_search(matrix.m, goal, arc, matrix.mu)
+    return _extract(start, goal, distance, bottleneck, arc, matrix.mu, max_steps)
+
+
+def plans_to_goal(part: PartModel, poses: Sequence[StablePose], goal: int, mu: float,
+                  limits: GripperLimits = NO_LIMITS,
+                  tolerances: Tolerances = DEFAULT_TOLERANCES,
+                  max_steps: Optional[int] = None) -> Tuple[Dict[int, Optional[Plan]], int]:
+    """Plans from every pose to one goal without the whole matrix (the paper's Sec. VII
+    open question). Arcs are computed only from a pose not yet reached into the last
+    layer reached, so arcs between poses of one layer and arcs away from the goal are
+    never computed. Returns the plans (None where unreachable) and the arcs computed.
+    """
+    mu = check_mu(mu)
+    _pose(poses, goal)
+    cache = {}
+
+    def arc(i, j):
+        if (i, j) not in cache:
+            cache[(i, j)] = transition(part, poses, i, j, limits, tolerances)
+        return cache[(i, j)]
+
+    distance, bottleneck = _backward_search(len(poses), goal, arc, mu)
+    plans = {start: _extract(start, goal, distance, bottleneck, arc, mu, max_steps)
+             for start in range(len(poses))}
+    return plans, len(cache)
+
+
+def _pose(poses, pose_id) -> StablePose:
+    if isinstance(pose_id, bool) or not isinstance(pose_id, (int, np.integer)) or \
+            not 0 <= int(pose_id) < len(poses):
+        raise UnknownPoseError(f'stable pose id {pose_id!r} is out of range 0..{len(poses) - 1}')
+    return poses[int(pose_id)]
+
+
+def _matrix_arc(matrix) -> Callable[[int, int], Transition]:
+    return lambda i, j: matrix.transitions[i][j]
+
+
+def _backward_search(m, goal, arc, mu):
+    """Layered search towards ``goal``: distance and best bottleneck friction to it."""
+    distance = np.full(m, UNREACHABLE, dtype=int)
+    bottleneck = np.full(m, np.inf)
+    distance[goal] = 0
+    bottleneck[goal] = 0.0
+    layer = [goal]
+    level = 0
+    while layer:
+        level += 1
+        next_layer = []
+        for u in range(m):
+            if distance[u] != UNREACHABLE:
+                continue
+            best = np.inf
+            for v in layer:
+                step = arc(u, v)
+                if step.feasible(mu):
+                    best = min(best, max(step.required_mu, bottleneck[v]))
+            if best < np.inf:
+                next_layer.append(u)
+                bottleneck[u] = best
+        for u in next_layer:
+            distance[u] = level
+        layer = next_layer
+    return distance, bottleneck
+
+
+def _extract(start, goal, distance, bottleneck, arc, mu, max_steps):
+    if distance[start] == UNREACHABLE:
+        return None
+    if max_steps is not None and distance[start] > max_steps:
+        return None
+    steps = []
+    current = start
+    while current != goal:
+        level = distance[current]
+        options = []
+        for v in np.flatnonzero(distance == level - 1):
+            step = arc(current, int(v))
+            if step.feasible(mu):
+                options.append((max(step.required_mu, bottleneck[v]), int(v), step))
+        _, current, step = min(options, key=lambda item: (item[0], item[1]))
+        steps.append(step)
+    return Plan(start, goal, tuple(steps))
