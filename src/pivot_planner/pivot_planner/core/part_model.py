@@ -132,18 +132,13 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
     size = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
     if size <= 0.0:
         raise InvalidMeshError(f'{source}: all vertices coincide (zero volume)')
-    areas = mesh.area_faces
     repeated = ((mesh.faces[:, 0] == mesh.faces[:, 1]) | (mesh.faces[:, 1] == mesh.faces[:, 2])
                 | (mesh.faces[:, 0] == mesh.faces[:, 2]))
-    degenerate = repeated | (areas <= (tolerances.degenerate_area * size) ** 2)
-    if degenerate.any():
-        warnings.append(f'removed {int(degenerate.sum())} degenerate triangles '
-                        f'(zero area or repeated vertices)')
-        mesh.update_faces(~degenerate)
-        mesh.remove_unreferenced_vertices()
-        if len(mesh.faces) == 0:
-            raise InvalidMeshError(f'{source}: every triangle is degenerate (zero volume)')
-
+    if repeated.all():
+        raise InvalidMeshError(f'{source}: every triangle is degenerate (zero volume)')
+    if repeated.any():
+        # A triangle with a repeated vertex adds no surface and would double-count its edge.
+        mesh.update_faces(~repeated)
     _check_closed_manifold(mesh, source)
     n_bodies, _ = connected_components(
         _adjacency_matrix(mesh.face_adjacency, len(mesh.faces)), directed=False)
@@ -153,6 +148,17 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
     if not mesh.is_winding_consistent:
         raise InvalidMeshError(f'{source}: inconsistent triangle winding (some triangles '
                                f'face inwards and some outwards)')
+    # Zero-area slivers close the surface topologically but have no normal: the checks above
+    # keep them, the geometry below does not.
+    flat = mesh.area_faces <= (tolerances.degenerate_area * size) ** 2
+    if repeated.any() or flat.any():
+        warnings.append(f'removed {int(repeated.sum() + flat.sum())} degenerate triangles '
+                        f'(zero area or repeated vertices)')
+    if flat.all():
+        raise InvalidMeshError(f'{source}: every triangle is degenerate (zero volume)')
+    if flat.any():
+        mesh.update_faces(~flat)
+        mesh.remove_unreferenced_vertices()
     volume = _signed_volume(mesh.vertices, mesh.faces)
     if abs(volume) <= tolerances.degenerate_area * size ** 3:
         raise InvalidMeshError(f'{source}: zero volume ({volume:.3g})')

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Benchmarks (not tests): planner scaling. Results are printed and written to out/bench/.
+set -euo pipefail
+WS="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# shellcheck disable=SC1091
+source "${WS}/scripts/env.sh"
+mkdir -p "${WS}/out/bench"
+python "${WS}/bench/bench_planner.py" --out "${WS}/out/bench/planner.md"

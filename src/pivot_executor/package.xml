@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>pivot_executor</name>
+  <version>0.1.0</version>
+  <description>Simulated feeding workcell (SCARA arm, pivoting gripper, conveyor belt) and the
+    executor that drives pick, pivot, rotate and place.</description>
+  <maintainer email="maintainers@pivot-feeder.org">pivot_feeder_ws maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>pivot_msgs</exec_depend>
+  <exec_depend>pivot_planner</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

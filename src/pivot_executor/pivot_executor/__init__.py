@@ -1,0 +1,1 @@
+"""pivot_executor: the simulated feeding workcell and the pivot-grasp executor."""

@@ -1,0 +1,1 @@
+"""pivot_planner: stable poses, pivot-grasp transition matrices and reorientation plans."""

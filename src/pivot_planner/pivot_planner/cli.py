@@ -1,0 +1,155 @@
+"""pivot-plan: stable poses, transition matrices and plans of a part from the command line.
+
+PART is a mesh file (STL, OBJ, PLY, OFF) or a part definition YAML of a parts library.
+Coordinates stay in the mesh file's frame and units (``--units`` scales them).
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+
+from .core import (GripperLimits, PivotPlannerError, load_part, plan_lengths, shortest_plan,
+                   stable_poses, transition_matrix)
+from .core.part_library import load_definition_part, read_definition
+from .core.transition_graph import check_mu
+from . import report
+
+
+def _triple(text):
+    try:
+        values = [float(v) for v in text.split(',')]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected X,Y,Z, got {text!r}') from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f'expected three numbers X,Y,Z, got {text!r}')
+    return values
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog='pivot-plan', description=__doc__.split('\n')[0])
+    commands = parser.add_subparsers(dest='command', required=True)
+
+    def common(sub):
+        sub.add_argument('part', help='mesh file or part definition YAML')
+        sub.add_argument('--com', type=_triple, help='centre of gravity X,Y,Z (mesh units)')
+        sub.add_argument('--units', type=float, default=1.0,
+                         help='scale applied to the mesh coordinates (default 1)')
+        sub.add_argument('--min-margin', type=float, default=None,
+                         help='drop stable poses with a smaller stability margin')
+        sub.add_argument('--json', metavar='FILE', help='write the result as JSON')
+
+    def gripper(sub):
+        sub.add_argument('--mu', type=float, required=True, help='static friction coefficient')
+        sub.add_argument('--max-opening', type=float, help='largest jaw opening')
+        sub.add_argument('--fingertip-radius', type=float,
+                         help='least distance of a contact from its face edges')
+        sub.add_argument('--min-axis-height', type=float,
+                         help='least height of the grasp axis above the table')
+
+    poses = commands.add_parser('poses', help='list the stable poses')
+    common(poses)
+    poses.add_argument('--figure', metavar='FILE.png', help='draw the stable poses')
+    matrix = commands.add_parser('matrix', help='the m x m transition matrix')
+    common(matrix)
+    gripper(matrix)
+    matrix.add_argument('--figure', metavar='FILE.png', help='draw the matrix like Fig. 8')
+    path = commands.add_parser('path', help='the shortest plan between two stable poses')
+    common(path)
+    gripper(path)
+    path.add_argument('--from', dest='start', type=int, required=True)
+    path.add_argument('--to', dest='goal', type=int, required=True)
+    return parser
+
+
+def _load(args):
+    if args.part.endswith(('.yaml', '.yml')):
+        definition = read_definition(args.part, os.path.dirname(os.path.abspath(args.part)))
+        part = load_definition_part(definition)
+        margin = definition.min_margin if args.min_margin is None else args.min_margin
+        if args.com is not None:
+            part = load_part(definition.mesh_file, com=args.com)
+    else:
+        part = load_part(args.part, scale=args.units, com=args.com)
+        margin = args.min_margin or 0.0
+    for warning in part.warnings:
+        print(f'pivot-plan: warning: {warning}', file=sys.stderr)
+    return part, stable_poses(part, min_margin=margin)
+
+
+def _limits(args):
+    return GripperLimits(max_opening=args.max_opening, fingertip_radius=args.fingertip_radius,
+                         min_axis_height=args.min_axis_height)
+
+
+def _write(path, document):
+    with open(path, 'w', encoding='utf-8') as stream:
+        json.dump(document, stream, indent=1)
+
+
+def run(argv=None):
+    args = _parser().parse_args(argv)
+    begin = time.perf_counter()
+    part, poses = _load(args)
+    print(f'{part.source}: {part.n_vertices} vertices, {part.n_faces} faces '
+          f'({part.n_triangles} triangles), volume {part.volume:.6g}, COG '
+          f'{[round(float(v), 6) for v in part.com]} (mesh units)')
+    print(f'{len(poses)} stable poses'
+          f'{"; star-shaped about the COG" if part.star_shaped else ""}')
+    if args.command == 'poses':
+        print(report.poses_table(poses))
+        if args.json:
+            _write(args.json, {'schema': 'pivot_planner/poses/1', 'units': 'mesh file units',
+                               'part': report.part_json(part),
+                               'stable_poses': report.poses_json(part, poses),
+                               'timing_s': time.perf_counter() - begin})
+        if args.figure:
+            from .viz import draw_poses
+            draw_poses(part, poses, args.figure)
+        return 0
+    mu = check_mu(args.mu)
+    matrix = transition_matrix(part, poses, mu, limits=_limits(args))
+    lengths = plan_lengths(matrix)
+    if args.command == 'matrix':
+        print(report.matrix_table(matrix, lengths))
+        print(f'computed in {matrix.seconds * 1000:.1f} ms')
+        if args.json:
+            _write(args.json, report.matrix_json(matrix, lengths))
+        if args.figure:
+            from .viz import draw_matrix, draw_poses
+            draw_matrix(matrix, args.figure)
+            root, extension = os.path.splitext(args.figure)
+            draw_poses(part, poses, f'{root}_poses{extension or ".png"}')
+        return 0
+    plan = shortest_plan(matrix, args.start, args.goal)
+    if plan is None:
+        print(f'no plan from pose {args.start} to pose {args.goal} at mu = {mu:g}')
+    else:
+        print(f'plan {" -> ".join(str(p) for p in plan.poses)}: {len(plan.steps)} pivot grasps, '
+              f'worst required mu {plan.worst_required_mu:.4f}')
+        for index, step in enumerate(plan.steps):
+            g = step.grasp
+            print(f'  step {index}: {step.from_id} -> {step.to_id}  required mu '
+                  f'{g.required_mu:.4f}  lambda {g.hang_distance:.4g}  p1 '
+                  f'{[round(float(v), 4) for v in g.contact_positive]}  p2 '
+                  f'{[round(float(v), 4) for v in g.contact_negative]}')
+    if args.json:
+        _write(args.json, report.plan_json(part, plan, mu, args.start, args.goal))
+    return 0 if plan is not None else 1
+
+
+def main(argv=None):
+    """Console entry point: bad input gets one line on stderr and exit code 2."""
+    try:
+        return run(argv)
+    except PivotPlannerError as error:
+        print(f'pivot-plan: error: {error}', file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f'pivot-plan: error: {error}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,123 @@
+"""Part definitions: one YAML file per part type in a parts library directory.
+
+A definition names its mesh (relative to the YAML), the mesh units in metres, an optional
+COG override, the friction coefficient, the density and the default target pose. Meshes are
+read only from inside the library directory: a name that resolves outside it (``..``, an
+absolute path, a symlink out) is refused.
+"""
+
+from dataclasses import dataclass
+import math
+import os
+from typing import Optional, Tuple
+
+import yaml
+
+from .errors import PartFileError
+from .part_model import SUPPORTED_FORMATS, PartModel, load_part
+from .tolerances import DEFAULT_TOLERANCES, Tolerances
+
+__all__ = ['PartDefinition', 'PathOutsideLibraryError', 'read_definition', 'list_definitions',
+           'load_definition_part']
+
+
+class PathOutsideLibraryError(PartFileError):
+    """A part definition names a file outside the parts library directory."""
+
+
+@dataclass(frozen=True)
+class PartDefinition:
+    """One part type of the library (lengths of ``com`` in mesh units)."""
+
+    part_id: str
+    definition_file: str
+    mesh_file: str                  # absolute, resolved, inside the library
+    mesh_name: str                  # as written in the YAML
+    units: float                    # metres per mesh unit
+    com: Optional[Tuple[float, float, float]]
+    mu: float
+    density: float                  # [kg/m^3]
+    default_target_pose: int
+    default_target_yaw: float       # [rad]
+    min_margin: float               # drop stable poses with a smaller margin [mesh units]
+
+
+def _inside(path: str, directory: str) -> bool:
+    real_dir = os.path.realpath(directory)
+    return os.path.commonpath([os.path.realpath(path), real_dir]) == real_dir
+
+
+def read_definition(definition_file: str, library_dir: str) -> PartDefinition:
+    """Read and check one part definition; raises PartFileError naming the problem."""
+    if not _inside(definition_file, library_dir):
+        raise PathOutsideLibraryError(f'part definition {definition_file!r} lies outside the '
+                                      f'parts library {library_dir!r}')
+    try:
+        with open(definition_file, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except (OSError, yaml.YAMLError) as error:
+        raise PartFileError(f'cannot read part definition {definition_file!r}: {error}') from None
+    if not isinstance(data, dict):
+        raise PartFileError(f'part definition {definition_file!r} is not a YAML mapping')
+    part_id = os.path.splitext(os.path.basename(definition_file))[0]
+    mesh_name = data.get('mesh')
+    if not isinstance(mesh_name, str) or not mesh_name:
+        raise PartFileError(f'{definition_file}: "mesh" must name a mesh file, got {mesh_name!r}')
+    if os.path.isabs(mesh_name) or '..' in mesh_name.replace('\\', '/').split('/'):
+        raise PathOutsideLibraryError(f'{definition_file}: mesh {mesh_name!r} must be a '
+                                      f'relative path inside the parts library')
+    mesh_file = os.path.join(os.path.dirname(definition_file), mesh_name)
+    if not _inside(mesh_file, library_dir):
+        raise PathOutsideLibraryError(f'{definition_file}: mesh {mesh_name!r} resolves outside '
+                                      f'the parts library {library_dir!r}')
+    if os.path.splitext(mesh_name)[1].lower().lstrip('.') not in SUPPORTED_FORMATS:
+        raise PartFileError(f'{definition_file}: mesh {mesh_name!r} is not one of '
+                            f'{", ".join(SUPPORTED_FORMATS)}')
+
+    def number(key, default, low=None, positive=False):
+        value = data.get(key, default)
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise PartFileError(f'{definition_file}: {key!r} must be a number, '
+                                f'got {value!r}') from None
+        if not math.isfinite(value) or (positive and value <= 0.0) or \
+                (low is not None and value < low):
+            raise PartFileError(f'{definition_file}: {key!r} out of range, got {value!r}')
+        return value
+
+    com = data.get('com')
+    if com is not None:
+        if not isinstance(com, (list, tuple)) or len(com) != 3:
+            raise PartFileError(f'{definition_file}: "com" must be [x, y, z], got {com!r}')
+        try:
+            com = tuple(float(c) for c in com)
+        except (TypeError, ValueError):
+            raise PartFileError(f'{definition_file}: "com" must be numbers, got {com!r}') from None
+    target = data.get('default_target_pose', 0)
+    if isinstance(target, bool) or not isinstance(target, int) or target < 0:
+        raise PartFileError(f'{definition_file}: "default_target_pose" must be a pose id >= 0, '
+                            f'got {target!r}')
+    return PartDefinition(
+        part_id=part_id, definition_file=os.path.realpath(definition_file),
+        mesh_file=os.path.realpath(mesh_file), mesh_name=mesh_name,
+        units=number('units', 1.0, positive=True), com=com,
+        mu=number('mu', 0.5, low=0.0), density=number('density', 1000.0, positive=True),
+        default_target_pose=target, default_target_yaw=number('default_target_yaw', 0.0),
+        min_margin=number('min_margin', 0.0, low=0.0))
+
+
+def list_definitions(library_dir: str) -> Tuple[str, ...]:
+    """Definition files of the library, sorted by part id."""
+    if not os.path.isdir(library_dir):
+        raise PartFileError(f'parts library directory not found: {library_dir!r}')
+    return tuple(os.path.join(library_dir, name) for name in sorted(os.listdir(library_dir))
+                 if name.endswith(('.yaml', '.yml')))
+
+
+def load_definition_part(definition: PartDefinition, to_metres: bool = False,
+                         tolerances: Tolerances = DEFAULT_TOLERANCES) -> PartModel:
+    """The part model of a definition, in mesh units or (``to_metres``) in metres."""
+    scale = definition.units if to_metres else 1.0
+    com = None if definition.com is None else tuple(c * scale for c in definition.com)
+    return load_part(definition.mesh_file, scale=scale, com=com, tolerances=tolerances)

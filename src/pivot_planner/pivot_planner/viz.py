@@ -1,0 +1,127 @@
+"""Figures of planner results (ROS-free, matplotlib Agg)."""
+
+import matplotlib
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ['draw_matrix', 'draw_poses']
+
+MAX_DRAWN_POSES = 12
+
+
+def _screen(points, axis, down):
+    """Cavalier view of the part in its start pose: the axis runs left-right, up is -down and
+    depth (the horizontal perpendicular to the axis) recedes up and to the right, so that
+    envelopes running across the view direction stay visible."""
+    depth = np.cross(down, axis)
+    receding = 0.4 * (points @ depth)
+    return np.column_stack([points @ axis + receding, -(points @ down) + receding])
+
+
+def _edges(part):
+    edges = np.sort(part.triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    keys, inverse = np.unique(edges, axis=0, return_inverse=True)
+    faces = np.repeat(part.triangle_face, 3)
+    # Feature edges only: those between different planar faces.
+    first = np.full(len(keys), -1)
+    crease = np.zeros(len(keys), bool)
+    for index, key in enumerate(inverse.reshape(-1)):
+        if first[key] < 0:
+            first[key] = faces[index]
+        elif first[key] != faces[index]:
+            crease[key] = True
+    return keys[crease]
+
+
+def _draw_part(ax, part, edges, axis, down):
+    projected = _screen(part.vertices - part.com, axis, down)
+    for a, b in edges:
+        ax.plot(projected[[a, b], 0], projected[[a, b], 1], color='0.6', lw=0.5)
+
+
+def draw_matrix(matrix, path):
+    """m x m figure like the paper's Fig. 8: part in the start pose, the envelopes that achieve
+    the transition (thick), the optimal grasp points (black) and the required friction."""
+    m = matrix.m
+    if m > MAX_DRAWN_POSES:
+        fig, ax = plt.subplots(figsize=(8, 7))
+        required = matrix.required_mu()
+        image = ax.imshow(np.where(np.isfinite(required), required, np.nan), cmap='viridis')
+        fig.colorbar(image, label='required friction coefficient')
+        ax.set_xlabel('final pose')
+        ax.set_ylabel('initial pose')
+        ax.set_title(f'{m} stable poses: required friction (blank: no single grasp)')
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        return
+    part = matrix.part
+    edges = _edges(part)
+    fig, axes = plt.subplots(m, m, figsize=(2.1 * m, 2.1 * m), squeeze=False)
+    for i in range(m):
+        for j in range(m):
+            ax = axes[i][j]
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_aspect('equal')
+            if i == 0:
+                ax.set_title(f'to {j}', fontsize=9)
+            if j == 0:
+                ax.set_ylabel(f'from {i}', fontsize=9)
+            item = matrix.transitions[i][j]
+            if item is None:
+                ax.set_facecolor('0.92')
+                continue
+            down = matrix.poses[i].normal
+            family = item.family
+            axis = family.axis if family is not None else _any_horizontal(down)
+            _draw_part(ax, part, edges, axis, down)
+            if item.grasp is None:
+                ax.text(0.95, 0.95, '-', transform=ax.transAxes, ha='right', va='top')
+                continue
+            for lo, hi in family.piece_bounds:
+                upper = [family.contacts_at(v)[0] for v in (lo, hi)]
+                lower = [family.contacts_at(v)[1] for v in (lo, hi)]
+                for chain in (upper, lower):
+                    flat = _screen(np.array(chain) - part.com, axis, down)
+                    ax.plot(flat[:, 0], flat[:, 1], color='tab:blue', lw=2.0)
+            contacts = np.array([item.grasp.contact_positive, item.grasp.contact_negative])
+            flat = _screen(contacts - part.com, axis, down)
+            ax.plot(flat[:, 0], flat[:, 1], 'k--', lw=0.6)
+            ax.plot(flat[:, 0], flat[:, 1], 'ko', ms=4)
+            colour = 'black' if item.feasible(matrix.mu) else 'red'
+            ax.text(0.97, 0.97, f'{item.required_mu:.2f}', transform=ax.transAxes, ha='right',
+                    va='top', fontsize=8, color=colour)
+    fig.suptitle(f'Pivot grasps of {part.source.split("/")[-1]} at mu = {matrix.mu:g} '
+                 f'(row: initial pose, column: final pose)', fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def draw_poses(part, poses, path):
+    """One panel per stable pose: the part resting on its support facet (side view)."""
+    shown = poses[:MAX_DRAWN_POSES * 2]
+    columns = min(6, len(shown))
+    rows = int(np.ceil(len(shown) / columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(2.4 * columns, 2.4 * rows), squeeze=False)
+    edges = _edges(part)
+    for ax in axes.ravel():
+        ax.axis('off')
+    for pose, ax in zip(shown, axes.ravel()):
+        axis = _any_horizontal(pose.normal)
+        _draw_part(ax, part, edges, axis, pose.normal)
+        ax.axhline(-pose.com_height, color='k', lw=1.0)
+        ax.plot([0.0], [0.0], 'r+', ms=8)
+        ax.set_aspect('equal')
+        ax.set_title(f'pose {pose.id}: h={pose.com_height:.3g}, margin={pose.margin:.2g}',
+                     fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _any_horizontal(down):
+    helper = np.eye(3)[int(np.argmin(np.abs(down)))]
+    axis = np.cross(down, helper)
+    return axis / np.linalg.norm(axis)

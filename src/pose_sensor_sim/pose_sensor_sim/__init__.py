@@ -1,0 +1,1 @@
+"""pose_sensor_sim: a simulated overhead vision system."""
