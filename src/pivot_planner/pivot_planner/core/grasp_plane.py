@@ -147,12 +147,18 @@ def axis_direction(start_normal, configuration, tolerances: Tolerances = DEFAULT
     return axis / norm
 
 
-def friction_required(cosine) -> np.ndarray:
-    """mu = tan(acos(|n . a|)): the friction a contact with |n . a| = cosine needs."""
-    cosine = np.clip(np.abs(np.asanyarray(cosine, dtype=np.float64)), 0.0, 1.0)
+def friction_required(normals, axis) -> np.ndarray:
+    """mu = tan(angle between the contact normal and the axis) = |n x a| / |n . a|.
+
+    normals : (k, 3) float unit;  axis : (3,) float unit. inf where the face contains a.
+    The cross-product form keeps full precision near mu = 0, where sqrt(1 - (n . a)^2)
+    would lose half the digits.
+    """
+    normals = np.atleast_2d(np.asanyarray(normals, dtype=np.float64))
+    along = np.abs(normals @ axis)
+    across = np.linalg.norm(np.cross(normals, axis), axis=1)
     with np.errstate(divide='ignore'):
-        return np.where(cosine > 0.0, np.sqrt(1.0 - cosine ** 2) / np.maximum(cosine, 1e-300),
-                        np.inf)
+        return np.where(along > 0.0, across / np.maximum(along, 1e-300), np.inf)
 
 
 def grasp_family(part: PartModel, start_normal, configuration,
@@ -242,7 +248,7 @@ def _section_segments(part, axis, q, tolerances):
     t0, t1 = np.where(swap, t1, t0), np.where(swap, t0, t1)
     keep = (l1 - l0) > tolerances.interval_length * part.size
     l0, t0, l1, t1, owner = l0[keep], t0[keep], l1[keep], t1[keep], owner[keep]
-    mu = friction_required(part.triangle_normals[owner] @ axis)
+    mu = friction_required(part.triangle_normals[owner], axis)
     return l0, t0, l1, t1, part.triangle_face[owner], mu
 
 

@@ -1,0 +1,48 @@
+"""Deterministic, non-default values for every field of a ROS 2 message type (introspection)."""
+
+import importlib
+
+SCALARS = {
+    'boolean': lambda k: k % 2 == 0,
+    'octet': lambda k: bytes([k % 256]),
+    'char': lambda k: k % 128,
+    'float': lambda k: k + 0.5,
+    'double': lambda k: k * 1.25 + 0.125,
+    'int8': lambda k: (k % 100) - 50,
+    'uint8': lambda k: k % 200 + 1,
+    'int16': lambda k: -k - 1,
+    'uint16': lambda k: k + 7,
+    'int32': lambda k: -1000 * k - 3,
+    'uint32': lambda k: 1000 * k + 3,
+    'int64': lambda k: -(2 ** 40) - k,
+    'uint64': lambda k: 2 ** 40 + k,
+    'string': lambda k: f'value-{k}',
+}
+
+
+def message_class(type_name):
+    package, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+def fill(message_type, seed=1):
+    """An instance of ``message_type`` whose every field differs from its default."""
+    message = message_type()
+    for index, (field, kind) in enumerate(sorted(message_type.get_fields_and_field_types().items())):
+        key = seed * 31 + index
+        setattr(message, field, _value(kind, key))
+    return message
+
+
+def _value(kind, key):
+    if kind.startswith('sequence<'):
+        inner = kind[len('sequence<'):-1].split(',')[0]
+        return [_value(inner, key + offset) for offset in range(2)]
+    if kind.startswith('string<'):
+        return SCALARS['string'](key)[:int(kind[7:-1])]
+    if kind in SCALARS:
+        return SCALARS[kind](key)
+    if '[' in kind:  # fixed-size array
+        inner, size = kind[:-1].split('[')
+        return [_value(inner, key + offset) for offset in range(int(size))]
+    return fill(message_class(kind), key)
