@@ -103,9 +103,13 @@ class GraspFamily:
     def contacts_at(self, hang_distance: float):
         """Contacts (positive, negative), each (3,), of the grasp at lambda = hang_distance."""
         bounds = self.piece_bounds
-        index = int(np.searchsorted(bounds[:, 1], hang_distance, side='left'))
-        if index >= len(bounds) or hang_distance < bounds[index, 0]:
+        if len(bounds) == 0 or not bounds[0, 0] <= hang_distance <= bounds[-1, 1]:
             raise InvalidArgumentError(f'lambda={hang_distance!r} has no accessible grasp')
+        index = int(np.searchsorted(bounds[:, 1], hang_distance, side='left'))
+        if hang_distance < bounds[index, 0]:
+            # Inside a measure-zero gap between two pieces: the nearer piece's line holds.
+            if bounds[index, 0] - hang_distance > hang_distance - bounds[index - 1, 1]:
+                index -= 1
         t_upper = self.upper_line[index, 0] + self.upper_line[index, 1] * hang_distance
         t_lower = self.lower_line[index, 0] + self.lower_line[index, 1] * hang_distance
         foot = self.com - hang_distance * self.configuration
@@ -246,7 +250,9 @@ def _section_segments(part, axis, q, tolerances):
     swap = l1 < l0
     l0, l1 = np.where(swap, l1, l0), np.where(swap, l0, l1)
     t0, t1 = np.where(swap, t1, t0), np.where(swap, t0, t1)
-    keep = (l1 - l0) > tolerances.interval_length * part.size
+    # Segments parallel to the axis occupy no lambda-interval. Short segments stay: one may
+    # be the extreme of its pieces; only measure-zero pieces are dropped, in _envelopes.
+    keep = (l1 - l0) > 0.0
     l0, t0, l1, t1, owner = l0[keep], t0[keep], l1[keep], t1[keep], owner[keep]
     mu = friction_required(part.triangle_normals[owner], axis)
     return l0, t0, l1, t1, part.triangle_face[owner], mu
@@ -283,7 +289,7 @@ def _envelopes(segments, lambda_low, lambda_high, size, tolerances):
     intercept = t0 - slope * l0
     lo = np.maximum(l0, lambda_low)
     hi = np.minimum(l1, lambda_high)
-    keep = hi - lo > tolerances.interval_length * size
+    keep = hi > lo
     lo, hi, slope, intercept, face, mu = lo[keep], hi[keep], slope[keep], intercept[keep], \
         face[keep], mu[keep]
     if len(lo) == 0:
@@ -312,8 +318,10 @@ def _envelopes(segments, lambda_low, lambda_high, size, tolerances):
     middle = bounds.mean(axis=1)
     width = (result.upper[:, 0] - result.lower[:, 0]) + \
         (result.upper[:, 1] - result.lower[:, 1]) * middle
-    return result.select(np.flatnonzero(width > tolerances.interval_length * size),
-                         bounds[width > tolerances.interval_length * size])
+    # Measure-zero pieces (shorter than the tolerance) and lines grazing the part are no grasps.
+    useful = (width > tolerances.interval_length * size) & \
+        (bounds[:, 1] - bounds[:, 0] > tolerances.interval_length * size)
+    return result.select(np.flatnonzero(useful), bounds[useful])
 
 
 def _clip_opening(pieces, max_opening, size, tolerances):
@@ -440,7 +448,7 @@ def _family_from_pieces(pieces, axis, q, com, part, tolerances):
         lo, hi = float(bounds[index, 0]), float(bounds[index, 1])
         faces = (int(pieces.face_upper[index]), int(pieces.face_lower[index]))
         if intervals and (intervals[-1].face_positive, intervals[-1].face_negative) == faces \
-                and abs(intervals[-1].lambda_max - lo) <= tolerances.interval_length * part.size:
+                and intervals[-1].lambda_max == lo:
             previous = intervals[-1]
             intervals[-1] = GraspInterval(previous.lambda_min, hi, *faces, previous.required_mu)
         else:

@@ -1,0 +1,33 @@
+"""Rotating and translating the mesh gives the same transition matrix."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+import trimesh
+
+from pivot_planner.core import part_from_arrays, stable_poses, transition_matrix
+
+from conftest import DIFFERENTIAL, NOTCHED_OUTLINE, extrusion, random_extrusion
+
+
+@pytest.mark.parametrize('mesh', [extrusion(NOTCHED_OUTLINE, 30.0), random_extrusion(2),
+                                  trimesh.load(f'{DIFFERENTIAL}/diff_motor_cover.stl')],
+                         ids=['fig3', 'random', 'motor_cover'])
+def test_rigid_motion_invariance(mesh):
+    rotation = Rotation.from_euler('xyz', [0.3, -1.1, 2.0]).as_matrix()
+    shift = np.array([12.0, -40.0, 7.5])
+    original = part_from_arrays(mesh.vertices, mesh.faces)
+    moved = part_from_arrays(mesh.vertices @ rotation.T + shift, mesh.faces)
+    margin = original.size * 1e-3
+    poses_a = stable_poses(original, min_margin=margin)
+    poses_b = stable_poses(moved, min_margin=margin)
+    assert len(poses_a) == len(poses_b)
+    # Match poses through the rotated normals.
+    match = [int(np.argmax([rotation @ a.normal @ b.normal for b in poses_b])) for a in poses_a]
+    assert sorted(match) == list(range(len(poses_b)))
+    for a, k in zip(poses_a, match):
+        np.testing.assert_allclose(rotation @ a.normal, poses_b[k].normal, atol=1e-9)
+        assert a.com_height == pytest.approx(poses_b[k].com_height, rel=1e-9)
+    mu_a = transition_matrix(original, poses_a, 0.6).required_mu()
+    mu_b = transition_matrix(moved, poses_b, 0.6).required_mu()
+    np.testing.assert_allclose(mu_a, mu_b[np.ix_(match, match)], atol=1e-7)
