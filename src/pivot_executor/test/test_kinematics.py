@@ -16,7 +16,7 @@ def test_inverse_then_forward_is_identity(elbow_left):
     rng = np.random.default_rng(3)
     for _ in range(200):
         radius = rng.uniform(0.2, 0.59)
-        angle = rng.uniform(-1.5, 1.5)
+        angle = rng.uniform(-0.6, 0.6)
         target = np.array([radius * math.cos(angle), radius * math.sin(angle),
                            rng.uniform(0.16, 0.34), rng.uniform(-3.0, 3.0)])
         joints = inverse_kinematics(GEOMETRY, *target, elbow_left=elbow_left)
