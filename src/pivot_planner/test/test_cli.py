@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from conftest import PARTS_DIR
+from part_builders import PARTS_DIR
 
 
 def _pivot_plan():

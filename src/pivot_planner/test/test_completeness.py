@@ -7,7 +7,7 @@ import trimesh
 
 from pivot_planner.core import stable_poses, transition_matrix
 
-from conftest import DIFFERENTIAL, extrusion, mesh_part, random_extrusion, NOTCHED_OUTLINE
+from part_builders import DIFFERENTIAL, extrusion, mesh_part, random_extrusion, NOTCHED_OUTLINE
 
 SAMPLES = 600
 

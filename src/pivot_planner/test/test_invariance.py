@@ -7,7 +7,7 @@ import trimesh
 
 from pivot_planner.core import part_from_arrays, stable_poses, transition_matrix
 
-from conftest import DIFFERENTIAL, NOTCHED_OUTLINE, extrusion, random_extrusion
+from part_builders import DIFFERENTIAL, NOTCHED_OUTLINE, extrusion, random_extrusion
 
 
 @pytest.mark.parametrize('mesh', [extrusion(NOTCHED_OUTLINE, 30.0), random_extrusion(2),

@@ -8,7 +8,7 @@ from pivot_planner.core import (InvalidArgumentError, InvalidMeshError, NoStable
                                 PartFileError, load_part, part_from_arrays, stable_poses)
 from pivot_planner.core.part_model import winding_number
 
-from conftest import extrusion, mesh_part
+from part_builders import extrusion, mesh_part
 
 
 def test_box_volume_centroid_and_faces():

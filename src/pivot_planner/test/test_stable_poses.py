@@ -6,7 +6,7 @@ import trimesh
 
 from pivot_planner.core import stable_poses
 
-from conftest import mesh_part
+from part_builders import mesh_part
 
 
 def test_cuboid_has_six_poses_with_exact_heights_and_margins():

@@ -8,7 +8,7 @@ from pivot_planner.core import (GripperLimits, InvalidArgumentError, UnknownPose
                                 plan_lengths, plans_to_goal, shortest_plan, stable_poses,
                                 transition_matrix)
 
-from conftest import DIFFERENTIAL, mesh_part, random_extrusion
+from part_builders import DIFFERENTIAL, mesh_part, random_extrusion
 
 
 def _face_normal(part, face):
