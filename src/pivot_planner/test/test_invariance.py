@@ -30,4 +30,5 @@ def test_rigid_motion_invariance(mesh):
         assert a.com_height == pytest.approx(poses_b[k].com_height, rel=1e-9)
     mu_a = transition_matrix(original, poses_a, 0.6).required_mu()
     mu_b = transition_matrix(moved, poses_b, 0.6).required_mu()
-    np.testing.assert_allclose(mu_a, mu_b[np.ix_(match, match)], atol=1e-7)
+    # STL coordinates are float32: normals, hence small mu, carry about 1e-7 of roundoff.
+    np.testing.assert_allclose(mu_a, mu_b[np.ix_(match, match)], atol=1e-6)

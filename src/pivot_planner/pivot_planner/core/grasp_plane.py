@@ -14,16 +14,18 @@ the interval's midpoint. Sorting the end points makes this O(n log n) per pair.
 """
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Optional, Tuple
 
 import numpy as np
 
+from .envelope_sweep import section_segments, sweep_envelopes
 from .errors import InvalidArgumentError
 from .part_model import PartModel
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ['GripperLimits', 'GraspInterval', 'GraspFamily', 'Grasp', 'axis_direction',
-           'grasp_family', 'friction_required']
+           'grasp_family']
 
 
 @dataclass(frozen=True)
@@ -79,26 +81,38 @@ class Grasp:
 class GraspFamily:
     """All accessible pivot grasps for one (s, q): the merged intervals and the envelopes.
 
-    piece_bounds : (p, 2) float     elementary lambda-intervals of the envelopes
+    interval_bounds : (k, 2) float   merged lambda-intervals, ascending
+    interval_faces : (k, 2) int      (face met from +inf, face met from -inf) per interval
+    interval_mu : (k,) float         required friction per interval
+    piece_bounds : (p, 2) float      elementary lambda-intervals of the envelopes
     upper_line, lower_line : (p, 2) float   t = t0 + slope * lambda on each piece
     """
 
     axis: np.ndarray
     configuration: np.ndarray
-    intervals: Tuple[GraspInterval, ...]
+    interval_bounds: np.ndarray = field(repr=False)
+    interval_faces: np.ndarray = field(repr=False)
+    interval_mu: np.ndarray = field(repr=False)
     piece_bounds: np.ndarray = field(repr=False)
     upper_line: np.ndarray = field(repr=False)
     lower_line: np.ndarray = field(repr=False)
     com: np.ndarray = field(repr=False)
 
+    @cached_property
+    def intervals(self) -> Tuple[GraspInterval, ...]:
+        """The merged intervals as objects (built on first use)."""
+        return tuple(GraspInterval(float(b[0]), float(b[1]), int(f[0]), int(f[1]), float(mu))
+                     for b, f, mu in zip(self.interval_bounds, self.interval_faces,
+                                         self.interval_mu))
+
     @property
     def accessible(self) -> bool:
-        return bool(self.intervals)
+        return len(self.interval_mu) > 0
 
     @property
     def required_mu(self) -> float:
         """Smallest friction coefficient of any accessible grasp; inf when there is none."""
-        return min((i.required_mu for i in self.intervals), default=float('inf'))
+        return float(self.interval_mu.min()) if len(self.interval_mu) else float('inf')
 
     def contacts_at(self, hang_distance: float):
         """Contacts (positive, negative), each (3,), of the grasp at lambda = hang_distance."""
@@ -118,28 +132,30 @@ class GraspFamily:
     def optimal_grasp(self, tolerances: Tolerances = DEFAULT_TOLERANCES) -> Optional[Grasp]:
         """The least-friction grasp, at the midpoint of the longest contiguous run of
         least-friction intervals (largest positional tolerance); None if no grasp exists."""
-        if not self.intervals:
+        if not self.accessible:
             return None
         best = self.required_mu
-        threshold = best + tolerances.friction * max(1.0, best)
-        runs, previous_good = [], False
-        for interval in self.intervals:
-            good = interval.required_mu <= threshold
-            if good and previous_good and runs[-1][-1].lambda_max >= interval.lambda_min:
-                runs[-1].append(interval)
-            elif good:
-                runs.append([interval])
-            previous_good = good
-        run = max(runs, key=lambda r: r[-1].lambda_max - r[0].lambda_min)
-        middle = 0.5 * (run[0].lambda_min + run[-1].lambda_max)
-        chosen = next(i for i in run if i.lambda_min <= middle <= i.lambda_max)
+        good = self.interval_mu <= best + tolerances.friction * max(1.0, best)
+        bounds = self.interval_bounds
+        # A run continues while the next interval is good and starts where this one ends.
+        joined = np.r_[False, good[1:] & good[:-1] & (bounds[1:, 0] <= bounds[:-1, 1])]
+        run_id = np.cumsum(~joined) - 1
+        good_runs = np.unique(run_id[good])
+        first = np.array([np.flatnonzero(run_id == r)[0] for r in good_runs])
+        last = np.array([np.flatnonzero(run_id == r)[-1] for r in good_runs])
+        longest = int(np.argmax(bounds[last, 1] - bounds[first, 0]))
+        lo, hi = float(bounds[first[longest], 0]), float(bounds[last[longest], 1])
+        middle = 0.5 * (lo + hi)
+        chosen = first[longest] + int(np.searchsorted(bounds[first[longest]:last[longest] + 1, 1],
+                                                      middle))
+        chosen = min(chosen, last[longest])
         positive, negative = self.contacts_at(middle)
+        mu = float(self.interval_mu[chosen])
         return Grasp(contact_positive=positive, contact_negative=negative, axis=self.axis,
-                     configuration=self.configuration, hang_distance=float(middle),
-                     interval=GraspInterval(run[0].lambda_min, run[-1].lambda_max,
-                                            chosen.face_positive, chosen.face_negative,
-                                            chosen.required_mu),
-                     required_mu=float(chosen.required_mu))
+                     configuration=self.configuration, hang_distance=middle,
+                     interval=GraspInterval(lo, hi, int(self.interval_faces[chosen, 0]),
+                                            int(self.interval_faces[chosen, 1]), mu),
+                     required_mu=mu)
 
 
 def axis_direction(start_normal, configuration, tolerances: Tolerances = DEFAULT_TOLERANCES):
@@ -149,20 +165,6 @@ def axis_direction(start_normal, configuration, tolerances: Tolerances = DEFAULT
     if norm <= tolerances.parallel_sine:
         return None
     return axis / norm
-
-
-def friction_required(normals, axis) -> np.ndarray:
-    """mu = tan(angle between the contact normal and the axis) = |n x a| / |n . a|.
-
-    normals : (k, 3) float unit;  axis : (3,) float unit. inf where the face contains a.
-    The cross-product form keeps full precision near mu = 0, where sqrt(1 - (n . a)^2)
-    would lose half the digits.
-    """
-    normals = np.atleast_2d(np.asanyarray(normals, dtype=np.float64))
-    along = np.abs(normals @ axis)
-    across = np.linalg.norm(np.cross(normals, axis), axis=1)
-    with np.errstate(divide='ignore'):
-        return np.where(along > 0.0, across / np.maximum(along, 1e-300), np.inf)
 
 
 def grasp_family(part: PartModel, start_normal, configuration,
@@ -180,7 +182,6 @@ def grasp_family(part: PartModel, start_normal, configuration,
     if axis is None:
         return None
     com = part.com
-    segments = _section_segments(part, axis, q, tolerances)
     lambda_low, lambda_high = 0.0, np.inf
     if limits.min_axis_height is not None:
         if start_com_height is None:
@@ -195,67 +196,12 @@ def grasp_family(part: PartModel, start_normal, configuration,
             lambda_low = max(lambda_low, need / rate)
         else:
             lambda_high = min(lambda_high, need / rate)
-    pieces = _envelopes(segments, lambda_low, lambda_high, part.size, tolerances)
+    pieces = _envelopes(part, axis, q, lambda_low, lambda_high, tolerances)
     if limits.max_opening is not None:
         pieces = _clip_opening(pieces, limits.max_opening, part.size, tolerances)
     if limits.fingertip_radius is not None and limits.fingertip_radius > 0.0:
         pieces = _clip_fingertip(pieces, part, axis, q, limits.fingertip_radius, tolerances)
     return _family_from_pieces(pieces, axis, q, com, part, tolerances)
-
-
-def _section_segments(part, axis, q, tolerances):
-    """Segments of A n P in plane coordinates; per segment (lambda0, t0, lambda1, t1, face, mu)."""
-    relative = part.vertices - part.com
-    plane_normal = np.cross(axis, q)
-    height = relative @ plane_normal
-    height[np.abs(height) <= tolerances.plane_distance * part.size] = 0.0
-    t_coord = relative @ axis
-    l_coord = -(relative @ q)
-    tri = part.triangles
-    h = height[tri]
-    side = np.sign(h)
-    touched = ~((side > 0).all(axis=1) | (side < 0).all(axis=1))
-    tri, h, side = tri[touched], h[touched], side[touched]
-    triangle_ids = np.flatnonzero(touched)
-    # Candidate points: 3 edge crossings then 3 vertices lying in the plane.
-    start, end = [0, 1, 2], [1, 2, 0]
-    crossing = side[:, start] * side[:, end] < 0
-    with np.errstate(divide='ignore', invalid='ignore'):
-        fraction = np.where(crossing, h[:, start] / (h[:, start] - h[:, end]), 0.0)
-    point_l = np.concatenate([
-        l_coord[tri[:, start]] + fraction * (l_coord[tri[:, end]] - l_coord[tri[:, start]]),
-        l_coord[tri]], axis=1)
-    point_t = np.concatenate([
-        t_coord[tri[:, start]] + fraction * (t_coord[tri[:, end]] - t_coord[tri[:, start]]),
-        t_coord[tri]], axis=1)
-    valid = np.concatenate([crossing, side == 0], axis=1)
-    count = valid.sum(axis=1)
-    pair_rows = np.flatnonzero(count == 2)
-    order = np.argsort(~valid[pair_rows], axis=1, kind='stable')[:, :2]
-    first, second = order[:, 0], order[:, 1]
-    l0 = point_l[pair_rows, first]
-    t0 = point_t[pair_rows, first]
-    l1 = point_l[pair_rows, second]
-    t1 = point_t[pair_rows, second]
-    owner = triangle_ids[pair_rows]
-    # Triangles lying in the plane contribute their three edges.
-    flat_rows = np.flatnonzero(count == 3)
-    if len(flat_rows):
-        ft = tri[flat_rows]
-        l0 = np.concatenate([l0, l_coord[ft[:, start]].ravel()])
-        t0 = np.concatenate([t0, t_coord[ft[:, start]].ravel()])
-        l1 = np.concatenate([l1, l_coord[ft[:, end]].ravel()])
-        t1 = np.concatenate([t1, t_coord[ft[:, end]].ravel()])
-        owner = np.concatenate([owner, np.repeat(triangle_ids[flat_rows], 3)])
-    swap = l1 < l0
-    l0, l1 = np.where(swap, l1, l0), np.where(swap, l0, l1)
-    t0, t1 = np.where(swap, t1, t0), np.where(swap, t0, t1)
-    # Segments parallel to the axis occupy no lambda-interval. Short segments stay: one may
-    # be the extreme of its pieces; only measure-zero pieces are dropped, in _envelopes.
-    keep = (l1 - l0) > 0.0
-    l0, t0, l1, t1, owner = l0[keep], t0[keep], l1[keep], t1[keep], owner[keep]
-    mu = friction_required(part.triangle_normals[owner], axis)
-    return l0, t0, l1, t1, part.triangle_face[owner], mu
 
 
 @dataclass
@@ -280,48 +226,17 @@ def _empty_pieces():
                    np.zeros(0, int), np.zeros(0), np.zeros(0))
 
 
-def _envelopes(segments, lambda_low, lambda_high, size, tolerances):
-    l0, t0, l1, t1, face, mu = segments
-    if len(l0) == 0 or lambda_high <= lambda_low:
+def _envelopes(part, axis, q, lambda_low, lambda_high, tolerances):
+    if lambda_high <= lambda_low:
         return _empty_pieces()
-    # Clip to the admissible lambda window, keeping the segments' lines.
-    slope = (t1 - t0) / (l1 - l0)
-    intercept = t0 - slope * l0
-    lo = np.maximum(l0, lambda_low)
-    hi = np.minimum(l1, lambda_high)
-    keep = hi > lo
-    lo, hi, slope, intercept, face, mu = lo[keep], hi[keep], slope[keep], intercept[keep], \
-        face[keep], mu[keep]
-    if len(lo) == 0:
+    relative = part.vertices - part.com
+    segments = section_segments(relative, part.triangles, part.triangle_normals,
+                                part.triangle_face, axis, q,
+                                tolerances.plane_distance * part.size)
+    if len(segments[0]) == 0:
         return _empty_pieces()
-    breaks = np.unique(np.concatenate([lo, hi]))
-    first = np.searchsorted(breaks, lo)
-    last = np.searchsorted(breaks, hi)
-    span = last - first
-    segment_of = np.repeat(np.arange(len(lo)), span)
-    piece_of = np.arange(span.sum()) - np.repeat(np.cumsum(span) - span, span) + \
-        np.repeat(first, span)
-    middle = 0.5 * (breaks[piece_of] + breaks[piece_of + 1])
-    t_mid = intercept[segment_of] + slope[segment_of] * middle
-    # Extreme segment per piece; ties (a segment shared by two triangles) go to the lower mu.
-    order = np.lexsort((mu[segment_of], -t_mid, piece_of))
-    piece_sorted = piece_of[order]
-    head = np.flatnonzero(np.r_[True, piece_sorted[1:] != piece_sorted[:-1]])
-    top = segment_of[order[head]]
-    pieces = piece_sorted[head]
-    order = np.lexsort((mu[segment_of], t_mid, piece_of))
-    bottom = segment_of[order[head]]
-    bounds = np.column_stack([breaks[pieces], breaks[pieces + 1]])
-    result = _Pieces(bounds, np.column_stack([intercept[top], slope[top]]),
-                     np.column_stack([intercept[bottom], slope[bottom]]),
-                     face[top], face[bottom], mu[top], mu[bottom])
-    middle = bounds.mean(axis=1)
-    width = (result.upper[:, 0] - result.lower[:, 0]) + \
-        (result.upper[:, 1] - result.lower[:, 1]) * middle
-    # Measure-zero pieces (shorter than the tolerance) and lines grazing the part are no grasps.
-    useful = (width > tolerances.interval_length * size) & \
-        (bounds[:, 1] - bounds[:, 0] > tolerances.interval_length * size)
-    return result.select(np.flatnonzero(useful), bounds[useful])
+    length = tolerances.interval_length * part.size
+    return _Pieces(*sweep_envelopes(*segments, lambda_low, lambda_high, length, length))
 
 
 def _clip_opening(pieces, max_opening, size, tolerances):
@@ -442,17 +357,19 @@ def _subtract(intervals, lo, hi):
 
 def _family_from_pieces(pieces, axis, q, com, part, tolerances):
     bounds = pieces.bounds
+    if len(bounds) == 0:
+        return GraspFamily(axis=axis, configuration=q, interval_bounds=np.zeros((0, 2)),
+                           interval_faces=np.zeros((0, 2), np.int64), interval_mu=np.zeros(0),
+                           piece_bounds=bounds, upper_line=pieces.upper,
+                           lower_line=pieces.lower, com=com)
     required = np.maximum(pieces.mu_upper, pieces.mu_lower)
-    intervals = []
-    for index in range(len(bounds)):
-        lo, hi = float(bounds[index, 0]), float(bounds[index, 1])
-        faces = (int(pieces.face_upper[index]), int(pieces.face_lower[index]))
-        if intervals and (intervals[-1].face_positive, intervals[-1].face_negative) == faces \
-                and intervals[-1].lambda_max == lo:
-            previous = intervals[-1]
-            intervals[-1] = GraspInterval(previous.lambda_min, hi, *faces, previous.required_mu)
-        else:
-            intervals.append(GraspInterval(lo, hi, *faces, float(required[index])))
-    return GraspFamily(axis=axis, configuration=q, intervals=tuple(intervals),
+    faces = np.column_stack([pieces.face_upper, pieces.face_lower]).astype(np.int64)
+    # Merge consecutive pieces touching the same two faces without a gap.
+    same = np.r_[False, (faces[1:] == faces[:-1]).all(axis=1) & (bounds[1:, 0] == bounds[:-1, 1])]
+    starts = np.flatnonzero(~same)
+    ends = np.r_[starts[1:] - 1, len(bounds) - 1].astype(np.int64)
+    return GraspFamily(axis=axis, configuration=q,
+                       interval_bounds=np.column_stack([bounds[starts, 0], bounds[ends, 1]]),
+                       interval_faces=faces[starts], interval_mu=required[starts],
                        piece_bounds=bounds, upper_line=pieces.upper, lower_line=pieces.lower,
                        com=com)
