@@ -183,3 +183,33 @@ def test_plans_prefer_fewer_grasps_then_lower_friction(notched_part):
                 assert plan.worst_required_mu == pytest.approx(best)
     assert shortest_plan(matrix, 4, 0, max_steps=1) is None
     assert shortest_plan(matrix, 3, 3).steps == ()
+
+
+@pytest.mark.parametrize('maker', [
+    lambda: trimesh.creation.box([4.0, 2.0, 1.0]),
+    lambda: trimesh.creation.cylinder(radius=1.0, height=3.0, sections=9),
+    lambda: trimesh.convex.convex_hull(np.random.default_rng(7).normal(size=(60, 3))),
+    lambda: trimesh.creation.icosphere(1),
+])
+def test_star_shaped_walk_equals_the_general_sweep(maker):
+    mesh = maker()
+    rotation = trimesh.transformations.random_rotation_matrix(np.random.default_rng(1).random(3))
+    mesh.apply_transform(rotation)
+    part = mesh_part(mesh)
+    assert part.star_shaped
+    poses = stable_poses(part)
+    sweep = transition_matrix(part, poses, 0.5, method='sweep')
+    star = transition_matrix(part, poses, 0.5, method='star')
+    for row_a, row_b in zip(sweep.transitions, star.transitions):
+        for a, b in zip(row_a, row_b):
+            if a is None or a.family is None:
+                continue
+            np.testing.assert_allclose(a.family.interval_bounds, b.family.interval_bounds,
+                                       atol=part.size * 1e-9)
+            np.testing.assert_array_equal(a.family.interval_faces, b.family.interval_faces)
+            np.testing.assert_allclose(a.family.interval_mu, b.family.interval_mu, atol=1e-12)
+
+
+def test_non_star_shaped_parts_are_detected(notched_part):
+    assert not notched_part.star_shaped
+    assert mesh_part(trimesh.creation.box()).star_shaped

@@ -211,3 +211,212 @@ def sweep_envelopes(l0, t0, l1, t1, face, mu, lambda_low, lambda_high, min_lengt
         pieces += 1
     return (bounds[:pieces], upper[:pieces], lower[:pieces], face_upper[:pieces],
             face_lower[:pieces], mu_upper[:pieces], mu_lower[:pieces])
+
+
+def edge_triangles(triangles):
+    """Neighbour across each triangle edge: (k, 3) int, -1 where the edge has no partner.
+
+    Edge e of triangle j runs from triangles[j, e] to triangles[j, (e + 1) % 3].
+    """
+    triangles = np.asarray(triangles, dtype=np.int64)
+    k = len(triangles)
+    start = triangles.reshape(-1)
+    end = triangles[:, [1, 2, 0]].reshape(-1)
+    key = np.minimum(start, end) * (int(triangles.max()) + 1) + np.maximum(start, end)
+    order = np.argsort(key, kind='stable')
+    sorted_key = key[order]
+    neighbours = np.full(3 * k, -1, dtype=np.int64)
+    pair = np.flatnonzero(sorted_key[1:] == sorted_key[:-1])
+    # Only edges shared by exactly two triangles get a partner.
+    single = np.ones(len(pair), bool)
+    if len(pair) > 1:
+        single &= np.r_[True, pair[1:] != pair[:-1] + 1] & np.r_[pair[:-1] + 1 != pair[1:], True]
+    pair = pair[single]
+    a, b = order[pair], order[pair + 1]
+    neighbours[a] = b // 3
+    neighbours[b] = a // 3
+    return neighbours.reshape(k, 3)
+
+
+@njit(cache=True)
+def _empty_result():
+    return (np.empty((0, 2)), np.empty((0, 2)), np.empty((0, 2)), np.empty(0, np.int64),
+            np.empty(0, np.int64), np.empty(0), np.empty(0))
+
+
+@njit(cache=True)
+def _record_chain(order_l, order_t, order_tri, count, start, step, cap_l, out_bounds,
+                  out_line, out_tri):
+    """Running-maximum walk of the boundary: pieces of the envelope in ascending lambda."""
+    best = 0.0
+    pieces = 0
+    index = start
+    for _ in range(count):
+        nxt = (index + step) % count
+        la, ta = order_l[index], order_t[index]
+        lb, tb = order_l[nxt], order_t[nxt]
+        triangle = order_tri[nxt] if step == 1 else order_tri[index]
+        if lb > best:
+            low = max(best, la, 0.0)
+            slope = (tb - ta) / (lb - la)
+            out_bounds[pieces, 0] = low
+            out_bounds[pieces, 1] = lb
+            out_line[pieces, 0] = ta - slope * la
+            out_line[pieces, 1] = slope
+            out_tri[pieces] = triangle
+            pieces += 1
+            best = lb
+        if lb >= cap_l:
+            break
+        index = nxt
+    return pieces
+
+
+@njit(cache=True)
+def star_envelopes(relative, triangles, normals, faces, neighbours, axis, q, plane_tol,
+                   lambda_low, lambda_high, min_length):
+    """Envelopes of a section star-shaped about the COG in one walk of its boundary.
+
+    Returns (ok, result) where result has the layout of sweep_envelopes. ok is False for a
+    degenerate plane (a vertex in it, an open edge, several loops, or a boundary that is not
+    monotone in polar angle); the caller then takes the general path.
+    """
+    height, t_coord, l_coord = _plane_coordinates(relative, axis, q, plane_tol)
+    for i in range(height.shape[0]):
+        if height[i] == 0.0:
+            return False, _empty_result()
+    k = triangles.shape[0]
+    first = -1
+    crossings = 0
+    for j in range(k):
+        ha, hb, hc = height[triangles[j, 0]], height[triangles[j, 1]], height[triangles[j, 2]]
+        if not ((ha > 0 and hb > 0 and hc > 0) or (ha < 0 and hb < 0 and hc < 0)):
+            crossings += 1
+            if first < 0:
+                first = j
+    if crossings == 0:
+        return True, _empty_result()
+    point_l = np.empty(crossings)
+    point_t = np.empty(crossings)
+    point_tri = np.empty(crossings, np.int64)
+    j = first
+    entry = -1
+    for e in range(3):
+        if height[triangles[j, e]] * height[triangles[j, (e + 1) % 3]] < 0.0:
+            entry = e
+            break
+    for step in range(crossings):
+        exit_edge = -1
+        for e in range(3):
+            if e != entry and height[triangles[j, e]] * height[triangles[j, (e + 1) % 3]] < 0.0:
+                exit_edge = e
+        u, v = triangles[j, exit_edge], triangles[j, (exit_edge + 1) % 3]
+        point_l[step], point_t[step] = _crossing(u, v, height, t_coord, l_coord)
+        # Segment 'step' runs from point step-1 to point step inside triangle j.
+        point_tri[step] = j
+        nb = neighbours[j, exit_edge]
+        if nb < 0:
+            return False, _empty_result()
+        entry = -1
+        for e in range(3):
+            a, b = triangles[nb, e], triangles[nb, (e + 1) % 3]
+            if (a == u and b == v) or (a == v and b == u):
+                entry = e
+        j = nb
+        if j == first and step < crossings - 1:
+            return False, _empty_result()
+    if j != first:
+        return False, _empty_result()
+    # Orientation and monotonicity of the polar angle around the COG.
+    total = 0.0
+    sign = 0.0
+    for i in range(crossings):
+        previous = (i - 1) % crossings
+        turn = np.arctan2(point_l[i], point_t[i]) - np.arctan2(point_l[previous],
+                                                               point_t[previous])
+        if turn > np.pi:
+            turn -= 2 * np.pi
+        elif turn <= -np.pi:
+            turn += 2 * np.pi
+        if turn == 0.0 or (sign != 0.0 and turn * sign < 0.0):
+            return False, _empty_result()
+        sign = 1.0 if turn > 0 else -1.0
+        total += turn
+    if abs(abs(total) - 2 * np.pi) > 1e-6:
+        return False, _empty_result()
+    # Reorder so that the polar angle increases; segment i joins point i-1 and point i.
+    order_l = np.empty(crossings)
+    order_t = np.empty(crossings)
+    order_tri = np.empty(crossings, np.int64)
+    for i in range(crossings):
+        if sign > 0:
+            order_l[i], order_t[i], order_tri[i] = point_l[i], point_t[i], point_tri[i]
+        else:
+            r = crossings - 1 - i
+            order_l[i], order_t[i] = point_l[r], point_t[r]
+            # Reversed, the segment between new points i-1 and i is old segment r + 1.
+            order_tri[i] = point_tri[(r + 1) % crossings]
+    # The walk from theta = 0 (lambda turns positive with t > 0) to theta = pi.
+    start = -1
+    finish = -1
+    for i in range(crossings):
+        nxt = (i + 1) % crossings
+        la, lb = order_l[i], order_l[nxt]
+        if (la < 0.0 <= lb) or (la > 0.0 >= lb):
+            t_axis = order_t[i] + (order_t[nxt] - order_t[i]) * (0.0 - la) / (lb - la)
+            if la < 0.0 <= lb and t_axis > 0.0:
+                start = i
+            if la > 0.0 >= lb and t_axis < 0.0:
+                finish = nxt
+    if start < 0 or finish < 0:
+        return False, _empty_result()
+    peak = 0.0
+    for i in range(crossings):
+        peak = max(peak, order_l[i])
+    up_bounds = np.empty((crossings, 2))
+    up_line = np.empty((crossings, 2))
+    up_tri = np.empty(crossings, np.int64)
+    down_bounds = np.empty((crossings, 2))
+    down_line = np.empty((crossings, 2))
+    down_tri = np.empty(crossings, np.int64)
+    n_up = _record_chain(order_l, order_t, order_tri, crossings, start, 1, peak, up_bounds,
+                         up_line, up_tri)
+    n_down = _record_chain(order_l, order_t, order_tri, crossings, finish, -1, peak,
+                           down_bounds, down_line, down_tri)
+    # Merge the two ascending piece lists into common elementary intervals.
+    capacity = n_up + n_down
+    bounds = np.empty((capacity, 2))
+    upper = np.empty((capacity, 2))
+    lower = np.empty((capacity, 2))
+    face_upper = np.empty(capacity, np.int64)
+    face_lower = np.empty(capacity, np.int64)
+    mu_upper = np.empty(capacity)
+    mu_lower = np.empty(capacity)
+    a = 0
+    b = 0
+    low = 0.0
+    pieces = 0
+    while a < n_up and b < n_down:
+        high = min(up_bounds[a, 1], down_bounds[b, 1])
+        lo = max(low, lambda_low)
+        hi = min(high, lambda_high)
+        if hi - lo > min_length:
+            middle = 0.5 * (lo + hi)
+            width = (up_line[a, 0] + up_line[a, 1] * middle) - \
+                (down_line[b, 0] + down_line[b, 1] * middle)
+            if width > min_length:
+                bounds[pieces, 0], bounds[pieces, 1] = lo, hi
+                upper[pieces, 0], upper[pieces, 1] = up_line[a, 0], up_line[a, 1]
+                lower[pieces, 0], lower[pieces, 1] = down_line[b, 0], down_line[b, 1]
+                face_upper[pieces] = faces[up_tri[a]]
+                face_lower[pieces] = faces[down_tri[b]]
+                mu_upper[pieces] = _contact_mu(normals[up_tri[a]], axis)
+                mu_lower[pieces] = _contact_mu(normals[down_tri[b]], axis)
+                pieces += 1
+        low = high
+        if up_bounds[a, 1] <= high:
+            a += 1
+        if down_bounds[b, 1] <= high:
+            b += 1
+    return True, (bounds[:pieces], upper[:pieces], lower[:pieces], face_upper[:pieces],
+                  face_lower[:pieces], mu_upper[:pieces], mu_lower[:pieces])

@@ -19,7 +19,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from .envelope_sweep import section_segments, sweep_envelopes
+from .envelope_sweep import section_segments, star_envelopes, sweep_envelopes
 from .errors import InvalidArgumentError
 from .part_model import PartModel
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
@@ -169,13 +169,20 @@ def axis_direction(start_normal, configuration, tolerances: Tolerances = DEFAULT
 
 def grasp_family(part: PartModel, start_normal, configuration,
                  limits: GripperLimits = NO_LIMITS, start_com_height: Optional[float] = None,
+                 method: str = 'auto',
                  tolerances: Tolerances = DEFAULT_TOLERANCES) -> Optional[GraspFamily]:
     """Every accessible pivot grasp from pose ``start_normal`` pivoting to ``configuration``.
 
     start_normal, configuration : (3,) float unit vectors (s and q)
     ``start_com_height`` is needed only for ``limits.min_axis_height``.
+    ``method``: 'sweep' is the general O(n log n) path; 'star' the O(n) boundary walk for parts
+    star-shaped about the COG (falling back to 'sweep' on a degenerate plane); 'auto' takes
+    'star' whenever the part is star-shaped.
     Returns None when s and q are parallel or anti-parallel (no single pivot axis).
     """
+    if method not in ENVELOPE_METHODS:
+        raise InvalidArgumentError(f'envelope method must be one of {ENVELOPE_METHODS}, '
+                                   f'got {method!r}')
     s = np.asarray(start_normal, dtype=np.float64)
     q = np.asarray(configuration, dtype=np.float64)
     axis = axis_direction(s, q, tolerances)
@@ -196,7 +203,7 @@ def grasp_family(part: PartModel, start_normal, configuration,
             lambda_low = max(lambda_low, need / rate)
         else:
             lambda_high = min(lambda_high, need / rate)
-    pieces = _envelopes(part, axis, q, lambda_low, lambda_high, tolerances)
+    pieces = _envelopes(part, axis, q, lambda_low, lambda_high, method, tolerances)
     if limits.max_opening is not None:
         pieces = _clip_opening(pieces, limits.max_opening, part.size, tolerances)
     if limits.fingertip_radius is not None and limits.fingertip_radius > 0.0:
@@ -226,16 +233,25 @@ def _empty_pieces():
                    np.zeros(0, int), np.zeros(0), np.zeros(0))
 
 
-def _envelopes(part, axis, q, lambda_low, lambda_high, tolerances):
+ENVELOPE_METHODS = ('auto', 'sweep', 'star')
+
+
+def _envelopes(part, axis, q, lambda_low, lambda_high, method, tolerances):
     if lambda_high <= lambda_low:
         return _empty_pieces()
     relative = part.vertices - part.com
+    length = tolerances.interval_length * part.size
+    plane_tol = tolerances.plane_distance * part.size
+    if method == 'star' or (method == 'auto' and part.star_shaped):
+        ok, result = star_envelopes(relative, part.triangles, part.triangle_normals,
+                                    part.triangle_face, part.triangle_neighbours, axis, q,
+                                    plane_tol, lambda_low, lambda_high, length)
+        if ok:
+            return _Pieces(*result)
     segments = section_segments(relative, part.triangles, part.triangle_normals,
-                                part.triangle_face, axis, q,
-                                tolerances.plane_distance * part.size)
+                                part.triangle_face, axis, q, plane_tol)
     if len(segments[0]) == 0:
         return _empty_pieces()
-    length = tolerances.interval_length * part.size
     return _Pieces(*sweep_envelopes(*segments, lambda_low, lambda_high, length, length))
 
 

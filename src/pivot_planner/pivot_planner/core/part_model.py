@@ -14,6 +14,7 @@ import trimesh
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .envelope_sweep import edge_triangles
 from .errors import InvalidArgumentError, InvalidMeshError, PartFileError
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
@@ -38,6 +39,8 @@ class PartModel:
     triangle_face : (k,) int  planar face id of each triangle
     face_normals : (f, 3) float   outward unit normal of each planar face
     com : (3,) float          centre of gravity
+    triangle_neighbours : (k, 3) int   triangle across edge (v_e, v_e+1), -1 if none
+    star_shaped: the COG lies on the inner side of every face plane (it is in the kernel)
     """
 
     source: str
@@ -51,6 +54,7 @@ class PartModel:
     size: float
     com_inside_part: bool
     star_shaped: bool
+    triangle_neighbours: np.ndarray = field(repr=False, default=None)  # (k, 3) int, -1: none
     warnings: Tuple[str, ...] = field(default=())
 
     @property
@@ -195,6 +199,7 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
         size=size,
         com_inside_part=bool(inside),
         star_shaped=star_shaped,
+        triangle_neighbours=_frozen(edge_triangles(triangles), np.int64),
         warnings=tuple(warnings),
     )
 

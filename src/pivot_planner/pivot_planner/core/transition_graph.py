@@ -106,25 +106,28 @@ def check_mu(mu) -> float:
 
 
 def transition(part: PartModel, poses: Sequence[StablePose], from_id: int, to_id: int,
-               limits: GripperLimits = NO_LIMITS,
+               limits: GripperLimits = NO_LIMITS, method: str = 'auto',
                tolerances: Tolerances = DEFAULT_TOLERANCES) -> Transition:
     """The single-pivot-grasp arc from pose ``from_id`` to pose ``to_id``."""
     start, goal = _pose(poses, from_id), _pose(poses, to_id)
     family = grasp_family(part, start.normal, goal.normal, limits=limits,
-                          start_com_height=start.com_height, tolerances=tolerances)
+                          start_com_height=start.com_height, method=method,
+                          tolerances=tolerances)
     grasp = family.optimal_grasp(tolerances) if family is not None else None
     return Transition(from_id, to_id, family, grasp)
 
 
 def transition_matrix(part: PartModel, poses: Sequence[StablePose], mu: float,
-                      limits: GripperLimits = NO_LIMITS,
+                      limits: GripperLimits = NO_LIMITS, method: str = 'auto',
                       tolerances: Tolerances = DEFAULT_TOLERANCES) -> TransitionMatrix:
-    """Every arc of the transition graph: O(m^2 n log n)."""
+    """Every arc of the transition graph: O(m^2 n log n), O(m^2 n) for star-shaped parts
+    (see grasp_family's ``method``)."""
     mu = check_mu(mu)
     begin = time.perf_counter()
     rows = []
     for i in range(len(poses)):
-        rows.append(tuple(None if i == j else transition(part, poses, i, j, limits, tolerances)
+        rows.append(tuple(None if i == j else transition(part, poses, i, j, limits, method,
+                                                         tolerances)
                           for j in range(len(poses))))
     return TransitionMatrix(part, tuple(poses), mu, tuple(rows), time.perf_counter() - begin)
 
@@ -164,7 +167,7 @@ def plans_to_goal(part: PartModel, poses: Sequence[StablePose], goal: int, mu: f
 
     def arc(i, j):
         if (i, j) not in cache:
-            cache[(i, j)] = transition(part, poses, i, j, limits, tolerances)
+            cache[(i, j)] = transition(part, poses, i, j, limits, tolerances=tolerances)
         return cache[(i, j)]
 
     distance, bottleneck = _backward_search(len(poses), goal, arc, mu)
