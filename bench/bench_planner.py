@@ -24,6 +24,11 @@ def cases():
         shapely.geometry.Polygon(NOTCHED), 30.0), 0.0
     for name in ('diff_motor_cover', 'diff_arm', 'diff_side', 'diff_pinion', 'diff_ring'):
         yield name, trimesh.load(os.path.join(DIFFERENTIAL, f'{name}.stl')), 1e-3
+    # Midpoint subdivision keeps the geometry, hence m and the matrix: pure n scaling.
+    side = trimesh.load(os.path.join(DIFFERENTIAL, 'diff_side.stl'))
+    for times in (1, 2):
+        side = side.subdivide()
+        yield f'diff_side subdivided x{4 ** times}', side, 1e-3
     yield 'cylinder, 128 sections (marginal poses)', trimesh.creation.cylinder(
         radius=10.0, height=5.0, sections=128), 0.0
 
@@ -50,6 +55,7 @@ def main():
         pose_time, poses = timed(lambda: stable_poses(part, min_margin=margin), 3)
         m = len(poses)
         repeats = 5 if part.n_triangles < 20000 else 1
+        transition_matrix(part, poses[:2], 0.5)   # compile the kernels outside the timing
         matrix_time, matrix = timed(lambda: transition_matrix(part, poses, 0.5), repeats)
         _, arcs = plans_to_goal(part, poses, 0, 0.5)
         row = (f'| {name} | {part.n_triangles} | {part.n_faces} | {m} | '
