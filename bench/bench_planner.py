@@ -64,6 +64,23 @@ def main():
                f'{arcs} / {m * (m - 1)} |')
         print(row, flush=True)
         rows.append(row)
+    rows.append('')
+    rows.append('| convex ellipsoid (star-shaped), 8 poses | triangles | sweep path per arc [ms] '
+                '| star-shaped walk per arc [ms] |')
+    rows.append('|---|---:|---:|---:|')
+    for level in (3, 4, 5, 6):
+        mesh = trimesh.creation.icosphere(level)
+        mesh.apply_scale([1.0, 1.3, 0.7])
+        part = part_from_arrays(mesh.vertices, mesh.faces)
+        poses = stable_poses(part)[:8]
+        per_arc = []
+        for method in ('sweep', 'star'):
+            transition_matrix(part, poses[:2], 0.5, method=method)
+            seconds, _ = timed(lambda: transition_matrix(part, poses, 0.5, method=method), 3)
+            per_arc.append(seconds * 1e3 / 56)
+        row = f'| icosphere({level}) | {part.n_triangles} | {per_arc[0]:.3f} | {per_arc[1]:.3f} |'
+        print(row, flush=True)
+        rows.append(row)
     table = '\n'.join(rows)
     print(table)
     if args.out:

@@ -138,11 +138,13 @@ class GraspFamily:
         good = self.interval_mu <= best + tolerances.friction * max(1.0, best)
         bounds = self.interval_bounds
         # A run continues while the next interval is good and starts where this one ends.
-        joined = np.r_[False, good[1:] & good[:-1] & (bounds[1:, 0] <= bounds[:-1, 1])]
-        run_id = np.cumsum(~joined) - 1
-        good_runs = np.unique(run_id[good])
-        first = np.array([np.flatnonzero(run_id == r)[0] for r in good_runs])
-        last = np.array([np.flatnonzero(run_id == r)[-1] for r in good_runs])
+        joined = np.zeros(len(good), bool)
+        joined[1:] = good[1:] & good[:-1] & (bounds[1:, 0] <= bounds[:-1, 1])
+        first = np.flatnonzero(good & ~joined)
+        ends_here = np.zeros(len(good), bool)
+        ends_here[:-1] = good[:-1] & ~joined[1:]
+        ends_here[-1] = good[-1]
+        last = np.flatnonzero(ends_here)
         longest = int(np.argmax(bounds[last, 1] - bounds[first, 0]))
         lo, hi = float(bounds[first[longest], 0]), float(bounds[last[longest], 1])
         middle = 0.5 * (lo + hi)
@@ -160,8 +162,10 @@ class GraspFamily:
 
 def axis_direction(start_normal, configuration, tolerances: Tolerances = DEFAULT_TOLERANCES):
     """a = (s x q)/|s x q| (Eq. 1), or None when s and q are parallel or anti-parallel."""
-    axis = np.cross(start_normal, configuration)
-    norm = float(np.linalg.norm(axis))
+    s, q = start_normal, configuration
+    axis = np.array([s[1] * q[2] - s[2] * q[1], s[2] * q[0] - s[0] * q[2],
+                     s[0] * q[1] - s[1] * q[0]], dtype=np.float64)
+    norm = float(np.sqrt(axis @ axis))
     if norm <= tolerances.parallel_sine:
         return None
     return axis / norm
@@ -239,7 +243,7 @@ ENVELOPE_METHODS = ('auto', 'sweep', 'star')
 def _envelopes(part, axis, q, lambda_low, lambda_high, method, tolerances):
     if lambda_high <= lambda_low:
         return _empty_pieces()
-    relative = part.vertices - part.com
+    relative = part.relative_vertices
     length = tolerances.interval_length * part.size
     plane_tol = tolerances.plane_distance * part.size
     if method == 'star' or (method == 'auto' and part.star_shaped):
@@ -381,9 +385,13 @@ def _family_from_pieces(pieces, axis, q, com, part, tolerances):
     required = np.maximum(pieces.mu_upper, pieces.mu_lower)
     faces = np.column_stack([pieces.face_upper, pieces.face_lower]).astype(np.int64)
     # Merge consecutive pieces touching the same two faces without a gap.
-    same = np.r_[False, (faces[1:] == faces[:-1]).all(axis=1) & (bounds[1:, 0] == bounds[:-1, 1])]
+    same = np.zeros(len(bounds), bool)
+    same[1:] = (faces[1:, 0] == faces[:-1, 0]) & (faces[1:, 1] == faces[:-1, 1]) & \
+        (bounds[1:, 0] == bounds[:-1, 1])
     starts = np.flatnonzero(~same)
-    ends = np.r_[starts[1:] - 1, len(bounds) - 1].astype(np.int64)
+    ends = np.empty(len(starts), np.int64)
+    ends[:-1] = starts[1:] - 1
+    ends[-1] = len(bounds) - 1
     return GraspFamily(axis=axis, configuration=q,
                        interval_bounds=np.column_stack([bounds[starts, 0], bounds[ends, 1]]),
                        interval_faces=faces[starts], interval_mu=required[starts],

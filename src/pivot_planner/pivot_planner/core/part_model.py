@@ -6,6 +6,7 @@ contacts are reported on.
 """
 
 from dataclasses import dataclass, field
+from functools import cached_property
 import os
 from typing import Optional, Sequence, Tuple
 
@@ -56,6 +57,13 @@ class PartModel:
     star_shaped: bool
     triangle_neighbours: np.ndarray = field(repr=False, default=None)  # (k, 3) int, -1: none
     warnings: Tuple[str, ...] = field(default=())
+
+    @cached_property
+    def relative_vertices(self) -> np.ndarray:
+        """(n, 3) float: vertices minus the COG (the paper's part frame origin)."""
+        relative = self.vertices - self.com
+        relative.setflags(write=False)
+        return relative
 
     @property
     def n_faces(self) -> int:
