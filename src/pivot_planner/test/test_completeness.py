@@ -60,7 +60,16 @@ def brute_force_required_mu(part, s, f):
     return best
 
 
+def _step_block():
+    """Two stacked boxes; the COG put at the step height puts the step face (and edges and
+    vertices) in the grasp planes of the horizontal-axis arcs: the degeneracies of Fig. 6."""
+    outline = [(0, 0), (40, 0), (40, 10), (25, 10), (25, 20), (0, 20)]
+    return mesh_part(extrusion(outline, 15.0), com=[18.0, 10.0, 7.5])
+
+
 PARTS = {
+    'subdivided_box': lambda: mesh_part(trimesh.creation.box([4.0, 3.0, 2.0]).subdivide()),
+    'step_face_in_plane': _step_block,
     'fig3_extrusion': lambda: mesh_part(extrusion(NOTCHED_OUTLINE, 30.0)),
     'random_extrusion_5': lambda: mesh_part(random_extrusion(5, n=11)),
     'random_extrusion_8': lambda: mesh_part(random_extrusion(8, n=7)),
@@ -77,7 +86,9 @@ def test_envelopes_are_complete_and_sound(name):
     rng = np.random.default_rng(17)
     pairs = [(i, j) for i in range(len(poses)) for j in range(len(poses))
              if i != j and matrix.transitions[i][j].family is not None]
-    chosen = [pairs[k] for k in rng.choice(len(pairs), size=min(12, len(pairs)), replace=False)]
+    limit = 40 if part.n_triangles < 200 else 12   # every arc of the small parts
+    chosen = [pairs[k] for k in rng.choice(len(pairs), size=min(limit, len(pairs)),
+                                          replace=False)]
     for i, j in chosen:
         item = matrix.transitions[i][j]
         s, f = poses[i].normal, poses[j].normal
