@@ -23,6 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'pivot-plan = pivot_planner.cli:main',
+            'planner_node = pivot_planner.planner_node:main',
         ],
     },
 )

@@ -3,8 +3,9 @@
 Imports neither rclpy nor any message package.
 """
 
-from .errors import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, PartFileError,
-                     PivotPlannerError, UnknownPoseError)
+from .errors import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, NotAtRestError,
+                     PartFileError, PivotPlannerError, UnknownPartError, UnknownPoseError,
+                     UnreachableGoalError)
 from .grasp_plane import Grasp, GraspFamily, GraspInterval, GripperLimits, grasp_family
 from .part_library import (PartDefinition, PathOutsideLibraryError, list_definitions,
                            load_definition_part, read_definition)
@@ -16,7 +17,8 @@ from .transition_graph import (UNREACHABLE, Plan, Transition, TransitionMatrix, 
 
 __all__ = [
     'PivotPlannerError', 'PartFileError', 'InvalidMeshError', 'NoStablePoseError',
-    'InvalidArgumentError', 'UnknownPoseError', 'PathOutsideLibraryError',
+    'InvalidArgumentError', 'UnknownPoseError', 'PathOutsideLibraryError', 'UnknownPartError',
+    'UnreachableGoalError', 'NotAtRestError',
     'Tolerances', 'DEFAULT_TOLERANCES',
     'PartModel', 'load_part', 'part_from_arrays',
     'PartDefinition', 'read_definition', 'list_definitions', 'load_definition_part',

@@ -62,7 +62,7 @@ def _crossing(i, j, height, t_coord, l_coord):
             t_coord[i] + fraction * (t_coord[j] - t_coord[i]))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def section_segments(relative, triangles, normals, faces, axis, q, plane_tol):
     """Segments of the section A n P in plane coordinates.
 
@@ -125,7 +125,7 @@ def section_segments(relative, triangles, normals, faces, axis, q, plane_tol):
     return l0[:count], t0[:count], l1[:count], t1[:count], face[:count], mu[:count]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def sweep_envelopes(l0, t0, l1, t1, face, mu, lambda_low, lambda_high, min_length, tie):
     """Upper and lower envelopes over elementary intervals inside [lambda_low, lambda_high].
 
@@ -272,7 +272,7 @@ def _record_chain(order_l, order_t, order_tri, count, start, step, cap_l, out_bo
     return pieces
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def star_envelopes(relative, triangles, normals, faces, neighbours, axis, q, plane_tol,
                    lambda_low, lambda_high, min_length):
     """Envelopes of a section star-shaped about the COG in one walk of its boundary.

@@ -7,6 +7,9 @@ __all__ = [
     'NoStablePoseError',
     'InvalidArgumentError',
     'UnknownPoseError',
+    'UnknownPartError',
+    'UnreachableGoalError',
+    'NotAtRestError',
 ]
 
 
@@ -35,3 +38,23 @@ class UnknownPoseError(PivotPlannerError, KeyError):
 
     def __str__(self):
         return str(self.args[0]) if self.args else ''
+
+
+class UnknownPartError(PivotPlannerError, KeyError):
+    """A part id does not name a part definition of the parts library."""
+
+    def __str__(self):
+        return str(self.args[0]) if self.args else ''
+
+
+class UnreachableGoalError(PivotPlannerError):
+    """No plan reaches the goal pose within the allowed grasps at this friction."""
+
+
+class NotAtRestError(PivotPlannerError):
+    """An observed orientation is not resting on a stable pose."""
+
+    def __init__(self, message, nearest_pose, angle):
+        super().__init__(message)
+        self.nearest_pose = nearest_pose
+        self.angle = angle

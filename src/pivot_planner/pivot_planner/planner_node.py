@@ -1,0 +1,287 @@
+"""pivot_planner node: stable poses, transition matrices and reorientation plans as services.
+
+A thin layer over planning_service: it declares and validates parameters, translates
+messages, maps the core's exceptions to status codes, and publishes RViz markers.
+"""
+
+import os
+import threading
+
+from ament_index_python.packages import get_package_share_directory
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point
+from pivot_msgs.msg import Status
+from pivot_msgs.srv import (GetStablePoses, GetTransitionMatrix, ListParts, LoadPart,
+                            PlanReorientation)
+import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from . import message_conversions as convert
+from .core import GripperLimits, PivotPlannerError
+from .core.orientation import rest_rotation
+from .core.transition_graph import plan_lengths
+from .planning_service import PartsLibrary, PlannerSettings
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _default_parts_dir():
+    try:
+        return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+    except Exception:  # not installed in an ament index: the source tree's library
+        return os.path.join(os.path.dirname(os.path.dirname(__file__)), 'parts')
+
+
+class PlannerNode(Node):
+    """Serves list_parts, load_part, get_stable_poses, get_transition_matrix and
+    plan_reorientation; publishes stable_pose_markers and plan_markers (latched)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('pivot_planner', **kwargs)
+        self._declare_parameters()
+        self._library_lock = threading.Lock()
+        self._library = PartsLibrary(self._settings())
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        # Every request in its own thread: a cached answer never waits for a new matrix.
+        services = ReentrantCallbackGroup()
+        self.create_service(ListParts, 'list_parts', self._list_parts, callback_group=services)
+        self.create_service(LoadPart, 'load_part', self._load_part, callback_group=services)
+        self.create_service(GetStablePoses, 'get_stable_poses', self._get_stable_poses,
+                            callback_group=services)
+        self.create_service(GetTransitionMatrix, 'get_transition_matrix',
+                            self._get_transition_matrix, callback_group=services)
+        self.create_service(PlanReorientation, 'plan_reorientation', self._plan_reorientation,
+                            callback_group=services)
+        self._pose_markers = self.create_publisher(MarkerArray, 'stable_pose_markers', LATCHED)
+        self._plan_markers = self.create_publisher(MarkerArray, 'plan_markers', LATCHED)
+        self._report_library()
+
+    # -- parameters --------------------------------------------------------------------------
+    def _declare_parameters(self):
+        def length(description):
+            return ParameterDescriptor(description=description, floating_point_range=[
+                FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0)])
+
+        self.declare_parameter('parts_dir', _default_parts_dir(), ParameterDescriptor(
+            description='directory of part definition YAMLs and their meshes'))
+        self.declare_parameter('default_mu', 0.5, ParameterDescriptor(
+            description='friction when neither request nor part definition gives one [1]',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)]))
+        self.declare_parameter('max_jaw_opening', 0.0,
+                               length('largest distance between the contacts [m]; 0: no limit'))
+        self.declare_parameter('fingertip_radius', 0.0,
+                               length('least distance of a contact from its face edges [m]'))
+        self.declare_parameter('min_axis_height', 0.0,
+                               length('least grasp axis height above the table [m]'))
+        self.declare_parameter('cache_size', 64, ParameterDescriptor(
+            description='transition matrices kept (least recently used dropped)',
+            integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)]))
+        self.declare_parameter('classification_tolerance', 0.087, ParameterDescriptor(
+            description='largest angle between the observed down direction and a stable '
+                        'pose normal for the part to count as resting on it [rad]',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=0.5, step=0.0)]))
+        self.declare_parameter('marker_frame', 'world', ParameterDescriptor(
+            description='frame_id of the published markers'))
+
+    def _settings(self, overrides=None):
+        values = {name: self.get_parameter(name).value for name in (
+            'parts_dir', 'default_mu', 'max_jaw_opening', 'fingertip_radius', 'min_axis_height',
+            'cache_size', 'classification_tolerance')}
+        values.update(overrides or {})
+
+        def limit(name):
+            return values[name] if values[name] > 0.0 else None
+
+        return PlannerSettings(
+            parts_dir=values['parts_dir'], default_mu=values['default_mu'],
+            limits=GripperLimits(max_opening=limit('max_jaw_opening'),
+                                 fingertip_radius=limit('fingertip_radius'),
+                                 min_axis_height=limit('min_axis_height')),
+            cache_size=values['cache_size'],
+            classification_tolerance=values['classification_tolerance'])
+
+    def _on_set_parameters(self, parameters):
+        """Validate a parameter change; a new library (empty caches) on success."""
+        overrides = {p.name: p.value for p in parameters}
+        if 'parts_dir' in overrides and not os.path.isdir(str(overrides['parts_dir'])):
+            return SetParametersResult(successful=False, reason=(
+                f'parts_dir {overrides["parts_dir"]!r} is not a directory'))
+        try:
+            settings = self._settings(overrides)
+        except PivotPlannerError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        if set(overrides) - {'marker_frame', 'use_sim_time'}:
+            with self._library_lock:
+                self._library = PartsLibrary(settings)
+            self.get_logger().info(f'parameters changed ({", ".join(sorted(overrides))}): '
+                                   f'caches cleared')
+        return SetParametersResult(successful=True)
+
+    @property
+    def library(self) -> PartsLibrary:
+        with self._library_lock:
+            return self._library
+
+    def _report_library(self):
+        try:
+            ids = self.library.part_ids()
+        except PivotPlannerError as error:
+            self.get_logger().error(str(error))
+            return
+        self.get_logger().info(f'parts library {self.library.settings.parts_dir}: '
+                               f'{", ".join(ids) or "empty"}')
+
+    # -- services ----------------------------------------------------------------------------
+    def _answer(self, response, work):
+        """Run ``work(response)``; every failure becomes a status code and message."""
+        try:
+            work(response)
+            if not response.status.message:
+                response.status = convert.status()
+        except PivotPlannerError as error:
+            response.status = convert.error_status(error)
+        except Exception as error:  # never let a callback die and leave the caller waiting
+            self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
+            response.status = convert.error_status(error)
+        if response.status.code != Status.SUCCESS:
+            self.get_logger().warning(f'request refused ({response.status.code}): '
+                                      f'{response.status.message}')
+        return response
+
+    def _list_parts(self, request, response):
+        """All part types of the library with their load status."""
+        def work(response):
+            library = self.library
+            response.parts = [convert.part_info_message(library.status(part_id))
+                              for part_id in library.part_ids()]
+            response.status = convert.status(message=f'{len(response.parts)} parts')
+        return self._answer(response, work)
+
+    def _load_part(self, request, response):
+        """Load or reload one part; the core's error text on failure."""
+        def work(response):
+            library = self.library
+            entry = library.reload(request.part_id) if request.reload else \
+                library.status(request.part_id)
+            response.part = convert.part_info_message(entry)
+            if entry.error is not None:
+                raise entry.error
+            response.status = convert.status(
+                message=f'{request.part_id}: {len(entry.loaded.poses)} stable poses'
+                        + ''.join(f'; warning: {w}' for w in entry.loaded.model.warnings))
+            self._publish_pose_markers(request.part_id, entry.loaded)
+        return self._answer(response, work)
+
+    def _get_stable_poses(self, request, response):
+        """The part's stable poses in id order."""
+        def work(response):
+            part = self.library.part(request.part_id)
+            response.stable_poses = [convert.stable_pose_message(p) for p in part.poses]
+        return self._answer(response, work)
+
+    def _get_transition_matrix(self, request, response):
+        """The m x m matrix at the requested friction (<= 0: the part's default)."""
+        def work(response):
+            matrix = self.library.matrix(request.part_id, request.mu)
+            response.matrix = convert.transition_matrix_message(request.part_id, matrix,
+                                                                plan_lengths(matrix))
+        return self._answer(response, work)
+
+    def _plan_reorientation(self, request, response):
+        """Plan from a pose id or an observed orientation to the goal pose and yaw."""
+        def work(response):
+            library = self.library
+            if request.start_kind == PlanReorientation.Request.START_ORIENTATION:
+                o = request.start_orientation
+                start = dict(start_orientation=(o.x, o.y, o.z, o.w))
+            elif request.start_kind == PlanReorientation.Request.START_POSE_ID:
+                start = dict(start_pose=request.start_pose_id)
+            else:
+                raise convert.InvalidArgumentError(
+                    f'start_kind must be START_POSE_ID (0) or START_ORIENTATION (1), got '
+                    f'{request.start_kind}')
+            try:
+                result = library.plan(request.part_id, request.goal_pose_id, request.goal_yaw,
+                                      request.mu, max_steps=request.max_steps, **start)
+            except convert.NotAtRestError as error:
+                response.classified_start_pose_id = error.nearest_pose
+                response.classification_error = float(error.angle)
+                response.start_at_rest = False
+                raise
+            response.plan = convert.plan_message(result)
+            response.classified_start_pose_id = result.plan.start
+            response.classification_error = float(result.classification_error)
+            response.start_at_rest = True
+            response.start_predicted = False
+            note = '' if not request.allow_capturing else \
+                '; capturing grasps are not available yet: pivot grasps only'
+            response.status = convert.status(message=result.message + note)
+            self._publish_plan_markers(library.part(request.part_id), result)
+        return self._answer(response, work)
+
+    # -- markers -----------------------------------------------------------------------------
+    def _marker(self, namespace, index, kind):
+        marker = Marker(ns=namespace, id=index, type=kind, action=Marker.ADD)
+        marker.header.frame_id = self.get_parameter('marker_frame').value
+        marker.header.stamp = self.get_clock().now().to_msg()
+        marker.pose.orientation.w = 1.0
+        marker.lifetime = Duration()
+        return marker
+
+    def _publish_pose_markers(self, part_id, part):
+        """The part mesh resting in each stable pose, in a row along x."""
+        markers = MarkerArray()
+        spacing = 1.5 * part.model.size
+        corners = part.model.vertices[part.model.triangles] - part.model.com
+        for pose in part.poses:
+            marker = self._marker(f'{part_id}/stable_poses', pose.id, Marker.TRIANGLE_LIST)
+            rotation = rest_rotation(pose.normal, 0.0)
+            offset = [pose.id * spacing, 0.0, pose.com_height]
+            marker.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in
+                             (corners.reshape(-1, 3) @ rotation.T + offset)]
+            marker.scale.x = marker.scale.y = marker.scale.z = 1.0
+            marker.color = ColorRGBA(r=0.6, g=0.65, b=0.75, a=1.0)
+            markers.markers.append(marker)
+        self._pose_markers.publish(markers)
+
+    def _publish_plan_markers(self, part, result):
+        """Grasp points of the requested plan, each step's part shown in its start pose."""
+        markers = MarkerArray()
+        spacing = 1.5 * part.model.size
+        for index, step in enumerate(result.plan.steps):
+            rotation = rest_rotation(part.poses[step.from_id].normal, 0.0)
+            offset = [index * spacing, 2.0 * spacing, part.poses[step.from_id].com_height]
+            marker = self._marker(f'{result.part_id}/plan', index, Marker.SPHERE_LIST)
+            for contact in (step.grasp.contact_positive, step.grasp.contact_negative):
+                x, y, z = rotation @ (contact - part.model.com) + offset
+                marker.points.append(Point(x=float(x), y=float(y), z=float(z)))
+            marker.scale.x = marker.scale.y = marker.scale.z = 0.05 * part.model.size
+            marker.color = ColorRGBA(r=0.9, g=0.2, b=0.1, a=1.0)
+            markers.markers.append(marker)
+        self._plan_markers.publish(markers)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = PlannerNode()
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

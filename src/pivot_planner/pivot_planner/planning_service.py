@@ -1,0 +1,238 @@
+"""The planner's service logic, ROS-free: a thread-safe parts library with cached results.
+
+The node translates messages to these calls and the core's exceptions to status codes.
+Everything here is in metres (the part definitions' ``units`` scale the meshes on load).
+"""
+
+from collections import OrderedDict
+from dataclasses import dataclass, field
+import math
+import os
+import threading
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+
+from .core import (GripperLimits, InvalidArgumentError, NotAtRestError, PartDefinition,
+                   PartModel, PivotPlannerError, StablePose, TransitionMatrix, UnknownPartError,
+                   UnreachableGoalError, list_definitions, load_definition_part,
+                   read_definition, shortest_plan, stable_poses, transition_matrix)
+from .core.orientation import (classify_orientation, pivot_rotation, quaternion_to_matrix,
+                               rest_rotation)
+from .core.transition_graph import Plan, check_mu, plan_lengths
+
+__all__ = ['PlannerSettings', 'LoadedPart', 'PlanResult', 'PartsLibrary', 'PartStatus']
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Settings of the planner (lengths in metres)."""
+
+    parts_dir: str
+    default_mu: float = 0.5
+    limits: GripperLimits = field(default_factory=GripperLimits)
+    cache_size: int = 64
+    classification_tolerance: float = 0.087   # [rad] ~5 degrees
+
+
+@dataclass(frozen=True)
+class LoadedPart:
+    """A validated part of the library, in metres."""
+
+    definition: PartDefinition
+    model: PartModel
+    poses: Tuple[StablePose, ...]
+
+    @property
+    def mass(self) -> float:
+        return self.model.volume * self.definition.density
+
+
+@dataclass(frozen=True)
+class PartStatus:
+    """A library entry: loaded, or the error that stopped it."""
+
+    part_id: str
+    definition: Optional[PartDefinition]
+    loaded: Optional[LoadedPart]
+    error: Optional[PivotPlannerError]
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A plan with the part orientation expected after each step (world <- part, (3, 3))."""
+
+    part_id: str
+    plan: Plan
+    mu: float
+    goal_yaw: float
+    orientations: Tuple[np.ndarray, ...]
+    classification_error: float
+    start_at_rest: bool
+    message: str
+
+
+class PartsLibrary:
+    """Part definitions of one directory, loaded on demand, with an LRU cache of matrices.
+
+    Thread-safe: a matrix is computed once even when requested by several threads at once,
+    and requests for cached results never wait for a computation of another part.
+    """
+
+    def __init__(self, settings: PlannerSettings):
+        self.settings = settings
+        self._lock = threading.Lock()
+        self._parts: Dict[str, PartStatus] = {}
+        self._matrices: 'OrderedDict[Tuple[str, float], TransitionMatrix]' = OrderedDict()
+        self._key_locks: Dict[object, threading.Lock] = {}
+
+    # -- parts -----------------------------------------------------------------------------
+    def part_ids(self) -> Tuple[str, ...]:
+        definitions = list_definitions(self.settings.parts_dir)
+        return tuple(os.path.splitext(os.path.basename(f))[0] for f in definitions)
+
+    def _definition_file(self, part_id: str) -> str:
+        if not isinstance(part_id, str) or part_id not in self.part_ids():
+            raise UnknownPartError(f'unknown part {part_id!r}; the library '
+                                   f'{self.settings.parts_dir!r} has {list(self.part_ids())}')
+        for path in list_definitions(self.settings.parts_dir):
+            if os.path.splitext(os.path.basename(path))[0] == part_id:
+                return path
+        raise UnknownPartError(f'unknown part {part_id!r}')
+
+    def status(self, part_id: str) -> PartStatus:
+        """Load the part if needed; a failure is kept and reported, not raised."""
+        with self._lock:
+            known = self._parts.get(part_id)
+        if known is not None:
+            return known
+        with self._key_lock(('part', part_id)):
+            with self._lock:
+                known = self._parts.get(part_id)
+            if known is not None:
+                return known
+            status = self._load(part_id)
+            with self._lock:
+                self._parts[part_id] = status
+            return status
+
+    def _load(self, part_id):
+        path = self._definition_file(part_id)
+        definition = None
+        try:
+            definition = read_definition(path, self.settings.parts_dir)
+            model = load_definition_part(definition, to_metres=True)
+            poses = stable_poses(model, min_margin=definition.min_margin * definition.units)
+            return PartStatus(part_id, definition, LoadedPart(definition, model, poses), None)
+        except PivotPlannerError as error:
+            return PartStatus(part_id, definition, None, error)
+
+    def part(self, part_id: str) -> LoadedPart:
+        """The loaded part; raises UnknownPartError or the load error."""
+        status = self.status(part_id)
+        if status.error is not None:
+            raise status.error
+        return status.loaded
+
+    def reload(self, part_id: str) -> PartStatus:
+        """Re-read a part from disk and drop every cached result of it."""
+        self._definition_file(part_id)
+        with self._lock:
+            self._parts.pop(part_id, None)
+            for key in [k for k in self._matrices if k[0] == part_id]:
+                del self._matrices[key]
+        return self.status(part_id)
+
+    # -- results ---------------------------------------------------------------------------
+    @staticmethod
+    def resolve_mu(part: LoadedPart, mu: float, negative_means_default: bool = True) -> float:
+        """mu = 0 (and, where allowed, mu < 0) means the part's default friction."""
+        if mu is None or math.isnan(mu):
+            raise InvalidArgumentError(f'friction coefficient must be a number, got {mu!r}')
+        if mu == 0.0 or (mu < 0.0 and negative_means_default):
+            return part.definition.mu
+        return check_mu(mu)
+
+    def matrix(self, part_id: str, mu: float, negative_means_default: bool = True
+               ) -> TransitionMatrix:
+        """The transition matrix at ``mu`` (<= 0: the part's default), cached."""
+        part = self.part(part_id)
+        mu = self.resolve_mu(part, mu, negative_means_default)
+        key = (part_id, mu)
+        with self._lock:
+            if key in self._matrices:
+                self._matrices.move_to_end(key)
+                return self._matrices[key]
+        with self._key_lock(('matrix',) + key):
+            with self._lock:
+                if key in self._matrices:
+                    return self._matrices[key]
+            result = transition_matrix(part.model, part.poses, mu, limits=self.settings.limits)
+            with self._lock:
+                if self._parts.get(part_id) is not None and \
+                        self._parts[part_id].loaded is part:
+                    self._matrices[key] = result
+                    while len(self._matrices) > self.settings.cache_size:
+                        self._matrices.popitem(last=False)
+            return result
+
+    def plan(self, part_id: str, goal_pose: int, goal_yaw: float = 0.0, mu: float = 0.0,
+             start_pose: Optional[int] = None, start_orientation=None,
+             max_steps: int = 0) -> PlanResult:
+        """Plan from a stable pose id or an observed orientation (x, y, z, w quaternion,
+        world <- part) to ``goal_pose`` with final yaw ``goal_yaw`` [rad].
+
+        ``mu`` = 0 means the part's default; a negative mu is refused.
+        Raises InvalidArgumentError, UnknownPoseError, NotAtRestError, UnreachableGoalError.
+        """
+        part = self.part(part_id)
+        m = len(part.poses)
+        if not math.isfinite(goal_yaw):
+            raise InvalidArgumentError(f'goal yaw must be finite, got {goal_yaw!r}')
+        for name, value in (('goal pose', goal_pose), ('start pose', start_pose)):
+            if value is not None and not 0 <= value < m:
+                raise InvalidArgumentError(f'{name} id {value} is out of range 0..{m - 1} of '
+                                           f'part {part_id!r}')
+        if max_steps < 0:
+            raise InvalidArgumentError(f'max_steps must be >= 0, got {max_steps}')
+        error = 0.0
+        if start_orientation is not None:
+            rotation = quaternion_to_matrix(start_orientation)
+            start_pose, error = classify_orientation(rotation, part.poses)
+            if error > self.settings.classification_tolerance:
+                raise NotAtRestError(
+                    f'observed orientation is {math.degrees(error):.1f} deg from the nearest '
+                    f'stable pose {start_pose} (tolerance '
+                    f'{math.degrees(self.settings.classification_tolerance):.1f} deg): the part '
+                    f'is not at rest', start_pose, error)
+        elif start_pose is None:
+            raise InvalidArgumentError('give a start pose id or a start orientation')
+        else:
+            rotation = rest_rotation(part.poses[start_pose].normal, 0.0)
+        matrix = self.matrix(part_id, mu, negative_means_default=False)
+        plan = shortest_plan(matrix, start_pose, goal_pose,
+                             max_steps=max_steps if max_steps > 0 else None)
+        if plan is None:
+            fewest = plan_lengths(matrix)[start_pose, goal_pose]
+            reason = 'at any number of grasps' if fewest < 0 else \
+                f'within {max_steps} grasps (the fewest is {fewest})'
+            raise UnreachableGoalError(f'no plan from pose {start_pose} to pose {goal_pose} of '
+                                       f'{part_id!r} {reason} at mu = {matrix.mu:g}')
+        orientations = []
+        for index, step in enumerate(plan.steps):
+            goal_normal = part.poses[step.to_id].normal
+            rotation = pivot_rotation(rotation, step.grasp.axis, goal_normal)
+            if index == len(plan.steps) - 1:
+                rotation = rest_rotation(goal_normal, goal_yaw)
+            orientations.append(rotation)
+        message = (f'{len(plan.steps)} pivot grasps {" -> ".join(map(str, plan.poses))}, '
+                   f'worst required mu {plan.worst_required_mu:.3f}')
+        return PlanResult(part_id, plan, matrix.mu, goal_yaw, tuple(orientations), error,
+                          True, message)
+
+    def _key_lock(self, key) -> threading.Lock:
+        with self._lock:
+            lock = self._key_locks.get(key)
+            if lock is None:
+                lock = self._key_locks[key] = threading.Lock()
+            return lock

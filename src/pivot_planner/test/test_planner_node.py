@@ -1,0 +1,266 @@
+"""The planner node over DDS: every service, every error code, path refusal, caching,
+markers, parameter validation, and a cached answer while a large part is computing."""
+
+import math
+import os
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from scipy.spatial.transform import Rotation
+
+from pivot_msgs.msg import Status
+from pivot_msgs.srv import (GetStablePoses, GetTransitionMatrix, ListParts, LoadPart,
+                            PlanReorientation)
+from geometry_msgs.msg import Quaternion
+from visualization_msgs.msg import MarkerArray
+
+from pivot_planner.core import load_part, shortest_plan, stable_poses, transition_matrix
+from pivot_planner.core.orientation import DOWN, quaternion_to_matrix, yaw_about_vertical
+from pivot_planner.planner_node import PlannerNode
+from planner_library import make_library
+
+TIMEOUT = 60.0
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class Graph:
+    """A client node (and optionally the planner node) spun by a background executor."""
+
+    def __init__(self, planner_parameters=None, namespace='/planner_test'):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        self.planner = None
+        if planner_parameters is not None:
+            self.planner = PlannerNode(context=self.context, namespace=namespace,
+                                       parameter_overrides=planner_parameters)
+            self.executor.add_node(self.planner)
+        self.client = rclpy.create_node('planner_test_client', context=self.context,
+                                        namespace=namespace)
+        self.executor.add_node(self.client)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+        self.clients = {}
+
+    def call(self, kind, name, **fields):
+        client = self.clients.get(name)
+        if client is None:
+            client = self.clients[name] = self.client.create_client(kind, name)
+            assert client.wait_for_service(timeout_sec=TIMEOUT), f'{name} not available'
+        return client.call(kind.Request(**fields), timeout_sec=TIMEOUT)
+
+    def close(self):
+        self.executor.shutdown()
+        if self.planner is not None:
+            self.planner.destroy_node()
+        self.client.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture(scope='module')
+def library(tmp_path_factory):
+    return make_library(str(tmp_path_factory.mktemp('library')))
+
+
+@pytest.fixture(scope='module')
+def graph(library):
+    graph = Graph([Parameter('parts_dir', value=library)])
+    yield graph
+    graph.close()
+
+
+def test_list_parts_reports_load_errors_without_stopping(graph):
+    response = graph.call(ListParts, 'list_parts')
+    assert response.status.code == Status.SUCCESS
+    parts = {p.part_id: p for p in response.parts}
+    assert set(parts) == {'broken', 'chamfered_block', 'escape', 'notched_block', 'pinion',
+                          'pyramid', 'symlinked'}
+    assert parts['notched_block'].loaded and parts['notched_block'].n_stable_poses == 6
+    assert parts['notched_block'].mass == pytest.approx(60000e-9 * 2700.0)
+    assert parts['broken'].status.code == Status.PART_LOAD_FAILED
+    assert 'not watertight' in parts['broken'].status.message
+    assert parts['escape'].status.code == Status.PATH_OUTSIDE_LIBRARY
+    assert parts['symlinked'].status.code == Status.PATH_OUTSIDE_LIBRARY
+
+
+@pytest.mark.parametrize('part_id, code, text', [
+    ('notched_block', Status.SUCCESS, '6 stable poses'),
+    ('broken', Status.PART_LOAD_FAILED, 'not watertight'),
+    ('escape', Status.PATH_OUTSIDE_LIBRARY, 'relative path inside'),
+    ('symlinked', Status.PATH_OUTSIDE_LIBRARY, 'resolves outside'),
+    ('../escape', Status.UNKNOWN_PART, 'unknown part'),
+    ('nope', Status.UNKNOWN_PART, 'unknown part'),
+])
+def test_load_part(graph, part_id, code, text):
+    response = graph.call(LoadPart, 'load_part', part_id=part_id, reload=True)
+    assert response.status.code == code, response.status.message
+    assert text in response.status.message
+
+
+def test_stable_poses_in_metres_equal_the_core(graph, library):
+    response = graph.call(GetStablePoses, 'get_stable_poses', part_id='notched_block')
+    assert response.status.code == Status.SUCCESS
+    core = stable_poses(load_part(os.path.join(library, 'notched_block.stl'), scale=0.001))
+    assert len(response.stable_poses) == len(core)
+    for message, pose in zip(response.stable_poses, core):
+        np.testing.assert_allclose([message.normal.x, message.normal.y, message.normal.z],
+                                   pose.normal, atol=1e-12)
+        assert message.com_height == pytest.approx(pose.com_height)
+        assert message.stability_margin == pytest.approx(pose.margin)
+
+
+def test_transition_matrix_equals_the_core(graph, library):
+    response = graph.call(GetTransitionMatrix, 'get_transition_matrix', part_id='notched_block',
+                          mu=0.0)
+    assert response.status.code == Status.SUCCESS
+    matrix = response.matrix
+    assert matrix.mu == 0.5 and matrix.m == 6 and len(matrix.entries) == 36
+    part = load_part(os.path.join(library, 'notched_block.stl'), scale=0.001)
+    core = transition_matrix(part, stable_poses(part), 0.5).required_mu()
+    for entry in matrix.entries:
+        expected = core[entry.from_pose_id, entry.to_pose_id]
+        if np.isfinite(expected):
+            assert entry.accessible and entry.required_mu == pytest.approx(expected, abs=1e-12)
+            assert entry.feasible == (expected <= 0.5)
+            assert entry.intervals
+        else:
+            assert not entry.accessible
+    assert list(matrix.plan_lengths[:6]) == [0, 2, 1, 1, 1, 1]
+
+
+def _plan(graph, **fields):
+    defaults = dict(part_id='notched_block', start_kind=0, start_pose_id=4, goal_pose_id=0,
+                    goal_yaw=0.3, mu=0.0, max_steps=4)
+    defaults.update(fields)
+    return graph.call(PlanReorientation, 'plan_reorientation', **defaults)
+
+
+def test_plan_from_a_pose_id_equals_the_core_and_ends_in_the_goal_orientation(graph, library):
+    response = _plan(graph)
+    assert response.status.code == Status.SUCCESS, response.status.message
+    part = load_part(os.path.join(library, 'notched_block.stl'), scale=0.001)
+    poses = stable_poses(part)
+    core = shortest_plan(transition_matrix(part, poses, 0.5), 4, 0)
+    steps = response.plan.steps
+    assert [s.pose_before for s in steps] + [steps[-1].pose_after] == list(core.poses)
+    last = steps[-1].orientation_after
+    rotation = quaternion_to_matrix([last.x, last.y, last.z, last.w])
+    np.testing.assert_allclose(rotation @ poses[0].normal, DOWN, atol=1e-9)
+    assert yaw_about_vertical(rotation, poses[0].normal) == pytest.approx(0.3)
+    # Each step's expected orientation rests the part on that step's goal pose.
+    for step in steps:
+        q = step.orientation_after
+        rotation = quaternion_to_matrix([q.x, q.y, q.z, q.w])
+        np.testing.assert_allclose(rotation @ poses[step.pose_after].normal, DOWN, atol=1e-9)
+
+
+def test_plan_from_an_observed_orientation(graph):
+    poses = graph.call(GetStablePoses, 'get_stable_poses', part_id='notched_block').stable_poses
+    normal = np.array([poses[2].normal.x, poses[2].normal.y, poses[2].normal.z])
+    rotation, _ = Rotation.align_vectors([DOWN], [normal])
+    observed = Rotation.from_rotvec([0.0, 0.0, 1.2]) * Rotation.from_rotvec([0.02, 0.0, 0.0]) \
+        * rotation
+    x, y, z, w = observed.as_quat()
+    response = _plan(graph, start_kind=1, start_orientation=Quaternion(x=x, y=y, z=z, w=w))
+    assert response.status.code == Status.SUCCESS, response.status.message
+    assert response.classified_start_pose_id == 2 and response.start_at_rest
+    assert response.classification_error == pytest.approx(0.02, abs=1e-6)
+    tilted = (Rotation.from_rotvec([0.5, 0.0, 0.0]) * rotation).as_quat()
+    response = _plan(graph, start_kind=1, start_orientation=Quaternion(
+        x=tilted[0], y=tilted[1], z=tilted[2], w=tilted[3]))
+    assert response.status.code == Status.NOT_AT_REST and not response.start_at_rest
+    assert response.classified_start_pose_id == 2
+
+
+@pytest.mark.parametrize('fields, code, text', [
+    (dict(part_id='nope'), Status.UNKNOWN_PART, 'unknown part'),
+    (dict(mu=math.nan), Status.INVALID_REQUEST, 'friction'),
+    (dict(mu=-0.5), Status.INVALID_REQUEST, 'friction'),
+    (dict(goal_pose_id=17), Status.INVALID_REQUEST, 'out of range'),
+    (dict(start_pose_id=99), Status.INVALID_REQUEST, 'out of range'),
+    (dict(start_kind=1, start_orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=0.0)),
+     Status.INVALID_REQUEST, 'quaternion'),
+    (dict(start_kind=7), Status.INVALID_REQUEST, 'start_kind'),
+    (dict(goal_yaw=math.inf), Status.INVALID_REQUEST, 'yaw'),
+    (dict(max_steps=1), Status.UNREACHABLE_GOAL, 'fewest is 2'),
+    (dict(part_id='pyramid', start_pose_id=0, goal_pose_id=1), Status.UNREACHABLE_GOAL,
+     'any number'),
+    (dict(part_id='broken'), Status.PART_LOAD_FAILED, 'not watertight'),
+    (dict(part_id='escape'), Status.PATH_OUTSIDE_LIBRARY, 'inside the parts library'),
+])
+def test_plan_errors(graph, fields, code, text):
+    response = _plan(graph, **fields)
+    assert response.status.code == code, response.status.message
+    assert text in response.status.message
+
+
+def test_markers_are_latched(graph):
+    graph.call(LoadPart, 'load_part', part_id='chamfered_block', reload=False)
+    _plan(graph)
+    received = {}
+    for topic in ('stable_pose_markers', 'plan_markers'):
+        graph.client.create_subscription(MarkerArray, topic,
+                                         lambda m, t=topic: received.setdefault(t, m), LATCHED)
+    deadline = time.monotonic() + TIMEOUT
+    while len(received) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(received['plan_markers'].markers) == 2
+    assert all(len(m.points) == 2 for m in received['plan_markers'].markers)
+    assert len(received['stable_pose_markers'].markers) >= 6
+
+
+def test_parameters_are_validated(graph):
+    result = graph.planner.set_parameters([Parameter('parts_dir', value='/no/such/dir')])
+    assert not result[0].successful and 'not a directory' in result[0].reason
+    result = graph.planner.set_parameters([Parameter('default_mu', value=-1.0)])
+    assert not result[0].successful
+
+
+def test_cached_plan_is_answered_while_a_large_part_computes(graph):
+    assert _plan(graph).status.code == Status.SUCCESS   # warm the cache
+    client = graph.client.create_client(GetTransitionMatrix, 'get_transition_matrix')
+    assert client.wait_for_service(timeout_sec=TIMEOUT)
+    big = client.call_async(GetTransitionMatrix.Request(part_id='pinion', mu=0.5))
+    time.sleep(0.5)
+    for _ in range(5):
+        assert _plan(graph).status.code == Status.SUCCESS
+    assert not big.done(), 'the large matrix finished too early to prove anything'
+    deadline = time.monotonic() + 120.0
+    while not big.done() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert big.result().status.code == Status.SUCCESS
+    assert big.result().matrix.m > 50
+
+
+def test_node_runs_as_its_own_process(library):
+    prefix = os.environ.get('PIVOT_WS', '')
+    executable = os.path.join(prefix, 'install', 'pivot_planner', 'lib', 'pivot_planner',
+                              'planner_node')
+    process = subprocess.Popen([executable, '--ros-args', '-r', '__ns:=/cross_process', '-p',
+                                f'parts_dir:={library}'], stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+    graph = Graph(namespace='/cross_process')
+    try:
+        response = _plan(graph)
+        assert response.status.code == Status.SUCCESS, response.status.message
+        assert len(response.plan.steps) == 2
+        assert _plan(graph, part_id='nope').status.code == Status.UNKNOWN_PART
+        assert graph.call(LoadPart, 'load_part', part_id='symlinked').status.code == \
+            Status.PATH_OUTSIDE_LIBRARY
+        listed = graph.call(ListParts, 'list_parts')
+        assert len(listed.parts) == 7
+        matrix = graph.call(GetTransitionMatrix, 'get_transition_matrix',
+                            part_id='chamfered_block', mu=0.6)
+        assert matrix.status.code == Status.SUCCESS and matrix.matrix.m == 7
+    finally:
+        graph.close()
+        process.terminate()
+        process.wait(timeout=20)
