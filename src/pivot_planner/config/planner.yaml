@@ -1,7 +1,11 @@
-# Defaults of the pivot_planner core used by the CLI and the planner node.
+# Defaults of the pivot_planner node (ros2 run pivot_planner planner_node --ros-args
+# --params-file config/planner.yaml). parts_dir defaults to share/pivot_planner/parts.
 pivot_planner:
   ros__parameters:
-    default_mu: 0.5               # static friction when neither request nor part gives one [1]
-    max_jaw_opening: 0.0          # [m]; 0 = no limit
-    fingertip_radius: 0.0         # [m]; 0 = point fingers
-    min_axis_height: 0.0          # [m]; 0 = no limit
+    default_mu: 0.5                  # friction when neither request nor part gives one [1]
+    max_jaw_opening: 0.0             # largest distance between the contacts [m]; 0: no limit
+    fingertip_radius: 0.0            # least distance of a contact from its face edges [m]
+    min_axis_height: 0.0             # least grasp axis height above the table [m]
+    cache_size: 64                   # transition matrices kept
+    classification_tolerance: 0.087  # resting when within this angle of a pose normal [rad]
+    marker_frame: world

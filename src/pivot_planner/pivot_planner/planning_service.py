@@ -84,6 +84,7 @@ class PartsLibrary:
         self._lock = threading.Lock()
         self._parts: Dict[str, PartStatus] = {}
         self._matrices: 'OrderedDict[Tuple[str, float], TransitionMatrix]' = OrderedDict()
+        self._plans: 'OrderedDict[tuple, Optional[Plan]]' = OrderedDict()
         self._key_locks: Dict[object, threading.Lock] = {}
 
     # -- parts -----------------------------------------------------------------------------
@@ -141,6 +142,8 @@ class PartsLibrary:
             self._parts.pop(part_id, None)
             for key in [k for k in self._matrices if k[0] == part_id]:
                 del self._matrices[key]
+            for key in [k for k in self._plans if k[0] == part_id]:
+                del self._plans[key]
         return self.status(part_id)
 
     # -- results ---------------------------------------------------------------------------
@@ -210,8 +213,7 @@ class PartsLibrary:
         else:
             rotation = rest_rotation(part.poses[start_pose].normal, 0.0)
         matrix = self.matrix(part_id, mu, negative_means_default=False)
-        plan = shortest_plan(matrix, start_pose, goal_pose,
-                             max_steps=max_steps if max_steps > 0 else None)
+        plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps)
         if plan is None:
             fewest = plan_lengths(matrix)[start_pose, goal_pose]
             reason = 'at any number of grasps' if fewest < 0 else \
@@ -229,6 +231,20 @@ class PartsLibrary:
                    f'worst required mu {plan.worst_required_mu:.3f}')
         return PlanResult(part_id, plan, matrix.mu, goal_yaw, tuple(orientations), error,
                           True, message)
+
+    def _cached_plan(self, part_id, matrix, start, goal, max_steps):
+        key = (part_id, matrix.mu, start, goal, max_steps)
+        with self._lock:
+            if key in self._plans:
+                self._plans.move_to_end(key)
+                return self._plans[key]
+        plan = shortest_plan(matrix, start, goal, max_steps=max_steps if max_steps > 0 else None)
+        with self._lock:
+            if any(k == (part_id, matrix.mu) and v is matrix for k, v in self._matrices.items()):
+                self._plans[key] = plan
+                while len(self._plans) > 64 * self.settings.cache_size:
+                    self._plans.popitem(last=False)
+        return plan
 
     def _key_lock(self, key) -> threading.Lock:
         with self._lock:

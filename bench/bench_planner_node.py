@@ -1,0 +1,83 @@
+"""Planner node benchmark (not a test): cross-process service latency.
+
+Starts the installed planner_node as its own process, then from this process (client spun
+by a background executor, requests with client.call) measures
+- a cached plan request, 1,000 calls: p50 and p99;
+- the first transition-matrix request of each sample part (load + matrix + message).
+"""
+
+import argparse
+import os
+import subprocess
+import threading
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+from pivot_msgs.srv import GetTransitionMatrix, ListParts, PlanReorientation
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument('--calls', type=int, default=1000)
+    parser.add_argument('--out', default=None)
+    args = parser.parse_args()
+    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_planner', 'lib',
+                              'pivot_planner', 'planner_node')
+    server = subprocess.Popen([executable, '--ros-args', '-r', '__ns:=/bench'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    node = rclpy.create_node('planner_bench', namespace='/bench')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    lines = []
+    try:
+        listing = node.create_client(ListParts, 'list_parts')
+        assert listing.wait_for_service(timeout_sec=60.0)
+        parts = [p.part_id for p in listing.call(ListParts.Request()).parts]
+        matrix = node.create_client(GetTransitionMatrix, 'get_transition_matrix')
+        lines.append('| first get_transition_matrix (load + matrix + message) | ms |')
+        lines.append('|---|---:|')
+        for part_id in parts:
+            begin = time.perf_counter()
+            response = matrix.call(GetTransitionMatrix.Request(part_id=part_id, mu=0.0))
+            lines.append(f'| {part_id} (m = {response.matrix.m}) | '
+                         f'{(time.perf_counter() - begin) * 1e3:.1f} |')
+        plan = node.create_client(PlanReorientation, 'plan_reorientation')
+        request = PlanReorientation.Request(part_id='notched_block', start_pose_id=4,
+                                            goal_pose_id=0, max_steps=4)
+        for _ in range(20):
+            plan.call(request)
+        samples = []
+        for _ in range(args.calls):
+            begin = time.perf_counter()
+            plan.call(request)
+            samples.append(time.perf_counter() - begin)
+        samples = np.array(samples) * 1e3
+        lines.append('')
+        lines.append(f'| cached plan_reorientation, {args.calls} calls | p50 [ms] | p99 [ms] '
+                     f'| max [ms] |')
+        lines.append('|---|---:|---:|---:|')
+        lines.append(f'| notched_block 4 -> 0 (2 steps) | {np.percentile(samples, 50):.2f} | '
+                     f'{np.percentile(samples, 99):.2f} | {samples.max():.2f} |')
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        server.terminate()
+        server.wait(timeout=20)
+    table = '\n'.join(lines)
+    print(table)
+    if args.out:
+        with open(args.out, 'w', encoding='utf-8') as stream:
+            stream.write(table + '\n')
+
+
+if __name__ == '__main__':
+    main()
