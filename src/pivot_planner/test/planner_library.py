@@ -24,6 +24,7 @@ def make_library(root):
     _definition(library, 'broken', 'open_box.stl')
     trimesh.creation.box([10.0, 10.0, 10.0]).export(os.path.join(root, 'outside.stl'))
     _definition(library, 'escape', '../outside.stl')
+    _definition(library, 'absolute', os.path.join(root, 'outside.stl'))
     os.symlink(os.path.join(root, 'outside.stl'), os.path.join(library, 'link.stl'))
     _definition(library, 'symlinked', 'link.stl')
     shutil.copy(os.path.join(DIFFERENTIAL, 'diff_pinion.stl'), library)

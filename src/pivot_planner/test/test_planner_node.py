@@ -81,8 +81,8 @@ def test_list_parts_reports_load_errors_without_stopping(graph):
     response = graph.call(ListParts, 'list_parts')
     assert response.status.code == Status.SUCCESS
     parts = {p.part_id: p for p in response.parts}
-    assert set(parts) == {'broken', 'chamfered_block', 'escape', 'notched_block', 'pinion',
-                          'pyramid', 'symlinked'}
+    assert set(parts) == {'absolute', 'broken', 'chamfered_block', 'escape', 'notched_block',
+                          'pinion', 'pyramid', 'symlinked'}
     assert parts['notched_block'].loaded and parts['notched_block'].n_stable_poses == 6
     assert parts['notched_block'].mass == pytest.approx(60000e-9 * 2700.0)
     assert parts['broken'].status.code == Status.PART_LOAD_FAILED
@@ -96,6 +96,7 @@ def test_list_parts_reports_load_errors_without_stopping(graph):
     ('broken', Status.PART_LOAD_FAILED, 'not watertight'),
     ('escape', Status.PATH_OUTSIDE_LIBRARY, 'relative path inside'),
     ('symlinked', Status.PATH_OUTSIDE_LIBRARY, 'resolves outside'),
+    ('absolute', Status.PATH_OUTSIDE_LIBRARY, 'relative path inside'),
     ('../escape', Status.UNKNOWN_PART, 'unknown part'),
     ('nope', Status.UNKNOWN_PART, 'unknown part'),
 ])
@@ -256,7 +257,7 @@ def test_node_runs_as_its_own_process(library):
         assert graph.call(LoadPart, 'load_part', part_id='symlinked').status.code == \
             Status.PATH_OUTSIDE_LIBRARY
         listed = graph.call(ListParts, 'list_parts')
-        assert len(listed.parts) == 7
+        assert len(listed.parts) == 8
         matrix = graph.call(GetTransitionMatrix, 'get_transition_matrix',
                             part_id='chamfered_block', mu=0.6)
         assert matrix.status.code == Status.SUCCESS and matrix.matrix.m == 7
@@ -264,3 +265,53 @@ def test_node_runs_as_its_own_process(library):
         graph.close()
         process.terminate()
         process.wait(timeout=20)
+
+
+def test_reload_drops_cached_results(tmp_path):
+    library = make_library(str(tmp_path))
+    graph = Graph([Parameter('parts_dir', value=library)], namespace='/reload_test')
+    try:
+        first = graph.call(GetTransitionMatrix, 'get_transition_matrix', part_id='pyramid', mu=0.0)
+        assert first.matrix.mu == pytest.approx(0.3)
+        assert _plan(graph, part_id='pyramid', start_pose_id=0, goal_pose_id=1).status.code == \
+            Status.UNREACHABLE_GOAL
+        definition = os.path.join(library, 'pyramid.yaml')
+        with open(definition, encoding='utf-8') as stream:
+            text = stream.read().replace('mu: 0.3', 'mu: 2.0')
+        with open(definition, 'w', encoding='utf-8') as stream:
+            stream.write(text)
+        # Still cached until the reload.
+        assert graph.call(GetTransitionMatrix, 'get_transition_matrix', part_id='pyramid',
+                          mu=0.0).matrix.mu == pytest.approx(0.3)
+        assert graph.call(LoadPart, 'load_part', part_id='pyramid', reload=True).part.mu == 2.0
+        assert graph.call(GetTransitionMatrix, 'get_transition_matrix', part_id='pyramid',
+                          mu=0.0).matrix.mu == pytest.approx(2.0)
+        assert _plan(graph, part_id='pyramid', start_pose_id=0, goal_pose_id=1).status.code == \
+            Status.SUCCESS
+    finally:
+        graph.close()
+
+
+def test_markers_use_sim_time_when_set(library):
+    from rosgraph_msgs.msg import Clock
+    graph = Graph([Parameter('parts_dir', value=library), Parameter('use_sim_time', value=True)],
+                  namespace='/sim_time_test')
+    try:
+        clock = graph.client.create_publisher(Clock, '/clock', 10)
+        received = []
+        graph.client.create_subscription(MarkerArray, 'stable_pose_markers', received.append,
+                                         LATCHED)
+        deadline = time.monotonic() + TIMEOUT
+        while graph.planner.get_clock().now().nanoseconds < 42 * 10 ** 9 and \
+                time.monotonic() < deadline:
+            message = Clock()
+            message.clock.sec = 42
+            clock.publish(message)
+            time.sleep(0.05)
+        assert graph.call(LoadPart, 'load_part', part_id='notched_block').status.code == \
+            Status.SUCCESS
+        while not received and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert received[-1].markers[0].header.stamp.sec == 42
+    finally:
+        graph.close()
