@@ -15,6 +15,9 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-trimesh</exec_depend>
+  <exec_depend>python3-pybullet</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,5 +1,6 @@
-"""ROS-free camera model: field of view, pose noise and detection faults."""
+"""ROS-free camera model: field of view, pose noise, stable-pose classification, faults."""
 
-from .model import CameraModel, TruePart, Observation, observe
+from .model import NOT_AT_REST, CameraModel, Observation, TruePart, axis_angle_matrix, observe
 
-__all__ = ['CameraModel', 'TruePart', 'Observation', 'observe']
+__all__ = ['NOT_AT_REST', 'CameraModel', 'TruePart', 'Observation', 'observe',
+           'axis_angle_matrix']

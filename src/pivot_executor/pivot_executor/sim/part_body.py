@@ -1,0 +1,96 @@
+"""Parts as PyBullet rigid bodies with the mesh's exact mass, COM and inertia.
+
+PyBullet puts the body frame at the mesh origin and takes a bounding-box inertia unless told
+otherwise (pybullet.md section 4), so the body here is built in the part's principal COM
+frame and its collision shape is the part's convex hull: all that touches a flat belt or
+table. Poses are converted to the part frame P (mesh axes and origin, metres) on the way
+in and out.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+import trimesh
+
+__all__ = ['PartBody', 'inertial_properties', 'create_part_body', 'part_pose', 'set_part_pose',
+           'part_velocity']
+
+
+@dataclass(frozen=True)
+class PartBody:
+    """A part in a PyBullet world.
+
+    principal_axes : (3, 3) float   columns: the principal axes in the part frame
+    com : (3,) float                COG in the part frame [m]
+    """
+
+    body_id: int
+    client: int
+    mass: float
+    com: np.ndarray
+    principal_axes: np.ndarray
+
+
+def inertial_properties(vertices, triangles, density):
+    """Mass [kg], COG (3,), principal moments (3,) [kg m^2] and axes (3, 3) of a closed mesh
+    (metres) at uniform density; the axes form a right-handed frame."""
+    mesh = trimesh.Trimesh(vertices, triangles, process=False)
+    mesh.density = float(density)
+    moments, axes = np.linalg.eigh(mesh.moment_inertia)
+    if np.linalg.det(axes) < 0.0:
+        axes[:, 0] = -axes[:, 0]
+    return float(mesh.mass), np.asarray(mesh.center_mass), moments, axes
+
+
+def create_part_body(client, part, density, lateral_friction=0.5, collision_margin=1e-4,
+                     position=(0.0, 0.0, 0.0), rotation=np.eye(3), flags=0):
+    """Add the part (a pivot_planner PartModel in metres) to the world at the part-frame pose
+    (position, rotation world <- part)."""
+    mass, com, moments, axes = inertial_properties(part.vertices, part.triangles, density)
+    body_vertices = (np.asarray(part.vertices) - com) @ axes
+    shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, vertices=body_vertices.tolist(),
+                                          flags=flags, physicsClientId=client)
+    body = pybullet.createMultiBody(baseMass=mass, baseCollisionShapeIndex=shape,
+                                    physicsClientId=client)
+    pybullet.changeDynamics(body, -1, localInertiaDiagonal=moments.tolist(),
+                            collisionMargin=collision_margin, lateralFriction=lateral_friction,
+                            physicsClientId=client)
+    handle = PartBody(body, client, mass, com, axes)
+    set_part_pose(handle, position, rotation)
+    return handle
+
+
+def _matrix(quaternion):
+    return np.array(pybullet.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
+
+
+def _quaternion(matrix):
+    from scipy.spatial.transform import Rotation
+    return Rotation.from_matrix(matrix).as_quat()
+
+
+def part_pose(handle):
+    """(position (3,), rotation (3, 3)): the part frame P in the world."""
+    position, orientation = pybullet.getBasePositionAndOrientation(
+        handle.body_id, physicsClientId=handle.client)
+    rotation = _matrix(orientation) @ handle.principal_axes.T
+    return np.asarray(position) - rotation @ handle.com, rotation
+
+
+def set_part_pose(handle, position, rotation):
+    """Teleport the part so that its part frame P is at (position, rotation)."""
+    rotation = np.asarray(rotation, dtype=np.float64)
+    body_position = np.asarray(position, dtype=np.float64) + rotation @ handle.com
+    pybullet.resetBasePositionAndOrientation(
+        handle.body_id, body_position.tolist(), _quaternion(rotation @ handle.principal_axes),
+        physicsClientId=handle.client)
+
+
+def part_velocity(handle):
+    """(linear (3,), angular (3,)) velocity of the part frame origin, world frame."""
+    linear, angular = pybullet.getBaseVelocity(handle.body_id, physicsClientId=handle.client)
+    position, rotation = part_pose(handle)
+    com_world = position + rotation @ handle.com
+    linear = np.asarray(linear) + np.cross(angular, position - com_world)
+    return linear, np.asarray(angular)
