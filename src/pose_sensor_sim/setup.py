@@ -19,5 +19,5 @@ setup(
     maintainer_email='maintainers@pivot-feeder.org',
     description='Simulated overhead vision system publishing part poses.',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': ['pose_sensor = pose_sensor_sim.sensor_node:main']},
 )

@@ -4,11 +4,12 @@ classification, seeding."""
 import numpy as np
 import pytest
 
-from pose_sensor_sim.camera import NOT_AT_REST, CameraModel, TruePart, axis_angle_matrix, observe
+from pose_sensor_sim.camera import (NOT_AT_REST, CameraModel, PartShape, TruePart,
+                                    axis_angle_matrix, observe)
 
 # A cuboid's six stable poses: normals along the part axes.
-NORMALS = {'block': np.array([[0, 0, -1], [0, 0, 1], [0, -1, 0], [0, 1, 0], [-1, 0, 0],
-                              [1, 0, 0]], float)}
+NORMALS = {'block': PartShape(np.array([[0, 0, -1], [0, 0, 1], [0, -1, 0], [0, 1, 0],
+                                        [-1, 0, 0], [1, 0, 0]], float))}
 
 
 def _parts(n, rng):

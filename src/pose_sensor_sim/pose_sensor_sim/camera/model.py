@@ -17,8 +17,8 @@ from typing import Dict, List, Sequence
 
 import numpy as np
 
-__all__ = ['CameraModel', 'TruePart', 'Observation', 'observe', 'axis_angle_matrix',
-           'NOT_AT_REST']
+__all__ = ['CameraModel', 'PartShape', 'TruePart', 'Observation', 'observe',
+           'axis_angle_matrix', 'NOT_AT_REST']
 
 NOT_AT_REST = -1
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -59,6 +59,18 @@ class CameraModel:
 
 
 @dataclass(frozen=True)
+class PartShape:
+    """What the camera knows of a part type: its stable poses and its COG.
+
+    normals : (m, 3) float   outward normals of the stable poses, in id order, part frame
+    com : (3,) float         COG in the part frame [m]; the camera sees the part there
+    """
+
+    normals: np.ndarray
+    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+@dataclass(frozen=True)
 class TruePart:
     """Ground truth of one part instance: pose world <- part and velocity (world frame)."""
 
@@ -90,17 +102,19 @@ def axis_angle_matrix(axis, angle) -> np.ndarray:
     return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
 
 
-def observe(camera: CameraModel, parts: Sequence[TruePart],
-            pose_normals: Dict[str, np.ndarray], rng: np.random.Generator
-            ) -> List[Observation]:
+def observe(camera: CameraModel, parts: Sequence[TruePart], shapes: Dict[str, PartShape],
+            rng: np.random.Generator) -> List[Observation]:
     """One camera frame: the parts in view that are not missed, with noisy poses and classes.
 
-    pose_normals : part type -> (m, 3) float outward normals of its stable poses, in id order.
-    A part whose type has no known stable poses is reported NOT_AT_REST.
+    A part is in view when its COG is; a part of a type without a known shape is judged by
+    its frame origin and reported NOT_AT_REST.
     """
     result = []
     for part in sorted(parts, key=lambda p: p.instance_id):
-        if not camera.in_view(part.position):
+        shape = shapes.get(part.part_type)
+        centre = np.asarray(part.position) + (
+            np.asarray(part.rotation) @ shape.com if shape is not None else 0.0)
+        if not camera.in_view(centre):
             continue
         # Always draw the same numbers per part, so one part's fault never shifts another's.
         miss, dx, dy, yaw, tilt, heading, false_class, other = (
@@ -115,7 +129,7 @@ def observe(camera: CameraModel, parts: Sequence[TruePart],
             axis_angle_matrix(horizontal, camera.tilt_sigma * tilt) @ np.asarray(part.rotation)
         moving = (np.linalg.norm(part.linear_velocity) > camera.rest_linear_speed or
                   np.linalg.norm(part.angular_velocity) > camera.rest_angular_speed)
-        normals = pose_normals.get(part.part_type)
+        normals = shape.normals if shape is not None else None
         pose_id, confidence = NOT_AT_REST, 0.0
         if normals is not None and len(normals):
             down = rotation.T @ DOWN

@@ -1,0 +1,197 @@
+"""pose_sensor node: a simulated overhead camera publishing part detections.
+
+Subscribes to the simulator's ground truth (part_states), takes a frame at `rate` Hz of
+sim time, and publishes the parts in its field of view, with noise and faults, `latency`
+seconds after exposure (part_detections). Stable poses come from the planner's parts
+library, through the ROS-free planner core.
+"""
+
+from collections import deque
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from geometry_msgs.msg import Point, Pose, Quaternion
+import numpy as np
+from pivot_msgs.msg import PartDetection, PartDetectionArray, PartStateArray
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+
+from pivot_planner.core import (PivotPlannerError, list_definitions, load_definition_part,
+                                read_definition, stable_poses)
+from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
+
+from .camera import NOT_AT_REST, CameraModel, PartShape, TruePart, observe
+
+CAMERA_PARAMETERS = {
+    # name: (default, low, high, description)
+    'fov_x_min': (0.2, -5.0, 5.0, 'field of view on the belt, world x lower bound [m]'),
+    'fov_x_max': (0.6, -5.0, 5.0, 'field of view, world x upper bound [m]'),
+    'fov_y_min': (-0.15, -5.0, 5.0, 'field of view, world y lower bound [m]'),
+    'fov_y_max': (0.15, -5.0, 5.0, 'field of view, world y upper bound [m]'),
+    'position_sigma': (0.0, 0.0, 0.05, 'position noise in x and y, standard deviation [m]'),
+    'yaw_sigma': (0.0, 0.0, 0.5, 'rotation noise about the vertical, standard deviation [rad]'),
+    'tilt_sigma': (0.0, 0.0, 0.5, 'tilt noise about a horizontal axis, std deviation [rad]'),
+    'miss_probability': (0.0, 0.0, 1.0, 'probability that a part in view is missed per frame'),
+    'false_class_probability': (0.0, 0.0, 1.0,
+                                'probability that a resting part gets a wrong pose id'),
+    'classification_tolerance': (0.087, 0.0, 0.5,
+                                 'largest angle off a pose normal that still counts as '
+                                 'resting on it [rad]'),
+    'rest_linear_speed': (0.002, 0.0, 1.0, 'faster parts are moving, not at rest [m/s]'),
+    'rest_angular_speed': (0.02, 0.0, 10.0, 'faster parts are moving, not at rest [rad/s]'),
+}
+CAMERA_FIELDS = {'fov_x_min': 'x_min', 'fov_x_max': 'x_max', 'fov_y_min': 'y_min',
+                 'fov_y_max': 'y_max'}
+
+
+def _default_parts_dir():
+    try:
+        return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+    except Exception:
+        return ''
+
+
+class PoseSensorNode(Node):
+    """Publishes part_detections from part_states; see the package README."""
+
+    def __init__(self, **kwargs):
+        super().__init__('pose_sensor', **kwargs)
+        for name, (default, low, high, description) in CAMERA_PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=description, floating_point_range=[
+                    FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
+        self.declare_parameter('rate', 10.0, ParameterDescriptor(
+            description='camera frames per second of sim time [Hz]',
+            floating_point_range=[FloatingPointRange(from_value=0.5, to_value=200.0,
+                                                     step=0.0)]))
+        self.declare_parameter('latency', 0.05, ParameterDescriptor(
+            description='time from exposure to publication [s]',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0)]))
+        self.declare_parameter('seed', 0, ParameterDescriptor(
+            description='seed of the noise and faults',
+            integer_range=[IntegerRange(from_value=0, to_value=2 ** 31 - 1, step=1)]))
+        self.declare_parameter('parts_dir', _default_parts_dir(), ParameterDescriptor(
+            description="the planner's parts library, for the stable poses"))
+        self.declare_parameter('frame_id', 'world', ParameterDescriptor(
+            description='frame of the published poses'))
+        self._camera = self._camera_model({})
+        self._normals = self._load_stable_poses(self.get_parameter('parts_dir').value)
+        self._latest = None
+        self._last_exposure = None
+        self._pending = deque()
+        self._publisher = self.create_publisher(PartDetectionArray, 'part_detections', 10)
+        self.create_subscription(PartStateArray, 'part_states', self._on_part_states, 10)
+        self._timer = self.create_timer(1.0 / self.get_parameter('rate').value, self._on_frame)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _camera_model(self, overrides):
+        values = {name: overrides.get(name, self.get_parameter(name).value)
+                  for name in CAMERA_PARAMETERS}
+        return CameraModel(**{CAMERA_FIELDS.get(name, name): float(value)
+                              for name, value in values.items()})
+
+    def _load_stable_poses(self, parts_dir):
+        """Stable poses and COG per part type; a part that fails to load is logged and its
+        detections are reported NOT_AT_REST."""
+        normals = {}
+        try:
+            definitions = list_definitions(parts_dir)
+        except PivotPlannerError as error:
+            self.get_logger().error(f'no parts library: {error}')
+            return normals
+        for path in definitions:
+            try:
+                definition = read_definition(path, parts_dir)
+                part = load_definition_part(definition, to_metres=True)
+                poses = stable_poses(part, min_margin=definition.min_margin * definition.units)
+                normals[definition.part_id] = PartShape(np.array([pose.normal for pose in poses]),
+                                                        np.array(part.com))
+            except PivotPlannerError as error:
+                self.get_logger().warning(f'part {os.path.basename(path)} skipped: {error}')
+        self.get_logger().info(f'stable poses of {", ".join(sorted(normals)) or "no parts"}')
+        return normals
+
+    def _on_set_parameters(self, parameters):
+        """Validate a change: camera parameters together, rate restarts the timer."""
+        overrides = {p.name: p.value for p in parameters}
+        try:
+            camera = self._camera_model(overrides)
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self._camera = camera
+        if 'rate' in overrides:
+            self._timer.cancel()
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(1.0 / overrides['rate'], self._on_frame)
+        if 'parts_dir' in overrides:
+            self._normals = self._load_stable_poses(overrides['parts_dir'])
+        return SetParametersResult(successful=True)
+
+    def _on_part_states(self, message):
+        """Keep the newest ground truth; a frame exposes it."""
+        self._latest = message
+
+    def _on_frame(self):
+        """Expose a frame of the newest truth and publish the frames that are due."""
+        try:
+            truth = self._latest
+            if truth is not None:
+                exposure = truth.header.stamp.sec * 10 ** 9 + truth.header.stamp.nanosec
+                if exposure != self._last_exposure:
+                    self._last_exposure = exposure
+                    due = exposure + int(self.get_parameter('latency').value * 1e9)
+                    self._pending.append((due, self._detections(truth, exposure)))
+            now = self.get_clock().now().nanoseconds
+            while self._pending and self._pending[0][0] <= now:
+                self._publisher.publish(self._pending.popleft()[1])
+        except Exception as error:  # a bad truth message must not stop the camera
+            self.get_logger().error(f'frame dropped: {type(error).__name__}: {error}')
+
+    def _detections(self, truth, exposure):
+        parts = []
+        for state in truth.parts:
+            if state.grasped:
+                continue
+            o = state.pose.orientation
+            parts.append(TruePart(
+                state.instance_id, state.part_type,
+                np.array([state.pose.position.x, state.pose.position.y, state.pose.position.z]),
+                quaternion_to_matrix([o.x, o.y, o.z, o.w]),
+                np.array([state.twist.linear.x, state.twist.linear.y, state.twist.linear.z]),
+                np.array([state.twist.angular.x, state.twist.angular.y,
+                          state.twist.angular.z])))
+        rng = np.random.default_rng([self.get_parameter('seed').value, exposure])
+        message = PartDetectionArray()
+        message.header.stamp = truth.header.stamp
+        message.header.frame_id = self.get_parameter('frame_id').value
+        for seen in observe(self._camera, parts, self._normals, rng):
+            x, y, z, w = matrix_to_quaternion(seen.rotation)
+            message.detections.append(PartDetection(
+                instance_id=seen.instance_id, part_type=seen.part_type,
+                pose=Pose(position=Point(x=float(seen.position[0]), y=float(seen.position[1]),
+                                         z=float(seen.position[2])),
+                          orientation=Quaternion(x=float(x), y=float(y), z=float(z),
+                                                 w=float(w))),
+                stable_pose_id=PartDetection.NOT_AT_REST if seen.stable_pose_id == NOT_AT_REST
+                else seen.stable_pose_id,
+                confidence=float(seen.confidence)))
+        return message
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = PoseSensorNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
