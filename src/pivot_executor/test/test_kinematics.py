@@ -18,7 +18,7 @@ def test_inverse_then_forward_is_identity(elbow_left):
         radius = rng.uniform(0.2, 0.59)
         angle = rng.uniform(-0.6, 0.6)
         target = np.array([radius * math.cos(angle), radius * math.sin(angle),
-                           rng.uniform(0.16, 0.34), rng.uniform(-3.0, 3.0)])
+                           rng.uniform(0.01, 0.19), rng.uniform(-3.0, 3.0)])
         joints = inverse_kinematics(GEOMETRY, *target, elbow_left=elbow_left)
         reached = forward_kinematics(GEOMETRY, joints)
         np.testing.assert_allclose(reached[:3], target[:3], atol=1e-12)
@@ -27,7 +27,7 @@ def test_inverse_then_forward_is_identity(elbow_left):
 
 
 @pytest.mark.parametrize('target', [(0.7, 0.0, 0.3, 0.0), (0.0, 0.01, 0.3, 0.0),
-                                    (0.4, 0.0, 0.05, 0.0)])
+                                    (0.4, 0.0, -0.05, 0.0)])
 def test_unreachable_poses_are_named(target):
     with pytest.raises(UnreachableError):
         inverse_kinematics(GEOMETRY, *target)

@@ -28,7 +28,7 @@ class ScaraGeometry:
 
     link1: float = 0.325                       # shoulder to elbow [m]
     link2: float = 0.275                       # elbow to wrist axis [m]
-    flange_height: float = 0.35                # tool height at j3 = 0 [m]
+    tool_height: float = 0.2                   # jaw-centre height above the table at j3 = 0 [m]
     lower: Tuple[float, ...] = (-2.3, -2.6, 0.0, -2 * math.pi)
     upper: Tuple[float, ...] = (2.3, 2.6, 0.2, 2 * math.pi)
     max_velocity: Tuple[float, ...] = (7.3, 12.5, 1.1, 35.0)       # [rad/s, m/s]
@@ -40,7 +40,7 @@ def forward_kinematics(geometry: ScaraGeometry, joints) -> np.ndarray:
     j1, j2, j3, j4 = (float(v) for v in joints)
     x = geometry.link1 * math.cos(j1) + geometry.link2 * math.cos(j1 + j2)
     y = geometry.link1 * math.sin(j1) + geometry.link2 * math.sin(j1 + j2)
-    return np.array([x, y, geometry.flange_height - j3, j1 + j2 + j4])
+    return np.array([x, y, geometry.tool_height - j3, j1 + j2 + j4])
 
 
 def _wrap_into(angle, low, high):
@@ -64,7 +64,7 @@ def inverse_kinematics(geometry: ScaraGeometry, x: float, y: float, z: float, ya
                                f'{abs(l1 - l2):.3f}..{l1 + l2:.3f} m')
     j2 = math.acos(cosine) * (1.0 if elbow_left else -1.0)
     j1 = math.atan2(y, x) - math.atan2(l2 * math.sin(j2), l1 + l2 * math.cos(j2))
-    j3 = geometry.flange_height - z
+    j3 = geometry.tool_height - z
     j1 = _wrap_into(j1, geometry.lower[0], geometry.upper[0])
     if j1 is None:
         raise UnreachableError(f'shoulder angle for ({x:.4f}, {y:.4f}) is outside its limits')

@@ -1,0 +1,67 @@
+"""One pivot grasp run synchronously in a Workcell: pick, pivot, rotate, place.
+
+The same sequence the executor sends over topics, for tests and the cycle-time benchmark.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+__all__ = ['CycleResult', 'run_pivot_cycle']
+
+SWING_SETTLE = 1.2      # time the part is given to pivot and settle [s]
+RELEASE_SETTLE = 0.6    # time after release before the part is measured [s]
+
+
+@dataclass(frozen=True)
+class CycleResult:
+    """What happened; times in seconds of sim time."""
+
+    held: bool                  # both pads pressed on the part after closing
+    dropped: bool               # contact lost while the part was lifted
+    slip: float                 # drift of the part along the axis in the grasp [m]
+    cycle_time: float           # pick to place (approach to release)
+    position: np.ndarray        # final part pose
+    rotation: np.ndarray
+
+
+def run_pivot_cycle(cell, instance_id, motion, speed_scale: float = 1.0,
+                    retreat: bool = True) -> CycleResult:
+    """Execute a pivot_motion.PivotMotion on part ``instance_id``."""
+    start = cell.time
+    cell.open_gripper(min(motion.opening, 0.14), wait=False)
+    cell.move_tool(*motion.approach_point, motion.jaw_yaw, speed_scale)
+    cell.move_tool(*motion.grasp_point, motion.jaw_yaw, speed_scale)
+    held = cell.close_gripper() == instance_id
+    if not held:
+        cell.open_gripper(0.14)
+        position, rotation, _, _ = cell.part_state(instance_id)
+        return CycleResult(False, False, 0.0, cell.time - start, position, rotation)
+    grasped_position, grasped_rotation, _, _ = cell.part_state(instance_id)
+    cell.move_tool(*motion.approach_point, motion.jaw_yaw, speed_scale)
+    cell.step(int(SWING_SETTLE / cell.config.time_step))
+    dropped = cell.held_part() != instance_id
+    slip = _axial_drift(cell, instance_id, grasped_position, grasped_rotation, motion)
+    if not dropped:
+        cell.move_tool_turning(*motion.place_above, motion.wrist_turn, speed_scale)
+        cell.move_tool_turning(*motion.place_point, 0.0, speed_scale)
+    release_time = cell.time
+    cell.open_gripper(min(motion.opening, 0.14))
+    if retreat:
+        joints = cell.joint_positions()
+        target = joints.copy()
+        target[2] = 0.0
+        cell.move_joints(target, speed_scale)
+    cell.step(int(RELEASE_SETTLE / cell.config.time_step))
+    position, rotation, _, _ = cell.part_state(instance_id)
+    return CycleResult(True, dropped, slip, release_time - start, position, rotation)
+
+
+def _axial_drift(cell, instance_id, position, rotation, motion):
+    """How far the grasp centre moved along the part's axis since the grasp [m]."""
+    now_position, now_rotation, _, _ = cell.part_state(instance_id)
+    centre_then = rotation.T @ (motion.grasp_point - position)
+    tool = cell.tool_point()
+    centre_now = now_rotation.T @ (tool - now_position)
+    return float(np.linalg.norm(centre_now - centre_then))

@@ -1,0 +1,230 @@
+"""The simulated workcell: a SCARA arm with a pivoting gripper over a table, in PyBullet.
+
+Physics follows the recipes of pybullet.md: inertia from the URDF, the default joint motors
+freed on the passive pad bearings (with a little bearing damping so the swing settles), a
+gear constraint keeping the fingers centred, a constant squeeze by a force-limited velocity
+motor. Whether a grasp holds comes from the contacts: pads and part meet with Bullet
+friction, the product of the two bodies' coefficients, so the part's coefficient is given to
+the part and 1.0 to the pads.
+"""
+
+from dataclasses import dataclass
+import math
+import os
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+import pybullet
+
+from .kinematics import (ScaraGeometry, UnreachableError, inverse_kinematics, jaw_yaw_choice,
+                         plan_joint_motion)
+from .part_body import PartBody, create_part_body, part_pose, part_velocity
+
+__all__ = ['WorkcellConfig', 'Workcell', 'MotionError', 'default_urdf']
+
+ARM_JOINTS = ('j1', 'j2', 'j3', 'j4')
+ARM_FORCES = (300.0, 150.0, 300.0, 20.0)
+
+
+class MotionError(RuntimeError):
+    """A motion did not reach its target within its time limit."""
+
+
+def default_urdf() -> str:
+    """The SCARA URDF installed with the package (or in the source tree)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    for candidate in (os.path.join(here, '..', '..', 'urdf', 'scara_pivot_gripper.urdf'),):
+        if os.path.exists(candidate):
+            return os.path.normpath(candidate)
+    from ament_index_python.packages import get_package_share_directory
+    return os.path.join(get_package_share_directory('pivot_executor'), 'urdf',
+                        'scara_pivot_gripper.urdf')
+
+
+@dataclass(frozen=True)
+class WorkcellConfig:
+    """Physical settings of the cell (SI units)."""
+
+    time_step: float = 1.0 / 240.0        # [s]
+    solver_iterations: int = 100
+    grip_force: float = 15.0              # squeeze force limit of the jaws [N]
+    pad_friction: float = 1.0             # pad coefficient; the contact uses pad x part
+    pad_bearing_damping: float = 5e-4     # viscous damping of the passive pivot [N m s/rad]
+    contact_force_threshold: float = 0.5  # both pads above this: the part is held [N]
+    table_friction: float = 0.6
+    geometry: ScaraGeometry = ScaraGeometry()
+
+
+class Workcell:
+    """One PyBullet world: the arm, a table plane at z = 0, and parts.
+
+    Motions are stepped synchronously here; the node and the executor drive the same
+    methods from topics.
+    """
+
+    def __init__(self, config: WorkcellConfig = WorkcellConfig(), gui: bool = False,
+                 urdf: Optional[str] = None):
+        self.config = config
+        self.client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
+        self.time = 0.0
+        self._call(pybullet.setPhysicsEngineParameter, fixedTimeStep=config.time_step,
+                   numSolverIterations=config.solver_iterations,
+                   deterministicOverlappingPairs=1)
+        self._call(pybullet.setGravity, 0, 0, -9.81)
+        plane = self._call(pybullet.createCollisionShape, pybullet.GEOM_PLANE)
+        self.table = self._call(pybullet.createMultiBody, 0, plane)
+        self._call(pybullet.changeDynamics, self.table, -1,
+                   lateralFriction=config.table_friction)
+        self.robot = self._call(pybullet.loadURDF, urdf or default_urdf(), [0, 0, 0],
+                                useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        self.joints: Dict[str, int] = {}
+        for index in range(self._call(pybullet.getNumJoints, self.robot)):
+            info = self._call(pybullet.getJointInfo, self.robot, index)
+            self.joints[info[1].decode()] = index
+        self.arm = [self.joints[name] for name in ARM_JOINTS]
+        self.pads = (self.joints['jp_l'], self.joints['jp_r'])
+        self.fingers = (self.joints['jf_l'], self.joints['jf_r'])
+        for pad in self.pads:
+            # Free the passive bearing: the default motor would lock it.
+            self._call(pybullet.setJointMotorControl2, self.robot, pad,
+                       pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
+            self._call(pybullet.changeDynamics, self.robot, pad,
+                       lateralFriction=config.pad_friction,
+                       jointDamping=config.pad_bearing_damping)
+        gear = self._call(pybullet.createConstraint, self.robot, self.fingers[0], self.robot,
+                          self.fingers[1], pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0])
+        self._call(pybullet.changeConstraint, gear, gearRatio=-1, maxForce=1000, erp=0.2)
+        self.parts: Dict[int, Tuple[str, PartBody]] = {}
+        self._arm_target = np.zeros(4)
+        self._hold_arm(np.zeros(4))
+        self.open_gripper(0.07, wait=False)
+
+    def _call(self, function, *args, **kwargs):
+        return function(*args, physicsClientId=self.client, **kwargs)
+
+    def close(self):
+        pybullet.disconnect(self.client)
+
+    # -- world -------------------------------------------------------------------------------
+    def step(self, count: int = 1):
+        for _ in range(count):
+            self._call(pybullet.stepSimulation)
+            self.time += self.config.time_step
+
+    def add_part(self, instance_id, part_type, part, density, mu, position, rotation):
+        body = create_part_body(self.client, part, density, lateral_friction=mu,
+                                position=position, rotation=rotation)
+        self.parts[instance_id] = (part_type, body)
+        return body
+
+    def remove_part(self, instance_id):
+        _, body = self.parts.pop(instance_id)
+        self._call(pybullet.removeBody, body.body_id)
+
+    def part_state(self, instance_id):
+        """(position, rotation world <- part, linear velocity, angular velocity)."""
+        _, body = self.parts[instance_id]
+        position, rotation = part_pose(body)
+        linear, angular = part_velocity(body)
+        return position, rotation, linear, angular
+
+    # -- arm ---------------------------------------------------------------------------------
+    def joint_positions(self) -> np.ndarray:
+        return np.array([self._call(pybullet.getJointState, self.robot, j)[0] for j in self.arm])
+
+    def _hold_arm(self, target):
+        self._arm_target = np.asarray(target, dtype=np.float64)
+        self._call(pybullet.setJointMotorControlArray, self.robot, self.arm,
+                   pybullet.POSITION_CONTROL, targetPositions=self._arm_target.tolist(),
+                   forces=list(ARM_FORCES), positionGains=[0.3] * 4, velocityGains=[1.0] * 4)
+
+    def move_joints(self, target, speed_scale: float = 1.0, settle: float = 0.1) -> float:
+        """Drive the arm along a synchronised trapezoidal motion to ``target``; returns the
+        motion time [s]. Raises MotionError if the joints lag far behind."""
+        motion = plan_joint_motion(self.config.geometry, self._arm_target, target, speed_scale)
+        steps = int(math.ceil(motion.duration / self.config.time_step))
+        for k in range(1, steps + 1):
+            self._hold_arm(motion.sample(k * self.config.time_step))
+            self.step()
+        self._hold_arm(target)
+        self.step(int(settle / self.config.time_step))
+        error = np.abs(self.joint_positions() - np.asarray(target))
+        if error[:2].max() > 0.01 or error[2] > 0.003 or error[3] > 0.02:
+            raise MotionError(f'arm stopped {error.round(4).tolist()} from its target')
+        return motion.duration
+
+    def move_tool(self, x, y, z, jaw_yaw, speed_scale: float = 1.0, elbow_left: bool = True
+                  ) -> float:
+        """Jaw centre to (x, y, z) with the jaws closing along world angle ``jaw_yaw`` [rad];
+        of the two equivalent jaw angles the one with the least wrist travel is taken."""
+        joints = inverse_kinematics(self.config.geometry, x, y, z, 0.0, elbow_left)
+        # The palm's y axis is the closing direction: palm yaw = jaw_yaw - pi/2.
+        joints[3] = jaw_yaw_choice(self.config.geometry, self._arm_target[3], joints[0],
+                                   joints[1], jaw_yaw - math.pi / 2)
+        return self.move_joints(joints, speed_scale)
+
+    def move_tool_turning(self, x, y, z, wrist_turn, speed_scale: float = 1.0,
+                          elbow_left: bool = True) -> float:
+        """Jaw centre to (x, y, z) while turning the held part by exactly ``wrist_turn``
+        [rad] about the vertical (no jaw symmetry once a part is held)."""
+        palm_yaw = float(np.sum(self._arm_target[[0, 1, 3]])) + wrist_turn
+        joints = inverse_kinematics(self.config.geometry, x, y, z, palm_yaw, elbow_left)
+        # The same palm yaw with the least wrist travel: 2 pi turns of j4 are equivalent.
+        options = [joints[3] + 2 * math.pi * k for k in (-1, 0, 1)]
+        inside = [j for j in options if self.config.geometry.lower[3] <= j <=
+                  self.config.geometry.upper[3]]
+        if not inside:
+            raise UnreachableError(f'wrist cannot turn by {wrist_turn:.3f} rad here')
+        joints[3] = min(inside, key=lambda j: abs(j - self._arm_target[3]))
+        return self.move_joints(joints, speed_scale)
+
+    def tool_point(self) -> np.ndarray:
+        """World position of the jaw centre (midway between the pads)."""
+        a = self._call(pybullet.getLinkState, self.robot, self.pads[0])[4]
+        b = self._call(pybullet.getLinkState, self.robot, self.pads[1])[4]
+        return 0.5 * (np.asarray(a) + np.asarray(b))
+
+    def tool_yaw(self) -> float:
+        j = self.joint_positions()
+        return float(j[0] + j[1] + j[3] + math.pi / 2)
+
+    # -- gripper -----------------------------------------------------------------------------
+    def open_gripper(self, opening: float, wait: bool = True):
+        half = min(max(opening / 2.0, 0.0), 0.07)
+        for finger in self.fingers:
+            self._call(pybullet.setJointMotorControl2, self.robot, finger,
+                       pybullet.POSITION_CONTROL, targetPosition=half, force=40.0,
+                       maxVelocity=0.2)
+        if wait:
+            self.step(int(0.4 / self.config.time_step))
+
+    def close_gripper(self, force: Optional[float] = None, timeout: float = 1.0
+                      ) -> Optional[int]:
+        """Squeeze with ``force`` [N] (limited by the gripper) until both pads press on one
+        part; returns its instance id, or None if the jaws closed on nothing."""
+        force = min(force or self.config.grip_force, self.config.grip_force)
+        for finger in self.fingers:
+            self._call(pybullet.setJointMotorControl2, self.robot, finger,
+                       pybullet.VELOCITY_CONTROL, targetVelocity=-0.05, force=force)
+        for _ in range(int(timeout / self.config.time_step)):
+            self.step()
+            held = self.held_part()
+            if held is not None:
+                self.step(int(0.15 / self.config.time_step))
+                return self.held_part()
+        return None
+
+    def held_part(self) -> Optional[int]:
+        """The part both pads press on with more than the contact threshold, or None."""
+        for instance_id, (_, body) in self.parts.items():
+            forces = []
+            for pad in self.pads:
+                contacts = self._call(pybullet.getContactPoints, self.robot, body.body_id, pad)
+                forces.append(sum(c[9] for c in contacts))
+            if min(forces) > self.config.contact_force_threshold:
+                return instance_id
+        return None
+
+    def reach_check(self, x, y, z):
+        """Raise UnreachableError if the jaw centre cannot reach (x, y, z)."""
+        inverse_kinematics(self.config.geometry, x, y, z, 0.0, True)

@@ -1,0 +1,83 @@
+"""Pivot grasps executed by the simulated SCARA and pivoting gripper: the part ends on the
+planned face with the planned yaw; a grasp needing more friction than the simulation has
+slips or drops."""
+
+import math
+import os
+
+from ament_index_python.packages import get_package_share_directory
+import numpy as np
+import pytest
+import trimesh
+
+from pivot_executor.pivot_motion import plan_pivot_motion
+from pivot_executor.sim.pivot_cycle import run_pivot_cycle
+from pivot_executor.sim.workcell import Workcell
+from pivot_planner.core import (load_part, part_from_arrays, stable_poses, transition_matrix)
+from pivot_planner.core.orientation import DOWN, rest_rotation, yaw_about_vertical
+
+PARTS = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+
+
+def _cuboid():
+    box = trimesh.creation.box([0.05, 0.03, 0.02])
+    box.apply_translation([0.01, -0.004, 0.002])    # part frame away from the COG
+    return part_from_arrays(box.vertices, box.faces)
+
+
+def _run(part, density, mu_part, start_id, goal_id, goal_yaw, start_yaw=0.4):
+    poses = stable_poses(part, min_margin=5e-4)
+    matrix = transition_matrix(part, poses, mu=np.inf)
+    arc = matrix.transitions[start_id][goal_id]
+    assert arc.accessible
+    cell = Workcell()
+    try:
+        rotation = rest_rotation(poses[start_id].normal, start_yaw)
+        spot = np.array([0.42, 0.05, 0.0])
+        position = spot + [0.0, 0.0, poses[start_id].com_height + 5e-4] - rotation @ part.com
+        cell.add_part(1, 'test', part, density, mu_part, position, rotation)
+        cell.step(120)
+        position, rotation, _, _ = cell.part_state(1)
+        motion = plan_pivot_motion(position, rotation, arc.grasp, part, poses[goal_id], goal_yaw,
+                                   place_xy=(0.38, -0.12))
+        result = run_pivot_cycle(cell, 1, motion)
+        return arc, poses, result
+    finally:
+        cell.close()
+
+
+@pytest.mark.parametrize('start_id, goal_id', [(0, 4), (2, 0)])
+def test_cuboid_pivot_ends_on_the_planned_face_and_yaw(start_id, goal_id):
+    part = _cuboid()
+    arc, poses, result = _run(part, 1100.0, 0.8, start_id, goal_id, goal_yaw=0.7)
+    assert result.held and not result.dropped
+    down = result.rotation.T @ DOWN
+    angles = [math.degrees(math.acos(np.clip(down @ p.normal, -1, 1))) for p in poses]
+    assert int(np.argmin(angles)) == goal_id and min(angles) < 2.0, angles
+    yaw = yaw_about_vertical(result.rotation, poses[goal_id].normal)
+    assert abs(math.remainder(yaw - 0.7, 2 * math.pi)) < math.radians(4.0)
+
+
+def test_non_convex_part_pivot_ends_on_the_planned_face():
+    part = load_part(os.path.join(PARTS, 'notched_block.stl'), scale=0.001)
+    arc, poses, result = _run(part, 2700.0, 0.8, 0, 2, goal_yaw=-1.0)
+    assert result.held and not result.dropped
+    down = result.rotation.T @ DOWN
+    angles = [math.degrees(math.acos(np.clip(down @ p.normal, -1, 1))) for p in poses]
+    assert int(np.argmin(angles)) == 2 and min(angles) < 2.0, angles
+    yaw = yaw_about_vertical(result.rotation, poses[2].normal)
+    assert abs(math.remainder(yaw + 1.0, 2 * math.pi)) < math.radians(4.0)
+
+
+def test_grasp_needing_more_friction_than_simulated_slips_and_is_reported():
+    """Chamfered block 2 -> 5 contacts the 45-degree chamfer: it needs mu = 1."""
+    part = load_part(os.path.join(PARTS, 'chamfered_block.stl'), scale=0.001)
+    arc, poses, slippery = _run(part, 1050.0, 0.3, 2, 5, goal_yaw=0.5)
+    assert arc.required_mu == pytest.approx(1.0, abs=1e-9)
+    # Reported: the jaws lost the part or it slid along the axis by millimetres.
+    assert not slippery.held or slippery.dropped or slippery.slip > 0.005
+    arc, poses, grippy = _run(part, 1050.0, 1.6, 2, 5, goal_yaw=0.5)
+    assert grippy.held and not grippy.dropped and grippy.slip < 0.002
+    down = grippy.rotation.T @ DOWN
+    angles = [math.degrees(math.acos(np.clip(down @ p.normal, -1, 1))) for p in poses]
+    assert int(np.argmin(angles)) == 5 and min(angles) < 2.0
