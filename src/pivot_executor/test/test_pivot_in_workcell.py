@@ -33,13 +33,13 @@ def _run(part, density, mu_part, start_id, goal_id, goal_yaw, start_yaw=0.4):
     cell = Workcell()
     try:
         rotation = rest_rotation(poses[start_id].normal, start_yaw)
-        spot = np.array([0.42, 0.05, 0.0])
+        spot = np.array([0.82, -0.40, 0.0])     # (0.42, 0.05) from the arm's base
         position = spot + [0.0, 0.0, poses[start_id].com_height + 5e-4] - rotation @ part.com
         cell.add_part(1, 'test', part, density, mu_part, position, rotation)
         cell.step(120)
         position, rotation, _, _ = cell.part_state(1)
         motion = plan_pivot_motion(position, rotation, arc.grasp, part, poses[goal_id], goal_yaw,
-                                   place_xy=(0.38, -0.12))
+                                   place_xy=(0.78, -0.57))
         result = run_pivot_cycle(cell, 1, motion)
         return arc, poses, result
     finally:

@@ -18,6 +18,7 @@ import pybullet
 
 from .kinematics import (ScaraGeometry, UnreachableError, inverse_kinematics, jaw_yaw_choice,
                          plan_joint_motion)
+from .belt import SAT_FEATURES, Belt, BeltConfig
 from .part_body import PartBody, create_part_body, part_pose, part_velocity
 
 __all__ = ['WorkcellConfig', 'Workcell', 'MotionError', 'default_urdf']
@@ -53,6 +54,8 @@ class WorkcellConfig:
     contact_force_threshold: float = 0.5  # both pads above this: the part is held [N]
     table_friction: float = 0.6
     geometry: ScaraGeometry = ScaraGeometry()
+    base_position: Tuple[float, float] = (0.4, -0.45)   # SCARA base on the floor [m]
+    belt: Optional[BeltConfig] = None                  # None: a table only
 
 
 class Workcell:
@@ -69,13 +72,15 @@ class Workcell:
         self.time = 0.0
         self._call(pybullet.setPhysicsEngineParameter, fixedTimeStep=config.time_step,
                    numSolverIterations=config.solver_iterations,
-                   deterministicOverlappingPairs=1)
+                   deterministicOverlappingPairs=1, enableSAT=1)
         self._call(pybullet.setGravity, 0, 0, -9.81)
         plane = self._call(pybullet.createCollisionShape, pybullet.GEOM_PLANE)
         self.table = self._call(pybullet.createMultiBody, 0, plane)
         self._call(pybullet.changeDynamics, self.table, -1,
                    lateralFriction=config.table_friction)
-        self.robot = self._call(pybullet.loadURDF, urdf or default_urdf(), [0, 0, 0],
+        self.belt = Belt(self.client, config.belt) if config.belt is not None else None
+        self.base = np.array([config.base_position[0], config.base_position[1], 0.0])
+        self.robot = self._call(pybullet.loadURDF, urdf or default_urdf(), self.base.tolist(),
                                 useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
         self.joints: Dict[str, int] = {}
         for index in range(self._call(pybullet.getNumJoints, self.robot)):
@@ -96,6 +101,9 @@ class Workcell:
         self._call(pybullet.changeConstraint, gear, gearRatio=-1, maxForce=1000, erp=0.2)
         self.parts: Dict[int, Tuple[str, PartBody]] = {}
         self._arm_target = np.zeros(4)
+        self._motion = None          # (trajectory, start time) of the running arm motion
+        self._closing = None         # (deadline, settle-until time) while the jaws close
+        self.gripper_result = None   # instance id held after the last close, or None
         self._hold_arm(np.zeros(4))
         self.open_gripper(0.07, wait=False)
 
@@ -107,13 +115,41 @@ class Workcell:
 
     # -- world -------------------------------------------------------------------------------
     def step(self, count: int = 1):
+        """Advance the world: arm trajectory, gripper monitor, belt, physics."""
         for _ in range(count):
+            if self._motion is not None:
+                motion, begin = self._motion
+                elapsed = self.time + self.config.time_step - begin
+                self._hold_arm(motion.sample(elapsed))
+                if elapsed >= motion.duration:
+                    self._motion = None
+            if self.belt is not None:
+                self.belt.before_step()
             self._call(pybullet.stepSimulation)
             self.time += self.config.time_step
+            if self._closing is not None:
+                deadline, settle_until = self._closing
+                held = self.held_part()
+                if held is not None and settle_until is None:
+                    self._closing = (deadline, self.time + 0.15)
+                elif settle_until is not None and self.time >= settle_until:
+                    self._closing = None
+                    self.gripper_result = self.held_part()
+                elif self.time >= deadline:
+                    self._closing = None
+                    self.gripper_result = None
+
+    @property
+    def arm_busy(self) -> bool:
+        return self._motion is not None
+
+    @property
+    def gripper_busy(self) -> bool:
+        return self._closing is not None
 
     def add_part(self, instance_id, part_type, part, density, mu, position, rotation):
         body = create_part_body(self.client, part, density, lateral_friction=mu,
-                                position=position, rotation=rotation)
+                                position=position, rotation=rotation, flags=SAT_FEATURES)
         self.parts[instance_id] = (part_type, body)
         return body
 
@@ -138,45 +174,65 @@ class Workcell:
                    pybullet.POSITION_CONTROL, targetPositions=self._arm_target.tolist(),
                    forces=list(ARM_FORCES), positionGains=[0.3] * 4, velocityGains=[1.0] * 4)
 
-    def move_joints(self, target, speed_scale: float = 1.0, settle: float = 0.1) -> float:
-        """Drive the arm along a synchronised trapezoidal motion to ``target``; returns the
-        motion time [s]. Raises MotionError if the joints lag far behind."""
+    def command_joints(self, target, speed_scale: float = 1.0) -> float:
+        """Start a synchronised trapezoidal motion to ``target``; returns its duration [s]."""
         motion = plan_joint_motion(self.config.geometry, self._arm_target, target, speed_scale)
-        steps = int(math.ceil(motion.duration / self.config.time_step))
-        for k in range(1, steps + 1):
-            self._hold_arm(motion.sample(k * self.config.time_step))
-            self.step()
-        self._hold_arm(target)
-        self.step(int(settle / self.config.time_step))
-        error = np.abs(self.joint_positions() - np.asarray(target))
-        if error[:2].max() > 0.01 or error[2] > 0.003 or error[3] > 0.02:
-            raise MotionError(f'arm stopped {error.round(4).tolist()} from its target')
+        self._motion = (motion, self.time)
         return motion.duration
 
-    def move_tool(self, x, y, z, jaw_yaw, speed_scale: float = 1.0, elbow_left: bool = True
-                  ) -> float:
-        """Jaw centre to (x, y, z) with the jaws closing along world angle ``jaw_yaw`` [rad];
-        of the two equivalent jaw angles the one with the least wrist travel is taken."""
-        joints = inverse_kinematics(self.config.geometry, x, y, z, 0.0, elbow_left)
+    def arm_error(self, target) -> np.ndarray:
+        return np.abs(self.joint_positions() - np.asarray(target))
+
+    def arm_reached(self, target) -> bool:
+        error = self.arm_error(target)
+        return bool(error[:2].max() <= 0.01 and error[2] <= 0.003 and error[3] <= 0.02)
+
+    def move_joints(self, target, speed_scale: float = 1.0, settle: float = 0.1) -> float:
+        """Drive the arm to ``target`` and wait; returns the motion time [s]. Raises
+        MotionError if the joints lag behind."""
+        duration = self.command_joints(target, speed_scale)
+        while self.arm_busy:
+            self.step()
+        self.step(int(settle / self.config.time_step))
+        if not self.arm_reached(target):
+            raise MotionError(f'arm stopped {self.arm_error(target).round(4).tolist()} '
+                              f'from its target')
+        return duration
+
+    def tool_joints(self, x, y, z, jaw_yaw, elbow_left: bool = True) -> np.ndarray:
+        """Joint values putting the jaw centre at world (x, y, z) closing along ``jaw_yaw``;
+        of the two equivalent jaw angles the one with the least wrist travel."""
+        joints = inverse_kinematics(self.config.geometry, x - self.base[0], y - self.base[1],
+                                    z, 0.0, elbow_left)
         # The palm's y axis is the closing direction: palm yaw = jaw_yaw - pi/2.
         joints[3] = jaw_yaw_choice(self.config.geometry, self._arm_target[3], joints[0],
                                    joints[1], jaw_yaw - math.pi / 2)
-        return self.move_joints(joints, speed_scale)
+        return joints
 
-    def move_tool_turning(self, x, y, z, wrist_turn, speed_scale: float = 1.0,
-                          elbow_left: bool = True) -> float:
-        """Jaw centre to (x, y, z) while turning the held part by exactly ``wrist_turn``
-        [rad] about the vertical (no jaw symmetry once a part is held)."""
+    def turning_joints(self, x, y, z, wrist_turn, elbow_left: bool = True) -> np.ndarray:
+        """Joint values putting the jaw centre at (x, y, z) with the held part turned by
+        exactly ``wrist_turn`` [rad] about the vertical (no jaw symmetry once held)."""
         palm_yaw = float(np.sum(self._arm_target[[0, 1, 3]])) + wrist_turn
-        joints = inverse_kinematics(self.config.geometry, x, y, z, palm_yaw, elbow_left)
-        # The same palm yaw with the least wrist travel: 2 pi turns of j4 are equivalent.
+        joints = inverse_kinematics(self.config.geometry, x - self.base[0], y - self.base[1],
+                                    z, palm_yaw, elbow_left)
         options = [joints[3] + 2 * math.pi * k for k in (-1, 0, 1)]
         inside = [j for j in options if self.config.geometry.lower[3] <= j <=
                   self.config.geometry.upper[3]]
         if not inside:
             raise UnreachableError(f'wrist cannot turn by {wrist_turn:.3f} rad here')
         joints[3] = min(inside, key=lambda j: abs(j - self._arm_target[3]))
-        return self.move_joints(joints, speed_scale)
+        return joints
+
+    def move_tool(self, x, y, z, jaw_yaw, speed_scale: float = 1.0, elbow_left: bool = True
+                  ) -> float:
+        """Jaw centre to world (x, y, z), jaws closing along ``jaw_yaw`` [rad]; waits."""
+        return self.move_joints(self.tool_joints(x, y, z, jaw_yaw, elbow_left), speed_scale)
+
+    def move_tool_turning(self, x, y, z, wrist_turn, speed_scale: float = 1.0,
+                          elbow_left: bool = True) -> float:
+        """Jaw centre to (x, y, z) turning the held part by ``wrist_turn`` [rad]; waits."""
+        return self.move_joints(self.turning_joints(x, y, z, wrist_turn, elbow_left),
+                                speed_scale)
 
     def tool_point(self) -> np.ndarray:
         """World position of the jaw centre (midway between the pads)."""
@@ -190,6 +246,8 @@ class Workcell:
 
     # -- gripper -----------------------------------------------------------------------------
     def open_gripper(self, opening: float, wait: bool = True):
+        """Open the jaws to ``opening`` [m] (at most 0.14)."""
+        self._closing = None
         half = min(max(opening / 2.0, 0.0), 0.07)
         for finger in self.fingers:
             self._call(pybullet.setJointMotorControl2, self.robot, finger,
@@ -198,21 +256,23 @@ class Workcell:
         if wait:
             self.step(int(0.4 / self.config.time_step))
 
-    def close_gripper(self, force: Optional[float] = None, timeout: float = 1.0
-                      ) -> Optional[int]:
-        """Squeeze with ``force`` [N] (limited by the gripper) until both pads press on one
-        part; returns its instance id, or None if the jaws closed on nothing."""
+    def command_close(self, force: Optional[float] = None, timeout: float = 1.0):
+        """Start squeezing with ``force`` [N] (limited by the gripper); gripper_result is the
+        part both pads press on once the grasp has settled, None if the jaws met nothing."""
         force = min(force or self.config.grip_force, self.config.grip_force)
         for finger in self.fingers:
             self._call(pybullet.setJointMotorControl2, self.robot, finger,
                        pybullet.VELOCITY_CONTROL, targetVelocity=-0.05, force=force)
-        for _ in range(int(timeout / self.config.time_step)):
+        self.gripper_result = None
+        self._closing = (self.time + timeout, None)
+
+    def close_gripper(self, force: Optional[float] = None, timeout: float = 1.0
+                      ) -> Optional[int]:
+        """Squeeze and wait; returns the held part's instance id or None."""
+        self.command_close(force, timeout)
+        while self.gripper_busy:
             self.step()
-            held = self.held_part()
-            if held is not None:
-                self.step(int(0.15 / self.config.time_step))
-                return self.held_part()
-        return None
+        return self.gripper_result
 
     def held_part(self) -> Optional[int]:
         """The part both pads press on with more than the contact threshold, or None."""
@@ -226,5 +286,6 @@ class Workcell:
         return None
 
     def reach_check(self, x, y, z):
-        """Raise UnreachableError if the jaw centre cannot reach (x, y, z)."""
-        inverse_kinematics(self.config.geometry, x, y, z, 0.0, True)
+        """Raise UnreachableError if the jaw centre cannot reach world (x, y, z)."""
+        inverse_kinematics(self.config.geometry, x - self.base[0], y - self.base[1], z, 0.0,
+                           True)

@@ -1,0 +1,63 @@
+"""The conveyor belt: a treadmill box whose top moves parts at a set speed along +x.
+
+Per pybullet.md section 3: a static box would spin parts resting on it, so the belt is a
+convex-hull mesh with SAT contact features (3-4 contact points per face); each step its pose
+is reset (which also zeroes its velocity) and its velocity set again, so parts in contact are
+carried at exactly the belt speed while the belt itself never moves.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+
+__all__ = ['BeltConfig', 'Belt', 'SAT_FEATURES']
+
+SAT_FEATURES = 4096   # GEOM_INITIALIZE_SAT_FEATURES, not exported in pybullet 3.2.7
+
+
+@dataclass(frozen=True)
+class BeltConfig:
+    """Belt geometry (world frame, metres): its top surface is the plane z = 0."""
+
+    x_start: float = -0.3
+    x_end: float = 0.8            # parts whose COG passes this fall into recirculation
+    y_min: float = -0.1
+    y_max: float = 0.1
+    thickness: float = 0.05       # thick against tunnelling (pybullet.md section 4)
+    friction: float = 0.8
+
+
+class Belt:
+    """A treadmill belt; ``speed`` [m/s] along +x is set by the cell's controller."""
+
+    def __init__(self, client, config: BeltConfig = BeltConfig()):
+        self.client = client
+        self.config = config
+        self.speed = 0.0
+        half = np.array([(config.x_end - config.x_start) / 2, (config.y_max - config.y_min) / 2,
+                         config.thickness / 2])
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
+                            for sz in (-1, 1)]) * half
+        shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, vertices=corners.tolist(),
+                                              flags=SAT_FEATURES, physicsClientId=client)
+        self.home = [(config.x_start + config.x_end) / 2, (config.y_min + config.y_max) / 2,
+                     -config.thickness / 2]
+        self.body = pybullet.createMultiBody(0, shape, basePosition=self.home,
+                                             physicsClientId=client)
+        pybullet.changeDynamics(self.body, -1, lateralFriction=config.friction,
+                                collisionMargin=1e-4, physicsClientId=client)
+
+    def before_step(self):
+        """Rewind the treadmill and give it the belt speed for the coming step."""
+        pybullet.resetBasePositionAndOrientation(self.body, self.home, [0, 0, 0, 1],
+                                                 physicsClientId=self.client)
+        pybullet.resetBaseVelocity(self.body, [self.speed, 0.0, 0.0], [0.0, 0.0, 0.0],
+                                   physicsClientId=self.client)
+
+    def on_belt(self, point) -> bool:
+        c = self.config
+        return bool(c.x_start <= point[0] <= c.x_end and c.y_min <= point[1] <= c.y_max)
+
+    def past_end(self, point) -> bool:
+        return bool(point[0] > self.config.x_end)
