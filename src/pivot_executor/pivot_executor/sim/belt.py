@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet
 
+from .part_body import hull_shape
+
 __all__ = ['BeltConfig', 'Belt', 'SAT_FEATURES']
 
 SAT_FEATURES = 4096   # GEOM_INITIALIZE_SAT_FEATURES, not exported in pybullet 3.2.7
@@ -39,8 +41,7 @@ class Belt:
                          config.thickness / 2])
         corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
                             for sz in (-1, 1)]) * half
-        shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, vertices=corners.tolist(),
-                                              flags=SAT_FEATURES, physicsClientId=client)
+        shape = hull_shape(client, corners, SAT_FEATURES)
         self.home = [(config.x_start + config.x_end) / 2, (config.y_min + config.y_max) / 2,
                      -config.thickness / 2]
         self.body = pybullet.createMultiBody(0, shape, basePosition=self.home,

@@ -8,13 +8,34 @@ in and out.
 """
 
 from dataclasses import dataclass
+import hashlib
+import os
+import tempfile
 
 import numpy as np
 import pybullet
 import trimesh
 
 __all__ = ['PartBody', 'inertial_properties', 'create_part_body', 'part_pose', 'set_part_pose',
-           'part_velocity']
+           'part_velocity', 'hull_shape']
+
+_HULL_DIR = None
+
+
+def hull_shape(client, vertices, flags=0):
+    """A convex-hull collision shape of ``vertices`` (k, 3), loaded from an OBJ file: only a
+    file-based mesh gets the SAT contact features that give a resting face 3-4 contact points
+    (a vertex list does not, and parts then chatter and spin on the belt)."""
+    global _HULL_DIR
+    if _HULL_DIR is None:
+        _HULL_DIR = tempfile.mkdtemp(prefix='pivot_hulls_')
+    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+    name = hashlib.sha1(vertices.tobytes()).hexdigest()[:20]
+    path = os.path.join(_HULL_DIR, f'{name}.obj')
+    if not os.path.exists(path):
+        trimesh.convex.convex_hull(vertices).export(path)
+    return pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=path, flags=flags,
+                                         physicsClientId=client)
 
 
 @dataclass(frozen=True)
@@ -49,8 +70,7 @@ def create_part_body(client, part, density, lateral_friction=0.5, collision_marg
     (position, rotation world <- part)."""
     mass, com, moments, axes = inertial_properties(part.vertices, part.triangles, density)
     body_vertices = (np.asarray(part.vertices) - com) @ axes
-    shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, vertices=body_vertices.tolist(),
-                                          flags=flags, physicsClientId=client)
+    shape = hull_shape(client, body_vertices, flags)
     body = pybullet.createMultiBody(baseMass=mass, baseCollisionShapeIndex=shape,
                                     physicsClientId=client)
     pybullet.changeDynamics(body, -1, localInertiaDiagonal=moments.tolist(),

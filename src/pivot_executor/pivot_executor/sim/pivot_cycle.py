@@ -12,6 +12,10 @@ __all__ = ['CycleResult', 'run_pivot_cycle']
 
 SWING_SETTLE = 1.2      # time the part is given to pivot and settle [s]
 RELEASE_SETTLE = 0.6    # time after release before the part is measured [s]
+# A hanging part is a pendulum: the tool's acceleration a swings it by about atan(a / g), so
+# it is carried at a fraction of the arm's limits and left to settle before it is set down.
+CARRY_SPEED_SCALE = 0.3
+CARRY_SETTLE = 0.8      # [s]
 
 
 @dataclass(frozen=True)
@@ -44,8 +48,10 @@ def run_pivot_cycle(cell, instance_id, motion, speed_scale: float = 1.0,
     dropped = cell.held_part() != instance_id
     slip = _axial_drift(cell, instance_id, grasped_position, grasped_rotation, motion)
     if not dropped:
-        cell.move_tool_turning(*motion.place_above, motion.wrist_turn, speed_scale)
-        cell.move_tool_turning(*motion.place_point, 0.0, speed_scale)
+        carry = min(speed_scale, CARRY_SPEED_SCALE)
+        cell.move_tool_turning(*motion.place_above, motion.wrist_turn, carry)
+        cell.step(int(CARRY_SETTLE / cell.config.time_step))
+        cell.move_tool_turning(*motion.place_point, 0.0, carry)
     release_time = cell.time
     cell.open_gripper(min(motion.opening, 0.14))
     if retreat:

@@ -19,7 +19,7 @@ import pybullet
 from .kinematics import (ScaraGeometry, UnreachableError, inverse_kinematics, jaw_yaw_choice,
                          plan_joint_motion)
 from .belt import SAT_FEATURES, Belt, BeltConfig
-from .part_body import PartBody, create_part_body, part_pose, part_velocity
+from .part_body import PartBody, create_part_body, hull_shape, part_pose, part_velocity
 
 __all__ = ['WorkcellConfig', 'Workcell', 'MotionError', 'default_urdf']
 
@@ -55,7 +55,9 @@ class WorkcellConfig:
     table_friction: float = 0.6
     geometry: ScaraGeometry = ScaraGeometry()
     base_position: Tuple[float, float] = (0.4, -0.45)   # SCARA base on the floor [m]
-    belt: Optional[BeltConfig] = None                  # None: a table only
+    belt: Optional[BeltConfig] = None                  # None: a table plane z = 0 only
+    output_table: Tuple[Tuple[float, float], Tuple[float, float]] = ((0.55, -0.65),
+                                                                      (1.0, -0.15))
 
 
 class Workcell:
@@ -74,10 +76,25 @@ class Workcell:
                    numSolverIterations=config.solver_iterations,
                    deterministicOverlappingPairs=1, enableSAT=1)
         self._call(pybullet.setGravity, 0, 0, -9.81)
-        plane = self._call(pybullet.createCollisionShape, pybullet.GEOM_PLANE)
-        self.table = self._call(pybullet.createMultiBody, 0, plane)
+        if config.belt is None:
+            plane = self._call(pybullet.createCollisionShape, pybullet.GEOM_PLANE)
+            self.table = self._call(pybullet.createMultiBody, 0, plane)
+        else:
+            # The output table beside the belt, its top level with the belt's; a floor far
+            # below catches what falls off. A plane at the belt's height would hold parts
+            # back against the belt.
+            half = [(x - y) / 2 for x, y in zip(config.output_table[1], config.output_table[0])]
+            centre = [(x + y) / 2 for x, y in zip(config.output_table[1], config.output_table[0])]
+            corners = [[sx * half[0], sy * half[1], sz * 0.025] for sx in (-1, 1)
+                       for sy in (-1, 1) for sz in (-1, 1)]
+            shape = hull_shape(self.client, np.array(corners), SAT_FEATURES)
+            self.table = self._call(pybullet.createMultiBody, 0, shape,
+                                    basePosition=[centre[0], centre[1], -0.025])
+            floor = self._call(pybullet.createCollisionShape, pybullet.GEOM_PLANE)
+            self.floor = self._call(pybullet.createMultiBody, 0, floor,
+                                    basePosition=[0.0, 0.0, -0.5])
         self._call(pybullet.changeDynamics, self.table, -1,
-                   lateralFriction=config.table_friction)
+                   lateralFriction=config.table_friction, collisionMargin=1e-4)
         self.belt = Belt(self.client, config.belt) if config.belt is not None else None
         self.base = np.array([config.base_position[0], config.base_position[1], 0.0])
         self.robot = self._call(pybullet.loadURDF, urdf or default_urdf(), self.base.tolist(),

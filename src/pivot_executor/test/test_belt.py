@@ -1,0 +1,46 @@
+"""The treadmill belt carries resting parts at the belt speed without spinning them, and
+stops them when it stops."""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+import numpy as np
+import pytest
+
+from pivot_executor.sim.belt import BeltConfig
+from pivot_executor.sim.workcell import Workcell, WorkcellConfig
+from pivot_planner.core import load_part, stable_poses
+from pivot_planner.core.orientation import rest_rotation
+
+PARTS = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+
+
+@pytest.mark.parametrize('name', ['notched_block', 'chamfered_block', 'motor_cover'])
+def test_parts_ride_the_belt_at_its_speed(name):
+    part = load_part(os.path.join(PARTS, f'{name}.stl'), scale=0.001)
+    pose = stable_poses(part, min_margin=5e-4)[0]
+    cell = Workcell(WorkcellConfig(belt=BeltConfig()))
+    try:
+        rotation = rest_rotation(pose.normal, 0.3)
+        start = np.array([0.0, 0.0, pose.com_height + 1e-3]) - rotation @ part.com
+        cell.add_part(1, name, part, 1000.0, 0.6, start, rotation)
+        cell.step(240)
+        cell.belt.speed = 0.1
+        cell.step(240)                            # accelerate
+        origin, rotation_before, _, _ = cell.part_state(1)
+        before = origin + rotation_before @ part.com
+        cell.step(240)                            # one second at speed
+        origin, rotation_after, linear, angular = cell.part_state(1)
+        after = origin + rotation_after @ part.com
+        assert after[0] - before[0] == pytest.approx(0.1, abs=0.003)
+        assert abs(after[1] - before[1]) < 0.002
+        assert np.linalg.norm(angular) < 0.05
+        np.testing.assert_allclose(rotation_after, rotation_before, atol=0.02)
+        cell.belt.speed = 0.0
+        cell.step(240)
+        stopped, _, linear, _ = cell.part_state(1)
+        cell.step(240)
+        assert np.linalg.norm(cell.part_state(1)[0] - stopped) < 1e-3
+        assert not cell.belt.past_end(stopped) and cell.belt.on_belt(stopped + rotation @ part.com)
+    finally:
+        cell.close()
