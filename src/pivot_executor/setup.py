@@ -20,5 +20,7 @@ setup(
     maintainer_email='maintainers@pivot-feeder.org',
     description='PyBullet workcell (SCARA, pivoting gripper, belt) and the pivot-grasp executor.',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': [
+        'workcell_sim = pivot_executor.workcell_sim_node:main',
+    ]},
 )

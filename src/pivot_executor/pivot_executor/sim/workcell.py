@@ -182,6 +182,11 @@ class Workcell:
         return position, rotation, linear, angular
 
     # -- arm ---------------------------------------------------------------------------------
+    def joint_state(self, name):
+        """(position, velocity, applied effort) of a URDF joint."""
+        state = self._call(pybullet.getJointState, self.robot, self.joints[name])
+        return float(state[0]), float(state[1]), float(state[3])
+
     def joint_positions(self) -> np.ndarray:
         return np.array([self._call(pybullet.getJointState, self.robot, j)[0] for j in self.arm])
 
@@ -225,6 +230,14 @@ class Workcell:
         joints[3] = jaw_yaw_choice(self.config.geometry, self._arm_target[3], joints[0],
                                    joints[1], jaw_yaw - math.pi / 2)
         return joints
+
+    def exact_yaw_joints(self, x, y, z, jaw_yaw, elbow_left: bool = True) -> np.ndarray:
+        """Joint values with the jaws closing along exactly ``jaw_yaw`` (no pi symmetry: a
+        held part turns with the wrist), the wrist turn of least travel."""
+        palm_yaw = jaw_yaw - math.pi / 2
+        current = float(np.sum(self._arm_target[[0, 1, 3]]))
+        turn = math.atan2(math.sin(palm_yaw - current), math.cos(palm_yaw - current))
+        return self.turning_joints(x, y, z, turn, elbow_left)
 
     def turning_joints(self, x, y, z, wrist_turn, elbow_left: bool = True) -> np.ndarray:
         """Joint values putting the jaw centre at (x, y, z) with the held part turned by

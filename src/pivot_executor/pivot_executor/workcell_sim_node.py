@@ -1,0 +1,321 @@
+"""workcell_sim node: the PyBullet feeding cell as a simulator node.
+
+Steps the ROS-free Workcell as fast as the CPU allows (or at `real_time_factor`), publishes
+/clock, joint_states and the ground truth of every part, and executes arm and gripper
+commands from topics, reporting each command's completion or failure on motion_status.
+Parts whose COG leaves the belt's downstream end, or falls to the floor, go to
+recirculation: they leave the world and the part_states.
+"""
+
+import math
+import os
+import time
+
+from ament_index_python.packages import get_package_share_directory
+from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
+import numpy as np
+from pivot_msgs.msg import (ArmCommand, GripperCommand, MotionStatus, PartState, PartStateArray,
+                            Status)
+from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from pivot_planner.core import PivotPlannerError, load_definition_part, read_definition
+from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
+
+from .sim.belt import BeltConfig
+from .sim.kinematics import UnreachableError
+from .sim.workcell import Workcell, WorkcellConfig
+
+JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
+ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]
+
+
+def _default_parts_dir():
+    try:
+        return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+    except Exception:
+        return ''
+
+
+class WorkcellSimNode(Node):
+    """The simulated cell; see the package README for topics, services and parameters."""
+
+    def __init__(self, **kwargs):
+        super().__init__('workcell_sim', **kwargs)
+
+        def number(name, default, low, high, description):
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=description, floating_point_range=[
+                    FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
+
+        self.declare_parameter('parts_dir', _default_parts_dir(), ParameterDescriptor(
+            description="the planner's parts library: meshes, densities and friction"))
+        self.declare_parameter('seed', 0, ParameterDescriptor(
+            description='seed of the random drop orientations'))
+        self.declare_parameter('gui', False, ParameterDescriptor(
+            description='open the PyBullet GUI instead of running headless'))
+        number('state_rate', 50.0, 1.0, 240.0, 'rate of joint_states and part_states [Hz]')
+        number('real_time_factor', 0.0, 0.0, 100.0,
+               'sim seconds per wall second; 0 runs as fast as the CPU allows')
+        number('belt_speed', 0.05, 0.0, 0.5, 'initial belt speed along +x [m/s]')
+        number('drop_height', 0.06, 0.0, 0.3, 'height of a spawned part above the belt [m]')
+        self._cell = None
+        self._build_world()
+        self._clock = self.create_publisher(Clock, '/clock', 10)
+        self._joints = self.create_publisher(JointState, 'joint_states', 10)
+        self._states = self.create_publisher(PartStateArray, 'part_states', 10)
+        self._status = self.create_publisher(MotionStatus, 'motion_status', 10)
+        self.create_subscription(ArmCommand, 'arm_command', self._on_arm_command, 10)
+        self.create_subscription(GripperCommand, 'gripper_command', self._on_gripper_command, 10)
+        self.create_subscription(Float64, 'belt_speed', self._on_belt_speed, 10)
+        self.create_service(SpawnPart, 'spawn_part', self._spawn_part)
+        self.create_service(RemovePart, 'remove_part', self._remove_part)
+        self.create_service(ResetWorld, 'reset_world', self._reset_world)
+
+    # -- world -------------------------------------------------------------------------------
+    def _build_world(self, seed=None):
+        if self._cell is not None:
+            self._cell.close()
+        self._cell = Workcell(WorkcellConfig(belt=BeltConfig()),
+                              gui=self.get_parameter('gui').value)
+        self._cell.belt.speed = self.get_parameter('belt_speed').value
+        self._rng = np.random.default_rng(self.get_parameter('seed').value if seed is None
+                                          else seed)
+        self._next_id = 1
+        self._definitions = {}
+        self._arm_command = None       # (command_id, target joints, deadline)
+        self._gripper_command = None   # (command_id, action, done time)
+        self._steps_since_state = 0
+
+    def _definition(self, part_type):
+        if part_type not in self._definitions:
+            parts_dir = self.get_parameter('parts_dir').value
+            if not isinstance(part_type, str) or '/' in part_type or part_type.startswith('.'):
+                raise PivotPlannerError(f'bad part type {part_type!r}')
+            definition = read_definition(os.path.join(parts_dir, f'{part_type}.yaml'),
+                                         parts_dir)
+            self._definitions[part_type] = (definition,
+                                            load_definition_part(definition, to_metres=True))
+        return self._definitions[part_type]
+
+    def step(self):
+        """One physics step, command bookkeeping, recirculation, and the periodic topics."""
+        cell = self._cell
+        cell.step()
+        now = cell.time
+        if self._arm_command is not None and not cell.arm_busy:
+            command_id, target, deadline = self._arm_command
+            if cell.arm_reached(target):
+                self._arm_command = None
+                self._report(MotionStatus.ARM, command_id, Status.SUCCESS, 'reached')
+            elif now > deadline:
+                self._arm_command = None
+                error = cell.arm_error(target).round(4).tolist()
+                self._report(MotionStatus.ARM, command_id, Status.MOTION_FAILED,
+                             f'joints stopped {error} from the target')
+        if self._gripper_command is not None:
+            command_id, action, done_at = self._gripper_command
+            if action == GripperCommand.CLOSE and not cell.gripper_busy:
+                self._gripper_command = None
+                held = cell.gripper_result
+                self._report(MotionStatus.GRIPPER, command_id, Status.SUCCESS,
+                             'holding a part' if held else 'closed on nothing',
+                             held or 0)
+            elif action == GripperCommand.OPEN and now >= done_at:
+                self._gripper_command = None
+                self._report(MotionStatus.GRIPPER, command_id, Status.SUCCESS, 'open')
+        for instance_id in list(cell.parts):
+            _, body = cell.parts[instance_id]
+            position, rotation, _, _ = cell.part_state(instance_id)
+            centre = position + rotation @ body.com
+            if cell.belt.past_end(centre) or centre[2] < -0.2:
+                cell.remove_part(instance_id)
+                self.get_logger().info(f'part {instance_id} went to recirculation')
+        self._clock.publish(Clock(clock=self._now()))
+        self._steps_since_state += 1
+        period = 1.0 / self.get_parameter('state_rate').value
+        if self._steps_since_state * cell.config.time_step >= period - 1e-9:
+            self._steps_since_state = 0
+            self._publish_states()
+
+    def _now(self):
+        nanoseconds = int(round(self._cell.time * 1e9))
+        stamp = rclpy.time.Time(nanoseconds=nanoseconds).to_msg()
+        return stamp
+
+    def _publish_states(self):
+        cell = self._cell
+        stamp = self._now()
+        joints = JointState(name=list(JOINT_NAMES))
+        joints.header.stamp = stamp
+        for name in JOINT_NAMES:
+            position, velocity, effort = cell.joint_state(name)
+            joints.position.append(position)
+            joints.velocity.append(velocity)
+            joints.effort.append(effort)
+        self._joints.publish(joints)
+        message = PartStateArray()
+        message.header.stamp = stamp
+        message.header.frame_id = 'world'
+        held = cell.held_part()
+        for instance_id, (part_type, _) in sorted(cell.parts.items()):
+            position, rotation, linear, angular = cell.part_state(instance_id)
+            x, y, z, w = matrix_to_quaternion(rotation)
+            message.parts.append(PartState(
+                instance_id=instance_id, part_type=part_type,
+                pose=Pose(position=Point(x=float(position[0]), y=float(position[1]),
+                                         z=float(position[2])),
+                          orientation=Quaternion(x=float(x), y=float(y), z=float(z),
+                                                 w=float(w))),
+                twist=Twist(linear=Vector3(x=float(linear[0]), y=float(linear[1]),
+                                           z=float(linear[2])),
+                            angular=Vector3(x=float(angular[0]), y=float(angular[1]),
+                                            z=float(angular[2]))),
+                grasped=held == instance_id))
+        self._states.publish(message)
+
+    def _report(self, source, command_id, code, message, grasped=0):
+        status = MotionStatus(source=source, command_id=command_id, done=True,
+                              status=Status(code=code, message=message),
+                              grasped_instance_id=int(grasped))
+        status.header.stamp = self._now()
+        self._status.publish(status)
+
+    # -- commands ----------------------------------------------------------------------------
+    def _on_arm_command(self, command):
+        """Start a motion; the result comes on motion_status."""
+        cell = self._cell
+        try:
+            if command.mode == ArmCommand.JOINTS:
+                if len(command.joint_targets) != 4:
+                    raise UnreachableError(f'joint_targets needs 4 values, got '
+                                           f'{len(command.joint_targets)}')
+                target = np.array(command.joint_targets, dtype=np.float64)
+                geometry = cell.config.geometry
+                if (target < np.array(geometry.lower)).any() or \
+                        (target > np.array(geometry.upper)).any():
+                    raise UnreachableError(f'joint targets {target.round(4).tolist()} are '
+                                           f'outside the joint limits')
+            else:
+                p = command.tool_position
+                if cell.held_part() is not None:
+                    target = cell.exact_yaw_joints(p.x, p.y, p.z, command.wrist_yaw,
+                                                   command.elbow_left)
+                else:
+                    target = cell.tool_joints(p.x, p.y, p.z, command.wrist_yaw,
+                                              command.elbow_left)
+            scale = command.speed_scale if 0.0 < command.speed_scale <= 1.0 else 1.0
+            duration = cell.command_joints(target, scale)
+            self._arm_command = (command.command_id, target,
+                                 cell.time + duration + ARRIVAL_TOLERANCE)
+        except UnreachableError as error:
+            self._report(MotionStatus.ARM, command.command_id, Status.UNREACHABLE_POSE,
+                         str(error))
+        except Exception as error:
+            self._report(MotionStatus.ARM, command.command_id, Status.SIM_INTERNAL_ERROR,
+                         f'{type(error).__name__}: {error}')
+
+    def _on_gripper_command(self, command):
+        """Open or close the jaws; the result comes on motion_status."""
+        cell = self._cell
+        if command.action == GripperCommand.CLOSE:
+            cell.command_close(command.squeeze_force if command.squeeze_force > 0 else None)
+            self._gripper_command = (command.command_id, command.action, None)
+        elif command.action == GripperCommand.OPEN:
+            cell.open_gripper(command.opening, wait=False)
+            self._gripper_command = (command.command_id, command.action, cell.time + 0.4)
+        else:
+            self._report(MotionStatus.GRIPPER, command.command_id, Status.SIM_INTERNAL_ERROR,
+                         f'unknown gripper action {command.action}')
+
+    def _on_belt_speed(self, message):
+        """Set the belt speed [m/s] (0 stops it)."""
+        if math.isfinite(message.data) and 0.0 <= message.data <= 0.5:
+            self._cell.belt.speed = float(message.data)
+        else:
+            self.get_logger().warning(f'belt speed {message.data} refused (0..0.5 m/s)')
+
+    # -- services ----------------------------------------------------------------------------
+    def _spawn_part(self, request, response):
+        """Drop a part of a library type onto the belt."""
+        try:
+            definition, part = self._definition(request.part_type)
+            if request.random_orientation:
+                from scipy.spatial.transform import Rotation
+                rotation = Rotation.random(random_state=int(self._rng.integers(1 << 31))
+                                           ).as_matrix()
+            else:
+                o = request.pose.orientation
+                rotation = quaternion_to_matrix([o.x, o.y, o.z, o.w])
+            # The requested position is the COG's; it starts drop_height above the belt top.
+            low = float(np.min((part.vertices - part.com) @ rotation.T[:, 2]))
+            centre = np.array([request.pose.position.x, request.pose.position.y,
+                               self.get_parameter('drop_height').value - low])
+            instance_id = self._next_id
+            self._next_id += 1
+            self._cell.add_part(instance_id, request.part_type, part, definition.density,
+                                definition.mu, centre - rotation @ part.com, rotation)
+            response.instance_id = instance_id
+            response.status = Status(code=Status.SUCCESS, message=f'part {instance_id}')
+        except PivotPlannerError as error:
+            response.status = Status(code=Status.SPAWN_FAILED, message=str(error))
+        except Exception as error:
+            response.status = Status(code=Status.SIM_INTERNAL_ERROR,
+                                     message=f'{type(error).__name__}: {error}')
+        return response
+
+    def _remove_part(self, request, response):
+        """Take a part out of the world (to assembly, or to recirculation)."""
+        if request.instance_id not in self._cell.parts:
+            response.status = Status(code=Status.UNKNOWN_INSTANCE,
+                                     message=f'no part {request.instance_id} in the world')
+        else:
+            self._cell.remove_part(request.instance_id)
+            response.status = Status(code=Status.SUCCESS, message='removed')
+        return response
+
+    def _reset_world(self, request, response):
+        """Rebuild the world: no parts, arm home, sim time 0, reseeded."""
+        try:
+            self._build_world(seed=request.seed)
+            response.status = Status(code=Status.SUCCESS, message='world reset')
+        except Exception as error:
+            response.status = Status(code=Status.SIM_INTERNAL_ERROR,
+                                     message=f'{type(error).__name__}: {error}')
+        return response
+
+    def run(self, executor):
+        """Step the world, serving callbacks between steps."""
+        factor = self.get_parameter('real_time_factor').value
+        begin_wall, begin_sim = time.monotonic(), self._cell.time
+        while rclpy.ok(context=executor.context):
+            executor.spin_once(timeout_sec=0.0)
+            self.step()
+            if factor > 0.0:
+                ahead = (self._cell.time - begin_sim) / factor - (time.monotonic() - begin_wall)
+                if ahead > 0.0:
+                    time.sleep(ahead)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = WorkcellSimNode()
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        node.run(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,158 @@
+"""The workcell_sim node as its own process: clock, part states on the moving belt, arm and
+gripper commands with their status, spawn / remove / reset services and their errors."""
+
+import os
+import subprocess
+import threading
+import time
+
+from geometry_msgs.msg import Point, Pose
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from pivot_msgs.msg import ArmCommand, GripperCommand, MotionStatus, PartStateArray, Status
+from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
+
+TIMEOUT = 60.0
+
+
+class SimClient:
+    def __init__(self, namespace):
+        executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_executor', 'lib',
+                                  'pivot_executor', 'workcell_sim')
+        self.process = subprocess.Popen([executable, '--ros-args', '-r', f'__ns:={namespace}',
+                                         '-p', 'seed:=4'], stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.STDOUT)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('sim_test', namespace=namespace, context=self.context)
+        self.latest = {}
+        self.status = []
+        self.lock = threading.Lock()
+        for kind, topic in ((Clock, '/clock'), (PartStateArray, 'part_states'),
+                            (JointState, 'joint_states')):
+            self.node.create_subscription(kind, topic, lambda m, t=topic: self._keep(t, m), 10)
+        self.node.create_subscription(MotionStatus, 'motion_status', self.status.append, 10)
+        self.arm = self.node.create_publisher(ArmCommand, 'arm_command', 10)
+        self.gripper = self.node.create_publisher(GripperCommand, 'gripper_command', 10)
+        self.belt = self.node.create_publisher(Float64, 'belt_speed', 10)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _keep(self, topic, message):
+        with self.lock:
+            self.latest[topic] = message
+
+    def call(self, kind, name, **fields):
+        client = self.node.create_client(kind, name)
+        assert client.wait_for_service(timeout_sec=TIMEOUT)
+        return client.call(kind.Request(**fields), timeout_sec=TIMEOUT)
+
+    def sim_time(self):
+        clock = self.latest.get('/clock')
+        return 0.0 if clock is None else clock.clock.sec + clock.clock.nanosec * 1e-9
+
+    def wait_sim(self, seconds):
+        deadline = time.monotonic() + TIMEOUT
+        target = self.sim_time() + seconds
+        while self.sim_time() < target and time.monotonic() < deadline:
+            time.sleep(0.01)
+
+    def wait_status(self, command_id, source):
+        deadline = time.monotonic() + TIMEOUT
+        while time.monotonic() < deadline:
+            for status in list(self.status):
+                if status.command_id == command_id and status.source == source:
+                    return status
+            time.sleep(0.01)
+        raise AssertionError(f'no status for command {command_id}')
+
+    def close(self):
+        self.executor.shutdown()
+        self.thread.join(timeout=10)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self.process.terminate()
+        self.process.wait(timeout=20)
+
+
+@pytest.fixture(scope='module')
+def sim():
+    client = SimClient('/sim_test')
+    yield client
+    client.close()
+
+
+def test_spawned_parts_ride_the_belt_and_recirculate_at_its_end(sim):
+    response = sim.call(SpawnPart, 'spawn_part', part_type='chamfered_block',
+                        pose=Pose(position=Point(x=0.55, y=0.0)), random_orientation=True)
+    assert response.status.code == Status.SUCCESS
+    instance = response.instance_id
+    sim.wait_sim(1.5)                          # dropped and settled, moving at 0.05 m/s
+    states = {p.instance_id: p for p in sim.latest['part_states'].parts}
+    first = states[instance].pose.position.x
+    sim.wait_sim(1.0)
+    states = {p.instance_id: p for p in sim.latest['part_states'].parts}
+    assert states[instance].pose.position.x - first == pytest.approx(0.05, abs=0.01)
+    sim.wait_sim(6.0)                          # past the belt's end at x = 0.8
+    assert instance not in {p.instance_id for p in sim.latest['part_states'].parts}
+
+
+def test_spawn_and_remove_errors(sim):
+    assert sim.call(SpawnPart, 'spawn_part', part_type='no_such_part').status.code == \
+        Status.SPAWN_FAILED
+    assert sim.call(SpawnPart, 'spawn_part', part_type='../etc/passwd').status.code == \
+        Status.SPAWN_FAILED
+    assert sim.call(RemovePart, 'remove_part', instance_id=999).status.code == \
+        Status.UNKNOWN_INSTANCE
+    instance = sim.call(SpawnPart, 'spawn_part', part_type='notched_block',
+                        pose=Pose(position=Point(x=0.0, y=0.0)),
+                        random_orientation=True).instance_id
+    assert sim.call(RemovePart, 'remove_part', instance_id=instance).status.code == \
+        Status.SUCCESS
+
+
+def test_arm_and_gripper_commands_report_completion(sim):
+    sim.arm.publish(ArmCommand(command_id=11, mode=ArmCommand.CARTESIAN,
+                               tool_position=Point(x=0.75, y=-0.35, z=0.1), wrist_yaw=0.3,
+                               elbow_left=True, speed_scale=1.0))
+    assert sim.wait_status(11, MotionStatus.ARM).status.code == Status.SUCCESS
+    sim.arm.publish(ArmCommand(command_id=12, mode=ArmCommand.CARTESIAN,
+                               tool_position=Point(x=2.0, y=0.0, z=0.1), speed_scale=1.0))
+    status = sim.wait_status(12, MotionStatus.ARM)
+    assert status.status.code == Status.UNREACHABLE_POSE and 'reach' in status.status.message
+    sim.arm.publish(ArmCommand(command_id=13, mode=ArmCommand.JOINTS,
+                               joint_targets=[0.0, 0.0, 0.5, 0.0]))
+    assert sim.wait_status(13, MotionStatus.ARM).status.code == Status.UNREACHABLE_POSE
+    sim.gripper.publish(GripperCommand(command_id=14, action=GripperCommand.CLOSE,
+                                       squeeze_force=10.0))
+    status = sim.wait_status(14, MotionStatus.GRIPPER)
+    assert status.status.code == Status.SUCCESS and status.grasped_instance_id == 0
+    sim.gripper.publish(GripperCommand(command_id=15, action=GripperCommand.OPEN, opening=0.1))
+    assert sim.wait_status(15, MotionStatus.GRIPPER).status.code == Status.SUCCESS
+    joints = sim.latest['joint_states']
+    assert list(joints.name[:4]) == ['j1', 'j2', 'j3', 'j4']
+    opening = joints.position[4] + joints.position[5]
+    assert opening == pytest.approx(0.1, abs=0.005)
+
+
+def test_reset_world_restarts_time_and_empties_the_belt(sim):
+    sim.call(SpawnPart, 'spawn_part', part_type='motor_cover',
+             pose=Pose(position=Point(x=0.1, y=0.0)), random_orientation=True)
+    sim.wait_sim(0.5)
+    before = sim.sim_time()
+    assert sim.latest['part_states'].parts
+    assert sim.call(ResetWorld, 'reset_world', seed=7).status.code == Status.SUCCESS
+    deadline = time.monotonic() + TIMEOUT
+    while sim.sim_time() >= before and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert sim.sim_time() < before             # sim time started again from 0
+    sim.wait_sim(0.1)
+    assert sim.latest['part_states'].parts == []
