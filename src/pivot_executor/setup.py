@@ -22,5 +22,6 @@ setup(
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'workcell_sim = pivot_executor.workcell_sim_node:main',
+        'executor = pivot_executor.executor_node:main',
     ]},
 )

@@ -47,8 +47,8 @@ class PivotMotion:
 
 def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, place_xy):
     """Waypoints for ``grasp`` (a pivot_planner Grasp, part frame, metres) on a part observed
-    at (position, rotation), ending on ``goal_pose`` (StablePose) with yaw ``goal_yaw`` and the
-    axis centre above ``place_xy``."""
+    at (position, rotation), ending on ``goal_pose`` (StablePose) with yaw ``goal_yaw`` (None:
+    no wrist turn, as between the grasps of a plan) and the axis centre above ``place_xy``."""
     position = np.asarray(position, dtype=np.float64)
     rotation = np.asarray(rotation, dtype=np.float64)
     contacts = [position + rotation @ c for c in (grasp.contact_positive, grasp.contact_negative)]
@@ -64,9 +64,64 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
     lift_height = centre[2] + max(0.0, reach + CLEARANCE - centre[2])
     lift_height = max(lift_height, centre[2] + CLEARANCE)
     after_pivot = pivot_rotation(rotation, grasp.axis, goal_pose.normal)
+    if goal_yaw is None:
+        goal_yaw = yaw_about_vertical(after_pivot, goal_pose.normal)
     wrist_turn = wrap_angle(goal_yaw - yaw_about_vertical(after_pivot, goal_pose.normal))
     axis_height = goal_pose.com_height + grasp.hang_distance + DROP
     return PivotMotion(jaw_yaw=jaw_yaw, opening=opening, grasp_point=centre,
                        lift_height=float(lift_height), wrist_turn=wrist_turn,
                        place_point=np.array([place_xy[0], place_xy[1], axis_height]),
                        expected_rotation=rest_rotation(goal_pose.normal, goal_yaw))
+
+
+def transfer_grasp(part, start_normal, max_opening=0.12):
+    """A grasp for a part already resting on its goal pose: contacts on a horizontal line
+    through the COG (lambda = 0, a neutral hang, so the part keeps its orientation), in the
+    direction whose contacts need the least friction and fit the jaws.
+
+    Returns (contact_positive, contact_negative, axis) in the part frame, or None.
+    """
+    s = np.asarray(start_normal, dtype=np.float64)
+    helper = np.eye(3)[int(np.argmin(np.abs(s)))]
+    u = np.cross(s, helper)
+    u /= np.linalg.norm(u)
+    v = np.cross(s, u)
+    corners = part.vertices[part.triangles]
+    best = None
+    for angle in np.linspace(0.0, np.pi, 24, endpoint=False):
+        axis = np.cos(angle) * u + np.sin(angle) * v
+        hits = _line_hits(corners, part.com, axis)
+        if hits is None:
+            continue
+        (t_max, n_max), (t_min, n_min) = hits
+        if t_max - t_min > max_opening:
+            continue
+        cost = max(np.linalg.norm(np.cross(n_max, axis)) / max(abs(n_max @ axis), 1e-12),
+                   np.linalg.norm(np.cross(n_min, axis)) / max(abs(n_min @ axis), 1e-12))
+        if best is None or cost < best[0]:
+            best = (cost, part.com + t_max * axis, part.com + t_min * axis, axis)
+    return None if best is None else best[1:]
+
+
+def _line_hits(corners, origin, direction):
+    """Farthest and nearest crossings of the line origin + t direction with the triangles:
+    ((t, normal), (t, normal)) or None."""
+    e1 = corners[:, 1] - corners[:, 0]
+    e2 = corners[:, 2] - corners[:, 0]
+    p = np.cross(direction, e2)
+    det = np.einsum('ij,ij->i', e1, p)
+    ok = np.abs(det) > 1e-15
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origin - corners[:, 0]
+    u = np.einsum('ij,ij->i', s, p) * inv
+    q = np.cross(s, e1)
+    w = (q @ direction) * inv
+    t = np.einsum('ij,ij->i', e2, q) * inv
+    hit = ok & (u >= 0) & (w >= 0) & (u + w <= 1)
+    if not hit.any():
+        return None
+    normals = np.cross(e1, e2)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    index = np.flatnonzero(hit)
+    top, bottom = index[np.argmax(t[index])], index[np.argmin(t[index])]
+    return (t[top], normals[top]), (t[bottom], normals[bottom])

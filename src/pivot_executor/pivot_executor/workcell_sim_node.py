@@ -203,13 +203,12 @@ class WorkcellSimNode(Node):
                     raise UnreachableError(f'joint targets {target.round(4).tolist()} are '
                                            f'outside the joint limits')
             else:
+                # The commanded jaw yaw exactly (the wrist turn of least travel): which of
+                # the two equivalent jaw angles to use is the executor's choice, since a held
+                # part turns with the wrist.
                 p = command.tool_position
-                if cell.held_part() is not None:
-                    target = cell.exact_yaw_joints(p.x, p.y, p.z, command.wrist_yaw,
-                                                   command.elbow_left)
-                else:
-                    target = cell.tool_joints(p.x, p.y, p.z, command.wrist_yaw,
-                                              command.elbow_left)
+                target = cell.exact_yaw_joints(p.x, p.y, p.z, command.wrist_yaw,
+                                               command.elbow_left)
             scale = command.speed_scale if 0.0 < command.speed_scale <= 1.0 else 1.0
             duration = cell.command_joints(target, scale)
             self._arm_command = (command.command_id, target,

@@ -1,0 +1,599 @@
+"""executor node: feeds parts with pivot grasps, acting only on the sensor's detections.
+
+For each part that comes to rest in the pick zone it asks the planner for a plan from the
+observed orientation, then drives the simulator (or a real cell with the same topics)
+through each grasp: approach with the jaws along the grasp axis, close, lift and let the
+part pivot, carry it while the wrist turns for the final yaw, set it down, release. After
+each grasp it checks the next detection; on a mismatch it re-plans from what it sees, and
+after max_attempts failures it sends the part to recirculation with the reason. Every
+part ends with exactly one feeder event.
+"""
+
+import math
+import os
+import threading
+from types import SimpleNamespace
+
+from ament_index_python.packages import get_package_share_directory
+from geometry_msgs.msg import Point
+import numpy as np
+from pivot_msgs.action import FeedPart
+from pivot_msgs.msg import (ArmCommand, ExecutorState, FeederEvent, FeederStatistics,
+                            GripperCommand, MotionStatus, PartDetection, PartDetectionArray,
+                            Status)
+from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, RemovePart,
+                            SetTargetPose)
+import rclpy
+from rclpy.action import ActionServer, CancelResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from pivot_planner.core import (PivotPlannerError, list_definitions, load_definition_part,
+                                read_definition, stable_poses)
+from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_vertical
+
+from .feeding import FAILED, FED, RECIRCULATED, FeedingLedger
+from .pivot_motion import plan_pivot_motion, transfer_grasp
+
+SWING_SETTLE = 1.2     # [s] the part pivots and settles after the lift
+CARRY_SETTLE = 0.8     # [s] a hanging part is a pendulum: let it settle before setting down
+CARRY_SPEED = 0.3      # fraction of the arm's limits while carrying a hanging part
+MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
+
+
+def _default_parts_dir():
+    try:
+        return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+    except Exception:
+        return ''
+
+
+class ExecutorNode(Node):
+    """Feeding logic over topics; see the package README."""
+
+    def __init__(self, **kwargs):
+        super().__init__('executor', **kwargs)
+
+        def number(name, default, low, high, description):
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=description, floating_point_range=[
+                    FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
+
+        number('pick_zone_x_min', 0.3, -2.0, 2.0, 'pick zone on the belt, x lower bound [m]')
+        number('pick_zone_x_max', 0.5, -2.0, 2.0, 'pick zone, x upper bound [m]')
+        number('belt_speed', 0.05, 0.0, 0.5, 'belt speed while waiting for a part [m/s]')
+        number('place_x', 0.75, -2.0, 2.0, 'output place for fed parts, x [m]')
+        number('place_y', -0.35, -2.0, 2.0, 'output place, y [m]')
+        number('regrasp_x', 0.68, -2.0, 2.0, 'where a multi-step part is set down between '
+               'grasps, x [m]')
+        number('regrasp_y', -0.5, -2.0, 2.0, 'regrasp spot, y [m]')
+        number('rest_timeout', 6.0, 0.5, 60.0, 'longest wait for a part to be seen at rest [s]')
+        number('yaw_tolerance', 0.15, 0.0, 3.2, 'largest final yaw error of a fed part [rad]')
+        number('mu', 0.0, 0.0, 10.0, 'friction for planning; 0: the part definition\'s')
+        number('speed_scale', 1.0, 0.05, 1.0, 'fraction of the arm limits for free moves')
+        self.declare_parameter('max_attempts', 3, ParameterDescriptor(
+            description='failed grasps before a part goes to recirculation',
+            integer_range=[IntegerRange(from_value=1, to_value=20, step=1)]))
+        self.declare_parameter('max_steps', 4, ParameterDescriptor(
+            description='most pivot grasps in a plan',
+            integer_range=[IntegerRange(from_value=1, to_value=10, step=1)]))
+        self.declare_parameter('parts_dir', _default_parts_dir(), ParameterDescriptor(
+            description="the planner's parts library (geometry for the tool clearances)"))
+        self.declare_parameter('feeding', False, ParameterDescriptor(
+            description='start feeding at once (else wait for feeder_control START)'))
+
+        self._lock = threading.RLock()
+        self._parts = self._load_parts()
+        self._targets = {part_type: (info['definition'].default_target_pose,
+                                     info['definition'].default_target_yaw)
+                         for part_type, info in self._parts.items()}
+        self.ledger = FeedingLedger()
+        self._detections = {}          # instance id -> (sim time seen, PartDetection)
+        self._feeding = bool(self.get_parameter('feeding').value)
+        self._phase = ExecutorState.IDLE
+        self._job = None               # the part being fed (SimpleNamespace)
+        self._queue = []               # remaining actions of the current grasp
+        self._waiting = None           # (command id, source, deadline) or ('wait', until)
+        self._command_id = 0
+        self._actions_goals = {}       # instance id -> threading.Event for feed_part goals
+        self._wall_start = None
+        self._sim_start = None
+
+        self._arm = self.create_publisher(ArmCommand, 'arm_command', 10)
+        self._gripper = self.create_publisher(GripperCommand, 'gripper_command', 10)
+        self._belt = self.create_publisher(Float64, 'belt_speed', 10)
+        self._events = self.create_publisher(FeederEvent, 'feeder_events', 50)
+        self._state = self.create_publisher(ExecutorState, 'executor_state', 10)
+        self.create_subscription(PartDetectionArray, 'part_detections', self._on_detections, 10)
+        self.create_subscription(MotionStatus, 'motion_status', self._on_motion_status, 50)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
+        self._jaw_yaw = 0.0
+        self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
+        self._remove_client = self.create_client(RemovePart, 'remove_part')
+        self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
+        self.create_service(FeederControl, 'feeder_control', self._feeder_control)
+        self.create_service(GetStatistics, 'get_statistics', self._get_statistics)
+        self._action = ActionServer(self, FeedPart, 'feed_part', self._feed_part,
+                                    cancel_callback=lambda _: CancelResponse.ACCEPT,
+                                    callback_group=ReentrantCallbackGroup())
+        self.create_timer(0.05, self._tick)
+
+    # -- set-up ------------------------------------------------------------------------------
+    def _load_parts(self):
+        parts = {}
+        parts_dir = self.get_parameter('parts_dir').value
+        try:
+            files = list_definitions(parts_dir)
+        except PivotPlannerError as error:
+            self.get_logger().error(str(error))
+            return parts
+        for path in files:
+            try:
+                definition = read_definition(path, parts_dir)
+                model = load_definition_part(definition, to_metres=True)
+                poses = stable_poses(model, min_margin=definition.min_margin * definition.units)
+                parts[definition.part_id] = dict(definition=definition, model=model,
+                                                 poses=poses)
+            except PivotPlannerError as error:
+                self.get_logger().warning(f'{os.path.basename(path)} skipped: {error}')
+        return parts
+
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # -- inputs ------------------------------------------------------------------------------
+    def _on_detections(self, message):
+        """Remember the newest detection of every part; new parts are recorded as arrived."""
+        with self._lock:
+            now = self._now()
+            for detection in message.detections:
+                self._detections[detection.instance_id] = (now, detection)
+                if detection.instance_id not in self.ledger.records and \
+                        self._in_pick_zone(detection):
+                    self.ledger.arrive(detection.instance_id, detection.part_type, now)
+
+    def _on_joint_states(self, message):
+        """Track the jaw yaw j1 + j2 + j4 + pi/2 (closing direction about the vertical)."""
+        values = dict(zip(message.name, message.position))
+        if all(name in values for name in ('j1', 'j2', 'j4')):
+            with self._lock:
+                self._jaw_yaw = values['j1'] + values['j2'] + values['j4'] + math.pi / 2
+
+    def _on_motion_status(self, status):
+        """Advance the grasp sequence when the awaited command reports."""
+        with self._lock:
+            if self._waiting is None or self._waiting[0] != 'command':
+                return
+            _, command_id, source, _ = self._waiting
+            if status.command_id != command_id or status.source != source:
+                return
+            self._waiting = None
+            expect_hold, self._job.expect_hold = self._job.expect_hold, False
+            if status.status.code != Status.SUCCESS:
+                self._grasp_failed(f'motion failed: {status.status.message}')
+            elif source == MotionStatus.GRIPPER and expect_hold and \
+                    status.grasped_instance_id != self._job.instance_id:
+                self._grasp_failed('missed grasp: the jaws closed without the part')
+
+    # -- the state machine -------------------------------------------------------------------
+    def _tick(self):
+        """Drive the feeding state machine (20 Hz of sim time)."""
+        with self._lock:
+            try:
+                now = self._now()
+                if self._sim_start is None and now > 0:
+                    import time
+                    self._sim_start, self._wall_start = now, time.monotonic()
+                self._account_vanished(now)
+                if self._job is None:
+                    self._look_for_part(now)
+                else:
+                    self._advance(now)
+                self._publish_state()
+            except Exception as error:  # never let the feeding loop die
+                self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
+                if self._job is not None:
+                    self._finish(FAILED, f'internal error: {error}')
+
+    def _in_pick_zone(self, detection):
+        info = self._parts.get(detection.part_type)
+        position, rotation = self._pose(detection)
+        centre = position + (rotation @ info['model'].com if info else 0.0)
+        return bool(self.get_parameter('pick_zone_x_min').value <= centre[0] <=
+                    self.get_parameter('pick_zone_x_max').value and abs(centre[1]) <= 0.1)
+
+    @staticmethod
+    def _pose(detection):
+        p, o = detection.pose.position, detection.pose.orientation
+        return np.array([p.x, p.y, p.z]), quaternion_to_matrix([o.x, o.y, o.z, o.w])
+
+    def _look_for_part(self, now):
+        wanted = set(self._actions_goals)
+        candidates = [d for seen, d in self._detections.values()
+                      if now - seen < 1.0 and self._in_pick_zone(d) and
+                      self.ledger.records.get(d.instance_id) is not None and
+                      self.ledger.records[d.instance_id].outcome is None and
+                      (self._feeding or d.instance_id in wanted)]
+        if not candidates:
+            self._phase = ExecutorState.WAITING_FOR_PART if self._feeding else \
+                ExecutorState.IDLE
+            self._set_belt(self.get_parameter('belt_speed').value if self._feeding else 0.0)
+            return
+        self._set_belt(0.0)
+        detection = min(candidates, key=lambda d: d.instance_id)
+        record = self.ledger.records[detection.instance_id]
+        self._job = SimpleNamespace(instance_id=detection.instance_id,
+                                    part_type=detection.part_type, record=record,
+                                    since=now, plan=None, step=0, expect_hold=False,
+                                    planning=False, expected_pose=None, final=False)
+        self._phase = ExecutorState.PLANNING
+
+    def _advance(self, now):
+        job = self._job
+        if job.part_type not in self._parts:
+            self._finish(RECIRCULATED, f'unknown part type {job.part_type!r}')
+            return
+        if self._waiting is not None:
+            kind = self._waiting[0]
+            if kind == 'wait' and now >= self._waiting[1]:
+                self._waiting = None
+            elif kind == 'command' and now > self._waiting[3]:
+                self._waiting = None
+                self._grasp_failed('a motion command got no status in time')
+            return
+        if self._queue:
+            self._run_action(self._queue.pop(0), now)
+            return
+        if job.planning:
+            return
+        # Nothing queued: observe, then plan or verify.
+        seen = self._detections.get(job.instance_id)
+        fresh = seen is not None and seen[0] >= job.since
+        if not fresh or seen[1].stable_pose_id == PartDetection.NOT_AT_REST:
+            if now - job.since > self.get_parameter('rest_timeout').value:
+                if job.expected_pose is not None and seen is None:
+                    self._finish(RECIRCULATED, 'part lost: not seen after the grasp')
+                else:
+                    self._finish(RECIRCULATED, 'part not seen at rest in time')
+            return
+        detection = seen[1]
+        target, yaw = self._targets[job.part_type]
+        if job.expected_pose is not None:
+            if job.final and detection.stable_pose_id == target:
+                error = self._yaw_error(detection, target, yaw)
+                if error <= self.get_parameter('yaw_tolerance').value:
+                    self._finish(FED, '')
+                    return
+                self._grasp_failed(f'in the target pose but {math.degrees(error):.0f} deg off '
+                                   f'the target yaw', replan=True)
+                return
+            if not job.final and detection.stable_pose_id == job.expected_pose:
+                job.step += 1
+                self._start_grasp(detection, now)
+                return
+            self._grasp_failed(f'expected pose {job.expected_pose}, saw '
+                               f'{detection.stable_pose_id}', replan=True)
+            return
+        self._request_plan(detection, target, yaw)
+
+    def _yaw_error(self, detection, target, yaw):
+        poses = self._parts[detection.part_type]['poses']
+        _, rotation = self._pose(detection)
+        error = yaw_about_vertical(rotation, poses[target].normal) - yaw
+        return abs(math.remainder(error, 2 * math.pi))
+
+    def _request_plan(self, detection, target, yaw):
+        job = self._job
+        if not self._plan_client.service_is_ready():
+            if self._now() - job.since > self.get_parameter('rest_timeout').value:
+                self._finish(RECIRCULATED, 'planner unavailable')
+            return
+        request = PlanReorientation.Request(
+            part_id=job.part_type, start_kind=PlanReorientation.Request.START_ORIENTATION,
+            start_orientation=detection.pose.orientation, goal_pose_id=target, goal_yaw=yaw,
+            mu=self.get_parameter('mu').value, max_steps=self.get_parameter('max_steps').value)
+        job.planning = True
+        self._phase = ExecutorState.PLANNING
+        future = self._plan_client.call_async(request)
+        future.add_done_callback(lambda f, d=detection: self._on_plan(f, d))
+
+    def _on_plan(self, future, detection):
+        with self._lock:
+            job = self._job
+            if job is None:
+                return
+            job.planning = False
+            response = future.result()
+            if response is None:
+                job.since = self._now()
+                return
+            code = response.status.code
+            if code == Status.NOT_AT_REST:
+                job.since = self._now()
+                return
+            if code != Status.SUCCESS:
+                self._finish(RECIRCULATED, f'no plan: {response.status.message}',
+                             code=code)
+                return
+            job.plan = response.plan
+            job.step = 0
+            self._start_grasp(detection, self._now())
+
+    def _start_grasp(self, detection, now):
+        """Queue the commands of the current plan step (or a transfer if none is left)."""
+        job = self._job
+        info = self._parts[job.part_type]
+        position, rotation = self._pose(detection)
+        target, yaw = self._targets[job.part_type]
+        steps = job.plan.steps
+        if job.step >= len(steps):
+            contacts = transfer_grasp(info['model'], info['poses'][target].normal)
+            if contacts is None:
+                self._finish(RECIRCULATED, 'in the target pose, but no transfer grasp fits')
+                return
+            grasp = SimpleNamespace(contact_positive=contacts[0], contact_negative=contacts[1],
+                                    axis=contacts[2], hang_distance=0.0,
+                                    configuration=info['poses'][target].normal)
+            goal_pose, final = info['poses'][target], True
+        else:
+            message = steps[job.step].grasp
+            vector = lambda v: np.array([v.x, v.y, v.z])  # noqa: E731
+            grasp = SimpleNamespace(contact_positive=vector(message.contact_positive),
+                                    contact_negative=vector(message.contact_negative),
+                                    axis=vector(message.axis),
+                                    hang_distance=message.hang_distance,
+                                    configuration=vector(message.pivot_configuration))
+            goal_pose = info['poses'][steps[job.step].pose_after]
+            final = job.step == len(steps) - 1
+        place = (self.get_parameter('place_x').value, self.get_parameter('place_y').value) \
+            if final else (self.get_parameter('regrasp_x').value,
+                           self.get_parameter('regrasp_y').value)
+        motion = plan_pivot_motion(position, rotation, grasp, info['model'], goal_pose,
+                                   yaw if final else None, place)
+        speed = self.get_parameter('speed_scale').value
+        # Parallel jaws: psi and psi + pi grasp alike; take the one nearer the wrist's yaw.
+        jaw_yaw = motion.jaw_yaw
+        if abs(math.remainder(jaw_yaw - self._jaw_yaw, 2 * math.pi)) > math.pi / 2:
+            jaw_yaw += math.pi
+        carried_yaw = jaw_yaw + motion.wrist_turn
+        self._queue = [
+            ('open', min(motion.opening, 0.14), ExecutorState.APPROACH),
+            ('arm', motion.approach_point, jaw_yaw, speed, ExecutorState.APPROACH),
+            ('arm', motion.grasp_point, jaw_yaw, speed, ExecutorState.GRASP),
+            ('close', ExecutorState.GRASP),
+            ('arm', motion.approach_point, jaw_yaw, speed, ExecutorState.PIVOT),
+            ('wait', SWING_SETTLE, ExecutorState.PIVOT),
+            ('arm', motion.place_above, carried_yaw, min(speed, CARRY_SPEED),
+             ExecutorState.ROTATE),
+            ('wait', CARRY_SETTLE, ExecutorState.ROTATE),
+            ('arm', motion.place_point, carried_yaw, min(speed, CARRY_SPEED),
+             ExecutorState.PLACE),
+            ('open', min(motion.opening, 0.14), ExecutorState.RELEASE),
+            ('arm', motion.place_above, carried_yaw, speed, ExecutorState.RELEASE),
+        ]
+        job.expected_pose = goal_pose.id
+        job.final = final
+        job.record.grasps += 1
+        job.since = now
+
+    def _run_action(self, action, now):
+        kind = action[0]
+        self._phase = action[-1]
+        # Only detections after the last action began tell where the part is now: while it
+        # is held the camera does not report it.
+        self._job.since = now
+        if kind == 'wait':
+            self._waiting = ('wait', now + action[1])
+            return
+        self._command_id += 1
+        if kind == 'arm':
+            point, yaw, speed = action[1], action[2], action[3]
+            self._arm.publish(ArmCommand(
+                command_id=self._command_id, mode=ArmCommand.CARTESIAN,
+                tool_position=Point(x=float(point[0]), y=float(point[1]), z=float(point[2])),
+                wrist_yaw=float(yaw), elbow_left=True, speed_scale=float(speed)))
+            source = MotionStatus.ARM
+        elif kind == 'open':
+            self._gripper.publish(GripperCommand(command_id=self._command_id,
+                                                 action=GripperCommand.OPEN,
+                                                 opening=float(action[1])))
+            source = MotionStatus.GRIPPER
+        else:
+            self._job.expect_hold = True
+            self._gripper.publish(GripperCommand(command_id=self._command_id,
+                                                 action=GripperCommand.CLOSE,
+                                                 squeeze_force=15.0))
+            source = MotionStatus.GRIPPER
+        self._waiting = ('command', self._command_id, source, now + MOTION_TIMEOUT)
+
+    def _grasp_failed(self, reason, replan=True):
+        """Count a failed attempt; re-plan from the next detection, or recirculate."""
+        job = self._job
+        job.record.attempts += 1
+        self.get_logger().warning(f'part {job.instance_id}: {reason} '
+                                  f'(attempt {job.record.attempts})')
+        self._queue = [('open', 0.14, ExecutorState.RELEASE)] if self._queue else []
+        if self._queue:
+            self._queue.append(('arm', self._safe_point(), 0.0,
+                                self.get_parameter('speed_scale').value,
+                                ExecutorState.RELEASE))
+        job.plan, job.expected_pose, job.step, job.final = None, None, 0, False
+        job.since = self._now()
+        if job.record.attempts >= self.get_parameter('max_attempts').value:
+            self._finish(RECIRCULATED, f'{job.record.attempts} failed attempts; last: {reason}',
+                         code=Status.GRASP_LOST)
+
+    def _safe_point(self):
+        return np.array([self.get_parameter('place_x').value,
+                         self.get_parameter('place_y').value, 0.15])
+
+    def _finish(self, outcome, reason, code=None):
+        """Record the part's one outcome, publish its event, take it out of the cell."""
+        job = self._job
+        now = self._now()
+        if self.ledger.finish(job.instance_id, outcome, reason, now):
+            target, _ = self._targets.get(job.part_type, (0, 0.0))
+            seen = self._detections.get(job.instance_id)
+            event = FeederEvent(instance_id=job.instance_id, part_type=job.part_type,
+                                outcome={FED: FeederEvent.FED,
+                                         RECIRCULATED: FeederEvent.RECIRCULATED,
+                                         FAILED: FeederEvent.FAILED}[outcome],
+                                reason=Status(code=code if code is not None else (
+                                    Status.SUCCESS if outcome == FED else
+                                    Status.FEEDER_INTERNAL_ERROR), message=reason),
+                                target_pose_id=target,
+                                final_pose_id=seen[1].stable_pose_id if seen else
+                                PartDetection.NOT_AT_REST,
+                                grasps=job.record.grasps, duration=now - job.record.arrived)
+            event.header.stamp = self.get_clock().now().to_msg()
+            self._events.publish(event)
+            self.get_logger().info(f'part {job.instance_id} ({job.part_type}): {outcome}'
+                                   f'{": " + reason if reason else ""}')
+            if self._remove_client.service_is_ready():
+                self._remove_client.call_async(RemovePart.Request(instance_id=job.instance_id))
+            done = self._actions_goals.get(job.instance_id)
+            if done is not None:
+                done.set()
+        self._detections.pop(job.instance_id, None)
+        self._job = None
+        self._queue = []
+        self._waiting = None
+
+    def _account_vanished(self, now):
+        """A part not handled that has not been seen for 3 s left the cell on the belt."""
+        for record in self.ledger.open_parts():
+            if self._job is not None and record.instance_id == self._job.instance_id:
+                continue
+            seen = self._detections.get(record.instance_id)
+            if seen is None or now - seen[0] > 3.0:
+                self.ledger.finish(record.instance_id, RECIRCULATED,
+                                   'passed the pick zone unfed', now)
+                event = FeederEvent(instance_id=record.instance_id,
+                                    part_type=record.part_type,
+                                    outcome=FeederEvent.RECIRCULATED,
+                                    reason=Status(code=Status.NO_DETECTION,
+                                                  message='passed the pick zone unfed'),
+                                    final_pose_id=PartDetection.NOT_AT_REST)
+                self._events.publish(event)
+
+    def _set_belt(self, speed):
+        self._belt.publish(Float64(data=float(speed)))
+
+    def _publish_state(self):
+        job = self._job
+        state = ExecutorState(phase=self._phase, feeding=self._feeding,
+                              active_instance_id=job.instance_id if job else 0,
+                              current_step=job.step if job else 0,
+                              total_steps=len(job.plan.steps) if job and job.plan else 0)
+        state.header.stamp = self.get_clock().now().to_msg()
+        self._state.publish(state)
+
+    # -- line supervisor -------------------------------------------------------------------------
+    def _set_target_pose(self, request, response):
+        """The stable pose and yaw parts of a type are fed into."""
+        with self._lock:
+            info = self._parts.get(request.part_type)
+            if info is None:
+                response.status = Status(code=Status.UNKNOWN_PART,
+                                         message=f'unknown part type {request.part_type!r}')
+            elif not 0 <= request.target_pose_id < len(info['poses']) or \
+                    not math.isfinite(request.target_yaw):
+                response.status = Status(code=Status.INVALID_REQUEST, message=(
+                    f'target pose {request.target_pose_id} must be in 0..'
+                    f'{len(info["poses"]) - 1} and the yaw finite'))
+            else:
+                self._targets[request.part_type] = (request.target_pose_id, request.target_yaw)
+                response.status = Status(code=Status.SUCCESS, message='target set')
+        return response
+
+    def _feeder_control(self, request, response):
+        """Start or stop feeding, or reset the statistics."""
+        with self._lock:
+            if request.command == FeederControl.Request.START:
+                self._feeding = True
+            elif request.command == FeederControl.Request.STOP:
+                self._feeding = False
+            elif request.command == FeederControl.Request.RESET_STATISTICS:
+                self.ledger = FeedingLedger(
+                    records={k: v for k, v in self.ledger.records.items() if v.outcome is None})
+            else:
+                response.status = Status(code=Status.INVALID_REQUEST,
+                                         message=f'unknown command {request.command}')
+                response.feeding = self._feeding
+                return response
+            response.status = Status(code=Status.SUCCESS, message='ok')
+            response.feeding = self._feeding
+        return response
+
+    def _get_statistics(self, request, response):
+        """Counts, grasps, parts per minute of sim time, real-time factor."""
+        import time
+        with self._lock:
+            now = self._now()
+            ledger = self.ledger
+            reasons = ledger.reasons()
+            rtf = 0.0
+            if self._sim_start is not None and time.monotonic() > self._wall_start:
+                rtf = (now - self._sim_start) / (time.monotonic() - self._wall_start)
+            response.statistics = FeederStatistics(
+                arrived=len(ledger.records), fed=ledger.count(FED),
+                recirculated=ledger.count(RECIRCULATED), failed=ledger.count(FAILED),
+                grasps=ledger.grasps(), parts_per_minute=ledger.parts_per_minute(now),
+                real_time_factor=rtf, recirculation_reasons=list(reasons),
+                recirculation_counts=[int(c) for c in reasons.values()])
+            response.status = Status(code=Status.SUCCESS, message='ok')
+        return response
+
+    def _feed_part(self, goal_handle):
+        """Action: feed one detected part into the given target; result when it has ended."""
+        goal = goal_handle.request
+        done = threading.Event()
+        with self._lock:
+            if goal.part_type in self._parts:
+                self._targets[goal.part_type] = (goal.target_pose_id, goal.target_yaw)
+            self._actions_goals[goal.instance_id] = done
+        while not done.wait(0.2):
+            if goal_handle.is_cancel_requested:
+                goal_handle.canceled()
+                with self._lock:
+                    self._actions_goals.pop(goal.instance_id, None)
+                return FeedPart.Result(status=Status(code=Status.CANCELLED, message='cancelled'))
+            with self._lock:
+                job = self._job
+                if job is not None and job.instance_id == goal.instance_id:
+                    goal_handle.publish_feedback(FeedPart.Feedback(
+                        phase=self._phase, current_step=job.step,
+                        total_steps=len(job.plan.steps) if job.plan else 0))
+        with self._lock:
+            self._actions_goals.pop(goal.instance_id, None)
+            record = self.ledger.records[goal.instance_id]
+        goal_handle.succeed()
+        outcome = {FED: FeederEvent.FED, RECIRCULATED: FeederEvent.RECIRCULATED,
+                   FAILED: FeederEvent.FAILED}[record.outcome]
+        return FeedPart.Result(
+            status=Status(code=Status.SUCCESS if record.outcome == FED else
+                          Status.WRONG_FINAL_POSE, message=record.reason or 'fed'),
+            event=FeederEvent(instance_id=record.instance_id, part_type=record.part_type,
+                              outcome=outcome, grasps=record.grasps))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = ExecutorNode()
+    executor = MultiThreadedExecutor(num_threads=3)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,64 @@
+"""Book-keeping of the feeding cell, ROS-free: every part that enters ends fed, recirculated
+with a reason, or failed, exactly once; and the cell's statistics."""
+
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Dict, Optional
+
+__all__ = ['PartRecord', 'FeedingLedger', 'FED', 'RECIRCULATED', 'FAILED']
+
+FED, RECIRCULATED, FAILED = 'fed', 'recirculated', 'failed'
+
+
+@dataclass
+class PartRecord:
+    """What happened to one part instance."""
+
+    instance_id: int
+    part_type: str
+    arrived: float                  # sim time of its first detection [s]
+    grasps: int = 0
+    attempts: int = 0
+    outcome: Optional[str] = None
+    reason: str = ''
+    finished: Optional[float] = None
+
+
+@dataclass
+class FeedingLedger:
+    """Parts seen and their outcomes; an outcome is recorded once and never changed."""
+
+    records: Dict[int, PartRecord] = field(default_factory=dict)
+    started: Optional[float] = None
+
+    def arrive(self, instance_id, part_type, now) -> PartRecord:
+        if self.started is None:
+            self.started = now
+        if instance_id not in self.records:
+            self.records[instance_id] = PartRecord(instance_id, part_type, now)
+        return self.records[instance_id]
+
+    def finish(self, instance_id, outcome, reason, now) -> bool:
+        """Record the outcome; False if the part already had one (no double counting)."""
+        record = self.records[instance_id]
+        if record.outcome is not None:
+            return False
+        record.outcome, record.reason, record.finished = outcome, reason, now
+        return True
+
+    def open_parts(self):
+        return [r for r in self.records.values() if r.outcome is None]
+
+    def count(self, outcome) -> int:
+        return sum(1 for r in self.records.values() if r.outcome == outcome)
+
+    def grasps(self) -> int:
+        return sum(r.grasps for r in self.records.values())
+
+    def reasons(self) -> Counter:
+        return Counter(r.reason for r in self.records.values() if r.outcome == RECIRCULATED)
+
+    def parts_per_minute(self, now) -> float:
+        if self.started is None or now <= self.started:
+            return 0.0
+        return self.count(FED) / ((now - self.started) / 60.0)

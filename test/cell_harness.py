@@ -1,0 +1,52 @@
+"""Start the cell's nodes as separate processes, as on a workcell PC, for the integration
+tests and the demo."""
+
+import os
+import subprocess
+
+WORKSPACE = os.environ.get('PIVOT_WS', os.path.dirname(os.path.dirname(
+    os.path.abspath(__file__))))
+
+# The camera sees the belt's pick zone and the output table.
+SENSOR_VIEW = ['fov_x_min:=0.2', 'fov_x_max:=1.0', 'fov_y_min:=-0.65', 'fov_y_max:=0.12']
+
+
+def executable(package, name):
+    return os.path.join(WORKSPACE, 'install', package, 'lib', package, name)
+
+
+class Cell:
+    """planner, pose_sensor, workcell_sim and executor in one namespace."""
+
+    def __init__(self, namespace, log_dir, sim=(), sensor=(), executor=(), planner=(),
+                 with_planner=True):
+        self.namespace = namespace
+        self.log_dir = log_dir
+        self.processes = {}
+        os.makedirs(log_dir, exist_ok=True)
+        if with_planner:
+            self.start('planner', 'pivot_planner', 'planner_node', planner)
+        self.start('sim', 'pivot_executor', 'workcell_sim', sim)
+        self.start('sensor', 'pose_sensor_sim', 'pose_sensor',
+                   SENSOR_VIEW + ['use_sim_time:=true', *sensor])
+        self.start('executor', 'pivot_executor', 'executor',
+                   ['use_sim_time:=true', *executor])
+
+    def start(self, role, package, name, parameters):
+        arguments = [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}']
+        for parameter in parameters:
+            arguments += ['-p', parameter]
+        log = open(os.path.join(self.log_dir, f'{role}.log'), 'w')
+        self.processes[role] = subprocess.Popen(arguments, stdout=log, stderr=subprocess.STDOUT)
+
+    def stop(self, role):
+        process = self.processes.pop(role)
+        process.terminate()
+        try:
+            process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            process.kill()
+
+    def close(self):
+        for role in list(self.processes):
+            self.stop(role)
