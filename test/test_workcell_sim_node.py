@@ -156,3 +156,22 @@ def test_reset_world_restarts_time_and_empties_the_belt(sim):
     assert sim.sim_time() < before             # sim time started again from 0
     sim.wait_sim(0.1)
     assert sim.latest['part_states'].parts == []
+
+
+def test_frames_of_a_run_are_recorded(tmp_path):
+    executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_executor', 'lib',
+                              'pivot_executor', 'workcell_sim')
+    frames = tmp_path / 'frames'
+    process = subprocess.Popen([executable, '--ros-args', '-r', '__ns:=/recording', '-p',
+                                f'record_dir:={frames}', '-p', 'record_period:=0.5'],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        while time.monotonic() < deadline and len(list(frames.glob('*.png'))
+                                                  if frames.exists() else []) < 3:
+            time.sleep(0.2)
+    finally:
+        process.terminate()
+        process.wait(timeout=20)
+    pngs = sorted(frames.glob('frame_*.png'))
+    assert len(pngs) >= 3 and pngs[0].stat().st_size > 5000

@@ -60,11 +60,16 @@ class WorkcellSimNode(Node):
             description='seed of the random drop orientations'))
         self.declare_parameter('gui', False, ParameterDescriptor(
             description='open the PyBullet GUI instead of running headless'))
+        self.declare_parameter('record_dir', '', ParameterDescriptor(
+            description="write PNG frames of the run into this directory ('' = none)"))
         number('state_rate', 50.0, 1.0, 240.0, 'rate of joint_states and part_states [Hz]')
         number('real_time_factor', 0.0, 0.0, 100.0,
                'sim seconds per wall second; 0 runs as fast as the CPU allows')
         number('belt_speed', 0.05, 0.0, 0.5, 'initial belt speed along +x [m/s]')
         number('drop_height', 0.06, 0.0, 0.3, 'height of a spawned part above the belt [m]')
+        number('record_period', 0.2, 0.01, 10.0, 'sim time between recorded frames [s]')
+        self._next_frame = 0.0
+        self._frame_index = 0
         self._cell = None
         self._build_world()
         self._clock = self.create_publisher(Clock, '/clock', 10)
@@ -138,11 +143,25 @@ class WorkcellSimNode(Node):
                 cell.remove_part(instance_id)
                 self.get_logger().info(f'part {instance_id} went to recirculation')
         self._clock.publish(Clock(clock=self._now()))
+        record_dir = self.get_parameter('record_dir').value
+        if record_dir and now >= self._next_frame:
+            self._record(record_dir)
+            self._next_frame = now + self.get_parameter('record_period').value
         self._steps_since_state += 1
         period = 1.0 / self.get_parameter('state_rate').value
         if self._steps_since_state * cell.config.time_step >= period - 1e-9:
             self._steps_since_state = 0
             self._publish_states()
+
+    def _record(self, record_dir):
+        """Write the next frame of the run (frame_000000.png, ...)."""
+        import matplotlib
+        matplotlib.use('Agg')
+        from matplotlib import pyplot
+        os.makedirs(record_dir, exist_ok=True)
+        pyplot.imsave(os.path.join(record_dir, f'frame_{self._frame_index:06d}.png'),
+                      self._cell.render())
+        self._frame_index += 1
 
     def _now(self):
         nanoseconds = int(round(self._cell.time * 1e9))

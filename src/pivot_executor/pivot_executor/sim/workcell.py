@@ -315,6 +315,17 @@ class Workcell:
                 return instance_id
         return None
 
+    def render(self, width=640, height=480):
+        """An RGB image (height, width, 3) uint8 of the cell from a fixed camera (works
+        headless: PyBullet's software renderer)."""
+        view = self._call(pybullet.computeViewMatrix, cameraEyePosition=[1.3, 0.6, 0.8],
+                          cameraTargetPosition=[0.45, -0.2, 0.0], cameraUpVector=[0, 0, 1])
+        projection = self._call(pybullet.computeProjectionMatrixFOV, fov=50.0,
+                                aspect=width / height, nearVal=0.05, farVal=5.0)
+        _, _, rgba, _, _ = self._call(pybullet.getCameraImage, width, height, view, projection,
+                                      renderer=pybullet.ER_TINY_RENDERER)
+        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+
     def reach_check(self, x, y, z):
         """Raise UnreachableError if the jaw centre cannot reach world (x, y, z)."""
         inverse_kinematics(self.config.geometry, x - self.base[0], y - self.base[1], z, 0.0,
