@@ -13,7 +13,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from ament_index_python.packages import get_package_share_directory
-from cell_harness import Cell
+from pivot_executor.cell_launcher import Cell
 from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import FeederControl, GetStatistics, SpawnPart
 from pivot_planner.core import load_definition_part, read_definition, stable_poses

@@ -1,18 +1,18 @@
-"""Start the cell's nodes as separate processes, as on a workcell PC, for the integration
-tests and the demo."""
+"""Start the cell's nodes as separate processes, as `ros2 run` would on a workcell PC (used
+by the demo and the integration tests; ros2 launch is not available as a wheel)."""
 
 import os
 import subprocess
 
-WORKSPACE = os.environ.get('PIVOT_WS', os.path.dirname(os.path.dirname(
-    os.path.abspath(__file__))))
+from ament_index_python.packages import get_package_prefix
 
 # The camera sees the belt's pick zone and the output table.
 SENSOR_VIEW = ['fov_x_min:=0.2', 'fov_x_max:=1.0', 'fov_y_min:=-0.65', 'fov_y_max:=0.12']
 
 
 def executable(package, name):
-    return os.path.join(WORKSPACE, 'install', package, 'lib', package, name)
+    """The installed executable that `ros2 run package name` runs."""
+    return os.path.join(get_package_prefix(package), 'lib', package, name)
 
 
 class Cell:

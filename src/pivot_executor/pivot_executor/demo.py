@@ -1,0 +1,199 @@
+"""pivot-feeder-demo: the whole simulated cell feeding a stream of parts, with a report.
+
+Starts the planner, pose sensor, workcell sim and executor as separate processes, drops parts
+at random orientations onto the belt upstream of the pick zone (a new one whenever fewer
+than two are waiting), and waits until every part has its one outcome. Prints the report,
+writes a timeline figure, and with --video a GIF of the cell. Exits 1 if a part is
+unaccounted for.
+"""
+
+import argparse
+from collections import Counter
+import os
+import sys
+import threading
+import time
+
+from geometry_msgs.msg import Point, Pose
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+
+from pivot_msgs.msg import FeederEvent
+from pivot_msgs.srv import FeederControl, GetStatistics, SetTargetPose, SpawnPart
+
+from .cell_launcher import Cell
+
+OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
+            FeederEvent.FAILED: 'failed'}
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog='pivot-feeder-demo', description=__doc__.split('\n')[0])
+    parser.add_argument('--parts', type=int, default=20, help='parts to feed')
+    parser.add_argument('--part-type', default='notched_block')
+    parser.add_argument('--target', type=int, default=None,
+                        help='target stable pose (default: the part definition\'s)')
+    parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--out', default='out', help='directory for the report and figures')
+    parser.add_argument('--video', action='store_true', help='also write out/demo.gif')
+    parser.add_argument('--timeout', type=float, default=1200.0, help='wall-clock limit [s]')
+    parser.add_argument('--namespace', default='/demo')
+    return parser
+
+
+class DemoRun:
+    def __init__(self, args):
+        self.args = args
+        os.makedirs(args.out, exist_ok=True)
+        sim = [f'seed:={args.seed}']
+        if args.video:
+            sim += [f'record_dir:={os.path.abspath(os.path.join(args.out, "demo_frames"))}',
+                    'record_period:=0.25']
+        self.cell = Cell(args.namespace, os.path.join(args.out, 'demo_logs'), sim=sim,
+                         sensor=[f'seed:={args.seed}'])
+        rclpy.init()
+        self.node = rclpy.create_node('pivot_feeder_demo', namespace=args.namespace)
+        self.lock = threading.Lock()
+        self.events = {}
+        self.spawned = {}
+        self.sim_time = 0.0
+        self.node.create_subscription(FeederEvent, 'feeder_events', self._on_event, 100)
+        self.node.create_subscription(Clock, '/clock', self._on_clock, 10)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _on_event(self, event):
+        with self.lock:
+            if event.instance_id in self.events:
+                self.node.get_logger().error(f'second event for part {event.instance_id}')
+            self.events.setdefault(event.instance_id, (self.sim_time, event))
+
+    def _on_clock(self, message):
+        with self.lock:
+            self.sim_time = message.clock.sec + message.clock.nanosec * 1e-9
+
+    def _client(self, kind, name):
+        client = self.node.create_client(kind, name)
+        if not client.wait_for_service(timeout_sec=120.0):
+            raise RuntimeError(f'{name} is not available')
+        return client
+
+    def run(self):
+        args = self.args
+        spawn = self._client(SpawnPart, 'spawn_part')
+        control = self._client(FeederControl, 'feeder_control')
+        if args.target is not None:
+            self._client(SetTargetPose, 'set_target_pose').call(SetTargetPose.Request(
+                part_type=args.part_type, target_pose_id=args.target))
+        control.call(FeederControl.Request(command=FeederControl.Request.START))
+        begin = time.monotonic()
+        while time.monotonic() - begin < args.timeout:
+            with self.lock:
+                open_parts = [i for i in self.spawned if i not in self.events]
+                done = len(self.spawned) >= args.parts and not open_parts
+            if done:
+                break
+            if len(self.spawned) < args.parts and len(open_parts) < 2:
+                response = spawn.call(SpawnPart.Request(
+                    part_type=args.part_type, pose=Pose(position=Point(x=-0.2, y=0.0)),
+                    random_orientation=True))
+                if response.status.code == 0:
+                    with self.lock:
+                        self.spawned[response.instance_id] = self.sim_time
+            time.sleep(0.2)
+        statistics = self._client(GetStatistics, 'get_statistics').call(
+            GetStatistics.Request()).statistics
+        return statistics, time.monotonic() - begin
+
+    def report(self, statistics, wall):
+        with self.lock:
+            events = dict(self.events)
+            spawned = dict(self.spawned)
+        outcomes = Counter(OUTCOMES[e.outcome] for _, e in events.values())
+        reasons = Counter(e.reason.message for _, e in events.values()
+                          if e.outcome != FeederEvent.FED)
+        missing = sorted(set(spawned) - set(events))
+        fed = [e for _, e in events.values() if e.outcome == FeederEvent.FED]
+        span = max((t for t, _ in events.values()), default=0.0) - min(spawned.values(),
+                                                                        default=0.0)
+        lines = [
+            f'parts: {len(spawned)} dropped on the belt ({self.args.part_type}), '
+            f'{outcomes["fed"]} fed into the target pose, {outcomes["recirculated"]} '
+            f'recirculated, {outcomes["failed"]} failed, {len(missing)} unaccounted',
+            f'grasps per part: {sum(e.grasps for _, e in events.values()) / max(1, len(events)):.2f}'
+            f' (fed parts: {sum(e.grasps for e in fed) / max(1, len(fed)):.2f})',
+            f'throughput: {outcomes["fed"] / max(span / 60.0, 1e-9):.1f} parts per minute of sim '
+            f'time ({span:.0f} s of sim time, {wall:.0f} s of wall time, real-time factor '
+            f'{span / max(wall, 1e-9):.1f})',
+        ]
+        for reason, count in reasons.most_common():
+            lines.append(f'  not fed ({count}): {reason}')
+        if missing:
+            lines.append(f'  UNACCOUNTED: {missing}')
+        text = '\n'.join(lines)
+        print(text)
+        with open(os.path.join(self.args.out, 'demo_report.txt'), 'w', encoding='utf-8') as out:
+            out.write(text + '\n')
+        self._figure(spawned, events)
+        return 1 if missing else 0
+
+    def _figure(self, spawned, events):
+        import matplotlib
+        matplotlib.use('Agg')
+        from matplotlib import pyplot
+        colours = {'fed': 'tab:green', 'recirculated': 'tab:orange', 'failed': 'tab:red'}
+        fig, ax = pyplot.subplots(figsize=(9, 0.3 * len(spawned) + 1.5))
+        for row, (instance, start) in enumerate(sorted(spawned.items())):
+            end, event = events.get(instance, (start, None))
+            outcome = OUTCOMES[event.outcome] if event is not None else 'failed'
+            ax.barh(row, max(end - start, 0.1), left=start, color=colours[outcome])
+            if event is not None:
+                ax.text(end + 0.5, row, f'{event.grasps} grasps', va='center', fontsize=7)
+        ax.set_yticks(range(len(spawned)))
+        ax.set_yticklabels([f'part {i}' for i in sorted(spawned)], fontsize=7)
+        ax.set_xlabel('sim time [s]: dropped on the belt -> outcome')
+        handles = [matplotlib.patches.Patch(color=c, label=k) for k, c in colours.items()]
+        ax.legend(handles=handles, loc='lower right', fontsize=8)
+        ax.set_title(f'{self.args.part_type}: per-part timeline')
+        fig.tight_layout()
+        fig.savefig(os.path.join(self.args.out, 'demo_timeline.png'), dpi=110)
+        pyplot.close(fig)
+
+    def video(self):
+        frames_dir = os.path.join(self.args.out, 'demo_frames')
+        if not os.path.isdir(frames_dir):
+            return
+        from PIL import Image
+        names = sorted(n for n in os.listdir(frames_dir) if n.endswith('.png'))
+        frames = [Image.open(os.path.join(frames_dir, n)).convert('P') for n in names]
+        if frames:
+            frames[0].save(os.path.join(self.args.out, 'demo.gif'), save_all=True,
+                           append_images=frames[1:], duration=80, loop=0)
+            print(f'video: {os.path.join(self.args.out, "demo.gif")} ({len(frames)} frames)')
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+        self.cell.close()
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    demo = DemoRun(args)
+    try:
+        statistics, wall = demo.run()
+        code = demo.report(statistics, wall)
+        if args.video:
+            demo.video()
+        return code
+    finally:
+        demo.close()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,145 @@
+"""pivot-feeder-ctl: the line supervisor's command line over the cell's services.
+
+  pivot-feeder-ctl [--namespace NS] parts
+  pivot-feeder-ctl [--namespace NS] target PART POSE [--yaw RAD]
+  pivot-feeder-ctl [--namespace NS] start | stop | reset
+  pivot-feeder-ctl [--namespace NS] stats
+  pivot-feeder-ctl [--namespace NS] matrix PART [--mu MU]
+"""
+
+import argparse
+import sys
+import threading
+
+from pivot_msgs.msg import Status, TransitionMatrix
+from pivot_msgs.srv import (FeederControl, GetStatistics, GetTransitionMatrix, ListParts,
+                            SetTargetPose)
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+TIMEOUT = 30.0
+
+
+class SupervisorError(RuntimeError):
+    """A service did not answer, or answered with an error status."""
+
+
+class Supervisor:
+    """Service clients spun by a background executor."""
+
+    def __init__(self, namespace):
+        rclpy.init()
+        self.node = rclpy.create_node('pivot_feeder_ctl', namespace=namespace)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def call(self, kind, name, timeout=TIMEOUT, **fields):
+        client = self.node.create_client(kind, name)
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise SupervisorError(f'service {self.node.get_namespace().rstrip("/")}/{name} '
+                                  f'is not available')
+        response = client.call(kind.Request(**fields), timeout_sec=timeout)
+        if response is None:
+            raise SupervisorError(f'service {name} did not answer within {timeout:.0f} s')
+        if response.status.code != Status.SUCCESS:
+            raise SupervisorError(f'{name}: {response.status.message} '
+                                  f'(status {response.status.code})')
+        return response
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog='pivot-feeder-ctl',
+                                     description='Line supervisor of a pivot-grasp feeding cell')
+    parser.add_argument('--namespace', default='/', help='the cell\'s namespace')
+    commands = parser.add_subparsers(dest='command', required=True)
+    commands.add_parser('parts', help='the part types of the planner\'s library')
+    target = commands.add_parser('target', help='the stable pose and yaw a part type is fed in')
+    target.add_argument('part')
+    target.add_argument('pose', type=int)
+    target.add_argument('--yaw', type=float, default=0.0, help='final yaw [rad]')
+    for name in ('start', 'stop', 'reset'):
+        commands.add_parser(name, help=f'{name} feeding' if name != 'reset' else
+                            'reset the statistics')
+    commands.add_parser('stats', help='the cell\'s statistics')
+    matrix = commands.add_parser('matrix', help='the transition matrix of a part')
+    matrix.add_argument('part')
+    matrix.add_argument('--mu', type=float, default=0.0, help='friction; 0: the part\'s')
+    return parser
+
+
+def _print_matrix(matrix):
+    m = matrix.m
+    print(f'{matrix.part_id}: {m} stable poses, mu = {matrix.mu:g} (required friction; '
+          f'- no single grasp; * infeasible)')
+    print('from\\to ' + ''.join(f'{j:>8}' for j in range(m)))
+    for i in range(m):
+        cells = []
+        for j in range(m):
+            entry = matrix.entries[i * m + j]
+            if i == j:
+                cells.append(f'{".":>8}')
+            elif not entry.accessible:
+                cells.append(f'{"-":>8}')
+            else:
+                cells.append(f'{entry.required_mu:7.3f}{" " if entry.feasible else "*"}')
+        print(f'{i:>7} ' + ''.join(cells))
+    print('fewest grasps: ' + '; '.join(
+        f'{i}->{j}: {"x" if v == TransitionMatrix.UNREACHABLE else v}'
+        for k, v in enumerate(matrix.plan_lengths) for i, j in [divmod(k, m)] if i != j))
+
+
+def run(argv=None):
+    args = _parser().parse_args(argv)
+    supervisor = Supervisor(args.namespace)
+    try:
+        if args.command == 'parts':
+            for part in supervisor.call(ListParts, 'list_parts').parts:
+                state = f'{part.n_stable_poses} stable poses, {part.mass * 1000:.0f} g' \
+                    if part.loaded else f'not loaded: {part.status.message}'
+                print(f'{part.part_id:20s} mu {part.mu:<5g} target {part.default_target_pose}'
+                      f'  {state}')
+        elif args.command == 'target':
+            supervisor.call(SetTargetPose, 'set_target_pose', part_type=args.part,
+                            target_pose_id=args.pose, target_yaw=args.yaw)
+            print(f'{args.part}: fed into stable pose {args.pose}, yaw {args.yaw:g} rad')
+        elif args.command in ('start', 'stop', 'reset'):
+            command = {'start': FeederControl.Request.START, 'stop': FeederControl.Request.STOP,
+                       'reset': FeederControl.Request.RESET_STATISTICS}[args.command]
+            response = supervisor.call(FeederControl, 'feeder_control', command=command)
+            print(f'feeding: {"on" if response.feeding else "off"}')
+        elif args.command == 'stats':
+            s = supervisor.call(GetStatistics, 'get_statistics').statistics
+            print(f'arrived {s.arrived}, fed {s.fed}, recirculated {s.recirculated}, '
+                  f'failed {s.failed}')
+            print(f'grasps {s.grasps} ({s.grasps / max(1, s.fed + s.recirculated):.2f} per '
+                  f'part), {s.parts_per_minute:.1f} parts/min (sim time), real-time factor '
+                  f'{s.real_time_factor:.1f}')
+            for reason, count in zip(s.recirculation_reasons, s.recirculation_counts):
+                print(f'  recirculated {count}: {reason}')
+        elif args.command == 'matrix':
+            _print_matrix(supervisor.call(GetTransitionMatrix, 'get_transition_matrix',
+                                          timeout=120.0, part_id=args.part,
+                                          mu=args.mu).matrix)
+        return 0
+    finally:
+        supervisor.close()
+
+
+def main(argv=None):
+    """Console entry point: a failing call prints one line and exits 1."""
+    try:
+        return run(argv)
+    except SupervisorError as error:
+        print(f'pivot-feeder-ctl: {error}', file=sys.stderr)
+        return 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
