@@ -176,6 +176,7 @@ class DemoRun:
 
     def close(self):
         self.executor.shutdown()
+        self.thread.join(timeout=10)
         self.node.destroy_node()
         rclpy.try_shutdown()
         self.cell.close()

@@ -50,6 +50,7 @@ class Supervisor:
 
     def close(self):
         self.executor.shutdown()
+        self.thread.join(timeout=10)
         self.node.destroy_node()
         rclpy.try_shutdown()
 
@@ -103,7 +104,7 @@ def run(argv=None):
             for part in supervisor.call(ListParts, 'list_parts').parts:
                 state = f'{part.n_stable_poses} stable poses, {part.mass * 1000:.0f} g' \
                     if part.loaded else f'not loaded: {part.status.message}'
-                print(f'{part.part_id:20s} mu {part.mu:<5g} target {part.default_target_pose}'
+                print(f'{part.part_id:20s} mu {part.mu:<5g} target {part.default_target_pose_id}'
                       f'  {state}')
         elif args.command == 'target':
             supervisor.call(SetTargetPose, 'set_target_pose', part_type=args.part,

@@ -1,0 +1,46 @@
+"""pivot-feeder-ctl against a running cell: every command, and one-line errors."""
+
+import os
+import subprocess
+
+import pytest
+
+from pivot_executor.cell_launcher import Cell, executable
+
+
+@pytest.fixture(scope='module')
+def cell(tmp_path_factory):
+    cell = Cell('/supervised', str(tmp_path_factory.mktemp('logs')))
+    yield cell
+    cell.close()
+
+
+def ctl(*arguments):
+    return subprocess.run([executable('pivot_executor', 'pivot-feeder-ctl'), '--namespace',
+                           '/supervised', *arguments], capture_output=True, text=True,
+                          timeout=180)
+
+
+def test_commands(cell):
+    parts = ctl('parts')
+    assert parts.returncode == 0, parts.stderr
+    assert 'notched_block' in parts.stdout and '6 stable poses' in parts.stdout
+    assert ctl('target', 'notched_block', '2', '--yaw', '0.5').returncode == 0
+    assert ctl('start').stdout.strip() == 'feeding: on'
+    stats = ctl('stats')
+    assert stats.returncode == 0 and stats.stdout.startswith('arrived 0, fed 0')
+    matrix = ctl('matrix', 'notched_block', '--mu', '0.5')
+    assert matrix.returncode == 0 and '1.000*' in matrix.stdout
+    assert ctl('stop').stdout.strip() == 'feeding: off'
+
+
+@pytest.mark.parametrize('arguments, message', [
+    (('target', 'nope', '1'), 'unknown part type'),
+    (('target', 'notched_block', '17'), 'must be in 0..5'),
+    (('matrix', 'nope'), 'unknown part'),
+])
+def test_errors_are_one_line(cell, arguments, message):
+    result = ctl(*arguments)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and 'Traceback' not in result.stderr
