@@ -44,3 +44,29 @@ def test_parts_ride_the_belt_at_its_speed(name):
         assert not cell.belt.past_end(stopped) and cell.belt.on_belt(stopped + rotation @ part.com)
     finally:
         cell.close()
+
+
+def test_same_seed_same_world():
+    """Two worlds built and stepped alike end bit-identical (PyBullet is deterministic)."""
+    from scipy.spatial.transform import Rotation
+
+    def run(seed):
+        part = load_part(os.path.join(PARTS, 'notched_block.stl'), scale=0.001)
+        cell = Workcell(WorkcellConfig(belt=BeltConfig()))
+        try:
+            rng = np.random.default_rng(seed)
+            for index in range(3):
+                rotation = Rotation.random(random_state=int(rng.integers(1 << 31))).as_matrix()
+                cell.add_part(index + 1, 'notched_block', part, 2700.0, 0.5,
+                              np.array([-0.2 + 0.1 * index, 0.0, 0.06]) - rotation @ part.com,
+                              rotation)
+            cell.belt.speed = 0.05
+            cell.step(480)
+            return np.concatenate([np.concatenate(cell.part_state(i)[:2], axis=None)
+                                   for i in (1, 2, 3)])
+        finally:
+            cell.close()
+
+    first, again, other = run(5), run(5), run(6)
+    np.testing.assert_array_equal(first, again)
+    assert not np.array_equal(first, other)

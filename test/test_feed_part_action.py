@@ -1,0 +1,68 @@
+"""The executor's feed_part action: one detected part fed on request (feeding stopped), with
+feedback while it runs and the part's outcome as the result."""
+
+import threading
+import time
+
+from geometry_msgs.msg import Point, Pose
+import rclpy
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
+
+from pivot_executor.cell_launcher import Cell
+from pivot_msgs.action import FeedPart
+from pivot_msgs.msg import FeederEvent, PartDetectionArray
+from pivot_msgs.srv import SpawnPart
+
+TIMEOUT = 180.0
+
+
+def test_feed_one_part_by_action(tmp_path):
+    cell = Cell('/action_cell', str(tmp_path / 'logs'), sim=['seed:=3'])
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('feed_part_test', namespace='/action_cell', context=context)
+    seen = {}
+    node.create_subscription(PartDetectionArray, 'part_detections',
+                             lambda m: seen.update({d.instance_id: d for d in m.detections}), 10)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        spawn = node.create_client(SpawnPart, 'spawn_part')
+        assert spawn.wait_for_service(timeout_sec=60)
+        # Dropped right in the pick zone: the belt is stopped while feeding is off.
+        instance = spawn.call(SpawnPart.Request(
+            part_type='notched_block', pose=Pose(position=Point(x=0.4, y=0.0)),
+            random_orientation=True), timeout_sec=30).instance_id
+        deadline = time.monotonic() + TIMEOUT
+        while instance not in seen and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert instance in seen
+        client = ActionClient(node, FeedPart, 'feed_part')
+        assert client.wait_for_server(timeout_sec=60)
+        feedback = []
+        goal = client.send_goal_async(FeedPart.Goal(instance_id=instance,
+                                                    part_type='notched_block',
+                                                    target_pose_id=0, target_yaw=0.0),
+                                      feedback_callback=feedback.append)
+        while not goal.done() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        handle = goal.result()
+        assert handle.accepted
+        result = handle.get_result_async()
+        while not result.done() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        outcome = result.result().result
+        assert outcome.event.instance_id == instance
+        assert outcome.event.outcome in (FeederEvent.FED, FeederEvent.RECIRCULATED)
+        if outcome.event.outcome == FeederEvent.RECIRCULATED:
+            assert outcome.status.message      # the reason
+        assert feedback, 'feedback while the part was fed'
+    finally:
+        executor.shutdown()
+        spinner.join(timeout=10)
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        cell.close()
