@@ -15,25 +15,38 @@ def executable(package, name):
     return os.path.join(get_package_prefix(package), 'lib', package, name)
 
 
+ROLES = ('planner', 'sim', 'sensor', 'executor')
+
+
 class Cell:
-    """planner, pose_sensor, workcell_sim and executor in one namespace."""
+    """planner, pose_sensor, workcell_sim and executor (or some of them) in one namespace.
+
+    ``remap`` maps names for every node, e.g. {'plan_reorientation':
+    '/shared/plan_reorientation'} for cells sharing one planner.
+    """
 
     def __init__(self, namespace, log_dir, sim=(), sensor=(), executor=(), planner=(),
-                 with_planner=True):
+                 roles=ROLES, remap=None):
         self.namespace = namespace
+        self.remap = dict(remap or {})
         self.log_dir = log_dir
         self.processes = {}
         os.makedirs(log_dir, exist_ok=True)
-        if with_planner:
+        if 'planner' in roles:
             self.start('planner', 'pivot_planner', 'planner_node', planner)
-        self.start('sim', 'pivot_executor', 'workcell_sim', sim)
-        self.start('sensor', 'pose_sensor_sim', 'pose_sensor',
-                   SENSOR_VIEW + ['use_sim_time:=true', *sensor])
-        self.start('executor', 'pivot_executor', 'executor',
-                   ['use_sim_time:=true', *executor])
+        if 'sim' in roles:
+            self.start('sim', 'pivot_executor', 'workcell_sim', sim)
+        if 'sensor' in roles:
+            self.start('sensor', 'pose_sensor_sim', 'pose_sensor',
+                       SENSOR_VIEW + ['use_sim_time:=true', *sensor])
+        if 'executor' in roles:
+            self.start('executor', 'pivot_executor', 'executor',
+                       ['use_sim_time:=true', *executor])
 
     def start(self, role, package, name, parameters):
         arguments = [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}']
+        for source, target in self.remap.items():
+            arguments += ['-r', f'{source}:={target}']
         for parameter in parameters:
             arguments += ['-p', parameter]
         log = open(os.path.join(self.log_dir, f'{role}.log'), 'w')

@@ -1,0 +1,164 @@
+"""The cell under faults and sharing: every part is still accounted for exactly once.
+
+- two cells in separate namespaces share one planner, each feeding its own stream;
+- the planner process is killed and restarted while parts are being fed;
+- 20 % of the detections are dropped;
+- a target pose with no plan at the planning friction: recirculated with that reason.
+"""
+
+import threading
+import time
+
+from geometry_msgs.msg import Point, Pose
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+from pivot_executor.cell_launcher import Cell
+from pivot_msgs.msg import FeederEvent, Status
+from pivot_msgs.srv import FeederControl, SetTargetPose, SpawnPart
+
+WALL_LIMIT = 300.0
+
+
+class Feeder:
+    """Spawns a stream of parts into one cell and collects its feeder events."""
+
+    def __init__(self, context, namespace, part_type, count):
+        self.node = rclpy.create_node('stream', namespace=namespace, context=context)
+        self.events = []
+        self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 100)
+        self.part_type, self.count, self.spawned = part_type, count, []
+        self.spawn = self.node.create_client(SpawnPart, 'spawn_part')
+        self.control = self.node.create_client(FeederControl, 'feeder_control')
+        self.target = self.node.create_client(SetTargetPose, 'set_target_pose')
+
+    def start(self):
+        assert self.spawn.wait_for_service(timeout_sec=60)
+        assert self.control.wait_for_service(timeout_sec=60)
+        self.control.call(FeederControl.Request(command=FeederControl.Request.START),
+                          timeout_sec=30)
+
+    def feed(self):
+        """Keep at most two parts waiting; returns when all have an event or at the limit."""
+        open_parts = [i for i in self.spawned if i not in {e.instance_id for e in self.events}]
+        if len(self.spawned) < self.count and len(open_parts) < 2:
+            response = self.spawn.call(SpawnPart.Request(
+                part_type=self.part_type, pose=Pose(position=Point(x=-0.2, y=0.0)),
+                random_orientation=True), timeout_sec=30)
+            if response is not None and response.status.code == Status.SUCCESS:
+                self.spawned.append(response.instance_id)
+        return len(self.spawned) == self.count and not open_parts
+
+    def check_accounting(self):
+        ids = [e.instance_id for e in self.events]
+        assert sorted(ids) == sorted(self.spawned), 'each part exactly one event'
+        fed = [e for e in self.events if e.outcome == FeederEvent.FED]
+        recirculated = [e for e in self.events if e.outcome == FeederEvent.RECIRCULATED]
+        assert len(fed) + len(recirculated) == len(self.spawned)
+        assert all(e.reason.message for e in recirculated)
+        return fed, recirculated
+
+
+@pytest.fixture
+def ros():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    nodes = []
+
+    def add(node):
+        nodes.append(node)
+        executor.add_node(node)
+        return node
+    spinner.start()
+    yield context, add
+    executor.shutdown()
+    spinner.join(timeout=10)
+    for node in nodes:
+        node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def _run(feeders, during=None):
+    deadline = time.monotonic() + WALL_LIMIT
+    while time.monotonic() < deadline:
+        done = [feeder.feed() for feeder in feeders]
+        if during is not None:
+            during()
+        if all(done):
+            return
+        time.sleep(0.2)
+    raise AssertionError('not every part got its outcome in time')
+
+
+def test_two_cells_share_one_planner(tmp_path, ros):
+    context, add = ros
+    planner = Cell('/shared', str(tmp_path / 'planner'), roles=('planner',))
+    cells = []
+    try:
+        for name in ('cell_a', 'cell_b'):
+            # Each cell's executor reaches the shared planner by remapping its plan service.
+            cells.append(Cell(f'/{name}', str(tmp_path / name),
+                              roles=('sim', 'sensor', 'executor'),
+                              remap={'plan_reorientation': '/shared/plan_reorientation'}))
+        feeders = [Feeder(context, '/cell_a', 'notched_block', 3),
+                   Feeder(context, '/cell_b', 'chamfered_block', 3)]
+        for feeder in feeders:
+            add(feeder.node)
+            feeder.start()
+        _run(feeders)
+        for feeder in feeders:
+            fed, _ = feeder.check_accounting()
+            assert fed, f'{feeder.part_type}: nothing fed'
+            assert {e.part_type for e in feeder.events} == {feeder.part_type}
+    finally:
+        for cell in cells:
+            cell.close()
+        planner.close()
+
+
+def test_planner_killed_and_restarted_mid_run_with_dropped_detections(tmp_path, ros):
+    context, add = ros
+    cell = Cell('/faulty', str(tmp_path / 'logs'), sensor=['miss_probability:=0.2'])
+    try:
+        feeder = Feeder(context, '/faulty', 'notched_block', 5)
+        add(feeder.node)
+        feeder.start()
+        state = {'killed': False, 'restarted': False, 'at': None}
+
+        def chaos():
+            if not state['killed'] and len(feeder.events) >= 1:
+                cell.stop('planner')
+                state['killed'], state['at'] = True, time.monotonic()
+            elif state['killed'] and not state['restarted'] and \
+                    time.monotonic() - state['at'] > 3.0:
+                cell.start('planner', 'pivot_planner', 'planner_node', [])
+                state['restarted'] = True
+        _run([feeder], during=chaos)
+        assert state['restarted']
+        fed, recirculated = feeder.check_accounting()
+        assert len(fed) >= 2
+    finally:
+        cell.close()
+
+
+def test_target_without_a_plan_is_recirculated_with_the_reason(tmp_path, ros):
+    context, add = ros
+    # The notched block reaches its target pose 0 from poses 1 (anti-parallel), 4 and 5 (which
+    # need mu = 1 directly) only in two grasps: with max_steps 1 and mu 0.01, parts dropped
+    # onto those poses have no plan and are recirculated with that reason.
+    cell = Cell('/no_plan', str(tmp_path / 'logs'), executor=['max_steps:=1', 'mu:=0.01'])
+    try:
+        feeder = Feeder(context, '/no_plan', 'notched_block', 6)
+        add(feeder.node)
+        feeder.start()
+        _run([feeder])
+        fed, recirculated = feeder.check_accounting()
+        no_plan = [e for e in recirculated if e.reason.code == Status.UNREACHABLE_GOAL]
+        assert no_plan, [(e.instance_id, e.reason.message) for e in recirculated]
+        assert all('no plan' in e.reason.message for e in no_plan)
+        assert fed, 'the cell kept running and fed the parts that have a plan'
+    finally:
+        cell.close()
