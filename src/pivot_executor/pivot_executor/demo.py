@@ -98,7 +98,7 @@ class DemoRun:
                 break
             if len(self.spawned) < args.parts and len(open_parts) < 2:
                 response = spawn.call(SpawnPart.Request(
-                    part_type=args.part_type, pose=Pose(position=Point(x=-0.2, y=0.0)),
+                    part_type=args.part_type, pose=Pose(position=Point(x=0.05, y=0.0)),
                     random_orientation=True))
                 if response.status.code == 0:
                     with self.lock:

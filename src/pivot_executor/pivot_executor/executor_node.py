@@ -39,8 +39,10 @@ from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_verti
 from .feeding import FAILED, FED, RECIRCULATED, FeedingLedger
 from .pivot_motion import plan_pivot_motion, transfer_grasp
 
-SWING_SETTLE = 1.2     # [s] the part pivots and settles after the lift
-CARRY_SETTLE = 0.8     # [s] a hanging part is a pendulum: let it settle before setting down
+SWING_SETTLE = 1.5     # [s] longest wait for the part to pivot and settle after the lift
+CARRY_SETTLE = 1.0     # [s] longest wait for the carried pendulum to settle before set-down
+SETTLED_SPEED = 0.05   # [rad/s] the pivot bearing turning slower than this ...
+SETTLED_FOR = 0.2      # [s] ... for this long: the swing has settled
 CARRY_SPEED = 0.3      # fraction of the arm's limits while carrying a hanging part
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 
@@ -112,6 +114,8 @@ class ExecutorNode(Node):
         self.create_subscription(MotionStatus, 'motion_status', self._on_motion_status, 50)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
         self._jaw_yaw = 0.0
+        self._pivot_speed = 0.0        # |jp_l| velocity: the pivot bearing's encoder
+        self._still_since = None
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
         self._remove_client = self.create_client(RemovePart, 'remove_part')
         self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
@@ -159,9 +163,12 @@ class ExecutorNode(Node):
     def _on_joint_states(self, message):
         """Track the jaw yaw j1 + j2 + j4 + pi/2 (closing direction about the vertical)."""
         values = dict(zip(message.name, message.position))
-        if all(name in values for name in ('j1', 'j2', 'j4')):
-            with self._lock:
+        speeds = dict(zip(message.name, message.velocity))
+        with self._lock:
+            if all(name in values for name in ('j1', 'j2', 'j4')):
                 self._jaw_yaw = values['j1'] + values['j2'] + values['j4'] + math.pi / 2
+            if 'jp_l' in speeds:
+                self._pivot_speed = abs(speeds['jp_l'])
 
     def _on_motion_status(self, status):
         """Advance the grasp sequence when the awaited command reports."""
@@ -241,6 +248,16 @@ class ExecutorNode(Node):
             kind = self._waiting[0]
             if kind == 'wait' and now >= self._waiting[1]:
                 self._waiting = None
+            elif kind == 'settle':
+                # The swing has settled when the pivot bearing has been still for a while.
+                _, earliest, latest = self._waiting
+                if self._pivot_speed > SETTLED_SPEED:
+                    self._still_since = None
+                elif self._still_since is None:
+                    self._still_since = now
+                if now >= latest or (now >= earliest and self._still_since is not None and
+                                     now - self._still_since >= SETTLED_FOR):
+                    self._waiting = None
             elif kind == 'command' and now > self._waiting[3]:
                 self._waiting = None
                 self._grasp_failed('a motion command got no status in time')
@@ -366,10 +383,10 @@ class ExecutorNode(Node):
             ('arm', motion.grasp_point, jaw_yaw, speed, ExecutorState.GRASP),
             ('close', ExecutorState.GRASP),
             ('arm', motion.approach_point, jaw_yaw, speed, ExecutorState.PIVOT),
-            ('wait', SWING_SETTLE, ExecutorState.PIVOT),
+            ('settle', SWING_SETTLE, ExecutorState.PIVOT),
             ('arm', motion.place_above, carried_yaw, min(speed, CARRY_SPEED),
              ExecutorState.ROTATE),
-            ('wait', CARRY_SETTLE, ExecutorState.ROTATE),
+            ('settle', CARRY_SETTLE, ExecutorState.ROTATE),
             ('arm', motion.place_point, carried_yaw, min(speed, CARRY_SPEED),
              ExecutorState.PLACE),
             ('open', min(motion.opening, 0.14), ExecutorState.RELEASE),
@@ -388,6 +405,10 @@ class ExecutorNode(Node):
         self._job.since = now
         if kind == 'wait':
             self._waiting = ('wait', now + action[1])
+            return
+        if kind == 'settle':
+            self._still_since = None
+            self._waiting = ('settle', now + 0.3, now + action[1])
             return
         self._command_id += 1
         if kind == 'arm':
