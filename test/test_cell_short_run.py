@@ -53,13 +53,19 @@ def test_parts_on_the_belt_are_fed_or_recirculated_exactly_once(tmp_path):
         spawn = node.create_client(SpawnPart, 'spawn_part')
         control = node.create_client(FeederControl, 'feeder_control')
         assert spawn.wait_for_service(timeout_sec=60) and control.wait_for_service(timeout_sec=60)
-        count = 4
+        count = 5
         spawned = []
-        for k in range(count):
+        for k in range(count - 1):
             response = spawn.call(SpawnPart.Request(
                 part_type='notched_block', pose=Pose(position=Point(x=0.1 - 0.12 * k, y=0.0)),
                 random_orientation=True), timeout_sec=30)
             spawned.append(response.instance_id)
+        # One part misses the belt and falls to the floor, unseen by the camera: it must still
+        # get its outcome.
+        off_belt = spawn.call(SpawnPart.Request(
+            part_type='notched_block', pose=Pose(position=Point(x=0.0, y=0.35)),
+            random_orientation=True), timeout_sec=30).instance_id
+        spawned.append(off_belt)
         assert control.call(FeederControl.Request(command=FeederControl.Request.START),
                             timeout_sec=30).feeding
         deadline = time.monotonic() + WALL_LIMIT
@@ -71,6 +77,8 @@ def test_parts_on_the_belt_are_fed_or_recirculated_exactly_once(tmp_path):
         recirculated = [e for e in events if e.outcome == FeederEvent.RECIRCULATED]
         assert len(fed) + len(recirculated) == count
         assert all(e.reason.message for e in recirculated)
+        assert [e.reason.message for e in events if e.instance_id == off_belt] == \
+            ['fell off the belt']
         assert len(fed) >= 2, [(e.instance_id, e.reason.message) for e in events]
         normal = _target_normal('notched_block')
         for event in fed:

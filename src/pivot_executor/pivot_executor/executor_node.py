@@ -113,6 +113,7 @@ class ExecutorNode(Node):
         self.create_subscription(PartDetectionArray, 'part_detections', self._on_detections, 10)
         self.create_subscription(MotionStatus, 'motion_status', self._on_motion_status, 50)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
+        self.create_subscription(FeederEvent, 'removed_parts', self._on_removed, 50)
         self._jaw_yaw = 0.0
         self._pivot_speed = 0.0        # |jp_l| velocity: the pivot bearing's encoder
         self._still_since = None
@@ -159,6 +160,20 @@ class ExecutorNode(Node):
                 if detection.instance_id not in self.ledger.records and \
                         self._in_pick_zone(detection):
                     self.ledger.arrive(detection.instance_id, detection.part_type, now)
+
+    def _on_removed(self, event):
+        """The cell sent a part to recirculation by itself (off the belt's end, or onto the
+        floor): it gets its one outcome here, even if the camera never saw it."""
+        with self._lock:
+            now = self._now()
+            self.ledger.arrive(event.instance_id, event.part_type, now)
+            if self._job is not None and self._job.instance_id == event.instance_id:
+                self._finish(RECIRCULATED, event.reason.message, code=event.reason.code)
+                return
+            if self.ledger.finish(event.instance_id, RECIRCULATED, event.reason.message, now):
+                event.header.stamp = self.get_clock().now().to_msg()
+                self._events.publish(event)
+            self._detections.pop(event.instance_id, None)
 
     def _on_joint_states(self, message):
         """Track the jaw yaw j1 + j2 + j4 + pi/2 (closing direction about the vertical)."""

@@ -14,8 +14,8 @@ import time
 from ament_index_python.packages import get_package_share_directory
 from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
 import numpy as np
-from pivot_msgs.msg import (ArmCommand, GripperCommand, MotionStatus, PartState, PartStateArray,
-                            Status)
+from pivot_msgs.msg import (ArmCommand, FeederEvent, GripperCommand, MotionStatus, PartState,
+                            PartStateArray, Status)
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -76,6 +76,8 @@ class WorkcellSimNode(Node):
         self._joints = self.create_publisher(JointState, 'joint_states', 10)
         self._states = self.create_publisher(PartStateArray, 'part_states', 10)
         self._status = self.create_publisher(MotionStatus, 'motion_status', 10)
+        # Parts the world itself sends to recirculation (off the belt's end, onto the floor).
+        self._removed = self.create_publisher(FeederEvent, 'removed_parts', 50)
         self.create_subscription(ArmCommand, 'arm_command', self._on_arm_command, 10)
         self.create_subscription(GripperCommand, 'gripper_command', self._on_gripper_command, 10)
         self.create_subscription(Float64, 'belt_speed', self._on_belt_speed, 10)
@@ -140,8 +142,15 @@ class WorkcellSimNode(Node):
             position, rotation, _, _ = cell.part_state(instance_id)
             centre = position + rotation @ body.com
             if cell.belt.past_end(centre) or centre[2] < -0.2:
+                part_type = cell.parts[instance_id][0]
                 cell.remove_part(instance_id)
-                self.get_logger().info(f'part {instance_id} went to recirculation')
+                reason = 'passed the belt end' if centre[2] >= -0.2 else 'fell off the belt'
+                event = FeederEvent(instance_id=instance_id, part_type=part_type,
+                                    outcome=FeederEvent.RECIRCULATED,
+                                    reason=Status(code=Status.NO_DETECTION, message=reason))
+                event.header.stamp = self._now()
+                self._removed.publish(event)
+                self.get_logger().info(f'part {instance_id} went to recirculation: {reason}')
         self._clock.publish(Clock(clock=self._now()))
         record_dir = self.get_parameter('record_dir').value
         if record_dir and now >= self._next_frame:
