@@ -12,9 +12,9 @@ part ends with exactly one feeder event.
 import math
 import os
 import threading
+import time
 from types import SimpleNamespace
 
-from ament_index_python.packages import get_package_share_directory
 from geometry_msgs.msg import Point
 import numpy as np
 from pivot_msgs.action import FeedPart
@@ -28,13 +28,14 @@ from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from pivot_planner.core import (PivotPlannerError, list_definitions, load_definition_part,
-                                read_definition, stable_poses)
+from pivot_planner.core import (PivotPlannerError, list_definitions, load_library_part,
+                                read_definition)
 from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_vertical
+from pivot_planner.ros_support import declare_bounded, default_parts_dir
 
 from .feeding import FAILED, FED, RECIRCULATED, FeedingLedger
 from .pivot_motion import plan_pivot_motion, transfer_grasp
@@ -47,13 +48,6 @@ CARRY_SPEED = 0.3      # fraction of the arm's limits while carrying a hanging p
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 
 
-def _default_parts_dir():
-    try:
-        return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
-    except Exception:
-        return ''
-
-
 class ExecutorNode(Node):
     """Feeding logic over topics; see the package README."""
 
@@ -61,9 +55,7 @@ class ExecutorNode(Node):
         super().__init__('executor', **kwargs)
 
         def number(name, default, low, high, description):
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=description, floating_point_range=[
-                    FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
+            declare_bounded(self, name, default, low, high, description)
 
         number('pick_zone_x_min', 0.3, -2.0, 2.0, 'pick zone on the belt, x lower bound [m]')
         number('pick_zone_x_max', 0.5, -2.0, 2.0, 'pick zone, x upper bound [m]')
@@ -83,15 +75,15 @@ class ExecutorNode(Node):
         self.declare_parameter('max_steps', 4, ParameterDescriptor(
             description='most pivot grasps in a plan',
             integer_range=[IntegerRange(from_value=1, to_value=10, step=1)]))
-        self.declare_parameter('parts_dir', _default_parts_dir(), ParameterDescriptor(
+        self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
             description="the planner's parts library (geometry for the tool clearances)"))
         self.declare_parameter('feeding', False, ParameterDescriptor(
             description='start feeding at once (else wait for feeder_control START)'))
 
         self._lock = threading.RLock()
         self._parts = self._load_parts()
-        self._targets = {part_type: (info['definition'].default_target_pose,
-                                     info['definition'].default_target_yaw)
+        self._targets = {part_type: (info.definition.default_target_pose,
+                                     info.definition.default_target_yaw)
                          for part_type, info in self._parts.items()}
         self.ledger = FeedingLedger()
         self._detections = {}          # instance id -> (sim time seen, PartDetection)
@@ -139,10 +131,7 @@ class ExecutorNode(Node):
         for path in files:
             try:
                 definition = read_definition(path, parts_dir)
-                model = load_definition_part(definition, to_metres=True)
-                poses = stable_poses(model, min_margin=definition.min_margin * definition.units)
-                parts[definition.part_id] = dict(definition=definition, model=model,
-                                                 poses=poses)
+                parts[definition.part_id] = load_library_part(definition)
             except PivotPlannerError as error:
                 self.get_logger().warning(f'{os.path.basename(path)} skipped: {error}')
         return parts
@@ -208,7 +197,6 @@ class ExecutorNode(Node):
             try:
                 now = self._now()
                 if self._sim_start is None and now > 0:
-                    import time
                     self._sim_start, self._wall_start = now, time.monotonic()
                 self._account_vanished(now)
                 if self._job is None:
@@ -224,7 +212,7 @@ class ExecutorNode(Node):
     def _in_pick_zone(self, detection):
         info = self._parts.get(detection.part_type)
         position, rotation = self._pose(detection)
-        centre = position + (rotation @ info['model'].com if info else 0.0)
+        centre = position + (rotation @ info.model.com if info else 0.0)
         return bool(self.get_parameter('pick_zone_x_min').value <= centre[0] <=
                     self.get_parameter('pick_zone_x_max').value and abs(centre[1]) <= 0.1)
 
@@ -313,7 +301,7 @@ class ExecutorNode(Node):
         self._request_plan(detection, target, yaw)
 
     def _yaw_error(self, detection, target, yaw):
-        poses = self._parts[detection.part_type]['poses']
+        poses = self._parts[detection.part_type].poses
         _, rotation = self._pose(detection)
         error = yaw_about_vertical(rotation, poses[target].normal) - yaw
         return abs(math.remainder(error, 2 * math.pi))
@@ -363,14 +351,14 @@ class ExecutorNode(Node):
         target, yaw = self._targets[job.part_type]
         steps = job.plan.steps
         if job.step >= len(steps):
-            contacts = transfer_grasp(info['model'], info['poses'][target].normal)
+            contacts = transfer_grasp(info.model, info.poses[target].normal)
             if contacts is None:
                 self._finish(RECIRCULATED, 'in the target pose, but no transfer grasp fits')
                 return
             grasp = SimpleNamespace(contact_positive=contacts[0], contact_negative=contacts[1],
                                     axis=contacts[2], hang_distance=0.0,
-                                    configuration=info['poses'][target].normal)
-            goal_pose, final = info['poses'][target], True
+                                    configuration=info.poses[target].normal)
+            goal_pose, final = info.poses[target], True
         else:
             message = steps[job.step].grasp
             vector = lambda v: np.array([v.x, v.y, v.z])  # noqa: E731
@@ -379,12 +367,12 @@ class ExecutorNode(Node):
                                     axis=vector(message.axis),
                                     hang_distance=message.hang_distance,
                                     configuration=vector(message.pivot_configuration))
-            goal_pose = info['poses'][steps[job.step].pose_after]
+            goal_pose = info.poses[steps[job.step].pose_after]
             final = job.step == len(steps) - 1
         place = (self.get_parameter('place_x').value, self.get_parameter('place_y').value) \
             if final else (self.get_parameter('regrasp_x').value,
                            self.get_parameter('regrasp_y').value)
-        motion = plan_pivot_motion(position, rotation, grasp, info['model'], goal_pose,
+        motion = plan_pivot_motion(position, rotation, grasp, info.model, goal_pose,
                                    yaw if final else None, place)
         speed = self.get_parameter('speed_scale').value
         # Parallel jaws: psi and psi + pi grasp alike; take the one nearer the wrist's yaw.
@@ -536,11 +524,11 @@ class ExecutorNode(Node):
             if info is None:
                 response.status = Status(code=Status.UNKNOWN_PART,
                                          message=f'unknown part type {request.part_type!r}')
-            elif not 0 <= request.target_pose_id < len(info['poses']) or \
+            elif not 0 <= request.target_pose_id < len(info.poses) or \
                     not math.isfinite(request.target_yaw):
                 response.status = Status(code=Status.INVALID_REQUEST, message=(
                     f'target pose {request.target_pose_id} must be in 0..'
-                    f'{len(info["poses"]) - 1} and the yaw finite'))
+                    f'{len(info.poses) - 1} and the yaw finite'))
             else:
                 self._targets[request.part_type] = (request.target_pose_id, request.target_yaw)
                 response.status = Status(code=Status.SUCCESS, message='target set')
@@ -567,7 +555,6 @@ class ExecutorNode(Node):
 
     def _get_statistics(self, request, response):
         """Counts, grasps, parts per minute of sim time, real-time factor."""
-        import time
         with self._lock:
             now = self._now()
             ledger = self.ledger

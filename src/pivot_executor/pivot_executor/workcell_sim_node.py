@@ -11,7 +11,6 @@ import math
 import os
 import time
 
-from ament_index_python.packages import get_package_share_directory
 from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
 import numpy as np
 from pivot_msgs.msg import (ArmCommand, FeederEvent, GripperCommand, MotionStatus, PartState,
@@ -20,13 +19,14 @@ from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from pivot_planner.core import PivotPlannerError, load_definition_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
+from pivot_planner.ros_support import declare_bounded, default_parts_dir
 
 from .sim.belt import BeltConfig
 from .sim.kinematics import UnreachableError
@@ -36,13 +36,6 @@ JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
 ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]
 
 
-def _default_parts_dir():
-    try:
-        return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
-    except Exception:
-        return ''
-
-
 class WorkcellSimNode(Node):
     """The simulated cell; see the package README for topics, services and parameters."""
 
@@ -50,11 +43,9 @@ class WorkcellSimNode(Node):
         super().__init__('workcell_sim', **kwargs)
 
         def number(name, default, low, high, description):
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=description, floating_point_range=[
-                    FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
+            declare_bounded(self, name, default, low, high, description)
 
-        self.declare_parameter('parts_dir', _default_parts_dir(), ParameterDescriptor(
+        self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
             description="the planner's parts library: meshes, densities and friction"))
         self.declare_parameter('seed', 0, ParameterDescriptor(
             description='seed of the random drop orientations'))

@@ -7,7 +7,6 @@ messages, maps the core's exceptions to status codes, and publishes RViz markers
 import os
 import threading
 
-from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
 from pivot_msgs.msg import Status
@@ -28,16 +27,10 @@ from .core import GripperLimits, PivotPlannerError
 from .core.orientation import rest_rotation
 from .core.transition_graph import plan_lengths
 from .planning_service import PartsLibrary, PlannerSettings
+from .ros_support import default_parts_dir
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def _default_parts_dir():
-    try:
-        return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
-    except Exception:  # not installed in an ament index: the source tree's library
-        return os.path.join(os.path.dirname(os.path.dirname(__file__)), 'parts')
 
 
 class PlannerNode(Node):
@@ -70,7 +63,7 @@ class PlannerNode(Node):
             return ParameterDescriptor(description=description, floating_point_range=[
                 FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0)])
 
-        self.declare_parameter('parts_dir', _default_parts_dir(), ParameterDescriptor(
+        self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
             description='directory of part definition YAMLs and their meshes'))
         self.declare_parameter('default_mu', 0.5, ParameterDescriptor(
             description='friction when neither request nor part definition gives one [1]',

@@ -13,10 +13,10 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from .core import (GripperLimits, InvalidArgumentError, NotAtRestError, PartDefinition,
-                   PartModel, PivotPlannerError, StablePose, TransitionMatrix, UnknownPartError,
-                   UnreachableGoalError, list_definitions, load_definition_part,
-                   read_definition, shortest_plan, stable_poses, transition_matrix)
+from .core import (GripperLimits, InvalidArgumentError, LibraryPart, NotAtRestError,
+                   PartDefinition, PivotPlannerError, TransitionMatrix, UnknownPartError,
+                   UnreachableGoalError, list_definitions, load_library_part,
+                   read_definition, shortest_plan, transition_matrix)
 from .core.orientation import (classify_orientation, pivot_rotation, quaternion_to_matrix,
                                rest_rotation)
 from .core.transition_graph import Plan, check_mu, plan_lengths
@@ -35,17 +35,7 @@ class PlannerSettings:
     classification_tolerance: float = 0.087   # [rad] ~5 degrees
 
 
-@dataclass(frozen=True)
-class LoadedPart:
-    """A validated part of the library, in metres."""
-
-    definition: PartDefinition
-    model: PartModel
-    poses: Tuple[StablePose, ...]
-
-    @property
-    def mass(self) -> float:
-        return self.model.volume * self.definition.density
+LoadedPart = LibraryPart   # a validated library part, in metres, with its stable poses
 
 
 @dataclass(frozen=True)
@@ -122,9 +112,7 @@ class PartsLibrary:
         definition = None
         try:
             definition = read_definition(path, self.settings.parts_dir)
-            model = load_definition_part(definition, to_metres=True)
-            poses = stable_poses(model, min_margin=definition.min_margin * definition.units)
-            return PartStatus(part_id, definition, LoadedPart(definition, model, poses), None)
+            return PartStatus(part_id, definition, load_library_part(definition), None)
         except PivotPlannerError as error:
             return PartStatus(part_id, definition, None, error)
 

@@ -9,19 +9,18 @@ library, through the ROS-free planner core.
 from collections import deque
 import os
 
-from ament_index_python.packages import get_package_share_directory
 from geometry_msgs.msg import Point, Pose, Quaternion
 import numpy as np
 from pivot_msgs.msg import PartDetection, PartDetectionArray, PartStateArray
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 
-from pivot_planner.core import (PivotPlannerError, list_definitions, load_definition_part,
-                                read_definition, stable_poses)
+from pivot_planner.core import (PivotPlannerError, list_definitions, load_library_part,
+                                read_definition)
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
+from pivot_planner.ros_support import declare_bounded, default_parts_dir
 
 from .camera import NOT_AT_REST, CameraModel, PartShape, TruePart, observe
 
@@ -47,33 +46,20 @@ CAMERA_FIELDS = {'fov_x_min': 'x_min', 'fov_x_max': 'x_max', 'fov_y_min': 'y_min
                  'fov_y_max': 'y_max'}
 
 
-def _default_parts_dir():
-    try:
-        return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
-    except Exception:
-        return ''
-
-
 class PoseSensorNode(Node):
     """Publishes part_detections from part_states; see the package README."""
 
     def __init__(self, **kwargs):
         super().__init__('pose_sensor', **kwargs)
         for name, (default, low, high, description) in CAMERA_PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=description, floating_point_range=[
-                    FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
-        self.declare_parameter('rate', 10.0, ParameterDescriptor(
-            description='camera frames per second of sim time [Hz]',
-            floating_point_range=[FloatingPointRange(from_value=0.5, to_value=200.0,
-                                                     step=0.0)]))
-        self.declare_parameter('latency', 0.05, ParameterDescriptor(
-            description='time from exposure to publication [s]',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0)]))
+            declare_bounded(self, name, default, low, high, description)
+        declare_bounded(self, 'rate', 10.0, 0.5, 200.0,
+                        'camera frames per second of sim time [Hz]')
+        declare_bounded(self, 'latency', 0.05, 0.0, 2.0, 'time from exposure to publication [s]')
         self.declare_parameter('seed', 0, ParameterDescriptor(
             description='seed of the noise and faults',
             integer_range=[IntegerRange(from_value=0, to_value=2 ** 31 - 1, step=1)]))
-        self.declare_parameter('parts_dir', _default_parts_dir(), ParameterDescriptor(
+        self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
             description="the planner's parts library, for the stable poses"))
         self.declare_parameter('frame_id', 'world', ParameterDescriptor(
             description='frame of the published poses'))
@@ -104,11 +90,9 @@ class PoseSensorNode(Node):
             return normals
         for path in definitions:
             try:
-                definition = read_definition(path, parts_dir)
-                part = load_definition_part(definition, to_metres=True)
-                poses = stable_poses(part, min_margin=definition.min_margin * definition.units)
-                normals[definition.part_id] = PartShape(np.array([pose.normal for pose in poses]),
-                                                        np.array(part.com))
+                part = load_library_part(read_definition(path, parts_dir))
+                normals[part.definition.part_id] = PartShape(
+                    np.array([pose.normal for pose in part.poses]), np.array(part.model.com))
             except PivotPlannerError as error:
                 self.get_logger().warning(f'part {os.path.basename(path)} skipped: {error}')
         self.get_logger().info(f'stable poses of {", ".join(sorted(normals)) or "no parts"}')

@@ -4,7 +4,6 @@ The same sequence the executor sends over topics, for tests and the cycle-time b
 """
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 

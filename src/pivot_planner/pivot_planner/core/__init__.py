@@ -7,8 +7,9 @@ from .errors import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, 
                      PartFileError, PivotPlannerError, UnknownPartError, UnknownPoseError,
                      UnreachableGoalError)
 from .grasp_plane import Grasp, GraspFamily, GraspInterval, GripperLimits, grasp_family
-from .part_library import (PartDefinition, PathOutsideLibraryError, list_definitions,
-                           load_definition_part, read_definition)
+from .part_library import (LibraryPart, PartDefinition, PathOutsideLibraryError,
+                           list_definitions, load_definition_part, load_library_part,
+                           read_definition)
 from .part_model import PartModel, load_part, part_from_arrays
 from .stable_poses import StablePose, convex_hull, stable_poses
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
@@ -22,6 +23,7 @@ __all__ = [
     'Tolerances', 'DEFAULT_TOLERANCES',
     'PartModel', 'load_part', 'part_from_arrays',
     'PartDefinition', 'read_definition', 'list_definitions', 'load_definition_part',
+    'LibraryPart', 'load_library_part',
     'StablePose', 'convex_hull', 'stable_poses',
     'GripperLimits', 'GraspInterval', 'GraspFamily', 'Grasp', 'grasp_family',
     'Transition', 'TransitionMatrix', 'Plan', 'UNREACHABLE', 'transition', 'transition_matrix',

@@ -15,10 +15,11 @@ import yaml
 
 from .errors import PartFileError
 from .part_model import SUPPORTED_FORMATS, PartModel, load_part
+from .stable_poses import StablePose, stable_poses
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ['PartDefinition', 'PathOutsideLibraryError', 'read_definition', 'list_definitions',
-           'load_definition_part']
+           'load_definition_part', 'LibraryPart', 'load_library_part']
 
 
 class PathOutsideLibraryError(PartFileError):
@@ -121,3 +122,27 @@ def load_definition_part(definition: PartDefinition, to_metres: bool = False,
     scale = definition.units if to_metres else 1.0
     com = None if definition.com is None else tuple(c * scale for c in definition.com)
     return load_part(definition.mesh_file, scale=scale, com=com, tolerances=tolerances)
+
+
+@dataclass(frozen=True)
+class LibraryPart:
+    """A validated library part in metres, with its stable poses."""
+
+    definition: PartDefinition
+    model: PartModel
+    poses: Tuple[StablePose, ...]
+
+    @property
+    def mass(self) -> float:
+        """[kg] at the definition's density."""
+        return self.model.volume * self.definition.density
+
+
+def load_library_part(definition: PartDefinition,
+                      tolerances: Tolerances = DEFAULT_TOLERANCES) -> LibraryPart:
+    """The part of a definition in metres and its stable poses (the definition's min_margin,
+    given in mesh units, scaled alike); what every node of the cell works with."""
+    model = load_definition_part(definition, to_metres=True, tolerances=tolerances)
+    poses = stable_poses(model, min_margin=definition.min_margin * definition.units,
+                         tolerances=tolerances)
+    return LibraryPart(definition, model, poses)
