@@ -56,10 +56,15 @@ class ConvexHullModel:
     """Convex hull of a part as merged planar facets.
 
     vertices : (h, 3) float   hull vertices
+    triangles : (t, 3) int    the hull's triangles as indices into the part's vertices,
+                              counter-clockwise seen from outside
+    triangle_facet : (t,) int the merged facet each triangle belongs to
     """
 
     vertices: np.ndarray
     facets: Tuple[HullFacet, ...]
+    triangles: np.ndarray
+    triangle_facet: np.ndarray
 
 
 def convex_hull(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES) -> ConvexHullModel:
@@ -95,7 +100,13 @@ def convex_hull(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES) ->
         offset = float((corners @ normal).max())
         facets.append(HullFacet(normal=normal, offset=offset,
                                 polygon=_convex_polygon(corners, normal)))
-    return ConvexHullModel(vertices=part.vertices[hull.vertices], facets=tuple(facets))
+    triangles = simplices.copy()
+    corner = part.vertices[triangles]
+    turned = np.einsum('ij,ij->i', np.cross(corner[:, 1] - corner[:, 0],
+                                            corner[:, 2] - corner[:, 0]), normals) < 0.0
+    triangles[turned] = triangles[turned][:, ::-1]
+    return ConvexHullModel(vertices=part.vertices[hull.vertices], facets=tuple(facets),
+                           triangles=triangles, triangle_facet=labels.astype(int))
 
 
 def stable_poses(part: PartModel, min_margin: float = 0.0,
