@@ -149,15 +149,24 @@ def cog_height(hull_vertices: np.ndarray, com: np.ndarray, down: np.ndarray) -> 
     return ((hull_vertices - com) @ down.T).max(axis=0)
 
 
+def cross3(a, b) -> np.ndarray:
+    """Cross product of two (3,) vectors (np.cross costs ~40 us on single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _plane_basis(normal):
     helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
-    u = np.cross(normal, helper)
+    u = cross3(normal, helper)
     u /= np.linalg.norm(u)
-    return u, np.cross(normal, u)
+    return u, cross3(normal, u)
 
 
 def _convex_polygon(points, normal):
     """Vertices of the convex polygon spanned by coplanar ``points``, CCW about ``normal``."""
+    if len(points) == 3:
+        turn = cross3(points[1] - points[0], points[2] - points[0]) @ normal
+        return points if turn > 0.0 else points[::-1]
     u, v = _plane_basis(normal)
     flat = np.column_stack([points @ u, points @ v])
     order = np.lexsort((flat[:, 1], flat[:, 0]))

@@ -25,10 +25,10 @@ import numpy as np
 
 from .errors import InvalidArgumentError, PivotPlannerError
 from .part_model import PartModel
-from .stable_poses import StablePose, convex_hull, stable_poses
+from .stable_poses import ConvexHullModel, StablePose, convex_hull, cross3, stable_poses
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
-__all__ = ['GaussMap', 'TumblePath', 'ContactFeature', 'gauss_map', 'tumble',
+__all__ = ['GaussMap', 'Saddle', 'TumblePath', 'ContactFeature', 'gauss_map', 'tumble',
            'pose_probabilities', 'settled_pose', 'spherical_triangle_area', 'TumblingError']
 
 
@@ -58,6 +58,20 @@ class TumblePath:
 
 
 @dataclass(frozen=True)
+class Saddle:
+    """An edge balance point: a saddle of h where the part balances on a hull edge.
+
+    configuration : (3,) float, part frame. ``poses``: where the part ends when it falls off
+    the balance point to either side.
+    """
+
+    height: float
+    configuration: np.ndarray
+    edge: Tuple[int, int]
+    poses: Tuple[int, int]
+
+
+@dataclass(frozen=True)
 class GaussMap:
     """The Gauss map of a part's hull with every vertex region split into final-pose sectors.
 
@@ -82,6 +96,7 @@ class GaussMap:
     sectors: Tuple['_RegionSectors', ...]
     poses: Tuple[StablePose, ...]
     size: float
+    saddles: Tuple[Saddle, ...]
 
     @property
     def m(self) -> int:
@@ -113,10 +128,15 @@ def spherical_triangle_area(a, b, c) -> np.ndarray:
 
 
 def gauss_map(part: PartModel, poses: Optional[Sequence[StablePose]] = None,
+              hull: Optional[ConvexHullModel] = None,
               tolerances: Tolerances = DEFAULT_TOLERANCES) -> GaussMap:
-    """Build the Gauss map of ``part``'s hull and its exact basins (O(n log n) for n facets)."""
+    """Build the Gauss map of ``part``'s hull and its exact basins.
+
+    ``poses`` and ``hull`` default to stable_poses(part) and convex_hull(part); pass them
+    when already computed (the hull is then not rebuilt).
+    """
     poses = tuple(stable_poses(part, tolerances=tolerances)) if poses is None else tuple(poses)
-    hull = convex_hull(part, tolerances)
+    hull = convex_hull(part, tolerances) if hull is None else hull
     builder = _Builder(part, hull, poses, tolerances)
     return builder.build()
 
@@ -363,15 +383,16 @@ class _Builder:
         self.arcs: Dict[Tuple[int, int], Tuple[List[float], List[int]]] = {}
         self.sectors: Dict[int, '_RegionSectors'] = {}
         self.in_progress = set()
+        self.saddles: Dict[Tuple[int, int], Saddle] = {}
 
     def _ordered_corners(self, facet, ids):
         """The facet's corners counter-clockwise about its outward normal."""
         ids = np.array(sorted(set(ids)), dtype=int)
         normal = self.normals[facet]
         helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
-        u = np.cross(normal, helper)
+        u = cross3(normal, helper)
         u /= np.linalg.norm(u)
-        w = np.cross(normal, u)
+        w = cross3(normal, u)
         points = self.verts[ids]
         centre = points.mean(axis=0)
         angle = np.arctan2((points - centre) @ w, (points - centre) @ u)
@@ -404,7 +425,9 @@ class _Builder:
                         region_neighbours=tuple(self.region_neighbours),
                         region_frames=self.frames, region_references=self.references,
                         edge_facets={k: tuple(v) for k, v in self.edge_facets.items()},
-                        sectors=sectors, poses=self.poses, size=self.size)
+                        sectors=sectors, poses=self.poses, size=self.size,
+                        saddles=tuple(sorted(self.saddles.values(),
+                                             key=lambda s: (s.height, s.edge))))
 
     def _enter(self, key):
         if key in self.in_progress:
@@ -456,15 +479,19 @@ class _Builder:
         verts = self.verts
         if verts[w] @ (verts[w] - verts[v]) > 0.0:
             # Both sides slide into the crease: split at the edge's balance point.
-            normal = np.cross(n1, n2)
+            normal = cross3(n1, n2)
             normal /= np.linalg.norm(normal)
             balance = verts[v] - (verts[v] @ normal) * normal
             balance /= np.linalg.norm(balance)
-            inside = (np.cross(n1, balance) @ normal > 0.0) and \
-                (np.cross(balance, n2) @ normal > 0.0)
+            inside = (cross3(n1, balance) @ normal > 0.0) and \
+                (cross3(balance, n2) @ normal > 0.0)
             if inside:
                 fraction = _chord_fraction(self._chart(v, np.array([n1, balance, n2])))
                 result = ([fraction[1]], [self.final_of_facet(f1), self.final_of_facet(f2)])
+                edge = (min(v, w), max(v, w))
+                if edge not in self.saddles:
+                    self.saddles[edge] = Saddle(float(verts[v] @ balance), balance, edge,
+                                                (result[1][0], result[1][1]))
             else:
                 lower = f1 if verts[v] @ n1 < verts[v] @ n2 else f2
                 result = ([], [self.final_of_facet(lower)])
