@@ -1,11 +1,14 @@
-"""ROS-free planning core of pivot_planner: part model -> stable poses -> transition graph.
+"""ROS-free planning core of pivot_planner: part model -> stable poses -> tumbling and capture
+regions -> transition graph.
 
 Imports neither rclpy nor any message package.
 """
 
 from .errors import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, NotAtRestError,
                      PartFileError, PivotPlannerError, UnknownPartError, UnknownPoseError,
-                     UnreachableGoalError)
+                     TumblingError, UnreachableGoalError)
+from .capture_regions import BoundaryArc, CaptureRegions, capture_regions
+from .capturing_grasps import CaptureGrasp, capturing_grasp, capturing_grasps
 from .grasp_plane import Grasp, GraspFamily, GraspInterval, GripperLimits, grasp_family
 from .part_library import (LibraryPart, PartDefinition, PathOutsideLibraryError,
                            list_definitions, load_definition_part, load_library_part,
@@ -13,8 +16,11 @@ from .part_library import (LibraryPart, PartDefinition, PathOutsideLibraryError,
 from .part_model import PartModel, load_part, part_from_arrays
 from .stable_poses import StablePose, convex_hull, stable_poses
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
-from .transition_graph import (UNREACHABLE, Plan, Transition, TransitionMatrix, plan_lengths,
-                               plans_to_goal, shortest_plan, transition, transition_matrix)
+from .transition_graph import (UNREACHABLE, Plan, Transition, TransitionMatrix,
+                               augmented_matrix, plan_lengths, plans_to_goal, shortest_plan,
+                               transition, transition_matrix)
+from .tumbling import (GaussMap, Saddle, TumblePath, gauss_map,
+                       pose_probabilities, settled_pose, tumble)
 
 __all__ = [
     'PivotPlannerError', 'PartFileError', 'InvalidMeshError', 'NoStablePoseError',
@@ -27,5 +33,9 @@ __all__ = [
     'StablePose', 'convex_hull', 'stable_poses',
     'GripperLimits', 'GraspInterval', 'GraspFamily', 'Grasp', 'grasp_family',
     'Transition', 'TransitionMatrix', 'Plan', 'UNREACHABLE', 'transition', 'transition_matrix',
-    'plan_lengths', 'shortest_plan', 'plans_to_goal',
+    'plan_lengths', 'shortest_plan', 'plans_to_goal', 'augmented_matrix',
+    'GaussMap', 'Saddle', 'TumblePath', 'TumblingError', 'gauss_map', 'pose_probabilities',
+    'settled_pose', 'tumble',
+    'CaptureRegions', 'BoundaryArc', 'capture_regions',
+    'CaptureGrasp', 'capturing_grasp', 'capturing_grasps',
 ]

@@ -53,12 +53,13 @@ class CaptureRegions:
     gauss: GaussMap
     barriers: np.ndarray
 
-    def contains(self, pose_id: int, configurations) -> np.ndarray:
-        """(k,) bool: which configurations (k, 3) lie in C(pose_id)."""
+    def contains(self, pose_id: int, configurations, margin: float = 0.0) -> np.ndarray:
+        """(k,) bool: which configurations (k, 3) lie in C(pose_id), at least ``margin``
+        (part units) below its barrier."""
         self._check(pose_id)
         q = np.atleast_2d(np.asarray(configurations, dtype=np.float64))
         q = q / np.linalg.norm(q, axis=1)[:, None]
-        below = self.gauss.height(q) < self.barriers[pose_id]
+        below = self.gauss.height(q) < self.barriers[pose_id] - margin
         result = np.zeros(len(q), bool)
         if below.any():
             result[below] = settled_pose(self.gauss, q[below]) == pose_id

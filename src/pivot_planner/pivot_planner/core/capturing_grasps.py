@@ -7,14 +7,19 @@ from +-infinity along the axis, so accessibility holds for non-convex parts too)
 one maximises O = min(|a . n_i|, |a . n_j|) (Eq. 5), i.e. minimises the required friction.
 
 Completeness (resolution-complete): for each start pose the configurations q are sampled on a
-spherical Fibonacci lattice whose points lie within ``resolution`` of every point of the sphere
-(spacing about ``resolution``); for each sample the grasp line family over lambda is solved
-exactly (grasp_plane.grasp_family). So every capturing transition whose feasible set of
-configurations contains a spherical cap of angular radius ``resolution`` is found. The best
-sample is then refined: exactly, on the great circles q . a = 0 of the candidate axis
-directions of Eqs. 6 and 7 for the optimum's two faces (where an interior optimum lies), and
-locally by a shrinking pattern search in q down to 1e-6 rad (optima on the boundary of the
-valid set). Ties in friction go to the configuration deepest below the barrier u*(f).
+spherical Fibonacci lattice with about ``resolution`` between neighbours (plus rings of
+samples close about every pose normal, the deepest points of the regions); for each sample the
+grasp line family over lambda is solved exactly (grasp_plane.grasp_family). So every capturing
+transition whose set of valid configurations contains a spherical cap of angular radius
+``resolution`` is found. The best sample of each of the best few contact face pairs is then
+refined: exactly on the great circles q . a = 0 of the candidate axis directions of Eqs. 6
+and 7 for its two faces (where an interior optimum lies), and by a shrinking pattern search in
+q down to 1e-6 rad (optima on the boundary of the valid set). Ties in friction go to the
+configuration deepest below the barrier.
+
+Robustness: q is kept at least ``min_depth`` below the barrier u*(f) (default 2 % of the part's
+size), so a release slightly off the planned configuration still ends on f; the optimum over
+the closure of C(f) itself (min_depth = 0) can sit on the region's boundary.
 """
 
 from dataclasses import dataclass
@@ -30,10 +35,12 @@ from .stable_poses import StablePose, cross3
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ['CaptureGrasp', 'capturing_grasp', 'capturing_grasps', 'fibonacci_sphere',
-           'DEFAULT_RESOLUTION']
+           'DEFAULT_RESOLUTION', 'DEFAULT_DEPTH_FRACTION']
 
 DEFAULT_RESOLUTION = np.radians(4.0)
 _REFINE_STOP = 1e-6
+_SEEDS = 6      # contact face pairs refined per transition
+DEFAULT_DEPTH_FRACTION = 0.02
 
 
 @dataclass(frozen=True)
@@ -85,13 +92,22 @@ class _StartEvaluator:
 def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: CaptureRegions,
                      limits: GripperLimits = NO_LIMITS, resolution: float = DEFAULT_RESOLUTION,
                      pairs: Optional[Sequence[Tuple[int, int]]] = None,
+                     min_depth: Optional[float] = None,
                      tolerances: Tolerances = DEFAULT_TOLERANCES
                      ) -> Dict[Tuple[int, int], Optional[CaptureGrasp]]:
     """Optimal capturing grasps for every ordered pair of poses (or for ``pairs``).
 
     Each start pose's lattice of configurations is solved once and shared by all goals.
+    ``min_depth`` (part units) defaults to DEFAULT_DEPTH_FRACTION * part.size.
     """
-    samples = fibonacci_sphere(resolution)
+    # The lattice, plus rings about every pose normal: f is the deepest point of C(f), and a
+    # small capture region may hold no lattice point.
+    rings = [_ring(pose.normal, fraction * resolution) for pose in poses
+             for fraction in (1.0 / 64.0, 1.0 / 16.0, 0.25, 0.5)]
+    samples = np.vstack([fibonacci_sphere(resolution)] + rings)
+    depth = DEFAULT_DEPTH_FRACTION * part.size if min_depth is None else float(min_depth)
+    if not np.isfinite(depth) or depth < 0.0:
+        raise InvalidArgumentError(f'min_depth must be a non-negative length, got {min_depth!r}')
     wanted = [(i, j) for i in range(len(poses)) for j in range(len(poses)) if i != j] \
         if pairs is None else list(pairs)
     result: Dict[Tuple[int, int], Optional[CaptureGrasp]] = {}
@@ -99,7 +115,7 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
         start = poses[start_id]
         evaluator = _StartEvaluator(part, start, limits, tolerances)
         goals = [j for i, j in wanted if i == start_id]
-        inside = {j: regions.contains(j, samples) for j in goals}
+        inside = {j: regions.contains(j, samples, depth) for j in goals}
         useful = np.flatnonzero(np.any([inside[j] for j in goals], axis=0))
         sample_grasps = {int(k): evaluator.grasp(samples[k]) for k in useful}
         for goal_id in goals:
@@ -109,34 +125,51 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
             if not candidates:
                 result[(start_id, goal_id)] = None
                 continue
-            _, _, best_k = min(candidates)
-            result[(start_id, goal_id)] = _refine(evaluator, regions, start_id, goal_id,
-                                                  samples[best_k], sample_grasps[best_k],
-                                                  resolution, tolerances)
+            # Refine the best sample of each contact face pair (the optimum of another pair
+            # may beat this one's sample once refined).
+            seeds = {}
+            for item in sorted(candidates):
+                interval = sample_grasps[item[2]].interval
+                seeds.setdefault((interval.face_positive, interval.face_negative), item)
+            refined = [_refine(evaluator, regions, start_id, goal_id, samples[k],
+                               sample_grasps[k], resolution, depth, tolerances)
+                       for _, _, k in sorted(seeds.values())[:_SEEDS]]
+            result[(start_id, goal_id)] = min(refined, key=lambda c: (c.required_mu, -c.depth))
     return result
 
 
 def capturing_grasp(part: PartModel, poses: Sequence[StablePose], regions: CaptureRegions,
                     from_id: int, to_id: int, limits: GripperLimits = NO_LIMITS,
-                    resolution: float = DEFAULT_RESOLUTION,
+                    resolution: float = DEFAULT_RESOLUTION, min_depth: Optional[float] = None,
                     tolerances: Tolerances = DEFAULT_TOLERANCES) -> Optional[CaptureGrasp]:
     """The optimal capturing grasp from ``from_id`` into C(``to_id``), or None."""
     return capturing_grasps(part, poses, regions, limits, resolution, [(from_id, to_id)],
-                            tolerances)[(from_id, to_id)]
+                            min_depth, tolerances)[(from_id, to_id)]
+
+
+def _ring(centre, radius, count=8):
+    """(count, 3) unit vectors at angle ``radius`` about ``centre``."""
+    helper = np.eye(3)[int(np.argmin(np.abs(centre)))]
+    e1 = cross3(centre, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = cross3(centre, e1)
+    azimuth = 2.0 * np.pi * np.arange(count) / count
+    return np.cos(radius) * centre + np.sin(radius) * (np.cos(azimuth)[:, None] * e1 +
+                                                       np.sin(azimuth)[:, None] * e2)
 
 
 def _score(grasp, regions, goal_id, q):
     return (grasp.required_mu, -float(regions.depth(goal_id, q)[0]))
 
 
-def _refine(evaluator, regions, start_id, goal_id, q, grasp, resolution, tolerances):
+def _refine(evaluator, regions, start_id, goal_id, q, grasp, resolution, depth, tolerances):
     best_q, best = q, grasp
     best_score = _score(grasp, regions, goal_id, q)
 
     def consider(candidate_q):
         nonlocal best_q, best, best_score
         candidate_q = candidate_q / np.linalg.norm(candidate_q)
-        if not regions.contains(goal_id, candidate_q)[0]:
+        if not regions.contains(goal_id, candidate_q, depth)[0]:
             return False
         found = evaluator.grasp(candidate_q)
         if found is None:
@@ -165,7 +198,7 @@ def _refine(evaluator, regions, start_id, goal_id, q, grasp, resolution, toleran
         across = cross3(axis, s)
         theta = (np.arange(steps) + 0.5) * 2.0 * np.pi / steps
         circle = np.cos(theta)[:, None] * s + np.sin(theta)[:, None] * across
-        inside = np.flatnonzero(regions.contains(goal_id, circle))
+        inside = np.flatnonzero(regions.contains(goal_id, circle, depth))
         for k in inside:
             consider(circle[k])
     # Local pattern search in the tangent plane of q.

@@ -10,6 +10,7 @@ __all__ = [
     'UnknownPartError',
     'UnreachableGoalError',
     'NotAtRestError',
+    'TumblingError',
 ]
 
 
@@ -58,3 +59,7 @@ class NotAtRestError(PivotPlannerError):
         super().__init__(message)
         self.nearest_pose = nearest_pose
         self.angle = angle
+
+
+class TumblingError(PivotPlannerError):
+    """The hull's Gauss map is numerically inconsistent, so a tumble cannot be followed."""

@@ -1,18 +1,21 @@
-"""The transition graph of pivot grasps and multi-step plans (paper Sec. V, VII).
+"""The transition graph of pivot grasps and multi-step plans (paper Sec. V, VI, VII).
 
 Nodes are stable poses; the arc (s, f) carries every accessible single pivot grasp from s to
 f. An arc is feasible at friction mu when its least-friction grasp needs at most mu.
+The augmented graph (augmented_matrix) adds the capturing pivot grasp of each arc; an arc
+uses it only where no exact pivot grasp holds at mu, so plans prefer exact pivot grasps.
 Plans minimise the number of grasps first, then the largest required friction along the
-plan (bottleneck); remaining ties go to the lower next pose id, so every query returns the
-same canonical plan.
+plan (bottleneck), then the number of capturing grasps; remaining ties go to the lower next
+pose id, so every query returns the same canonical plan.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import time
-from typing import Callable, Dict, Optional, Sequence, Tuple
+from typing import Callable, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .capturing_grasps import CaptureGrasp
 from .errors import InvalidArgumentError, UnknownPoseError
 from .grasp_plane import NO_LIMITS, Grasp, GraspFamily, GripperLimits, grasp_family
 from .part_model import PartModel
@@ -20,7 +23,8 @@ from .stable_poses import StablePose
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ['Transition', 'TransitionMatrix', 'Plan', 'transition', 'transition_matrix',
-           'plan_lengths', 'shortest_plan', 'plans_to_goal', 'UNREACHABLE', 'check_mu']
+           'plan_lengths', 'shortest_plan', 'plans_to_goal', 'UNREACHABLE', 'check_mu',
+           'augmented_matrix']
 
 UNREACHABLE = -1
 
@@ -33,17 +37,25 @@ class Transition:
     to_id: int
     family: Optional[GraspFamily]   # None for parallel / anti-parallel normals
     grasp: Optional[Grasp]          # the least-friction grasp, None if none is accessible
+    capture: Optional[CaptureGrasp] = None   # the optimal capturing grasp (augmented graph)
+    use_capture: bool = False       # the arc is taken by its capturing grasp
 
     @property
     def accessible(self) -> bool:
-        return self.grasp is not None
+        return self.grasp is not None or self.use_capture
+
+    @property
+    def step_grasp(self) -> Optional[Grasp]:
+        """The grasp this arc is executed with."""
+        return self.capture.grasp if self.use_capture else self.grasp
 
     @property
     def required_mu(self) -> float:
-        return self.grasp.required_mu if self.grasp is not None else float('inf')
+        step = self.step_grasp
+        return step.required_mu if step is not None else float('inf')
 
     def feasible(self, mu: float) -> bool:
-        return self.grasp is not None and self.grasp.required_mu <= mu
+        return self.step_grasp is not None and self.required_mu <= mu
 
 
 @dataclass(frozen=True)
@@ -130,6 +142,30 @@ def transition_matrix(part: PartModel, poses: Sequence[StablePose], mu: float,
                                                          tolerances)
                           for j in range(len(poses))))
     return TransitionMatrix(part, tuple(poses), mu, tuple(rows), time.perf_counter() - begin)
+
+
+def augmented_matrix(matrix: TransitionMatrix,
+                     captures: Mapping[Tuple[int, int], Optional[CaptureGrasp]]
+                     ) -> TransitionMatrix:
+    """The transition matrix with capturing grasps added (paper Sec. VI).
+
+    Each arc keeps its exact pivot grasp when that holds at the matrix's mu; otherwise it is
+    taken by its capturing grasp when that one holds.
+    """
+    rows = []
+    for i, row in enumerate(matrix.transitions):
+        out = []
+        for j, item in enumerate(row):
+            if item is None:
+                out.append(None)
+                continue
+            capture = captures.get((i, j))
+            pivot_holds = item.grasp is not None and item.grasp.required_mu <= matrix.mu
+            use = capture is not None and not pivot_holds and \
+                capture.required_mu <= matrix.mu
+            out.append(replace(item, capture=capture, use_capture=use))
+        rows.append(tuple(out))
+    return replace(matrix, transitions=tuple(rows))
 
 
 def plan_lengths(matrix: TransitionMatrix) -> np.ndarray:
@@ -228,7 +264,8 @@ def _extract(start, goal, distance, bottleneck, arc, mu, max_steps):
         for v in np.flatnonzero(distance == level - 1):
             step = arc(current, int(v))
             if step.feasible(mu):
-                options.append((max(step.required_mu, bottleneck[v]), int(v), step))
-        _, current, step = min(options, key=lambda item: (item[0], item[1]))
+                options.append((max(step.required_mu, bottleneck[v]), step.use_capture,
+                                int(v), step))
+        _, _, current, step = min(options, key=lambda item: item[:3])
         steps.append(step)
     return Plan(start, goal, tuple(steps))

@@ -23,17 +23,13 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import InvalidArgumentError, PivotPlannerError
+from .errors import InvalidArgumentError, TumblingError
 from .part_model import PartModel
 from .stable_poses import ConvexHullModel, StablePose, convex_hull, cross3, stable_poses
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ['GaussMap', 'Saddle', 'TumblePath', 'ContactFeature', 'gauss_map', 'tumble',
-           'pose_probabilities', 'settled_pose', 'spherical_triangle_area', 'TumblingError']
-
-
-class TumblingError(PivotPlannerError):
-    """The hull's Gauss map is inconsistent (a numerically degenerate hull)."""
+           'pose_probabilities', 'settled_pose', 'spherical_triangle_area']
 
 
 @dataclass(frozen=True)
