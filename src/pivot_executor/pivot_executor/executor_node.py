@@ -332,7 +332,9 @@ class ExecutorNode(Node):
                 job.since = self._now()
                 return
             code = response.status.code
-            if code == Status.NOT_AT_REST:
+            if code == Status.NOT_AT_REST or (code == Status.SUCCESS and
+                                               not response.start_at_rest):
+                # Moving or leaning: plan again once the part is seen at rest.
                 job.since = self._now()
                 return
             if code != Status.SUCCESS:

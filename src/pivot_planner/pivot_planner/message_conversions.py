@@ -77,14 +77,15 @@ def _finite(value):
 
 
 def grasp_message(transition):
-    grasp = transition.grasp
+    """The grasp an arc is executed with: its pivot grasp, or its capturing grasp."""
+    grasp = transition.step_grasp
     return PivotGrasp(
         start_pose_id=transition.from_id, goal_pose_id=transition.to_id,
         contact_positive=point(grasp.contact_positive),
         contact_negative=point(grasp.contact_negative), axis=vector(grasp.axis),
         hang_distance=grasp.hang_distance, hang_distance_min=grasp.interval.lambda_min,
         hang_distance_max=grasp.interval.lambda_max, required_mu=_finite(grasp.required_mu),
-        capturing=False, pivot_configuration=vector(grasp.configuration))
+        capturing=bool(transition.use_capture), pivot_configuration=vector(grasp.configuration))
 
 
 def transition_matrix_message(part_id, matrix, lengths):

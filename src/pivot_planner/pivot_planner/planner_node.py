@@ -177,7 +177,9 @@ class PlannerNode(Node):
         """The part's stable poses in id order."""
         def work(response):
             part = self.library.part(request.part_id)
-            response.stable_poses = [convert.stable_pose_message(p) for p in part.poses]
+            probabilities = self.library.tumbling(request.part_id).probabilities
+            response.stable_poses = [convert.stable_pose_message(p, probability)
+                                     for p, probability in zip(part.poses, probabilities)]
         return self._answer(response, work)
 
     def _get_transition_matrix(self, request, response):
@@ -201,22 +203,15 @@ class PlannerNode(Node):
                 raise convert.InvalidArgumentError(
                     f'start_kind must be START_POSE_ID (0) or START_ORIENTATION (1), got '
                     f'{request.start_kind}')
-            try:
-                result = library.plan(request.part_id, request.goal_pose_id, request.goal_yaw,
-                                      request.mu, max_steps=request.max_steps, **start)
-            except convert.NotAtRestError as error:
-                response.classified_start_pose_id = error.nearest_pose
-                response.classification_error = float(error.angle)
-                response.start_at_rest = False
-                raise
+            result = library.plan(request.part_id, request.goal_pose_id, request.goal_yaw,
+                                  request.mu, max_steps=request.max_steps,
+                                  allow_capturing=request.allow_capturing, **start)
             response.plan = convert.plan_message(result)
             response.classified_start_pose_id = result.plan.start
             response.classification_error = float(result.classification_error)
-            response.start_at_rest = True
-            response.start_predicted = False
-            note = '' if not request.allow_capturing else \
-                '; capturing grasps are not available yet: pivot grasps only'
-            response.status = convert.status(message=result.message + note)
+            response.start_at_rest = result.start_at_rest
+            response.start_predicted = result.start_predicted
+            response.status = convert.status(message=result.message)
             self._publish_plan_markers(library.part(request.part_id), result)
         return self._answer(response, work)
 
@@ -253,7 +248,7 @@ class PlannerNode(Node):
             rotation = rest_rotation(part.poses[step.from_id].normal, 0.0)
             offset = [index * spacing, 2.0 * spacing, part.poses[step.from_id].com_height]
             marker = self._marker(f'{result.part_id}/plan', index, Marker.SPHERE_LIST)
-            for contact in (step.grasp.contact_positive, step.grasp.contact_negative):
+            for contact in (step.step_grasp.contact_positive, step.step_grasp.contact_negative):
                 x, y, z = rotation @ (contact - part.model.com) + offset
                 marker.points.append(Point(x=float(x), y=float(y), z=float(z)))
             marker.scale.x = marker.scale.y = marker.scale.z = 0.05 * part.model.size

@@ -13,15 +13,17 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from .core import (GripperLimits, InvalidArgumentError, LibraryPart, NotAtRestError,
-                   PartDefinition, PivotPlannerError, TransitionMatrix, UnknownPartError,
-                   UnreachableGoalError, list_definitions, load_library_part,
-                   read_definition, shortest_plan, transition_matrix)
-from .core.orientation import (classify_orientation, pivot_rotation, quaternion_to_matrix,
-                               rest_rotation)
+from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
+                   InvalidArgumentError, LibraryPart, PartDefinition, PivotPlannerError,
+                   TransitionMatrix, UnknownPartError, UnreachableGoalError, augmented_matrix,
+                   capture_regions, capturing_grasps, gauss_map, list_definitions,
+                   load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
+from .core.orientation import (DOWN, classify_orientation, pivot_rotation,
+                               quaternion_to_matrix, rest_rotation)
 from .core.transition_graph import Plan, check_mu, plan_lengths
 
-__all__ = ['PlannerSettings', 'LoadedPart', 'PlanResult', 'PartsLibrary', 'PartStatus']
+__all__ = ['PlannerSettings', 'LoadedPart', 'PlanResult', 'PartsLibrary', 'PartStatus',
+           'Tumbling']
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,18 @@ class PartStatus:
 
 
 @dataclass(frozen=True)
+class Tumbling:
+    """A part's Gauss map (pose probabilities, tumble prediction) and capture regions."""
+
+    gauss: GaussMap
+    regions: CaptureRegions
+
+    @property
+    def probabilities(self) -> np.ndarray:
+        return self.gauss.probabilities()
+
+
+@dataclass(frozen=True)
 class PlanResult:
     """A plan with the part orientation expected after each step (world <- part, (3, 3))."""
 
@@ -59,6 +73,7 @@ class PlanResult:
     orientations: Tuple[np.ndarray, ...]
     classification_error: float
     start_at_rest: bool
+    start_predicted: bool
     message: str
 
 
@@ -75,6 +90,8 @@ class PartsLibrary:
         self._parts: Dict[str, PartStatus] = {}
         self._matrices: 'OrderedDict[Tuple[str, float], TransitionMatrix]' = OrderedDict()
         self._plans: 'OrderedDict[tuple, Optional[Plan]]' = OrderedDict()
+        self._tumbling: Dict[str, Tumbling] = {}
+        self._captures: Dict[str, Dict[Tuple[int, int], Optional[CaptureGrasp]]] = {}
         self._key_locks: Dict[object, threading.Lock] = {}
 
     # -- parts -----------------------------------------------------------------------------
@@ -132,7 +149,40 @@ class PartsLibrary:
                 del self._matrices[key]
             for key in [k for k in self._plans if k[0] == part_id]:
                 del self._plans[key]
+            self._tumbling.pop(part_id, None)
+            self._captures.pop(part_id, None)
         return self.status(part_id)
+
+    def tumbling(self, part_id: str) -> Tumbling:
+        """The part's Gauss map and capture regions, computed once."""
+        part = self.part(part_id)
+        return self._once(self._tumbling, part_id, part, lambda: self._make_tumbling(part))
+
+    @staticmethod
+    def _make_tumbling(part):
+        gauss = gauss_map(part.model, part.poses)
+        return Tumbling(gauss, capture_regions(gauss))
+
+    def captures(self, part_id: str) -> Dict[Tuple[int, int], Optional[CaptureGrasp]]:
+        """The optimal capturing grasp of every ordered pose pair (independent of mu)."""
+        part = self.part(part_id)
+        regions = self.tumbling(part_id).regions
+        return self._once(self._captures, part_id, part, lambda: capturing_grasps(
+            part.model, part.poses, regions, limits=self.settings.limits))
+
+    def _once(self, store, part_id, part, make):
+        with self._lock:
+            if part_id in store:
+                return store[part_id]
+        with self._key_lock((id(store), part_id)):
+            with self._lock:
+                if part_id in store:
+                    return store[part_id]
+            value = make()
+            with self._lock:
+                if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:
+                    store[part_id] = value
+            return value
 
     # -- results ---------------------------------------------------------------------------
     @staticmethod
@@ -169,12 +219,15 @@ class PartsLibrary:
 
     def plan(self, part_id: str, goal_pose: int, goal_yaw: float = 0.0, mu: float = 0.0,
              start_pose: Optional[int] = None, start_orientation=None,
-             max_steps: int = 0) -> PlanResult:
+             max_steps: int = 0, allow_capturing: bool = False) -> PlanResult:
         """Plan from a stable pose id or an observed orientation (x, y, z, w quaternion,
         world <- part) to ``goal_pose`` with final yaw ``goal_yaw`` [rad].
 
-        ``mu`` = 0 means the part's default; a negative mu is refused.
-        Raises InvalidArgumentError, UnknownPoseError, NotAtRestError, UnreachableGoalError.
+        An observed orientation that is not at rest is tumbled (quasi-static) to the stable
+        pose it will come to rest on, and the plan starts there (start_predicted).
+        ``mu`` = 0 means the part's default; a negative mu is refused. ``allow_capturing``
+        adds capturing pivot grasps where no exact pivot grasp holds.
+        Raises InvalidArgumentError, UnknownPoseError, UnreachableGoalError.
         """
         part = self.part(part_id)
         m = len(part.poses)
@@ -187,48 +240,64 @@ class PartsLibrary:
         if max_steps < 0:
             raise InvalidArgumentError(f'max_steps must be >= 0, got {max_steps}')
         error = 0.0
+        at_rest, predicted = True, False
         if start_orientation is not None:
             rotation = quaternion_to_matrix(start_orientation)
             start_pose, error = classify_orientation(rotation, part.poses)
             if error > self.settings.classification_tolerance:
-                raise NotAtRestError(
-                    f'observed orientation is {math.degrees(error):.1f} deg from the nearest '
-                    f'stable pose {start_pose} (tolerance '
-                    f'{math.degrees(self.settings.classification_tolerance):.1f} deg): the part '
-                    f'is not at rest', start_pose, error)
+                at_rest, predicted = False, True
+                start_pose = tumble(self.tumbling(part_id).gauss, rotation.T @ DOWN).pose_id
+                rotation = rest_rotation(part.poses[start_pose].normal, 0.0)
         elif start_pose is None:
             raise InvalidArgumentError('give a start pose id or a start orientation')
         else:
             rotation = rest_rotation(part.poses[start_pose].normal, 0.0)
         matrix = self.matrix(part_id, mu, negative_means_default=False)
-        plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps)
+        if allow_capturing:
+            matrix = augmented_matrix(matrix, self.captures(part_id))
+        plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps,
+                                 allow_capturing)
         if plan is None:
             fewest = plan_lengths(matrix)[start_pose, goal_pose]
             reason = 'at any number of grasps' if fewest < 0 else \
                 f'within {max_steps} grasps (the fewest is {fewest})'
-            raise UnreachableGoalError(f'no plan from pose {start_pose} to pose {goal_pose} of '
-                                       f'{part_id!r} {reason} at mu = {matrix.mu:g}')
+            kinds = 'pivot or capturing grasps' if allow_capturing else 'pivot grasps'
+            raise UnreachableGoalError(f'no plan of {kinds} from pose {start_pose} to pose '
+                                       f'{goal_pose} of {part_id!r} {reason} at '
+                                       f'mu = {matrix.mu:g}')
         orientations = []
         for index, step in enumerate(plan.steps):
             goal_normal = part.poses[step.to_id].normal
-            rotation = pivot_rotation(rotation, step.grasp.axis, goal_normal)
+            if step.use_capture:
+                # After tumbling the yaw is not known until the part is seen again.
+                rotation = rest_rotation(goal_normal, 0.0)
+            else:
+                rotation = pivot_rotation(rotation, step.step_grasp.axis, goal_normal)
             if index == len(plan.steps) - 1:
                 rotation = rest_rotation(goal_normal, goal_yaw)
             orientations.append(rotation)
-        message = (f'{len(plan.steps)} pivot grasps {" -> ".join(map(str, plan.poses))}, '
+        captured = sum(step.use_capture for step in plan.steps)
+        message = (f'{len(plan.steps)} grasps ({captured} capturing) '
+                   f'{" -> ".join(map(str, plan.poses))}, '
                    f'worst required mu {plan.worst_required_mu:.3f}')
+        if predicted:
+            message += (f'; the part is not at rest ({math.degrees(error):.1f} deg from pose '
+                        f'{classify_orientation(quaternion_to_matrix(start_orientation), part.poses)[0]}'
+                        f'): tumbling predicts pose {start_pose}')
         return PlanResult(part_id, plan, matrix.mu, goal_yaw, tuple(orientations), error,
-                          True, message)
+                          at_rest, predicted, message)
 
-    def _cached_plan(self, part_id, matrix, start, goal, max_steps):
-        key = (part_id, matrix.mu, start, goal, max_steps)
+    def _cached_plan(self, part_id, matrix, start, goal, max_steps, allow_capturing):
+        key = (part_id, matrix.mu, start, goal, max_steps, allow_capturing)
         with self._lock:
             if key in self._plans:
                 self._plans.move_to_end(key)
                 return self._plans[key]
         plan = shortest_plan(matrix, start, goal, max_steps=max_steps if max_steps > 0 else None)
         with self._lock:
-            if any(k == (part_id, matrix.mu) and v is matrix for k, v in self._matrices.items()):
+            current = self._parts.get(part_id)
+            if current is not None and current.loaded is not None and \
+                    matrix.part is current.loaded.model:
                 self._plans[key] = plan
                 while len(self._plans) > 64 * self.settings.cache_size:
                     self._plans.popitem(last=False)

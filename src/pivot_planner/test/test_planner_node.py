@@ -21,7 +21,9 @@ from pivot_msgs.srv import (GetStablePoses, GetTransitionMatrix, ListParts, Load
 from geometry_msgs.msg import Quaternion
 from visualization_msgs.msg import MarkerArray
 
-from pivot_planner.core import load_part, shortest_plan, stable_poses, transition_matrix
+from pivot_planner.core import (augmented_matrix, capture_regions, capturing_grasps, gauss_map,
+                                load_part, shortest_plan, stable_poses, transition_matrix,
+                                tumble)
 from pivot_planner.core.orientation import DOWN, quaternion_to_matrix, yaw_about_vertical
 from pivot_planner.planner_node import PlannerNode
 from planner_library import make_library
@@ -163,9 +165,18 @@ def test_plan_from_a_pose_id_equals_the_core_and_ends_in_the_goal_orientation(gr
         np.testing.assert_allclose(rotation @ poses[step.pose_after].normal, DOWN, atol=1e-9)
 
 
-def test_plan_from_an_observed_orientation(graph):
-    poses = graph.call(GetStablePoses, 'get_stable_poses', part_id='notched_block').stable_poses
-    normal = np.array([poses[2].normal.x, poses[2].normal.y, poses[2].normal.z])
+def test_plan_from_an_observed_orientation(graph, library):
+    part = load_part(os.path.join(library, 'notched_block.stl'), scale=0.001)
+    poses = stable_poses(part)
+    message = graph.call(GetStablePoses, 'get_stable_poses', part_id='notched_block')
+    assert [p.id for p in message.stable_poses] == [p.id for p in poses]
+    # The probabilities are the core's exact basin areas.
+    assert all(p.has_probability for p in message.stable_poses)
+    np.testing.assert_allclose([p.probability for p in message.stable_poses],
+                               gauss_map(part, poses).probabilities(), atol=1e-12)
+    poses_message = message.stable_poses
+    normal = np.array([poses_message[2].normal.x, poses_message[2].normal.y,
+                       poses_message[2].normal.z])
     rotation, _ = Rotation.align_vectors([DOWN], [normal])
     observed = Rotation.from_rotvec([0.0, 0.0, 1.2]) * Rotation.from_rotvec([0.02, 0.0, 0.0]) \
         * rotation
@@ -177,8 +188,40 @@ def test_plan_from_an_observed_orientation(graph):
     tilted = (Rotation.from_rotvec([0.5, 0.0, 0.0]) * rotation).as_quat()
     response = _plan(graph, start_kind=1, start_orientation=Quaternion(
         x=tilted[0], y=tilted[1], z=tilted[2], w=tilted[3]))
-    assert response.status.code == Status.NOT_AT_REST and not response.start_at_rest
-    assert response.classified_start_pose_id == 2
+    # Not at rest: the planner tumbles the observed configuration to the pose it will rest on.
+    assert response.status.code == Status.SUCCESS, response.status.message
+    assert not response.start_at_rest and response.start_predicted
+    down = Rotation.from_quat(tilted).as_matrix().T @ np.array([0.0, 0.0, -1.0])
+    expected = tumble(gauss_map(part, poses), down).pose_id
+    assert response.classified_start_pose_id == expected
+    assert response.plan.start_pose_id == expected
+
+
+def test_capturing_grasps_shorten_plans_between_opposite_faces(graph, library):
+    part = load_part(os.path.join(library, 'notched_block.stl'), scale=0.001)
+    poses = stable_poses(part)
+    opposite = [(i, j) for i in range(len(poses)) for j in range(len(poses))
+                if poses[i].normal @ poses[j].normal < -0.999]
+    assert opposite
+    regions = capture_regions(gauss_map(part, poses))
+    augmented = augmented_matrix(transition_matrix(part, poses, 0.5),
+                                 capturing_grasps(part, poses, regions))
+    for start, goal in opposite:
+        pivots_only = _plan(graph, start_pose_id=start, goal_pose_id=goal)
+        assert pivots_only.status.code == Status.SUCCESS
+        assert not any(s.grasp.capturing for s in pivots_only.plan.steps)
+        response = _plan(graph, start_pose_id=start, goal_pose_id=goal, allow_capturing=True)
+        assert response.status.code == Status.SUCCESS, response.status.message
+        core = shortest_plan(augmented, start, goal)
+        steps = response.plan.steps
+        assert [s.pose_before for s in steps] + [steps[-1].pose_after] == list(core.poses)
+        assert [s.grasp.capturing for s in steps] == [s.use_capture for s in core.steps]
+        assert len(steps) <= len(pivots_only.plan.steps)
+        for step, arc in zip(steps, core.steps):
+            if arc.use_capture:
+                q = step.grasp.pivot_configuration
+                assert regions.contains(arc.to_id, [q.x, q.y, q.z])[0]
+    assert any(len(shortest_plan(augmented, i, j).steps) == 1 for i, j in opposite)
 
 
 @pytest.mark.parametrize('fields, code, text', [
