@@ -10,8 +10,12 @@ import os
 import sys
 import time
 
-from .core import (GripperLimits, PivotPlannerError, load_part, plan_lengths, shortest_plan,
+import numpy as np
+
+from .core import (GripperLimits, PivotPlannerError, augmented_matrix, capture_regions,
+                   capturing_grasps, gauss_map, load_part, plan_lengths, shortest_plan,
                    stable_poses, transition_matrix)
+from .core.capturing_grasps import DEFAULT_RESOLUTION
 from .core.part_library import load_definition_part, read_definition
 from .core.transition_graph import check_mu
 from . import report
@@ -48,6 +52,13 @@ def _parser():
         sub.add_argument('--min-axis-height', type=float,
                          help='least height of the grasp axis above the table')
 
+    def capture(sub, flag):
+        if flag:
+            sub.add_argument('--capture', action='store_true',
+                             help='add capturing pivot grasps (paper Sec. VI)')
+        sub.add_argument('--resolution', type=float, default=float(np.degrees(DEFAULT_RESOLUTION)),
+                         help='capturing grasps: sampling resolution of q [deg] (default 4)')
+
     poses = commands.add_parser('poses', help='list the stable poses')
     common(poses)
     poses.add_argument('--figure', metavar='FILE.png', help='draw the stable poses')
@@ -55,9 +66,18 @@ def _parser():
     common(matrix)
     gripper(matrix)
     matrix.add_argument('--figure', metavar='FILE.png', help='draw the matrix like Fig. 8')
+    capture(matrix, True)
     path = commands.add_parser('path', help='the shortest plan between two stable poses')
     common(path)
     gripper(path)
+    capture(path, True)
+    regions = commands.add_parser(
+        'capture', help='pose probabilities, capture regions and capturing pivot grasps')
+    common(regions)
+    gripper(regions)
+    capture(regions, False)
+    regions.add_argument('--figure', metavar='FILE.png',
+                         help='draw basins and capture regions like Fig. 10')
     path.add_argument('--from', dest='start', type=int, required=True)
     path.add_argument('--to', dest='goal', type=int, required=True)
     return parser
@@ -110,12 +130,35 @@ def run(argv=None):
         return 0
     mu = check_mu(args.mu)
     matrix = transition_matrix(part, poses, mu, limits=_limits(args))
+    regions = None
+    if args.command == 'capture' or args.capture:
+        started = time.perf_counter()
+        gauss = gauss_map(part, poses)
+        regions = capture_regions(gauss)
+        print(f'pose probabilities and capture regions in '
+              f'{(time.perf_counter() - started) * 1000:.1f} ms')
+        started = time.perf_counter()
+        captures = capturing_grasps(part, poses, regions, limits=_limits(args),
+                                    resolution=np.radians(args.resolution))
+        print(f'capturing grasps at {args.resolution:g} deg resolution in '
+              f'{time.perf_counter() - started:.2f} s')
+        matrix = augmented_matrix(matrix, captures)
     lengths = plan_lengths(matrix)
+    if args.command == 'capture':
+        print(report.capture_table(poses, regions, matrix))
+        if args.json:
+            document = report.matrix_json(matrix, lengths, regions)
+            document['schema'] = 'pivot_planner/capture/1'
+            _write(args.json, document)
+        if args.figure:
+            from .viz import draw_capture_regions
+            draw_capture_regions(regions.gauss, regions, args.figure)
+        return 0
     if args.command == 'matrix':
         print(report.matrix_table(matrix, lengths))
         print(f'computed in {matrix.seconds * 1000:.1f} ms')
         if args.json:
-            _write(args.json, report.matrix_json(matrix, lengths))
+            _write(args.json, report.matrix_json(matrix, lengths, regions))
         if args.figure:
             from .viz import draw_matrix, draw_poses
             draw_matrix(matrix, args.figure)
@@ -126,16 +169,20 @@ def run(argv=None):
     if plan is None:
         print(f'no plan from pose {args.start} to pose {args.goal} at mu = {mu:g}')
     else:
-        print(f'plan {" -> ".join(str(p) for p in plan.poses)}: {len(plan.steps)} pivot grasps, '
-              f'worst required mu {plan.worst_required_mu:.4f}')
+        captured = sum(step.use_capture for step in plan.steps)
+        print(f'plan {" -> ".join(str(p) for p in plan.poses)}: {len(plan.steps)} grasps '
+              f'({captured} capturing), worst required mu {plan.worst_required_mu:.4f}')
         for index, step in enumerate(plan.steps):
-            g = step.grasp
-            print(f'  step {index}: {step.from_id} -> {step.to_id}  required mu '
+            g = step.step_grasp
+            kind = 'capturing, q ' + str([round(float(v), 4) for v in g.configuration]) \
+                if step.use_capture else 'pivot'
+            print(f'  step {index}: {step.from_id} -> {step.to_id}  {kind}  required mu '
                   f'{g.required_mu:.4f}  lambda {g.hang_distance:.4g}  p1 '
                   f'{[round(float(v), 4) for v in g.contact_positive]}  p2 '
                   f'{[round(float(v), 4) for v in g.contact_negative]}')
     if args.json:
-        _write(args.json, report.plan_json(part, plan, mu, args.start, args.goal))
+        _write(args.json, report.plan_json(part, plan, mu, args.start, args.goal,
+                                           regions is not None))
     return 0 if plan is not None else 1
 
 

@@ -4,7 +4,8 @@ import math
 
 import numpy as np
 
-__all__ = ['part_json', 'poses_json', 'matrix_json', 'plan_json', 'matrix_table', 'poses_table']
+__all__ = ['part_json', 'poses_json', 'matrix_json', 'plan_json', 'matrix_table', 'poses_table',
+           'capture_table']
 
 
 def _vector(values):
@@ -18,38 +19,58 @@ def part_json(part):
             'warnings': list(part.warnings)}
 
 
-def poses_json(part, poses):
-    return [{'id': pose.id, 'normal': _vector(pose.normal), 'com_height': pose.com_height,
-             'margin': pose.margin, 'polygon': [_vector(p) for p in pose.polygon]}
-            for pose in poses]
+def poses_json(part, poses, regions=None):
+    """Stable poses; with capture ``regions`` also each pose's drop probability and barrier."""
+    document = [{'id': pose.id, 'normal': _vector(pose.normal), 'com_height': pose.com_height,
+                 'margin': pose.margin, 'polygon': [_vector(p) for p in pose.polygon]}
+                for pose in poses]
+    if regions is not None:
+        probability = regions.gauss.probabilities()
+        for entry, p, barrier in zip(document, probability, regions.barriers):
+            entry['probability'] = float(p)
+            entry['barrier'] = _finite(float(barrier))
+    return document
 
 
 def _finite(value):
     return None if value is None or not math.isfinite(value) else float(value)
 
 
-def transition_json(item, mu):
+def transition_json(item, mu, with_capture=False):
+    """One arc; ``with_capture`` adds its capturing grasp (null when it has none)."""
     grasp = item.grasp
     intervals = [] if item.family is None else [
         {'lambda': [i.lambda_min, i.lambda_max], 'required_mu': _finite(i.required_mu),
          'faces': [i.face_positive, i.face_negative]} for i in item.family.intervals]
     return {'from': item.from_id, 'to': item.to_id, 'feasible': item.feasible(mu),
-            'required_mu': _finite(item.required_mu) if grasp is not None else None,
+            'required_mu': _finite(grasp.required_mu) if grasp is not None else None,
             'grasp': None if grasp is None else {
                 'p1': _vector(grasp.contact_positive), 'p2': _vector(grasp.contact_negative),
                 'axis': _vector(grasp.axis), 'lambda': grasp.hang_distance,
                 'lambda_interval': [grasp.interval.lambda_min, grasp.interval.lambda_max]},
-            'intervals': intervals}
+            'intervals': intervals,
+            **({} if not with_capture else {
+                'uses_capture': item.use_capture,
+                'capture_grasp': None if item.capture is None else capture_json(item.capture)})}
 
 
-def matrix_json(matrix, lengths=None):
+def capture_json(capture):
+    grasp = capture.grasp
+    return {'p1': _vector(grasp.contact_positive), 'p2': _vector(grasp.contact_negative),
+            'axis': _vector(grasp.axis), 'lambda': grasp.hang_distance,
+            'q': _vector(grasp.configuration), 'required_mu': _finite(grasp.required_mu),
+            'depth': capture.depth}
+
+
+def matrix_json(matrix, lengths=None, regions=None):
     document = {
         'schema': 'pivot_planner/matrix/1',
         'units': 'mesh file units',
         'part': part_json(matrix.part),
         'mu': matrix.mu,
-        'stable_poses': poses_json(matrix.part, matrix.poses),
-        'transitions': [transition_json(item, matrix.mu) for row in matrix.transitions
+        'stable_poses': poses_json(matrix.part, matrix.poses, regions),
+        'transitions': [transition_json(item, matrix.mu, regions is not None)
+                        for row in matrix.transitions
                         for item in row if item is not None],
         'timing_s': matrix.seconds,
     }
@@ -58,13 +79,15 @@ def matrix_json(matrix, lengths=None):
     return document
 
 
-def plan_json(part, plan, mu, start, goal):
+def plan_json(part, plan, mu, start, goal, with_capture=False):
     return {
         'schema': 'pivot_planner/path/1', 'units': 'mesh file units', 'part': part_json(part),
+        'capturing_steps': 0 if plan is None else sum(s.use_capture for s in plan.steps),
         'mu': mu, 'from': start, 'to': goal, 'reachable': plan is not None,
         'poses': None if plan is None else list(plan.poses),
         'worst_required_mu': None if plan is None else plan.worst_required_mu,
-        'steps': [] if plan is None else [transition_json(step, mu) for step in plan.steps],
+        'steps': [] if plan is None else [transition_json(step, mu, with_capture)
+                                          for step in plan.steps],
     }
 
 
@@ -100,4 +123,28 @@ def matrix_table(matrix, lengths):
     lines.append(header)
     for i in range(m):
         lines.append(f'{i:>7} ' + ''.join(f'{("x" if v < 0 else str(v)):>8}' for v in lengths[i]))
+    return '\n'.join(lines)
+
+
+def capture_table(poses, regions, matrix):
+    """Per pose: probability and barrier; then the capturing grasps' required friction next to
+    the exact pivot grasps' ('-': none)."""
+    probability = regions.gauss.probabilities()
+    lines = [f'{"id":>3}  {"probability":>11}  {"com_height":>11}  {"barrier":>11}']
+    for pose, p, barrier in zip(poses, probability, regions.barriers):
+        lines.append(f'{pose.id:>3}  {p:11.4f}  {pose.com_height:11.4f}  {barrier:11.4f}')
+    m = matrix.m
+    header = 'from\\to ' + ''.join(f'{j:>14}' for j in range(m))
+    lines += ['', 'required friction: pivot / capturing grasp', header]
+    for i in range(m):
+        cells = []
+        for j in range(m):
+            item = matrix.transitions[i][j]
+            if item is None:
+                cells.append(f'{".":>14}')
+                continue
+            pivot = f'{item.grasp.required_mu:.3f}' if item.grasp is not None else '-'
+            capture = f'{item.capture.required_mu:.3f}' if item.capture is not None else '-'
+            cells.append(f'{pivot + " / " + capture:>14}')
+        lines.append(f'{i:>7} ' + ''.join(cells))
     return '\n'.join(lines)

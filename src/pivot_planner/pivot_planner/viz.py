@@ -5,7 +5,9 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ['draw_matrix', 'draw_poses']
+from .core import settled_pose  # noqa: E402
+
+__all__ = ['draw_matrix', 'draw_poses', 'draw_capture_regions']
 
 MAX_DRAWN_POSES = 12
 
@@ -125,3 +127,61 @@ def _any_horizontal(down):
     helper = np.eye(3)[int(np.argmin(np.abs(down)))]
     axis = np.cross(down, helper)
     return axis / np.linalg.norm(axis)
+
+
+def _lambert(points):
+    """Lambert azimuthal equal-area coordinates of unit vectors about +z (or -z): (k, 2)."""
+    z = np.clip(points[:, 2] * np.sign(points[:, 2] + 1e-300), -1.0, 1.0)
+    scale = np.sqrt(2.0 / (1.0 + z))
+    return np.column_stack([points[:, 0] * scale, points[:, 1] * scale])
+
+
+def draw_capture_regions(gauss, regions, path, pixels=360):
+    """The sphere of configurations like the paper's Fig. 10: two equal-area discs (gravity
+    with +z and with -z in the part frame), each pose's basin in its colour, its capture
+    region darker and outlined by the Eq. 4 arcs, stable poses as dots and saddles as x."""
+    colours = plt.get_cmap('tab10')
+    figure, axes = plt.subplots(1, 2, figsize=(11, 5.6))
+    grid = np.linspace(-np.sqrt(2.0), np.sqrt(2.0), pixels)
+    x, y = np.meshgrid(grid, grid)
+    rho2 = x ** 2 + y ** 2
+    inside = rho2 <= 2.0
+    for ax, sign in zip(axes, (1.0, -1.0)):
+        factor = np.sqrt(np.clip(1.0 - rho2 / 4.0, 0.0, None))
+        points = np.stack([x * factor, y * factor, sign * (1.0 - rho2 / 2.0)], axis=-1)
+        flat = points[inside]
+        settled = settled_pose(gauss, flat)
+        captured = np.zeros(len(flat), bool)
+        for pose in range(gauss.m):
+            mask = settled == pose
+            if mask.any():
+                captured[mask] = regions.contains(pose, flat[mask])
+        image = np.ones(x.shape + (3,))
+        rgb = np.array([colours(int(k) % 10)[:3] for k in settled])
+        light = 1.0 - 0.55 * (1.0 - rgb)
+        image[inside] = np.where(captured[:, None], rgb * 0.8, light)
+        ax.imshow(image, origin='lower', extent=(grid[0], grid[-1], grid[0], grid[-1]))
+        for pose in range(gauss.m):
+            for arc in regions.boundary(pose):
+                line = arc.points(24)
+                keep = np.sign(line[:, 2] + 1e-300) == sign
+                if keep.sum() >= 2:
+                    flat_line = _lambert(line[keep])
+                    ax.plot(flat_line[:, 0], flat_line[:, 1], color='k', lw=0.7)
+        for pose in gauss.poses:
+            if np.sign(pose.normal[2] + 1e-300) == sign:
+                px, py = _lambert(pose.normal[None, :])[0]
+                ax.plot(px, py, 'o', color='k', ms=4)
+                ax.text(px, py, f' {pose.id}', fontsize=8)
+        for saddle in gauss.saddles:
+            if np.sign(saddle.configuration[2] + 1e-300) == sign and \
+                    saddle.poses[0] != saddle.poses[1]:
+                px, py = _lambert(saddle.configuration[None, :])[0]
+                ax.plot(px, py, 'x', color='0.2', ms=4)
+        ax.set_title(f'gravity along {"+" if sign > 0 else "-"}z (part frame), equal-area')
+        ax.set_aspect('equal')
+        ax.axis('off')
+    figure.tight_layout(rect=(0, 0, 1, 0.94))
+    figure.suptitle('Basins (light) and capture regions (dark, Eq. 4 arcs) of the stable poses')
+    figure.savefig(path, dpi=120)
+    plt.close(figure)

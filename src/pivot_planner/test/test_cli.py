@@ -70,3 +70,35 @@ def test_bad_input_is_one_line_without_traceback(args, message):
     assert result.returncode == 2
     errors = [line for line in result.stderr.splitlines() if 'error' in line]
     assert len(errors) == 1 and message in errors[0] and 'Traceback' not in result.stderr
+
+
+def test_capture_json_figure_and_capturing_path(tmp_path):
+    out = tmp_path / 'c.json'
+    figure = tmp_path / 'c.png'
+    part = os.path.join(PARTS_DIR, 'notched_block.stl')
+    result = run('capture', part, '--mu', '0.5', '--json', str(out), '--figure', str(figure))
+    assert result.returncode == 0, result.stderr
+    assert 'probability' in result.stdout and 'capturing grasp' in result.stdout
+    document = json.loads(out.read_text())
+    assert document['schema'] == 'pivot_planner/capture/1'
+    poses = document['stable_poses']
+    assert sum(p['probability'] for p in poses) == pytest.approx(1.0, abs=1e-9)
+    assert all(p['barrier'] > p['com_height'] for p in poses)
+    for item in document['transitions']:
+        assert 'capture_grasp' in item and 'uses_capture' in item
+        capture = item['capture_grasp']
+        if capture is not None:
+            assert set(capture) >= {'p1', 'p2', 'axis', 'lambda', 'q', 'required_mu'}
+        if item['uses_capture']:
+            assert item['required_mu'] is None or item['required_mu'] > 0.5
+    assert figure.stat().st_size > 10000
+    # The opposite caps (poses 0 and 1) need two pivot grasps, or one capturing grasp.
+    pivots = run('path', part, '--mu', '0.5', '--from', '0', '--to', '1')
+    assert '2 grasps (0 capturing)' in pivots.stdout, pivots.stdout
+    path_json = tmp_path / 'p.json'
+    result = run('path', part, '--mu', '0.5', '--from', '0', '--to', '1', '--capture',
+                 '--json', str(path_json))
+    assert result.returncode == 0, result.stderr
+    assert '1 grasps (1 capturing)' in result.stdout, result.stdout
+    plan = json.loads(path_json.read_text())
+    assert plan['capturing_steps'] == 1 and plan['steps'][0]['uses_capture']
