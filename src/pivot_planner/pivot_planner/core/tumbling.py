@@ -332,46 +332,65 @@ class _Builder:
         self.size = part.size
         self.poses = poses
         self.normals = np.array([f.normal for f in hull.facets])
-        topology = _hull_topology(hull.triangles, hull.triangle_facet)
-        corner_ids, fans, arcs = topology
+        corner_ids, ptr, arc_from, arc_to, arc_vertex = _hull_topology(
+            hull.triangles, hull.triangle_facet, len(part.vertices))
+        self._corner_ids = corner_ids
         self.verts = part.vertices[corner_ids] - part.com
+        h = len(corner_ids)
         p = self.verts / np.linalg.norm(self.verts, axis=1)[:, None]
         helper = np.eye(3)[np.argmin(np.abs(p), axis=1)]
         e1 = np.cross(p, helper)
         e1 /= np.linalg.norm(e1, axis=1)[:, None]
         self.frames = np.stack([p, e1, np.cross(p, e1)], axis=1)
-        self.region_corners, self.region_neighbours = [], []
-        self.charts, self.exit_arc = [], []
-        self.references = np.zeros(len(corner_ids))
-        facet_corners: List[List[int]] = [[] for _ in hull.facets]
+        # Per arc (CSR by region): its start corner's chart point, sorted counter-clockwise
+        # about the region's centre (the Gauss map keeps the outward orientation).
+        owner = np.repeat(np.arange(h), np.diff(ptr))
+        local = np.einsum('kij,kj->ki', self.frames[owner], self.normals[arc_from])
+        if (local[:, 0] <= 0.0).any():
+            raise TumblingError('a vertex region leaves the hemisphere of its vertex: the COG '
+                                'is not inside the hull')
+        chart = local[:, 1:] / local[:, :1]
+        counts = np.diff(ptr).astype(float)
+        centre = np.column_stack([np.bincount(owner, chart[:, 0], h),
+                                  np.bincount(owner, chart[:, 1], h)]) / counts[:, None]
+        angle = np.arctan2(chart[:, 1] - centre[owner, 1], chart[:, 0] - centre[owner, 0])
+        order = np.lexsort((angle, owner))
+        arc_from, arc_to, arc_vertex = arc_from[order], arc_to[order], arc_vertex[order]
+        chart = chart[order]
+        following = np.arange(len(order)) + 1
+        following[ptr[1:] - 1] = ptr[:-1]
+        broken = np.unique(owner[arc_to != arc_from[following]])
+        for v in broken.tolist():
+            # A sliver region can defeat the angular sort: chain its arcs end to start.
+            rows = np.arange(ptr[v], ptr[v + 1])
+            by_start = {int(arc_from[r]): int(r) for r in rows}
+            chain = [int(rows[0])]
+            while len(chain) < len(rows):
+                nxt = by_start.get(int(arc_to[chain[-1]]))
+                if nxt is None or nxt in chain:
+                    raise TumblingError(f'the facets around hull vertex {v} do not form one '
+                                        f'cycle')
+                chain.append(nxt)
+            arc_from[rows], arc_to[rows] = arc_from[chain], arc_to[chain]
+            arc_vertex[rows], chart[rows] = arc_vertex[chain], chart[chain]
+        self.ptr, self.owner = ptr, owner
+        self.arc_from, self.arc_to, self.arc_vertex = arc_from, arc_to, arc_vertex
+        verts = self.verts
+        self.arc_exit = np.einsum('ij,ij->i', verts[owner] - verts[arc_vertex], verts[owner]) > 0
+        self.references = np.arctan2(centre[:, 1], centre[:, 0])
+        splits = ptr[1:-1]
+        self.region_corners = np.split(arc_from, splits)
+        self.region_neighbours = np.split(arc_vertex, splits)
+        self.charts = np.split(chart, splits)
+        self.exit_arc = np.split(self.arc_exit, splits)
         self.edge_facets: Dict[Tuple[int, int], List[int]] = {}
-        for v, (groups, neighbours) in enumerate(zip(fans, arcs)):
-            groups = np.asarray(groups, dtype=int)
-            neighbours = np.asarray(neighbours, dtype=int)
-            chart = self._chart(v, self.normals[groups])
-            signed = np.sum(chart[:, 0] * np.roll(chart[:, 1], -1)
-                            - np.roll(chart[:, 0], -1) * chart[:, 1])
-            if signed < 0.0:
-                # Keep every region counter-clockwise in its chart.
-                groups, chart = groups[::-1], chart[::-1]
-                neighbours = np.roll(neighbours[::-1], -1)
-            s = (self.verts[v] - self.verts[neighbours]) @ self.verts[v]
-            centre = chart.mean(axis=0)
-            self.region_corners.append(groups)
-            self.region_neighbours.append(neighbours)
-            self.charts.append(chart)
-            self.exit_arc.append(s > 0.0)
-            self.references[v] = np.arctan2(centre[1], centre[0])
-            for k, group in enumerate(groups):
-                facet_corners[group].append(v)
-                w = int(neighbours[k])
-                pair = (min(v, w), max(v, w))
-                facets = self.edge_facets.setdefault(pair, [])
-                for f in (int(group), int(groups[(k + 1) % len(groups)])):
-                    if f not in facets:
-                        facets.append(f)
-        self.facet_vertices = tuple(self._ordered_corners(f, ids)
-                                    for f, ids in enumerate(facet_corners))
+        for v, w, f, g in zip(owner.tolist(), arc_vertex.tolist(), arc_from.tolist(),
+                              arc_to.tolist()):
+            facets = self.edge_facets.setdefault((min(v, w), max(v, w)), [])
+            for x in (f, g):
+                if x not in facets:
+                    facets.append(x)
+        self.facet_vertices = self._facet_polygons(hull)
         self.facet_pose = np.full(len(hull.facets), -1, dtype=int)
         for pose in poses:
             self.facet_pose[int(np.argmax(self.normals @ pose.normal))] = pose.id
@@ -379,7 +398,28 @@ class _Builder:
         self.arcs: Dict[Tuple[int, int], Tuple[List[float], List[int]]] = {}
         self.sectors: Dict[int, '_RegionSectors'] = {}
         self.in_progress = set()
-        self.saddles: Dict[Tuple[int, int], Saddle] = {}
+
+    def _facet_polygons(self, hull):
+        """Each facet's corners counter-clockwise about its outward normal."""
+        n_facets = len(hull.facets)
+        members = np.bincount(self.arc_from, minlength=n_facets)
+        polygons: List[Optional[np.ndarray]] = [None] * n_facets
+        # A triangle that is a facet on its own keeps its (outward counter-clockwise) order.
+        singles = np.bincount(hull.triangle_facet, minlength=n_facets) == 1
+        corner_of = np.full(int(max(hull.triangles.max(), 0)) + 1, -1)
+        corner_of[self._corner_ids] = np.arange(len(self._corner_ids))
+        for t in np.flatnonzero(singles[hull.triangle_facet]):
+            facet = int(hull.triangle_facet[t])
+            ids = corner_of[hull.triangles[t]]
+            if (ids >= 0).all() and members[facet] == 3:
+                polygons[facet] = ids
+        grouped: Dict[int, List[int]] = {}
+        for v, f in zip(self.owner.tolist(), self.arc_from.tolist()):
+            if polygons[f] is None:
+                grouped.setdefault(f, []).append(v)
+        for facet, ids in grouped.items():
+            polygons[facet] = self._ordered_corners(facet, ids)
+        return tuple(p if p is not None else np.zeros(0, dtype=int) for p in polygons)
 
     def _ordered_corners(self, facet, ids):
         """The facet's corners counter-clockwise about its outward normal."""
@@ -406,10 +446,11 @@ class _Builder:
         return np.mod(angle + np.pi, 2.0 * np.pi) - np.pi
 
     def build(self) -> GaussMap:
+        self._propagate_uniform_labels()
         limit = sys.getrecursionlimit()
         sys.setrecursionlimit(max(limit, 20 * len(self.verts) + 1000))
         try:
-            for facet in range(len(self.normals)):
+            for facet in np.flatnonzero(self.facet_final < 0).tolist():
                 self.final_of_facet(facet)
             sectors = tuple(self.region_sectors(v) for v in range(len(self.verts)))
         finally:
@@ -422,8 +463,135 @@ class _Builder:
                         region_frames=self.frames, region_references=self.references,
                         edge_facets={k: tuple(v) for k, v in self.edge_facets.items()},
                         sectors=sectors, poses=self.poses, size=self.size,
-                        saddles=tuple(sorted(self.saddles.values(),
-                                             key=lambda s: (s.height, s.edge))))
+                        saddles=self._saddles())
+
+    def _crease_geometry(self):
+        """Per arc: crease (both sides slide into the edge), balance point inside the arc,
+        the balance point (A, 3) and the lower end facet."""
+        verts, owner, w = self.verts, self.owner, self.arc_vertex
+        s_wv = np.einsum('ij,ij->i', verts[w] - verts[owner], verts[w])
+        crease = self.arc_exit & (s_wv > 0.0)
+        n1, n2 = self.normals[self.arc_from], self.normals[self.arc_to]
+        normal = np.cross(n1, n2)
+        normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+        v = verts[owner]
+        balance = v - np.einsum('ij,ij->i', v, normal)[:, None] * normal
+        balance /= np.maximum(np.linalg.norm(balance, axis=1), 1e-300)[:, None]
+        inside = (np.einsum('ij,ij->i', np.cross(n1, balance), normal) > 0.0) & \
+            (np.einsum('ij,ij->i', np.cross(balance, n2), normal) > 0.0)
+        lower = np.where(np.einsum('ij,ij->i', v, n1) < np.einsum('ij,ij->i', v, n2),
+                         self.arc_from, self.arc_to)
+        return crease, inside, balance, lower
+
+    def _propagate_uniform_labels(self):
+        """Vectorised first pass: the final pose of every facet and vertex region whose flow
+        reaches a single pose, by fixed-point iteration; the rest is left to the exact
+        sector computation."""
+        verts, normals = self.verts, self.normals
+        n_facets, h = len(normals), len(verts)
+        final = self.facet_pose.copy()
+        # Where each unstable facet tips: across an edge (to a facet) or about a vertex.
+        tip_facet = np.full(n_facets, -1)
+        tip_vertex = np.full(n_facets, -1)
+        lengths = np.array([len(ids) for ids in self.facet_vertices])
+        usable = (final < 0) & (lengths >= 3)
+        if usable.any():
+            facet_of = np.repeat(np.flatnonzero(usable), lengths[usable])
+            first = np.concatenate([self.facet_vertices[f] for f in np.flatnonzero(usable)])
+            second = np.concatenate([np.roll(self.facet_vertices[f], -1)
+                                     for f in np.flatnonzero(usable)])
+            a, b = verts[first], verts[second]
+            edge = b - a
+            t = -np.einsum('ij,ij->i', a, edge) / np.einsum('ij,ij->i', edge, edge)
+            clipped = np.clip(t, 0.0, 1.0)
+            point = a + clipped[:, None] * edge
+            n = normals[facet_of]
+            in_plane = point - np.einsum('ij,ij->i', point, n)[:, None] * n
+            distance = np.einsum('ij,ij->i', in_plane, in_plane)
+            order = np.lexsort((distance, facet_of))
+            best = order[np.r_[True, facet_of[order][1:] != facet_of[order][:-1]]]
+            facets = facet_of[best]
+            on_edge = (t[best] > 0.0) & (t[best] < 1.0)
+            tip_vertex[facets[~on_edge]] = np.where(t[best][~on_edge] <= 0.0,
+                                                    first[best][~on_edge],
+                                                    second[best][~on_edge])
+            for facet, u, w in zip(facets[on_edge].tolist(), first[best][on_edge].tolist(),
+                                   second[best][on_edge].tolist()):
+                across = [g for g in self.edge_facets.get((min(u, w), max(u, w)), ())
+                          if g != facet]
+                if len(across) == 1:
+                    tip_facet[facet] = across[0]
+        crease, inside, _, lower = self._crease_geometry()
+        passing = self.arc_exit & ~crease
+        starts = self.ptr[:-1]
+        region = np.full(h, -1)          # -1 unknown, -2 not a single pose
+        big = np.iinfo(np.int64).max // 2
+        for _ in range(4 * (h + n_facets)):
+            changed = False
+            pending = final < 0
+            take = pending & (tip_facet >= 0)
+            take[take] &= final[tip_facet[take]] >= 0
+            take2 = pending & (tip_vertex >= 0)
+            take2[take2] &= region[tip_vertex[take2]] >= 0
+            if take.any() or take2.any():
+                final[take] = final[tip_facet[take]]
+                final[take2] = region[tip_vertex[take2]]
+                changed = True
+            label_a = np.where(inside, final[self.arc_from], final[lower])
+            label_b = np.where(inside, final[self.arc_to], final[lower])
+            through = region[self.arc_vertex]
+            label_a = np.where(passing, through, label_a)
+            label_b = np.where(passing, through, label_b)
+            exits = self.arc_exit
+            unknown = np.maximum.reduceat((exits & ((label_a == -1) | (label_b == -1)))
+                                          .astype(int), starts)
+            mixed = np.maximum.reduceat((exits & ((label_a == -2) | (label_b == -2)))
+                                        .astype(int), starts)
+            low = np.minimum.reduceat(np.where(exits, np.minimum(label_a, label_b), big),
+                                      starts)
+            high = np.maximum.reduceat(np.where(exits, np.maximum(label_a, label_b), -big),
+                                       starts)
+            new = np.where(unknown > 0, -1, np.where((mixed > 0) | (low != high), -2, low))
+            new = np.where(region == -1, new, region)
+            if (new != region).any():
+                region = new
+                changed = True
+            if not changed:
+                break
+        known = final >= 0
+        self.facet_final[known] = final[known]
+        # The area of each single-pose region: a fan of spherical triangles from its first
+        # corner.
+        corner = self.normals[self.arc_from]
+        fan = np.ones(len(corner), bool)
+        fan[starts] = False
+        fan[self.ptr[1:] - 1] = False
+        index = np.flatnonzero(fan)
+        area = spherical_triangle_area(corner[starts[self.owner[index]]], corner[index],
+                                       corner[index + 1])
+        region_area = np.bincount(self.owner[index], area, minlength=h)
+        for v in np.flatnonzero(region >= 0).tolist():
+            self.sectors[v] = _RegionSectors(np.array([-np.pi]), np.array([region[v]]),
+                                             np.array([region_area[v]]), np.zeros(0))
+
+    def _saddles(self):
+        """Every edge balance point inside its arc, with the poses on its two sides."""
+        crease, inside, balance, _ = self._crease_geometry()
+        chosen = np.flatnonzero(crease & inside)
+        heights = np.einsum('ij,ij->i', self.verts[self.owner[chosen]], balance[chosen])
+        seen = set()
+        out = []
+        for k, height in zip(chosen.tolist(), heights.tolist()):
+            v, w = int(self.owner[k]), int(self.arc_vertex[k])
+            edge = (min(v, w), max(v, w))
+            if edge in seen:
+                continue
+            seen.add(edge)
+            out.append(Saddle(height, balance[k], edge,
+                              (int(self.facet_final[self.arc_from[k]]),
+                               int(self.facet_final[self.arc_to[k]]))))
+        out.sort(key=lambda saddle: (saddle.height, saddle.edge))
+        return tuple(out)
 
     def _enter(self, key):
         if key in self.in_progress:
@@ -484,10 +652,6 @@ class _Builder:
             if inside:
                 fraction = _chord_fraction(self._chart(v, np.array([n1, balance, n2])))
                 result = ([fraction[1]], [self.final_of_facet(f1), self.final_of_facet(f2)])
-                edge = (min(v, w), max(v, w))
-                if edge not in self.saddles:
-                    self.saddles[edge] = Saddle(float(verts[v] @ balance), balance, edge,
-                                                (result[1][0], result[1][1]))
             else:
                 lower = f1 if verts[v] @ n1 < verts[v] @ n2 else f2
                 result = ([], [self.final_of_facet(lower)])
@@ -704,68 +868,58 @@ def _convex_polygon_area(corners):
     return float(spherical_triangle_area(first, corners[1:-1], corners[2:]).sum())
 
 
-def _hull_topology(triangles, triangle_facet):
-    """Corners, facet cycles and arc neighbours of the merged-facet hull.
+def _hull_topology(triangles, triangle_facet, n_points):
+    """Corners and arcs of the merged-facet hull's Gauss map.
 
     triangles : (t, 3) int counter-clockwise from outside;  triangle_facet : (t,) int
-    A corner is a hull vertex where at least three merged facets meet; vertices on a facet's
-    interior or on the straight chain between two facets have zero-area regions and are
-    skipped, so both sides of every arc agree on its end corners.
-    Returns (corner part-vertex ids (h,), per corner the facets around it in fan order,
-    per corner the corner across the arc from facet k to facet k + 1).
+    A corner is a hull vertex where at least three merged facets meet; vertices inside a facet
+    or on the straight chain between two facets have zero-area regions and are skipped, so
+    both sides of every arc agree on its end corners. Crossing the edge (v, y) counter-clockwise
+    about v goes from the facet holding y -> v to the facet holding v -> y.
+    Returns (corner part-vertex ids (h,), CSR offsets (h + 1,) of the arcs by corner, and per
+    arc its start facet, end facet and the corner across it), arcs unordered within a corner.
     """
-    half_edge = {}
-    for t, (a, b, c) in enumerate(triangles.tolist()):
-        half_edge[(a, b)] = t
-        half_edge[(b, c)] = t
-        half_edge[(c, a)] = t
-    fans = {}
-    for t, tri in enumerate(triangles.tolist()):
-        for v in tri:
-            if v in fans:
-                continue
-            # Walk the triangles around v: (v, x, y) is followed by the one holding v -> y.
-            order, edges = [], []
-            current = t
-            for _ in range(len(triangles)):
-                a, b, c = triangles[current].tolist()
-                x, y = (b, c) if a == v else (c, a) if b == v else (a, b)
-                order.append(current)
-                edges.append(y)
-                current = half_edge.get((v, y))
-                if current is None:
-                    raise TumblingError(f'the hull is open at vertex {v}')
-                if current == t:
+    source = triangles.reshape(-1).astype(np.int64)
+    target = triangles[:, [1, 2, 0]].reshape(-1).astype(np.int64)
+    key = source * n_points + target
+    order = np.argsort(key)
+    position = np.searchsorted(key[order], target * n_points + source)
+    position = np.minimum(position, len(key) - 1)
+    if (key[order][position] != target * n_points + source).any():
+        raise TumblingError('the hull triangulation is not closed')
+    twin = order[position]
+    group = np.repeat(np.asarray(triangle_facet, dtype=np.int64), 3)
+    boundary = np.flatnonzero(group != group[twin])
+    degree = np.bincount(source[boundary], minlength=n_points)
+    is_corner = degree >= 3
+    corner_ids = np.flatnonzero(is_corner)
+    index_of = np.full(n_points, -1)
+    index_of[corner_ids] = np.arange(len(corner_ids))
+    keep = boundary[is_corner[source[boundary]]]
+    arc_owner = index_of[source[keep]]
+    arc_from, arc_to = group[twin[keep]], group[keep]
+    ends = target[keep].copy()
+    loose = np.flatnonzero(~is_corner[ends])
+    if len(loose):
+        # Follow the straight chain between the two facets to the next corner.
+        onward: Dict[Tuple[int, int, int], int] = {}
+        for h in boundary[~is_corner[source[boundary]]].tolist():
+            onward[(int(source[h]), int(group[h]), int(group[twin[h]]))] = int(target[h])
+        for k in loose.tolist():
+            previous, current = int(source[keep[k]]), int(ends[k])
+            left, right = int(arc_to[k]), int(arc_from[k])
+            for _ in range(n_points):
+                if is_corner[current]:
                     break
-            groups = triangle_facet[order]
-            fans[v] = (groups, np.array(edges))
-    boundary = {}
-    for v, (groups, edges) in fans.items():
-        change = groups != np.roll(groups, -1)
-        boundary[v] = [(int(edges[k]), int(groups[k]), int(groups[(k + 1) % len(groups)]))
-                       for k in np.flatnonzero(change)]
-    corner_set = {v for v, items in boundary.items() if len({g for _, g, _ in items}) >= 3}
-    corner_ids = np.array(sorted(corner_set), dtype=int)
-    index_of = {int(v): i for i, v in enumerate(corner_ids)}
-    region_facets, region_neighbours = [], []
-    for v in corner_ids.tolist():
-        facets, neighbours = [], []
-        for y, before, after in boundary[v]:
-            previous, current = v, y
-            for _ in range(len(fans)):
-                if current in corner_set:
-                    break
-                onward = [z for z, g1, g2 in boundary[current]
-                          if z != previous and {g1, g2} == {before, after}]
-                if not onward:
-                    raise TumblingError(f'the chain between facets {before} and {after} breaks '
+                step = onward.get((current, left, right))
+                if step is None or step == previous:
+                    raise TumblingError(f'the chain between facets {right} and {left} breaks '
                                         f'at vertex {current}')
-                previous, current = current, onward[0]
-            facets.append(before)
-            neighbours.append(index_of[current])
-        region_facets.append(facets)
-        region_neighbours.append(neighbours)
-    return corner_ids, region_facets, region_neighbours
+                previous, current = current, step
+            ends[k] = current
+    order = np.argsort(arc_owner, kind='stable')
+    ptr = np.concatenate([[0], np.cumsum(np.bincount(arc_owner, minlength=len(corner_ids)))])
+    return (corner_ids, ptr, arc_from[order], arc_to[order], index_of[ends[order]])
 
 
 def _lift(frame, xy):
