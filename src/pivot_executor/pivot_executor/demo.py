@@ -19,10 +19,16 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
-from pivot_msgs.msg import FeederEvent
+from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import FeederControl, GetStatistics, SetTargetPose, SpawnPart
 
 from .cell_launcher import Cell
+
+# Parts are dropped just upstream of the pick zone (x 0.3..0.5), up to QUEUE waiting at once,
+# so that the arm, not the supply, sets the pace.
+DROP_X = 0.16
+QUEUE = 3
+DROP_CLEARANCE = 0.09   # [m] no waiting part this close to the drop point along the belt
 
 OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
             FeederEvent.FAILED: 'failed'}
@@ -39,7 +45,35 @@ def _parser():
     parser.add_argument('--video', action='store_true', help='also write out/demo.gif')
     parser.add_argument('--timeout', type=float, default=1200.0, help='wall-clock limit [s]')
     parser.add_argument('--namespace', default='/demo')
+    parser.add_argument('--slip-grasps', default='',
+                        help='fault injection: comma-separated gripper closes (from 1) that slip')
+    parser.add_argument('--drop-rate', type=float, default=0.0,
+                        help="fault injection: the pose sensor's detection drop rate [0..1]")
     return parser
+
+
+def fed_pose_errors(parts_dir, events, truth):
+    """Angle [deg] between each fed part's ground-truth down direction and its target pose's
+    normal: {instance: angle}."""
+    import numpy as np
+    from pivot_planner.core import load_definition_part, read_definition, stable_poses
+    from pivot_planner.core.orientation import DOWN, quaternion_to_matrix
+    normals = {}
+    errors = {}
+    for event in events:
+        if event.outcome != FeederEvent.FED or event.instance_id not in truth:
+            continue
+        if event.part_type not in normals:
+            definition = read_definition(os.path.join(parts_dir, f'{event.part_type}.yaml'),
+                                         parts_dir)
+            part = load_definition_part(definition, to_metres=True)
+            poses = stable_poses(part, min_margin=definition.min_margin * definition.units)
+            normals[event.part_type] = [pose.normal for pose in poses]
+        o = truth[event.instance_id].pose.orientation
+        down = quaternion_to_matrix([o.x, o.y, o.z, o.w]).T @ DOWN
+        normal = normals[event.part_type][event.target_pose_id]
+        errors[event.instance_id] = float(np.degrees(np.arccos(np.clip(down @ normal, -1, 1))))
+    return errors
 
 
 class DemoRun:
@@ -47,18 +81,27 @@ class DemoRun:
         self.args = args
         os.makedirs(args.out, exist_ok=True)
         sim = [f'seed:={args.seed}']
+        slips = getattr(args, 'slip_grasps', '')
+        if slips:
+            sim.append(f'slip_grasps:=[{slips}]')
+        sensor = [f'seed:={args.seed}']
+        if getattr(args, 'drop_rate', 0.0) > 0.0:
+            sensor.append(f'miss_probability:={args.drop_rate}')
         if args.video:
             sim += [f'record_dir:={os.path.abspath(os.path.join(args.out, "demo_frames"))}',
                     'record_period:=0.25']
         self.cell = Cell(args.namespace, os.path.join(args.out, 'demo_logs'), sim=sim,
-                         sensor=[f'seed:={args.seed}'])
+                         sensor=sensor)
         rclpy.init()
         self.node = rclpy.create_node('pivot_feeder_demo', namespace=args.namespace)
         self.lock = threading.Lock()
         self.events = {}
         self.spawned = {}
         self.sim_time = 0.0
+        self.truth = {}
+        self.event_log = []   # every event received, duplicates included
         self.node.create_subscription(FeederEvent, 'feeder_events', self._on_event, 100)
+        self.node.create_subscription(PartStateArray, 'part_states', self._on_truth, 10)
         self.node.create_subscription(Clock, '/clock', self._on_clock, 10)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
@@ -67,13 +110,25 @@ class DemoRun:
 
     def _on_event(self, event):
         with self.lock:
+            self.event_log.append(event)
             if event.instance_id in self.events:
                 self.node.get_logger().error(f'second event for part {event.instance_id}')
             self.events.setdefault(event.instance_id, (self.sim_time, event))
 
+    def _on_truth(self, message):
+        with self.lock:
+            for state in message.parts:
+                self.truth[state.instance_id] = state
+
     def _on_clock(self, message):
         with self.lock:
             self.sim_time = message.clock.sec + message.clock.nanosec * 1e-9
+
+    def _drop_zone_clear(self, open_parts):
+        with self.lock:
+            states = [self.truth.get(i) for i in open_parts]
+        return all(state is not None and abs(state.pose.position.x - DROP_X) > DROP_CLEARANCE
+                   for state in states)
 
     def _client(self, kind, name):
         client = self.node.create_client(kind, name)
@@ -91,14 +146,20 @@ class DemoRun:
         control.call(FeederControl.Request(command=FeederControl.Request.START))
         begin = time.monotonic()
         while time.monotonic() - begin < args.timeout:
+            dead = [role for role, process in self.cell.processes.items()
+                    if process.poll() is not None]
+            if dead:
+                raise RuntimeError(f'cell process {dead} exited; see '
+                                   f'{os.path.join(args.out, "demo_logs")}')
             with self.lock:
                 open_parts = [i for i in self.spawned if i not in self.events]
                 done = len(self.spawned) >= args.parts and not open_parts
             if done:
                 break
-            if len(self.spawned) < args.parts and len(open_parts) < 2:
+            if len(self.spawned) < args.parts and len(open_parts) < QUEUE and \
+                    self._drop_zone_clear(open_parts):
                 response = spawn.call(SpawnPart.Request(
-                    part_type=args.part_type, pose=Pose(position=Point(x=0.05, y=0.0)),
+                    part_type=args.part_type, pose=Pose(position=Point(x=DROP_X, y=0.0)),
                     random_orientation=True))
                 if response.status.code == 0:
                     with self.lock:
@@ -131,6 +192,13 @@ class DemoRun:
         ]
         for reason, count in reasons.most_common():
             lines.append(f'  not fed ({count}): {reason}')
+        with self.lock:
+            truth = dict(self.truth)
+        errors = fed_pose_errors(self.parts_dir(), [e for _, e in events.values()], truth)
+        if errors:
+            lines.append(f'ground truth: {sum(a < 3.0 for a in errors.values())} of '
+                         f'{len(errors)} fed parts rest on the target pose within 3 deg '
+                         f'(worst {max(errors.values()):.2f} deg)')
         if missing:
             lines.append(f'  UNACCOUNTED: {missing}')
         text = '\n'.join(lines)
@@ -139,6 +207,11 @@ class DemoRun:
             out.write(text + '\n')
         self._figure(spawned, events)
         return 1 if missing else 0
+
+    @staticmethod
+    def parts_dir():
+        from pivot_planner.ros_support import default_parts_dir
+        return default_parts_dir()
 
     def _figure(self, spawned, events):
         import matplotlib

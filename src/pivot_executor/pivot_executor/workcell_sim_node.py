@@ -20,6 +20,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -59,6 +60,11 @@ class WorkcellSimNode(Node):
         number('belt_speed', 0.05, 0.0, 0.5, 'initial belt speed along +x [m/s]')
         number('drop_height', 0.06, 0.0, 0.3, 'height of a spawned part above the belt [m]')
         number('record_period', 0.2, 0.01, 10.0, 'sim time between recorded frames [s]')
+        self.declare_parameter('slip_grasps', Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
+            description='fault injection: the gripper closes (counted from 1) whose grasp '
+                        'slips, with pad friction slip_friction until the jaws open'))
+        number('slip_friction', 0.05, 0.0, 1.0, 'pad friction of a slipping grasp [1]')
+        self._closes = 0
         self._next_frame = 0.0
         self._frame_index = 0
         self._cell = None
@@ -241,11 +247,26 @@ class WorkcellSimNode(Node):
 
     def _on_gripper_command(self, command):
         """Open or close the jaws; the result comes on motion_status."""
+        try:
+            self._gripper(command)
+        except Exception as error:
+            self._report(MotionStatus.GRIPPER, command.command_id, Status.SIM_INTERNAL_ERROR,
+                         f'{type(error).__name__}: {error}')
+
+    def _gripper(self, command):
         cell = self._cell
         if command.action == GripperCommand.CLOSE:
+            self._closes += 1
+            slips = self.get_parameter_or('slip_grasps', Parameter('slip_grasps', value=[]))
+            if self._closes in (slips.value or ()):
+                friction = self.get_parameter('slip_friction').value
+                self.get_logger().warning(f'fault injection: grasp {self._closes} slips (pad '
+                                          f'friction {friction})')
+                cell.set_pad_friction(friction)
             cell.command_close(command.squeeze_force if command.squeeze_force > 0 else None)
             self._gripper_command = (command.command_id, command.action, None)
         elif command.action == GripperCommand.OPEN:
+            cell.set_pad_friction(None)
             cell.open_gripper(command.opening, wait=False)
             self._gripper_command = (command.command_id, command.action, cell.time + 0.4)
         else:

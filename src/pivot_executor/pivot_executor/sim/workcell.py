@@ -286,6 +286,13 @@ class Workcell:
         if wait:
             self.step(int(0.4 / self.config.time_step))
 
+    def set_pad_friction(self, coefficient: Optional[float] = None):
+        """Set the pads' friction coefficient (None: the configured one), e.g. to make a grasp
+        slip."""
+        value = self.config.pad_friction if coefficient is None else float(coefficient)
+        for pad in self.pads:
+            self._call(pybullet.changeDynamics, self.robot, pad, lateralFriction=value)
+
     def command_close(self, force: Optional[float] = None, timeout: float = 1.0):
         """Start squeezing with ``force`` [N] (limited by the gripper); gripper_result is the
         part both pads press on once the grasp has settled, None if the jaws met nothing."""

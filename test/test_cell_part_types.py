@@ -1,0 +1,75 @@
+"""The whole cell on streams of 20 parts of each of three types, through the real nodes and
+topics (four processes over DDS): a convex part (chamfered_block), a non-convex one
+(notched_block) and a real CAD mesh from pybullet_data (motor_cover, differential/
+diff_motor_cover.stl). Every part is accounted for exactly once: fed with the ground truth
+within 3 degrees of the target pose, or recirculated with a reason; none is lost or
+duplicated, and the fed parts are the arrivals minus the recirculated ones. Also a run in
+which grasps slip (fault injection in the sim)."""
+
+import argparse
+
+import pytest
+
+from pivot_executor.demo import DemoRun, fed_pose_errors
+from pivot_msgs.msg import FeederEvent
+
+PARTS = 20
+TOLERANCE_DEG = 3.0
+
+
+def _run(tmp_path, part_type, parts, namespace, seed, slip_grasps=''):
+    args = argparse.Namespace(parts=parts, part_type=part_type, target=None, seed=seed,
+                              out=str(tmp_path), video=False, timeout=900.0,
+                              namespace=namespace, slip_grasps=slip_grasps, drop_rate=0.0)
+    demo = DemoRun(args)
+    try:
+        statistics, _ = demo.run()
+        with demo.lock:
+            spawned = dict(demo.spawned)
+            log = list(demo.event_log)
+            truth = dict(demo.truth)
+        return spawned, log, truth, statistics
+    finally:
+        demo.close()
+
+
+def _check_accounting(spawned, log, statistics, parts):
+    assert len(spawned) == parts
+    ids = [event.instance_id for event in log]
+    assert sorted(ids) == sorted(spawned), 'every part exactly one event'
+    fed = [e for e in log if e.outcome == FeederEvent.FED]
+    recirculated = [e for e in log if e.outcome == FeederEvent.RECIRCULATED]
+    assert len(fed) + len(recirculated) == parts, 'no part failed or lost'
+    assert all(e.reason.message for e in recirculated)
+    assert (statistics.arrived, statistics.fed, statistics.recirculated) == \
+        (parts, len(fed), len(recirculated))
+    assert statistics.fed == statistics.arrived - statistics.recirculated
+    return fed, recirculated
+
+
+@pytest.mark.parametrize('part_type, seed', [('chamfered_block', 3), ('notched_block', 4),
+                                             ('motor_cover', 5)])
+def test_a_stream_of_twenty_parts_is_fed_or_recirculated_exactly_once(tmp_path, part_type,
+                                                                      seed):
+    spawned, log, truth, statistics = _run(tmp_path, part_type, PARTS, f'/types_{part_type}',
+                                           seed)
+    fed, recirculated = _check_accounting(spawned, log, statistics, PARTS)
+    assert len(fed) >= PARTS // 2, [(e.instance_id, e.reason.message) for e in recirculated]
+    errors = fed_pose_errors(DemoRun.parts_dir(), fed, truth)
+    assert len(errors) == len(fed)
+    assert max(errors.values()) < TOLERANCE_DEG, errors
+    assert all(e.final_pose_id == e.target_pose_id for e in fed)
+
+
+def test_slipping_grasps_lose_no_part(tmp_path):
+    # The 1st, 2nd and 4th gripper closes slip: their parts fall out of the jaws.
+    parts = 6
+    spawned, log, truth, statistics = _run(tmp_path, 'notched_block', parts, '/slip', 6,
+                                           slip_grasps='1,2,4')
+    fed, recirculated = _check_accounting(spawned, log, statistics, parts)
+    errors = fed_pose_errors(DemoRun.parts_dir(), fed, truth)
+    assert all(angle < TOLERANCE_DEG for angle in errors.values()), errors
+    # The part that lost its grasps was re-planned: recirculated after its failed attempts,
+    # or fed with more grasps than one plan.
+    assert any('failed attempts' in e.reason.message or e.grasps >= 3 for e in log), \
+        [(e.instance_id, e.grasps, e.reason.message) for e in log]
