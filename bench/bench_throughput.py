@@ -1,16 +1,18 @@
 """Throughput benchmark (not a test): predicted from the geometry against measured in the cell.
 
 For each sample part a stream of parts runs through the four-process cell (pivot-feeder-demo's
-DemoRun). From the FeederEvents (sim time from detection to outcome, grasps per part) a least-
-squares fit gives the cell's time per part without grasps (detect, plan, pick, transfer, place:
-T0) and per pivot grasp (T_g).
+DemoRun). Each part gets grasp cycles: one per pivot grasp of its plan, the last of which sets
+it down at the output, or one transfer (pick and place) when it already rests in the target
+pose, plus any repeated after a failure. From the FeederEvents (sim time from detection to
+outcome, grasp cycles per part) a least-squares fit gives the time per part outside the
+cycles (T0: detection, planning, waiting for rest) and per cycle (T_c).
 
 The prediction uses only the geometry and those two cycle times: the exact drop probability
 P(s) of each stable pose, the fewest pivot grasps L(s) from s to the target at the part's
 friction (unreachable: recirculated at once), and
 
-    grasps per fed part = sum over reachable s of P(s) L(s) / P(reachable),
-    parts per minute while busy = 60 / (T0 + T_g * grasps per fed part)
+    cycles per fed part = sum over reachable s of P(s) max(L(s), 1) / P(reachable),
+    parts per minute while busy = 60 / (T0 + T_c * cycles per fed part)
 (an unreachable part costs the arm nothing: it rides on to recirculation).
 
 The measured figures: fed parts per minute of sim time over the run (arrival to last outcome)
@@ -18,6 +20,7 @@ and while the arm is busy (fed / sum of the parts' detection-to-outcome times).
 """
 
 import argparse
+import json
 import os
 
 import numpy as np
@@ -65,15 +68,20 @@ def main():
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    rows = ['| part | P(reachable) | grasps per fed part: predicted | measured | T0 [s] | T_g [s] | '
-            'ppm predicted (busy) | measured (busy) | measured (run) |',
+    rows = ['| part | P(reachable) | cycles per fed part: predicted | measured | T0 [s] | '
+            'T_c [s] | ppm predicted (busy) | measured (busy) | measured (run) |',
             '|---|---:|---:|---:|---:|---:|---:|---:|---:|']
     for seed, part_type in enumerate(('notched_block', 'chamfered_block', 'motor_cover')):
         probability, lengths, _ = geometry(part_type, None)
         reachable = lengths >= 0
-        predicted_grasps = float((probability * np.where(reachable, lengths, 0)).sum()
-                                 / probability[reachable].sum())
+        cycles = np.where(reachable, np.maximum(lengths, 1), 0)
+        predicted_grasps = float((probability * cycles).sum() / probability[reachable].sum())
         events, span = run(part_type, args.parts, 20 + seed, os.path.join(args.out, part_type))
+        with open(os.path.join(args.out, f'{part_type}_events.json'), 'w',
+                  encoding='utf-8') as stream:
+            json.dump([{'instance': e.instance_id, 'outcome': int(e.outcome),
+                        'grasps': int(e.grasps), 'duration': e.duration,
+                        'reason': e.reason.message} for e in events], stream, indent=1)
         fed = [e for e in events if e.outcome == FeederEvent.FED]
         grasps = np.array([e.grasps for e in fed], float)
         durations = np.array([e.duration for e in fed], float)
