@@ -1,4 +1,4 @@
-"""Physics checks of tumbling (issue 4) in PyBullet.
+"""Physics checks of quasi-static tumbling in PyBullet.
 
 - Capturing pivot grasps: hinged on the planned contacts and lifted, the part hangs in the
   planned configuration q; lowered until it first touches the table and released from rest
