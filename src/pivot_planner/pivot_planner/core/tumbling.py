@@ -18,9 +18,11 @@ each. Basins (and so drop probabilities) are exact sums of spherical triangles.
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 import sys
 from typing import Dict, List, Optional, Sequence, Tuple
 
+from numba import njit
 import numpy as np
 
 from .errors import InvalidArgumentError, TumblingError
@@ -88,7 +90,10 @@ class GaussMap:
     region_neighbours: Tuple[np.ndarray, ...]
     region_frames: np.ndarray               # (h, 3, 3): rows p_v, e1, e2 of the chart
     region_references: np.ndarray           # (h,) chart angle sector angles are relative to
-    edge_facets: Dict[Tuple[int, int], Tuple[int, ...]]   # (i < j) -> facets on that edge
+    arc_owner: np.ndarray                   # (A,) per Gauss-map arc: its vertex region,
+    arc_vertex: np.ndarray                  # the vertex across it,
+    arc_from: np.ndarray                    # and the facets at its two ends
+    arc_to: np.ndarray
     sectors: Tuple['_RegionSectors', ...]
     poses: Tuple[StablePose, ...]
     size: float
@@ -97,6 +102,11 @@ class GaussMap:
     @property
     def m(self) -> int:
         return len(self.poses)
+
+    @cached_property
+    def edge_facets(self) -> Dict[Tuple[int, int], Tuple[int, ...]]:
+        """(i < j) -> the facets on hull edge (i, j)."""
+        return _edge_facet_map(self.arc_owner, self.arc_vertex, self.arc_from, self.arc_to)
 
     def height(self, configurations) -> np.ndarray:
         """COG height h(q) for (k, 3) or (3,) unit configurations; (k,) float."""
@@ -111,13 +121,84 @@ class GaussMap:
         return area / (4.0 * np.pi)
 
 
+UNKNOWN, MIXED, EXACT = -1, -2, -3   # region states of the label propagation
+_WHOLE_REGION = np.array([-np.pi])     # the one sector of a single-pose region (read-only)
+_WHOLE_REGION.setflags(write=False)
+_NO_CHANGES = np.zeros(0)
+_NO_CHANGES.setflags(write=False)
+
+
+@njit(cache=True)
+def _propagate(final, tip_facet, tip_vertex, region, ptr, exits, crease, inside, arc_from,
+               arc_to, arc_vertex, lower, through):
+    """Fixed point of the single-pose labels (in place).
+
+    final (F,): pose of each facet, -1 unknown. region (h,): pose of a single-pose region,
+    UNKNOWN, MIXED (all exit arcs known, several poses: needs exact sectors) or EXACT.
+    An exit arc's label: a crease arc's end facets (split at an inside balance point); an arc
+    the flow passes through into region w: w's pose, or ``through`` once w is EXACT.
+    """
+    changed = True
+    while changed:
+        changed = False
+        for f in range(len(final)):
+            if final[f] >= 0:
+                continue
+            if tip_facet[f] >= 0 and final[tip_facet[f]] >= 0:
+                final[f] = final[tip_facet[f]]
+                changed = True
+            elif tip_vertex[f] >= 0 and region[tip_vertex[f]] >= 0:
+                final[f] = region[tip_vertex[f]]
+                changed = True
+        for v in range(len(region)):
+            if region[v] != UNKNOWN:
+                continue
+            label = -1
+            state = 0      # 0 single so far, 1 unknown arc, 2 several poses
+            for k in range(ptr[v], ptr[v + 1]):
+                if not exits[k]:
+                    continue
+                if crease[k]:
+                    if inside[k]:
+                        a, b = final[arc_from[k]], final[arc_to[k]]
+                    else:
+                        a = final[lower[k]]
+                        b = a
+                else:
+                    w = arc_vertex[k]
+                    a = region[w] if region[w] >= 0 else (through[k] if region[w] == EXACT
+                                                          else UNKNOWN)
+                    if a == UNKNOWN and region[w] == MIXED:
+                        a = UNKNOWN
+                    b = a
+                if a == UNKNOWN or b == UNKNOWN:
+                    state = 1
+                    break
+                if a == MIXED or b == MIXED:
+                    state = 2
+                    continue
+                for x in (a, b):
+                    if label == -1:
+                        label = x
+                    elif x != label:
+                        state = 2
+            if state == 1:
+                continue
+            region[v] = label if state == 0 else MIXED
+            changed = True
+
+
 def spherical_triangle_area(a, b, c) -> np.ndarray:
     """Area of the spherical triangles (a, b, c) (Van Oosterom and Strackee).
 
     a, b, c : (..., 3) unit vectors;  returns (...,) float in [0, 2 pi)
     """
     a, b, c = (np.asarray(x, dtype=np.float64) for x in (a, b, c))
-    triple = np.abs(np.einsum('...i,...i->...', a, np.cross(b, c)))
+    # b x c by components: np.cross is slow on many small arrays.
+    bc = np.stack([b[..., 1] * c[..., 2] - b[..., 2] * c[..., 1],
+                   b[..., 2] * c[..., 0] - b[..., 0] * c[..., 2],
+                   b[..., 0] * c[..., 1] - b[..., 1] * c[..., 0]], axis=-1)
+    triple = np.abs(np.einsum('...i,...i->...', a, bc))
     denominator = 1.0 + np.einsum('...i,...i->...', a, b) + np.einsum('...i,...i->...', b, c) \
         + np.einsum('...i,...i->...', c, a)
     return 2.0 * np.arctan2(triple, denominator)
@@ -378,18 +459,12 @@ class _Builder:
         verts = self.verts
         self.arc_exit = np.einsum('ij,ij->i', verts[owner] - verts[arc_vertex], verts[owner]) > 0
         self.references = np.arctan2(centre[:, 1], centre[:, 0])
-        splits = ptr[1:-1]
-        self.region_corners = np.split(arc_from, splits)
-        self.region_neighbours = np.split(arc_vertex, splits)
-        self.charts = np.split(chart, splits)
-        self.exit_arc = np.split(self.arc_exit, splits)
-        self.edge_facets: Dict[Tuple[int, int], List[int]] = {}
-        for v, w, f, g in zip(owner.tolist(), arc_vertex.tolist(), arc_from.tolist(),
-                              arc_to.tolist()):
-            facets = self.edge_facets.setdefault((min(v, w), max(v, w)), [])
-            for x in (f, g):
-                if x not in facets:
-                    facets.append(x)
+        bounds = list(zip(ptr[:-1].tolist(), ptr[1:].tolist()))
+        self.region_corners = [arc_from[i:j] for i, j in bounds]
+        self.region_neighbours = [arc_vertex[i:j] for i, j in bounds]
+        self.charts = [chart[i:j] for i, j in bounds]
+        self.exit_arc = [self.arc_exit[i:j] for i, j in bounds]
+        self._edge_facets: Optional[Dict[Tuple[int, int], Tuple[int, ...]]] = None
         self.facet_vertices = self._facet_polygons(hull)
         self.facet_pose = np.full(len(hull.facets), -1, dtype=int)
         for pose in poses:
@@ -398,6 +473,14 @@ class _Builder:
         self.arcs: Dict[Tuple[int, int], Tuple[List[float], List[int]]] = {}
         self.sectors: Dict[int, '_RegionSectors'] = {}
         self.in_progress = set()
+
+    @property
+    def edge_facets(self) -> Dict[Tuple[int, int], Tuple[int, ...]]:
+        """(i < j) -> the facets on hull edge (i, j) (built on first use)."""
+        if self._edge_facets is None:
+            self._edge_facets = _edge_facet_map(self.owner, self.arc_vertex, self.arc_from,
+                                                self.arc_to)
+        return self._edge_facets
 
     def _facet_polygons(self, hull):
         """Each facet's corners counter-clockwise about its outward normal."""
@@ -408,15 +491,18 @@ class _Builder:
         singles = np.bincount(hull.triangle_facet, minlength=n_facets) == 1
         corner_of = np.full(int(max(hull.triangles.max(), 0)) + 1, -1)
         corner_of[self._corner_ids] = np.arange(len(self._corner_ids))
-        for t in np.flatnonzero(singles[hull.triangle_facet]):
-            facet = int(hull.triangle_facet[t])
-            ids = corner_of[hull.triangles[t]]
-            if (ids >= 0).all() and members[facet] == 3:
-                polygons[facet] = ids
+        alone = np.flatnonzero(singles[hull.triangle_facet])
+        ids = corner_of[hull.triangles[alone]]
+        facets = hull.triangle_facet[alone]
+        good = (ids >= 0).all(axis=1) & (members[facets] == 3)
+        done = np.zeros(n_facets, bool)
+        done[facets[good]] = True
+        for facet, row in zip(facets[good].tolist(), ids[good]):
+            polygons[facet] = row
         grouped: Dict[int, List[int]] = {}
-        for v, f in zip(self.owner.tolist(), self.arc_from.tolist()):
-            if polygons[f] is None:
-                grouped.setdefault(f, []).append(v)
+        pending = ~done[self.arc_from]
+        for v, f in zip(self.owner[pending].tolist(), self.arc_from[pending].tolist()):
+            grouped.setdefault(f, []).append(v)
         for facet, ids in grouped.items():
             polygons[facet] = self._ordered_corners(facet, ids)
         return tuple(p if p is not None else np.zeros(0, dtype=int) for p in polygons)
@@ -461,13 +547,19 @@ class _Builder:
                         region_corners=tuple(self.region_corners),
                         region_neighbours=tuple(self.region_neighbours),
                         region_frames=self.frames, region_references=self.references,
-                        edge_facets={k: tuple(v) for k, v in self.edge_facets.items()},
+                        arc_owner=self.owner, arc_vertex=self.arc_vertex,
+                        arc_from=self.arc_from, arc_to=self.arc_to,
                         sectors=sectors, poses=self.poses, size=self.size,
                         saddles=self._saddles())
 
     def _crease_geometry(self):
         """Per arc: crease (both sides slide into the edge), balance point inside the arc,
         the balance point (A, 3) and the lower end facet."""
+        if getattr(self, '_creases', None) is None:
+            self._creases = self._compute_crease_geometry()
+        return self._creases
+
+    def _compute_crease_geometry(self):
         verts, owner, w = self.verts, self.owner, self.arc_vertex
         s_wv = np.einsum('ij,ij->i', verts[w] - verts[owner], verts[w])
         crease = self.arc_exit & (s_wv > 0.0)
@@ -482,6 +574,29 @@ class _Builder:
         lower = np.where(np.einsum('ij,ij->i', v, n1) < np.einsum('ij,ij->i', v, n2),
                          self.arc_from, self.arc_to)
         return crease, inside, balance, lower
+
+    def _arc_charts(self):
+        """Per arc: its ends in the chart of the region across it ((A, 2, 2)) with their
+        angles ((A, 2)), and where the balance point lies along the chord in the owner's chart
+        ((A,), meaningful for crease arcs)."""
+        if getattr(self, '_arc_chart_cache', None) is None:
+            _, _, balance, _ = self._crease_geometry()
+            ends = np.stack([self.normals[self.arc_from], self.normals[self.arc_to]], axis=1)
+            across = np.einsum('kij,kej->kei', self.frames[self.arc_vertex], ends)
+            with np.errstate(divide='ignore', invalid='ignore'):
+                chart_across = across[:, :, 1:] / across[:, :, :1]
+            angles = np.arctan2(chart_across[:, :, 1], chart_across[:, :, 0]) - \
+                self.references[self.arc_vertex][:, None]
+            angles = np.mod(angles + np.pi, 2.0 * np.pi) - np.pi
+            own = np.einsum('kij,kej->kei', self.frames[self.owner],
+                            np.concatenate([ends, balance[:, None, :]], axis=1))
+            with np.errstate(divide='ignore', invalid='ignore'):
+                chart_own = own[:, :, 1:] / own[:, :, :1]
+            chord = chart_own[:, 1] - chart_own[:, 0]
+            fraction = np.einsum('ij,ij->i', chart_own[:, 2] - chart_own[:, 0], chord) / \
+                np.einsum('ij,ij->i', chord, chord)
+            self._arc_chart_cache = (chart_across, angles, fraction)
+        return self._arc_chart_cache
 
     def _propagate_uniform_labels(self):
         """Vectorised first pass: the final pose of every facet and vertex region whose flow
@@ -498,8 +613,11 @@ class _Builder:
         if usable.any():
             facet_of = np.repeat(np.flatnonzero(usable), lengths[usable])
             first = np.concatenate([self.facet_vertices[f] for f in np.flatnonzero(usable)])
-            second = np.concatenate([np.roll(self.facet_vertices[f], -1)
-                                     for f in np.flatnonzero(usable)])
+            # The next corner of each facet polygon: the following entry, wrapping per facet.
+            offsets = np.concatenate([[0], np.cumsum(lengths[usable])])
+            following = np.arange(len(first)) + 1
+            following[offsets[1:] - 1] = offsets[:-1]
+            second = first[following]
             a, b = verts[first], verts[second]
             edge = b - a
             t = -np.einsum('ij,ij->i', a, edge) / np.einsum('ij,ij->i', edge, edge)
@@ -515,51 +633,26 @@ class _Builder:
             tip_vertex[facets[~on_edge]] = np.where(t[best][~on_edge] <= 0.0,
                                                     first[best][~on_edge],
                                                     second[best][~on_edge])
-            for facet, u, w in zip(facets[on_edge].tolist(), first[best][on_edge].tolist(),
-                                   second[best][on_edge].tolist()):
-                across = [g for g in self.edge_facets.get((min(u, w), max(u, w)), ())
-                          if g != facet]
-                if len(across) == 1:
-                    tip_facet[facet] = across[0]
+            # The facet across the tipping edge (u, w): the other end of the arc at u
+            # towards w (left to the exact pass where a sliver puts three facets on it).
+            edge_facet = facets[on_edge]
+            u, w = first[best][on_edge], second[best][on_edge]
+            keys = self.owner * h + self.arc_vertex
+            order = np.argsort(keys, kind='stable')
+            wanted = u * h + w
+            at = np.clip(np.searchsorted(keys[order], wanted), 0, len(keys) - 1)
+            arc = order[at]
+            sorted_keys = keys[order]
+            duplicate = np.zeros(len(keys), bool)
+            duplicate[order[1:]] = sorted_keys[1:] == sorted_keys[:-1]
+            duplicate[order[:-1]] |= sorted_keys[1:] == sorted_keys[:-1]
+            found = (keys[arc] == wanted) & ~duplicate[arc]
+            other = np.where(self.arc_from[arc] == edge_facet, self.arc_to[arc],
+                             self.arc_from[arc])
+            ok = found & ((self.arc_from[arc] == edge_facet) | (self.arc_to[arc] == edge_facet))
+            tip_facet[edge_facet[ok]] = other[ok]
         crease, inside, _, lower = self._crease_geometry()
-        passing = self.arc_exit & ~crease
         starts = self.ptr[:-1]
-        region = np.full(h, -1)          # -1 unknown, -2 not a single pose
-        big = np.iinfo(np.int64).max // 2
-        for _ in range(4 * (h + n_facets)):
-            changed = False
-            pending = final < 0
-            take = pending & (tip_facet >= 0)
-            take[take] &= final[tip_facet[take]] >= 0
-            take2 = pending & (tip_vertex >= 0)
-            take2[take2] &= region[tip_vertex[take2]] >= 0
-            if take.any() or take2.any():
-                final[take] = final[tip_facet[take]]
-                final[take2] = region[tip_vertex[take2]]
-                changed = True
-            label_a = np.where(inside, final[self.arc_from], final[lower])
-            label_b = np.where(inside, final[self.arc_to], final[lower])
-            through = region[self.arc_vertex]
-            label_a = np.where(passing, through, label_a)
-            label_b = np.where(passing, through, label_b)
-            exits = self.arc_exit
-            unknown = np.maximum.reduceat((exits & ((label_a == -1) | (label_b == -1)))
-                                          .astype(int), starts)
-            mixed = np.maximum.reduceat((exits & ((label_a == -2) | (label_b == -2)))
-                                        .astype(int), starts)
-            low = np.minimum.reduceat(np.where(exits, np.minimum(label_a, label_b), big),
-                                      starts)
-            high = np.maximum.reduceat(np.where(exits, np.maximum(label_a, label_b), -big),
-                                       starts)
-            new = np.where(unknown > 0, -1, np.where((mixed > 0) | (low != high), -2, low))
-            new = np.where(region == -1, new, region)
-            if (new != region).any():
-                region = new
-                changed = True
-            if not changed:
-                break
-        known = final >= 0
-        self.facet_final[known] = final[known]
         # The area of each single-pose region: a fan of spherical triangles from its first
         # corner.
         corner = self.normals[self.arc_from]
@@ -570,9 +663,50 @@ class _Builder:
         area = spherical_triangle_area(corner[starts[self.owner[index]]], corner[index],
                                        corner[index + 1])
         region_area = np.bincount(self.owner[index], area, minlength=h)
-        for v in np.flatnonzero(region >= 0).tolist():
-            self.sectors[v] = _RegionSectors(np.array([-np.pi]), np.array([region[v]]),
-                                             np.array([region_area[v]]), np.zeros(0))
+        region = np.full(h, UNKNOWN)
+        through = np.full(len(self.arc_from), UNKNOWN)   # labels of arcs into exact regions
+        incoming: Dict[int, List[int]] = {}
+        for k in np.flatnonzero(self.arc_exit & ~crease).tolist():
+            incoming.setdefault(int(self.arc_vertex[k]), []).append(k)
+        tipping: Dict[int, List[int]] = {}
+        for f in np.flatnonzero(tip_vertex >= 0).tolist():
+            tipping.setdefault(int(tip_vertex[f]), []).append(f)
+        seeded = np.zeros(h, bool)
+        for _ in range(h + 1):
+            _propagate(final, tip_facet, tip_vertex, region, self.ptr, self.arc_exit, crease,
+                       inside, self.arc_from, self.arc_to, self.arc_vertex, lower, through)
+            for v in np.flatnonzero((region >= 0) & ~seeded).tolist():
+                self.sectors[v] = _RegionSectors(_WHOLE_REGION, region[v:v + 1],
+                                                 region_area[v:v + 1], _NO_CHANGES)
+            seeded |= region >= 0
+            ready = np.flatnonzero(region == MIXED)
+            if len(ready) == 0:
+                break
+            known = final >= 0
+            self.facet_final[known] = final[known]
+            for v in ready.tolist():
+                # Every exit arc of v is known: its exact sectors, then what flows into it.
+                sectors = self.region_sectors(v)
+                region[v] = EXACT
+                arcs = np.array(incoming.get(v, ()), dtype=np.int64)
+                if len(arcs):
+                    # An arc into v carries one pose unless a change angle of v's sectors
+                    # falls inside the angles it spans seen from p_v.
+                    angles = self._arc_charts()[1][arcs]
+                    lo, hi = angles.min(axis=1), angles.max(axis=1)
+                    changes = sectors.changes
+                    single = np.searchsorted(changes, lo, side='right') == \
+                        np.searchsorted(changes, hi, side='left')
+                    middle = 0.5 * (lo + hi)
+                    index = np.clip(np.searchsorted(sectors.lows, middle, side='right') - 1,
+                                    0, len(sectors.labels) - 1)
+                    through[arcs] = np.where(single, sectors.labels[index], MIXED)
+                for f in tipping.get(v, ()):
+                    if final[f] < 0:
+                        local = self._chart(v, self.normals[f][None, :])
+                        final[f] = sectors.label_at(float(self._relative_angle(v, local)[0]))
+        known = final >= 0
+        self.facet_final[known] = final[known]
 
     def _saddles(self):
         """Every edge balance point inside its arc, with the poses on its two sides."""
@@ -640,57 +774,52 @@ class _Builder:
         f1, f2 = corners[k], corners[(k + 1) % len(corners)]
         n1, n2 = self.normals[f1], self.normals[f2]
         w = int(self.region_neighbours[v][k])
-        verts = self.verts
-        if verts[w] @ (verts[w] - verts[v]) > 0.0:
+        crease, inside, balance, lower = self._crease_geometry()
+        arc = int(self.ptr[v]) + k
+        if crease[arc]:
             # Both sides slide into the crease: split at the edge's balance point.
-            normal = cross3(n1, n2)
-            normal /= np.linalg.norm(normal)
-            balance = verts[v] - (verts[v] @ normal) * normal
-            balance /= np.linalg.norm(balance)
-            inside = (cross3(n1, balance) @ normal > 0.0) and \
-                (cross3(balance, n2) @ normal > 0.0)
-            if inside:
-                fraction = _chord_fraction(self._chart(v, np.array([n1, balance, n2])))
-                result = ([fraction[1]], [self.final_of_facet(f1), self.final_of_facet(f2)])
+            if inside[arc]:
+                fraction = float(self._arc_charts()[2][arc])
+                result = ([fraction], [self.final_of_facet(f1), self.final_of_facet(f2)])
             else:
-                lower = f1 if verts[v] @ n1 < verts[v] @ n2 else f2
-                result = ([], [self.final_of_facet(lower)])
+                result = ([], [self.final_of_facet(int(lower[arc]))])
         else:
-            result = self.pull_back(v, w, n1, n2)
+            known = self.sectors.get(w)
+            if known is not None and len(known.changes) == 0:
+                result = ([], [int(known.labels[0])])
+            else:
+                result = self.pull_back(arc)
         result = _merge_labels(*result)
         self.in_progress.discard(key)
         self.arcs[key] = result
         return result
 
-    def pull_back(self, v, w, n1, n2):
-        """Labels along the arc n1 -> n2 through which the flow passes into region w."""
+    def pull_back(self, arc):
+        """Labels along exit arc ``arc`` (global index) through which the flow passes into
+        the region across it."""
+        v, w = int(self.owner[arc]), int(self.arc_vertex[arc])
         target = self.region_sectors(w)
         if len(target.changes) == 0:
             return [], [int(target.labels[0])]
-        ends = self._chart(w, np.array([n1, n2]))
-        angles = self._relative_angle(w, ends)
-        lo, hi = sorted(angles)
-        inside = target.changes[(target.changes > lo) & (target.changes < hi)]
+        chart_across, all_angles, _ = self._arc_charts()
+        ends, angles = chart_across[arc], all_angles[arc]
+        lo, hi = min(angles), max(angles)
+        inside = np.sort(target.changes[(target.changes > lo) & (target.changes < hi)])
         if len(inside) == 0:
             return [], [target.label_at(0.5 * (lo + hi))]
-        points = [_ray_chord_point(ends[0], ends[1], angle + self.references[w])
-                  for angle in inside]
-        lifted = np.array([_lift(self.frames[w], xy) for xy in points])
-        fractions = list(_chord_fraction(self._chart(v, np.vstack([n1, lifted, n2])))[1:-1])
-        order = np.argsort(fractions)
-        fractions = [fractions[i] for i in order]
-        bounds = np.concatenate([[angles[0]], inside[order] if angles[0] < angles[1]
-                                 else inside[order], [angles[1]]])
-        # The pieces' labels, from the angle midway between consecutive breaks.
-        along = np.concatenate([[0.0], fractions, [1.0]])
-        labels = []
-        for a, b in zip(along[:-1], along[1:]):
-            middle = ends[0] + 0.5 * (a + b) * (ends[1] - ends[0])
-            chart_point = _lift(self.frames[w], middle)
-            labels.append(target.label_at(float(self._relative_angle(
-                w, self._chart(w, chart_point[None, :]))[0])))
-        del bounds
-        return fractions, labels
+        if angles[0] > angles[1]:
+            inside = inside[::-1]
+        # Seen from p_w the arc sweeps its angles monotonically from one end to the other:
+        # the pieces between consecutive change angles, each labelled at its middle angle.
+        bounds = np.concatenate([[angles[0]], inside, [angles[1]]])
+        middles = 0.5 * (bounds[:-1] + bounds[1:])
+        index = np.clip(np.searchsorted(target.lows, middles, side='right') - 1, 0,
+                        len(target.labels) - 1)
+        labels = target.labels[index].tolist()
+        fractions = _pulled_back_fractions(
+            ends, inside + self.references[w], self.frames[w], self.frames[v],
+            self.normals[self.arc_from[arc]], self.normals[self.arc_to[arc]])
+        return fractions.tolist(), labels
 
     def region_sectors(self, v) -> '_RegionSectors':
         if v in self.sectors:
@@ -716,12 +845,12 @@ class _Builder:
             result = _RegionSectors(np.array([-np.pi]), np.array([label]), np.array([area]),
                                     np.zeros(0))
         else:
-            breaks = list(self._relative_angle(v, chart))
+            points = [chart]
             for k, fractions, _ in labelled:
-                a, b = chart[k], chart[(k + 1) % n]
-                for u in fractions:
-                    breaks.append(float(self._relative_angle(v, a + u * (b - a))))
-            breaks = np.unique(np.array(breaks))
+                if fractions:
+                    a, b = chart[k], chart[(k + 1) % n]
+                    points.append(a + np.asarray(fractions)[:, None] * (b - a))
+            breaks = np.unique(self._relative_angle(v, np.concatenate(points)))
             if origin_inside:
                 breaks = np.unique(np.concatenate([[-np.pi], breaks, [np.pi]]))
             lows, highs = breaks[:-1], breaks[1:]
@@ -742,23 +871,12 @@ class _Builder:
         return result
 
     def _sector_areas(self, v, chart, exits, lows, highs, exit_k, origin_inside):
-        n = len(chart)
-        frame = self.frames[v]
-        reference = self.references[v]
-        ends_low = _ray_on_edges(chart, exit_k, lows + reference)
-        ends_high = _ray_on_edges(chart, exit_k, highs + reference)
-        p = np.broadcast_to(frame[0], (len(lows), 3))
-        area = spherical_triangle_area(p, _lift_many(frame, ends_low),
-                                       _lift_many(frame, ends_high))
+        entry_k = exit_k
         if not origin_inside:
-            middles = 0.5 * (lows + highs) + reference
+            middles = 0.5 * (lows + highs) + self.references[v]
             entry_k, _ = _ray_hits(chart, ~exits, middles, farthest=False)
-            starts_low = _ray_on_edges(chart, entry_k, lows + reference)
-            starts_high = _ray_on_edges(chart, entry_k, highs + reference)
-            area = area - spherical_triangle_area(p, _lift_many(frame, starts_low),
-                                                  _lift_many(frame, starts_high))
-        del n
-        return np.maximum(area, 0.0)
+        return _sector_areas(chart, self.frames[v], self.references[v], lows, highs, exit_k,
+                             entry_k, origin_inside)
 
 
 @dataclass(frozen=True)
@@ -815,44 +933,129 @@ def _ray_chord_point(a, b, angle):
     return a + u * (b - a)
 
 
+@njit(cache=True)
 def _ray_hits(chart, allowed, angles, farthest):
     """For rays at ``angles``, the allowed edge hit farthest (or nearest) and the fraction
     along it. chart : (n, 2);  allowed : (n,) bool;  angles : (r,)  ->  (r,) int, (r,) float"""
-    a = chart
-    b = np.roll(chart, -1, axis=0)
-    edge = b - a
-    dx, dy = np.cos(angles)[:, None], np.sin(angles)[:, None]
-    det = -dx * edge[None, :, 1] + dy * edge[None, :, 0]
-    with np.errstate(divide='ignore', invalid='ignore'):
-        t = (-a[None, :, 0] * edge[None, :, 1] + a[None, :, 1] * edge[None, :, 0]) / det
-        u = (dx * a[None, :, 1] - dy * a[None, :, 0]) / det
-    valid = allowed[None, :] & (t > 0.0) & (u >= -1e-9) & (u <= 1.0 + 1e-9) & np.isfinite(t)
-    score = np.where(valid, t if farthest else -t, -np.inf)
-    best = np.argmax(score, axis=1)
-    missed = ~valid[np.arange(len(angles)), best]
-    if missed.any():
-        # A ray grazing a corner misses by rounding: use the nearest allowed edge by angle.
-        middle = 0.5 * (a + b)
-        edge_angle = np.arctan2(middle[:, 1], middle[:, 0])
-        gap = np.abs(np.mod(angles[missed, None] - edge_angle[None, :] + np.pi, 2 * np.pi)
-                     - np.pi)
-        gap[:, ~allowed] = np.inf
-        best[missed] = np.argmin(gap, axis=1)
-    fraction = np.clip(u[np.arange(len(angles)), best], 0.0, 1.0)
-    return best, np.nan_to_num(fraction, nan=0.5)
+    n = chart.shape[0]
+    best = np.zeros(len(angles), np.int64)
+    fraction = np.full(len(angles), 0.5)
+    for i in range(len(angles)):
+        dx, dy = np.cos(angles[i]), np.sin(angles[i])
+        found = False
+        score_best = -np.inf
+        for k in range(n):
+            if not allowed[k]:
+                continue
+            ax, ay = chart[k, 0], chart[k, 1]
+            ex, ey = chart[(k + 1) % n, 0] - ax, chart[(k + 1) % n, 1] - ay
+            det = -dx * ey + dy * ex
+            if det == 0.0:
+                continue
+            t = (-ax * ey + ay * ex) / det
+            u = (dx * ay - dy * ax) / det
+            if t > 0.0 and -1e-9 <= u <= 1.0 + 1e-9:
+                score = t if farthest else -t
+                if score > score_best:
+                    score_best = score
+                    best[i] = k
+                    fraction[i] = u
+                    found = True
+        if not found:
+            # A ray grazing a corner misses by rounding: the nearest allowed edge by angle.
+            gap_best = np.inf
+            for k in range(n):
+                if not allowed[k]:
+                    continue
+                mx = 0.5 * (chart[k, 0] + chart[(k + 1) % n, 0])
+                my = 0.5 * (chart[k, 1] + chart[(k + 1) % n, 1])
+                gap = abs((angles[i] - np.arctan2(my, mx) + np.pi) % (2 * np.pi) - np.pi)
+                if gap < gap_best:
+                    gap_best = gap
+                    best[i] = k
+            fraction[i] = 0.5
+        fraction[i] = min(max(fraction[i], 0.0), 1.0)
+    return best, fraction
 
 
+@njit(cache=True)
+def _triangle_area(a, b, c):
+    """Area of the spherical triangle of unit vectors a, b, c (Van Oosterom and Strackee)."""
+    bc0 = b[1] * c[2] - b[2] * c[1]
+    bc1 = b[2] * c[0] - b[0] * c[2]
+    bc2 = b[0] * c[1] - b[1] * c[0]
+    triple = abs(a[0] * bc0 + a[1] * bc1 + a[2] * bc2)
+    denominator = 1.0 + (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) + \
+        (b[0] * c[0] + b[1] * c[1] + b[2] * c[2]) + (c[0] * a[0] + c[1] * a[1] + c[2] * a[2])
+    return 2.0 * np.arctan2(triple, denominator)
+
+
+@njit(cache=True)
+def _lift_point(frame, x, y):
+    point = frame[0] + x * frame[1] + y * frame[2]
+    return point / np.sqrt(point[0] ** 2 + point[1] ** 2 + point[2] ** 2)
+
+
+@njit(cache=True)
+def _sector_areas(chart, frame, reference, lows, highs, exit_k, entry_k, origin_inside):
+    """Area of each angular sector [low, high] of a vertex region: the spherical triangle from
+    p_v to the exit edge, less the one to the entry edge when p_v lies outside the region."""
+    low_exit = _ray_on_edges(chart, exit_k, lows + reference)
+    high_exit = _ray_on_edges(chart, exit_k, highs + reference)
+    low_entry = _ray_on_edges(chart, entry_k, lows + reference)
+    high_entry = _ray_on_edges(chart, entry_k, highs + reference)
+    centre = frame[0]
+    areas = np.empty(len(lows))
+    for i in range(len(lows)):
+        area = _triangle_area(centre, _lift_point(frame, low_exit[i, 0], low_exit[i, 1]),
+                              _lift_point(frame, high_exit[i, 0], high_exit[i, 1]))
+        if not origin_inside:
+            area -= _triangle_area(centre,
+                                   _lift_point(frame, low_entry[i, 0], low_entry[i, 1]),
+                                   _lift_point(frame, high_entry[i, 0], high_entry[i, 1]))
+        areas[i] = max(area, 0.0)
+    return areas
+
+
+@njit(cache=True)
+def _pulled_back_fractions(ends, angles, frame_across, frame_own, start, end):
+    """Where rays at ``angles`` in the chart across an arc meet the arc (ends (2, 2) in that
+    chart), as fractions along the arc's chord in the owner's chart (start, end: (3,))."""
+    ax, ay = ends[0, 0], ends[0, 1]
+    ex, ey = ends[1, 0] - ax, ends[1, 1] - ay
+    s_local = frame_own @ start
+    e_local = frame_own @ end
+    sx, sy = s_local[1] / s_local[0], s_local[2] / s_local[0]
+    cx, cy = e_local[1] / e_local[0] - sx, e_local[2] / e_local[0] - sy
+    chord = cx * cx + cy * cy
+    out = np.empty(len(angles))
+    for i in range(len(angles)):
+        dx, dy = np.cos(angles[i]), np.sin(angles[i])
+        det = -dx * ey + dy * ex
+        u = 0.5 if det == 0.0 else (dx * ay - dy * ax) / det
+        point = _lift_point(frame_across, ax + u * ex, ay + u * ey)
+        local = frame_own @ point
+        px, py = local[1] / local[0] - sx, local[2] / local[0] - sy
+        out[i] = min(max((px * cx + py * cy) / chord, 0.0), 1.0)
+    return out
+
+
+@njit(cache=True)
 def _ray_on_edges(chart, edges, angles):
     """Points where rays at ``angles`` meet the lines of chart edges ``edges``: (r, 2)."""
-    a = chart[edges]
-    b = np.roll(chart, -1, axis=0)[edges]
-    edge = b - a
-    dx, dy = np.cos(angles), np.sin(angles)
-    det = -dx * edge[:, 1] + dy * edge[:, 0]
-    with np.errstate(divide='ignore', invalid='ignore'):
-        u = (dx * a[:, 1] - dy * a[:, 0]) / det
-    u = np.clip(np.nan_to_num(u, nan=0.5), 0.0, 1.0)
-    return a + u[:, None] * edge
+    n = chart.shape[0]
+    out = np.empty((len(edges), 2))
+    for i in range(len(edges)):
+        k = edges[i]
+        ax, ay = chart[k, 0], chart[k, 1]
+        ex, ey = chart[(k + 1) % n, 0] - ax, chart[(k + 1) % n, 1] - ay
+        dx, dy = np.cos(angles[i]), np.sin(angles[i])
+        det = -dx * ey + dy * ex
+        u = 0.5 if det == 0.0 else (dx * ay - dy * ax) / det
+        u = min(max(u, 0.0), 1.0)
+        out[i, 0] = ax + u * ex
+        out[i, 1] = ay + u * ey
+    return out
 
 
 def _lift_many(frame, xy):
@@ -866,6 +1069,19 @@ def _convex_polygon_area(corners):
         return 0.0
     first = np.broadcast_to(corners[0], (len(corners) - 2, 3))
     return float(spherical_triangle_area(first, corners[1:-1], corners[2:]).sum())
+
+
+def _edge_facet_map(owner, vertex, start, end):
+    """{(i < j): facets on hull edge (i, j)} from the Gauss map's arcs."""
+    result: Dict[Tuple[int, int], Tuple[int, ...]] = {}
+    low, high = np.minimum(owner, vertex), np.maximum(owner, vertex)
+    for v, w, f, g in zip(low.tolist(), high.tolist(), start.tolist(), end.tolist()):
+        facets = result.get((v, w))
+        if facets is None:
+            result[(v, w)] = (f, g)
+        else:
+            result[(v, w)] = facets + tuple(x for x in (f, g) if x not in facets)
+    return result
 
 
 def _hull_topology(triangles, triangle_facet, n_points):
