@@ -10,8 +10,7 @@ from scipy.spatial import cKDTree
 import trimesh
 
 from part_builders import DIFFERENTIAL, NOTCHED_OUTLINE, extrusion, mesh_part, random_extrusion
-from pivot_planner.core import (capture_regions, gauss_map, load_part, settled_pose,
-                                stable_poses, tumble)
+from pivot_planner.core import capture_regions, gauss_map, load_part, settled_pose, tumble
 from pivot_planner.core.capturing_grasps import fibonacci_sphere
 
 

@@ -772,9 +772,8 @@ class _Builder:
         self._enter(key)
         corners = self.region_corners[v]
         f1, f2 = corners[k], corners[(k + 1) % len(corners)]
-        n1, n2 = self.normals[f1], self.normals[f2]
         w = int(self.region_neighbours[v][k])
-        crease, inside, balance, lower = self._crease_geometry()
+        crease, inside, _, lower = self._crease_geometry()
         arc = int(self.ptr[v]) + k
         if crease[arc]:
             # Both sides slide into the crease: split at the edge's balance point.
@@ -916,23 +915,6 @@ def _merge_labels(fractions, labels):
     return out_f, out_l
 
 
-def _chord_fraction(chart_points):
-    """Position of chart points along the chord from the first to the last, in [0, 1]."""
-    chord = chart_points[-1] - chart_points[0]
-    return (chart_points - chart_points[0]) @ chord / (chord @ chord)
-
-
-def _ray_chord_point(a, b, angle):
-    """Where the ray from the chart origin at ``angle`` meets the line through a and b."""
-    dx, dy = np.cos(angle), np.sin(angle)
-    ex, ey = b[0] - a[0], b[1] - a[1]
-    det = -dx * ey + dy * ex
-    if abs(det) < 1e-300:
-        return 0.5 * (a + b)
-    u = (dx * a[1] - dy * a[0]) / det
-    return a + u * (b - a)
-
-
 @njit(cache=True)
 def _ray_hits(chart, allowed, angles, farthest):
     """For rays at ``angles``, the allowed edge hit farthest (or nearest) and the fraction
@@ -1058,11 +1040,6 @@ def _ray_on_edges(chart, edges, angles):
     return out
 
 
-def _lift_many(frame, xy):
-    points = frame[0][None, :] + xy[:, :1] * frame[1][None, :] + xy[:, 1:] * frame[2][None, :]
-    return points / np.linalg.norm(points, axis=1)[:, None]
-
-
 def _convex_polygon_area(corners):
     """Area of the convex spherical polygon with ordered unit ``corners`` (k, 3)."""
     if len(corners) < 3:
@@ -1136,8 +1113,3 @@ def _hull_topology(triangles, triangle_facet, n_points):
     order = np.argsort(arc_owner, kind='stable')
     ptr = np.concatenate([[0], np.cumsum(np.bincount(arc_owner, minlength=len(corner_ids)))])
     return (corner_ids, ptr, arc_from[order], arc_to[order], index_of[ends[order]])
-
-
-def _lift(frame, xy):
-    point = frame[0] + xy[0] * frame[1] + xy[1] * frame[2]
-    return point / np.linalg.norm(point)
