@@ -23,10 +23,9 @@ from pivot_msgs.msg import (ArmCommand, ExecutorState, FeederEvent, FeederStatis
                             Status)
 from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, RemovePart,
                             SetTargetPose)
-import rclpy
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import JointState
@@ -35,7 +34,7 @@ from std_msgs.msg import Float64
 from pivot_planner.core import (PivotPlannerError, list_definitions, load_library_part,
                                 read_definition)
 from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_vertical
-from pivot_planner.ros_support import declare_bounded, default_parts_dir
+from pivot_planner.ros_support import declare_bounded, default_parts_dir, run_node
 
 from .feeding import FAILED, FED, RECIRCULATED, FeedingLedger
 from .pivot_motion import plan_pivot_motion, transfer_grasp
@@ -607,18 +606,7 @@ class ExecutorNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = ExecutorNode()
-    executor = MultiThreadedExecutor(num_threads=3)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
+    run_node(ExecutorNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=3))
 
 if __name__ == '__main__':
     main()

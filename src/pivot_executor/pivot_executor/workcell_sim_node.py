@@ -17,7 +17,6 @@ from pivot_msgs.msg import (ArmCommand, FeederEvent, GripperCommand, MotionStatu
                             PartStateArray, Status)
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
@@ -27,7 +26,7 @@ from std_msgs.msg import Float64
 
 from pivot_planner.core import PivotPlannerError, load_definition_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
-from pivot_planner.ros_support import declare_bounded, default_parts_dir
+from pivot_planner.ros_support import declare_bounded, default_parts_dir, run_node
 
 from .sim.belt import BeltConfig
 from .sim.kinematics import UnreachableError
@@ -343,18 +342,7 @@ class WorkcellSimNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = WorkcellSimNode()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
+    run_node(WorkcellSimNode, args, spin=lambda node, executor: node.run(executor))
 
 if __name__ == '__main__':
     main()

@@ -12,9 +12,8 @@ from geometry_msgs.msg import Point
 from pivot_msgs.msg import Status
 from pivot_msgs.srv import (GetStablePoses, GetTransitionMatrix, ListParts, LoadPart,
                             PlanReorientation)
-import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -27,7 +26,7 @@ from .core import GripperLimits, PivotPlannerError
 from .core.orientation import rest_rotation
 from .core.transition_graph import plan_lengths
 from .planning_service import PartsLibrary, PlannerSettings
-from .ros_support import default_parts_dir
+from .ros_support import default_parts_dir, run_node
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -258,18 +257,7 @@ class PlannerNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = PlannerNode()
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
+    run_node(PlannerNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=4))
 
 if __name__ == '__main__':
     main()

@@ -244,6 +244,7 @@ class PartsLibrary:
         if start_orientation is not None:
             rotation = quaternion_to_matrix(start_orientation)
             start_pose, error = classify_orientation(rotation, part.poses)
+            nearest = start_pose
             if error > self.settings.classification_tolerance:
                 at_rest, predicted = False, True
                 start_pose = tumble(self.tumbling(part_id).gauss, rotation.T @ DOWN).pose_id
@@ -282,8 +283,7 @@ class PartsLibrary:
                    f'worst required mu {plan.worst_required_mu:.3f}')
         if predicted:
             message += (f'; the part is not at rest ({math.degrees(error):.1f} deg from pose '
-                        f'{classify_orientation(quaternion_to_matrix(start_orientation), part.poses)[0]}'
-                        f'): tumbling predicts pose {start_pose}')
+                        f'{nearest}): tumbling predicts pose {start_pose}')
         return PlanResult(part_id, plan, matrix.mu, goal_yaw, tuple(orientations), error,
                           at_rest, predicted, message)
 

@@ -1,12 +1,14 @@
-"""Small ROS helpers shared by the cell's nodes: where the parts library is, and declaring a
-bounded floating-point parameter."""
+"""Small ROS helpers shared by the cell's nodes: where the parts library is, declaring a
+bounded floating-point parameter, and running a node with the Jazzy shutdown idiom."""
 
 import os
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-__all__ = ['default_parts_dir', 'declare_bounded']
+__all__ = ['default_parts_dir', 'declare_bounded', 'run_node']
 
 
 def default_parts_dir() -> str:
@@ -23,3 +25,25 @@ def declare_bounded(node, name, default, low, high, description):
         description=description,
         floating_point_range=[FloatingPointRange(from_value=float(low), to_value=float(high),
                                                  step=0.0)]))
+
+
+def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=None):
+    """Init rclpy, build the node, spin it until Ctrl-C or an external shutdown, clean up.
+
+    ``make_executor`` is called after rclpy.init (an executor needs the context);
+    ``spin(node, executor)`` replaces ``executor.spin()`` for a node that drives its own loop.
+    """
+    rclpy.init(args=args)
+    node = make_node()
+    executor = make_executor()
+    executor.add_node(node)
+    try:
+        if spin is None:
+            executor.spin()
+        else:
+            spin(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

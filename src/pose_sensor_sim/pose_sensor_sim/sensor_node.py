@@ -12,15 +12,13 @@ import os
 from geometry_msgs.msg import Point, Pose, Quaternion
 import numpy as np
 from pivot_msgs.msg import PartDetection, PartDetectionArray, PartStateArray
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 
 from pivot_planner.core import (PivotPlannerError, list_definitions, load_library_part,
                                 read_definition)
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
-from pivot_planner.ros_support import declare_bounded, default_parts_dir
+from pivot_planner.ros_support import declare_bounded, default_parts_dir, run_node
 
 from .camera import NOT_AT_REST, CameraModel, PartShape, TruePart, observe
 
@@ -166,16 +164,7 @@ class PoseSensorNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = PoseSensorNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
+    run_node(PoseSensorNode, args)
 
 if __name__ == '__main__':
     main()

@@ -75,7 +75,7 @@ def fibonacci_sphere(resolution: float) -> np.ndarray:
 
 
 class _StartEvaluator:
-    """Optimal pivot grasps from one start pose into arbitrary configurations q (memoised)."""
+    """Optimal pivot grasps from one start pose into arbitrary configurations q."""
 
     def __init__(self, part, start, limits, tolerances):
         self.part, self.start, self.limits, self.tolerances = part, start, limits, tolerances
@@ -111,15 +111,17 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
     wanted = [(i, j) for i in range(len(poses)) for j in range(len(poses)) if i != j] \
         if pairs is None else list(pairs)
     result: Dict[Tuple[int, int], Optional[CaptureGrasp]] = {}
+    # Which samples lie in each goal's region, and how deep, does not depend on the start.
+    inside = {j: regions.contains(j, samples, depth) for j in {j for _, j in wanted}}
+    depths = {j: regions.depth(j, samples) for j in inside}
     for start_id in sorted({i for i, _ in wanted}):
         start = poses[start_id]
         evaluator = _StartEvaluator(part, start, limits, tolerances)
         goals = [j for i, j in wanted if i == start_id]
-        inside = {j: regions.contains(j, samples, depth) for j in goals}
         useful = np.flatnonzero(np.any([inside[j] for j in goals], axis=0))
         sample_grasps = {int(k): evaluator.grasp(samples[k]) for k in useful}
         for goal_id in goals:
-            candidates = [(g.required_mu, -float(regions.depth(goal_id, samples[k])[0]), k)
+            candidates = [(g.required_mu, -float(depths[goal_id][k]), k)
                           for k, g in sample_grasps.items() if inside[goal_id][k] and
                           g is not None]
             if not candidates:

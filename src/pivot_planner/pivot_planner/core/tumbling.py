@@ -168,8 +168,6 @@ def _propagate(final, tip_facet, tip_vertex, region, ptr, exits, crease, inside,
                     w = arc_vertex[k]
                     a = region[w] if region[w] >= 0 else (through[k] if region[w] == EXACT
                                                           else UNKNOWN)
-                    if a == UNKNOWN and region[w] == MIXED:
-                        a = UNKNOWN
                     b = a
                 if a == UNKNOWN or b == UNKNOWN:
                     state = 1
@@ -465,6 +463,8 @@ class _Builder:
         self.charts = [chart[i:j] for i, j in bounds]
         self.exit_arc = [self.arc_exit[i:j] for i, j in bounds]
         self._edge_facets: Optional[Dict[Tuple[int, int], Tuple[int, ...]]] = None
+        self._creases = None            # _crease_geometry(), computed once
+        self._arc_chart_cache = None    # _arc_charts(), computed once
         self.facet_vertices = self._facet_polygons(hull)
         self.facet_pose = np.full(len(hull.facets), -1, dtype=int)
         for pose in poses:
@@ -555,7 +555,7 @@ class _Builder:
     def _crease_geometry(self):
         """Per arc: crease (both sides slide into the edge), balance point inside the arc,
         the balance point (A, 3) and the lower end facet."""
-        if getattr(self, '_creases', None) is None:
+        if self._creases is None:
             self._creases = self._compute_crease_geometry()
         return self._creases
 
@@ -579,7 +579,7 @@ class _Builder:
         """Per arc: its ends in the chart of the region across it ((A, 2, 2)) with their
         angles ((A, 2)), and where the balance point lies along the chord in the owner's chart
         ((A,), meaningful for crease arcs)."""
-        if getattr(self, '_arc_chart_cache', None) is None:
+        if self._arc_chart_cache is None:
             _, _, balance, _ = self._crease_geometry()
             ends = np.stack([self.normals[self.arc_from], self.normals[self.arc_to]], axis=1)
             across = np.einsum('kij,kej->kei', self.frames[self.arc_vertex], ends)
