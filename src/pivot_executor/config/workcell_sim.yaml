@@ -5,6 +5,7 @@ workcell_sim:
     seed: 0                  # random drop orientations
     gui: false               # PyBullet GUI instead of headless
     state_rate: 50.0         # joint_states and part_states [Hz of sim time]
+    clock_rate: 120.0        # /clock [Hz of sim time]
     real_time_factor: 0.0    # 0: as fast as the CPU allows
     belt_speed: 0.05         # initial belt speed [m/s]
     drop_height: 0.06        # spawned parts start this high above the belt [m]

@@ -27,7 +27,7 @@ from .cell_launcher import Cell
 # Parts are dropped just upstream of the pick zone (x 0.3..0.5), up to QUEUE waiting at once,
 # so that the arm, not the supply, sets the pace.
 DROP_X = 0.16
-QUEUE = 3
+QUEUE = 4
 DROP_CLEARANCE = 0.09   # [m] no waiting part this close to the drop point along the belt
 
 OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
@@ -81,6 +81,8 @@ class DemoRun:
         self.args = args
         os.makedirs(args.out, exist_ok=True)
         sim = [f'seed:={args.seed}']
+        if getattr(args, 'real_time_factor', 0.0) > 0.0:
+            sim.append(f'real_time_factor:={args.real_time_factor}')
         slips = getattr(args, 'slip_grasps', '')
         if slips:
             sim.append(f'slip_grasps:=[{slips}]')
@@ -164,7 +166,8 @@ class DemoRun:
                 if response.status.code == 0:
                     with self.lock:
                         self.spawned[response.instance_id] = self.sim_time
-            time.sleep(0.2)
+            # Short: the sim runs several times faster than the wall clock.
+            time.sleep(0.05)
         statistics = self._client(GetStatistics, 'get_statistics').call(
             GetStatistics.Request()).statistics
         return statistics, time.monotonic() - begin

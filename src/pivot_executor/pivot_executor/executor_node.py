@@ -24,9 +24,8 @@ from pivot_msgs.msg import (ArmCommand, ExecutorState, FeederEvent, FeederStatis
 from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, RemovePart,
                             SetTargetPose)
 from rclpy.action import ActionServer, CancelResponse
-from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -37,13 +36,9 @@ from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_verti
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, run_node
 
 from .feeding import FAILED, FED, RECIRCULATED, FeedingLedger
-from .pivot_motion import plan_pivot_motion, transfer_grasp
+from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE, plan_pivot_motion,
+                           transfer_grasp)
 
-SWING_SETTLE = 1.5     # [s] longest wait for the part to pivot and settle after the lift
-CARRY_SETTLE = 1.0     # [s] longest wait for the carried pendulum to settle before set-down
-SETTLED_SPEED = 0.05   # [rad/s] the pivot bearing turning slower than this ...
-SETTLED_FOR = 0.2      # [s] ... for this long: the swing has settled
-CARRY_SPEED = 0.3      # fraction of the arm's limits while carrying a hanging part
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 
 
@@ -58,16 +53,18 @@ class ExecutorNode(Node):
 
         number('pick_zone_x_min', 0.3, -2.0, 2.0, 'pick zone on the belt, x lower bound [m]')
         number('pick_zone_x_max', 0.5, -2.0, 2.0, 'pick zone, x upper bound [m]')
-        number('belt_speed', 0.05, 0.0, 0.5, 'belt speed while waiting for a part [m/s]')
-        number('place_x', 0.75, -2.0, 2.0, 'output place for fed parts, x [m]')
-        number('place_y', -0.35, -2.0, 2.0, 'output place, y [m]')
-        number('regrasp_x', 0.68, -2.0, 2.0, 'where a multi-step part is set down between '
+        number('belt_half_width', 0.1, 0.0, 1.0, 'the belt (and pick zone) spans |y| up to '
+               'this [m]')
+        number('belt_speed', 0.1, 0.0, 0.5, 'belt speed while it brings the next part [m/s]')
+        number('place_x', 0.62, -2.0, 2.0, 'output place for fed parts, x [m]')
+        number('place_y', -0.26, -2.0, 2.0, 'output place, y [m]')
+        number('regrasp_x', 0.66, -2.0, 2.0, 'where a multi-step part is set down between '
                'grasps, x [m]')
-        number('regrasp_y', -0.5, -2.0, 2.0, 'regrasp spot, y [m]')
+        number('regrasp_y', -0.48, -2.0, 2.0, 'regrasp spot, y [m]')
         number('rest_timeout', 6.0, 0.5, 60.0, 'longest wait for a part to be seen at rest [s]')
         number('yaw_tolerance', 0.15, 0.0, 3.2, 'largest final yaw error of a fed part [rad]')
         number('mu', 0.0, 0.0, 10.0, 'friction for planning; 0: the part definition\'s')
-        number('speed_scale', 1.0, 0.05, 1.0, 'fraction of the arm limits for free moves')
+        number('speed_scale', 1.0, 0.05, 1.0, 'fraction of the arm\'s velocity and acceleration limits for every motion')
         self.declare_parameter('max_attempts', 3, ParameterDescriptor(
             description='failed grasps before a part goes to recirculation',
             integer_range=[IntegerRange(from_value=1, to_value=20, step=1)]))
@@ -90,9 +87,10 @@ class ExecutorNode(Node):
         self._phase = ExecutorState.IDLE
         self._job = None               # the part being fed (SimpleNamespace)
         self._queue = []               # remaining actions of the current grasp
-        self._waiting = None           # (command id, source, deadline) or ('wait', until)
+        self._waiting = None           # ('command', {(source, id)}, deadline), ('settle',
+                                       # since, latest) or ('wait', until)
         self._command_id = 0
-        self._actions_goals = {}       # instance id -> threading.Event for feed_part goals
+        self._actions_goals = {}       # instance id -> (Future, goal handle) of feed_part goals
         self._wall_start = None
         self._sim_start = None
 
@@ -106,16 +104,14 @@ class ExecutorNode(Node):
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
         self.create_subscription(FeederEvent, 'removed_parts', self._on_removed, 50)
         self._jaw_yaw = 0.0
-        self._pivot_speed = 0.0        # |jp_l| velocity: the pivot bearing's encoder
-        self._still_since = None
+        self._swinging_at = 0.0        # sim time the pads' encoders last showed a swing
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
         self._remove_client = self.create_client(RemovePart, 'remove_part')
         self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
         self.create_service(FeederControl, 'feeder_control', self._feeder_control)
         self.create_service(GetStatistics, 'get_statistics', self._get_statistics)
         self._action = ActionServer(self, FeedPart, 'feed_part', self._feed_part,
-                                    cancel_callback=lambda _: CancelResponse.ACCEPT,
-                                    callback_group=ReentrantCallbackGroup())
+                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
         self.create_timer(0.05, self._tick)
 
     # -- set-up ------------------------------------------------------------------------------
@@ -170,24 +166,39 @@ class ExecutorNode(Node):
         with self._lock:
             if all(name in values for name in ('j1', 'j2', 'j4')):
                 self._jaw_yaw = values['j1'] + values['j2'] + values['j4'] + math.pi / 2
-            if 'jp_l' in speeds:
-                self._pivot_speed = abs(speeds['jp_l'])
+            # The pads turn about mirrored axes; their mean is the part's turn in the jaws
+            # (each pad alone chatters as it sticks and slips).
+            if 'jp_l' in speeds and 'jp_r' in speeds and \
+                    abs(speeds['jp_l'] - speeds['jp_r']) / 2 > SETTLED_SPEED:
+                stamp = message.header.stamp
+                self._swinging_at = max(self._swinging_at, stamp.sec + stamp.nanosec * 1e-9)
 
     def _on_motion_status(self, status):
         """Advance the grasp sequence when the awaited command reports."""
         with self._lock:
             if self._waiting is None or self._waiting[0] != 'command':
                 return
-            _, command_id, source, _ = self._waiting
-            if status.command_id != command_id or status.source != source:
+            pending = self._waiting[1]
+            key = (status.source, status.command_id)
+            if key not in pending:
                 return
-            self._waiting = None
-            expect_hold, self._job.expect_hold = self._job.expect_hold, False
+            pending.discard(key)
+            job = self._job
             if status.status.code != Status.SUCCESS:
+                self._waiting = None
                 self._grasp_failed(f'motion failed: {status.status.message}')
-            elif source == MotionStatus.GRIPPER and expect_hold and \
-                    status.grasped_instance_id != self._job.instance_id:
-                self._grasp_failed('missed grasp: the jaws closed without the part')
+                return
+            if key == job.close_command:
+                if status.grasped_instance_id != job.instance_id:
+                    self._waiting = None
+                    self._grasp_failed('missed grasp: the jaws closed without the part')
+                    return
+                job.off_belt = True
+            if not pending:
+                self._waiting = None
+                if self._queue:
+                    # Send the next command now rather than on the next tick.
+                    self._run_action(self._queue.pop(0), self._now())
 
     # -- the state machine -------------------------------------------------------------------
     def _tick(self):
@@ -203,17 +214,38 @@ class ExecutorNode(Node):
                 else:
                     self._advance(now)
                 self._publish_state()
+                self._serve_action_goals()
             except Exception as error:  # never let the feeding loop die
                 self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
                 if self._job is not None:
                     self._finish(FAILED, f'internal error: {error}')
 
-    def _in_pick_zone(self, detection):
+    def _centre(self, detection):
         info = self._parts.get(detection.part_type)
         position, rotation = self._pose(detection)
-        centre = position + (rotation @ info.model.com if info else 0.0)
+        return position + (rotation @ info.model.com if info else 0.0)
+
+    def _on_belt(self, detection):
+        return bool(abs(self._centre(detection)[1]) <= self.get_parameter('belt_half_width').value)
+
+    def _in_pick_zone(self, detection):
+        centre = self._centre(detection)
         return bool(self.get_parameter('pick_zone_x_min').value <= centre[0] <=
-                    self.get_parameter('pick_zone_x_max').value and abs(centre[1]) <= 0.1)
+                    self.get_parameter('pick_zone_x_max').value and self._on_belt(detection))
+
+    def _waiting_parts(self, now):
+        """Detections (seen in the last second) of parts in the pick zone without an outcome."""
+        return [d for seen, d in self._detections.values()
+                if now - seen < 1.0 and self._in_pick_zone(d) and
+                self.ledger.records.get(d.instance_id) is not None and
+                self.ledger.records[d.instance_id].outcome is None]
+
+    def _run_belt_behind(self, job, now):
+        """While the part being fed is off the belt (in the jaws, or set down beside it), the
+        belt brings the next part into the pick zone and stops when one is there."""
+        waiting = any(d.instance_id != job.instance_id for d in self._waiting_parts(now))
+        run = self._feeding and job.off_belt and not waiting
+        self._set_belt(self.get_parameter('belt_speed').value if run else 0.0)
 
     @staticmethod
     def _pose(detection):
@@ -222,11 +254,8 @@ class ExecutorNode(Node):
 
     def _look_for_part(self, now):
         wanted = set(self._actions_goals)
-        candidates = [d for seen, d in self._detections.values()
-                      if now - seen < 1.0 and self._in_pick_zone(d) and
-                      self.ledger.records.get(d.instance_id) is not None and
-                      self.ledger.records[d.instance_id].outcome is None and
-                      (self._feeding or d.instance_id in wanted)]
+        candidates = [d for d in self._waiting_parts(now)
+                      if self._feeding or d.instance_id in wanted]
         if not candidates:
             self._phase = ExecutorState.WAITING_FOR_PART if self._feeding else \
                 ExecutorState.IDLE
@@ -237,8 +266,9 @@ class ExecutorNode(Node):
         record = self.ledger.records[detection.instance_id]
         self._job = SimpleNamespace(instance_id=detection.instance_id,
                                     part_type=detection.part_type, record=record,
-                                    since=now, plan=None, step=0, expect_hold=False,
-                                    planning=False, expected_pose=None, final=False)
+                                    since=now, plan=None, step=0, close_command=None,
+                                    off_belt=False, planning=False, expected_pose=None,
+                                    final=False)
         self._phase = ExecutorState.PLANNING
 
     def _advance(self, now):
@@ -246,21 +276,16 @@ class ExecutorNode(Node):
         if job.part_type not in self._parts:
             self._finish(RECIRCULATED, f'unknown part type {job.part_type!r}')
             return
+        self._run_belt_behind(job, now)
         if self._waiting is not None:
             kind = self._waiting[0]
             if kind == 'wait' and now >= self._waiting[1]:
                 self._waiting = None
             elif kind == 'settle':
-                # The swing has settled when the pivot bearing has been still for a while.
-                _, earliest, latest = self._waiting
-                if self._pivot_speed > SETTLED_SPEED:
-                    self._still_since = None
-                elif self._still_since is None:
-                    self._still_since = now
-                if now >= latest or (now >= earliest and self._still_since is not None and
-                                     now - self._still_since >= SETTLED_FOR):
+                _, since, latest = self._waiting
+                if now >= latest or now - max(since, self._swinging_at) >= SETTLED_FOR:
                     self._waiting = None
-            elif kind == 'command' and now > self._waiting[3]:
+            elif kind == 'command' and now > self._waiting[2]:
                 self._waiting = None
                 self._grasp_failed('a motion command got no status in time')
             return
@@ -280,6 +305,8 @@ class ExecutorNode(Node):
                     self._finish(RECIRCULATED, 'part not seen at rest in time')
             return
         detection = seen[1]
+        if not self._on_belt(detection):
+            job.off_belt = True
         target, yaw = self._targets[job.part_type]
         if job.expected_pose is not None:
             if job.final and detection.stable_pose_id == target:
@@ -381,19 +408,20 @@ class ExecutorNode(Node):
         if abs(math.remainder(jaw_yaw - self._jaw_yaw, 2 * math.pi)) > math.pi / 2:
             jaw_yaw += math.pi
         carried_yaw = jaw_yaw + motion.wrist_turn
+        opening = min(motion.opening, 0.14)
         self._queue = [
-            ('open', min(motion.opening, 0.14), ExecutorState.APPROACH),
-            ('arm', motion.approach_point, jaw_yaw, speed, ExecutorState.APPROACH),
+            ('together', [('open', opening), ('arm', motion.approach_point, jaw_yaw, speed)],
+             ExecutorState.APPROACH),
             ('arm', motion.grasp_point, jaw_yaw, speed, ExecutorState.GRASP),
             ('close', ExecutorState.GRASP),
+            # The lift clears the whole sweep of the swing (pivot_motion), so the part may
+            # go on swinging while it is carried.
             ('arm', motion.approach_point, jaw_yaw, speed, ExecutorState.PIVOT),
-            ('settle', SWING_SETTLE, ExecutorState.PIVOT),
             ('arm', motion.place_above, carried_yaw, min(speed, CARRY_SPEED),
              ExecutorState.ROTATE),
-            ('settle', CARRY_SETTLE, ExecutorState.ROTATE),
-            ('arm', motion.place_point, carried_yaw, min(speed, CARRY_SPEED),
-             ExecutorState.PLACE),
-            ('open', min(motion.opening, 0.14), ExecutorState.RELEASE),
+            ('settle', SWING_SETTLE, ExecutorState.ROTATE),
+            ('arm', motion.place_point, carried_yaw, speed, ExecutorState.PLACE),
+            ('open', opening, ExecutorState.RELEASE),
             ('arm', motion.place_above, carried_yaw, speed, ExecutorState.RELEASE),
         ]
         job.expected_pose = goal_pose.id
@@ -409,11 +437,17 @@ class ExecutorNode(Node):
         self._job.since = now
         if kind == 'wait':
             self._waiting = ('wait', now + action[1])
-            return
-        if kind == 'settle':
-            self._still_since = None
-            self._waiting = ('settle', now + 0.3, now + action[1])
-            return
+        elif kind == 'settle':
+            self._waiting = ('settle', now, now + action[1])
+        elif kind == 'together':
+            self._waiting = ('command', {self._send(part) for part in action[1]},
+                             now + MOTION_TIMEOUT)
+        else:
+            self._waiting = ('command', {self._send(action)}, now + MOTION_TIMEOUT)
+
+    def _send(self, action):
+        """Publish one arm or gripper command; returns (source, command id) of its status."""
+        kind = action[0]
         self._command_id += 1
         if kind == 'arm':
             point, yaw, speed = action[1], action[2], action[3]
@@ -421,19 +455,16 @@ class ExecutorNode(Node):
                 command_id=self._command_id, mode=ArmCommand.CARTESIAN,
                 tool_position=Point(x=float(point[0]), y=float(point[1]), z=float(point[2])),
                 wrist_yaw=float(yaw), elbow_left=True, speed_scale=float(speed)))
-            source = MotionStatus.ARM
-        elif kind == 'open':
+            return MotionStatus.ARM, self._command_id
+        if kind == 'open':
             self._gripper.publish(GripperCommand(command_id=self._command_id,
                                                  action=GripperCommand.OPEN,
                                                  opening=float(action[1])))
-            source = MotionStatus.GRIPPER
-        else:
-            self._job.expect_hold = True
-            self._gripper.publish(GripperCommand(command_id=self._command_id,
-                                                 action=GripperCommand.CLOSE,
-                                                 squeeze_force=15.0))
-            source = MotionStatus.GRIPPER
-        self._waiting = ('command', self._command_id, source, now + MOTION_TIMEOUT)
+            return MotionStatus.GRIPPER, self._command_id
+        self._job.close_command = (MotionStatus.GRIPPER, self._command_id)
+        self._gripper.publish(GripperCommand(command_id=self._command_id,
+                                             action=GripperCommand.CLOSE, squeeze_force=15.0))
+        return MotionStatus.GRIPPER, self._command_id
 
     def _grasp_failed(self, reason, replan=True):
         """Count a failed attempt; re-plan from the next detection, or recirculate."""
@@ -447,6 +478,7 @@ class ExecutorNode(Node):
                                 self.get_parameter('speed_scale').value,
                                 ExecutorState.RELEASE))
         job.plan, job.expected_pose, job.step, job.final = None, None, 0, False
+        job.off_belt = False   # until it is seen again: it may have fallen back on the belt
         job.since = self._now()
         if job.record.attempts >= self.get_parameter('max_attempts').value:
             self._finish(RECIRCULATED, f'{job.record.attempts} failed attempts; last: {reason}',
@@ -480,9 +512,9 @@ class ExecutorNode(Node):
                                    f'{": " + reason if reason else ""}')
             if self._remove_client.service_is_ready():
                 self._remove_client.call_async(RemovePart.Request(instance_id=job.instance_id))
-            done = self._actions_goals.get(job.instance_id)
-            if done is not None:
-                done.set()
+            goal = self._actions_goals.get(job.instance_id)
+            if goal is not None and not goal[0].done():
+                goal[0].set_result('ended')
         self._detections.pop(job.instance_id, None)
         self._job = None
         self._queue = []
@@ -572,29 +604,24 @@ class ExecutorNode(Node):
             response.status = Status(code=Status.SUCCESS, message='ok')
         return response
 
-    def _feed_part(self, goal_handle):
-        """Action: feed one detected part into the given target; result when it has ended."""
+    async def _feed_part(self, goal_handle):
+        """Action: feed one detected part into the given target; result when it has ended.
+
+        A coroutine: it waits on a future that _finish (or a cancel seen by the tick) sets,
+        so one thread serves the action and the feeding loop alike."""
         goal = goal_handle.request
-        done = threading.Event()
+        done = Future()
         with self._lock:
             if goal.part_type in self._parts:
                 self._targets[goal.part_type] = (goal.target_pose_id, goal.target_yaw)
-            self._actions_goals[goal.instance_id] = done
-        while not done.wait(0.2):
-            if goal_handle.is_cancel_requested:
-                goal_handle.canceled()
-                with self._lock:
-                    self._actions_goals.pop(goal.instance_id, None)
-                return FeedPart.Result(status=Status(code=Status.CANCELLED, message='cancelled'))
-            with self._lock:
-                job = self._job
-                if job is not None and job.instance_id == goal.instance_id:
-                    goal_handle.publish_feedback(FeedPart.Feedback(
-                        phase=self._phase, current_step=job.step,
-                        total_steps=len(job.plan.steps) if job.plan else 0))
+            self._actions_goals[goal.instance_id] = (done, goal_handle)
+        await done
         with self._lock:
             self._actions_goals.pop(goal.instance_id, None)
-            record = self.ledger.records[goal.instance_id]
+            record = self.ledger.records.get(goal.instance_id)
+        if done.result() == 'cancelled':
+            goal_handle.canceled()
+            return FeedPart.Result(status=Status(code=Status.CANCELLED, message='cancelled'))
         goal_handle.succeed()
         outcome = {FED: FeederEvent.FED, RECIRCULATED: FeederEvent.RECIRCULATED,
                    FAILED: FeederEvent.FAILED}[record.outcome]
@@ -604,9 +631,25 @@ class ExecutorNode(Node):
             event=FeederEvent(instance_id=record.instance_id, part_type=record.part_type,
                               outcome=outcome, grasps=record.grasps))
 
+    def _serve_action_goals(self):
+        """Feedback for the goal whose part is being fed; end cancelled goals."""
+        for instance_id, (done, goal_handle) in list(self._actions_goals.items()):
+            if done.done():
+                continue
+            if goal_handle.is_cancel_requested:
+                done.set_result('cancelled')
+                continue
+            job = self._job
+            if job is not None and job.instance_id == instance_id:
+                goal_handle.publish_feedback(FeedPart.Feedback(
+                    phase=self._phase, current_step=job.step,
+                    total_steps=len(job.plan.steps) if job.plan else 0))
+
 
 def main(args=None):
-    run_node(ExecutorNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=3))
+    # One thread: rclpy's multi-threaded executor spends most of a core on its own
+    # bookkeeping at this cell's message rates, and the action server is a coroutine.
+    run_node(ExecutorNode, args)
 
 if __name__ == '__main__':
     main()

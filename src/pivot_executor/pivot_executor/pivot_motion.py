@@ -12,11 +12,25 @@ import numpy as np
 
 from pivot_planner.core.orientation import pivot_rotation, rest_rotation, yaw_about_vertical
 
-__all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle']
+__all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_grasp', 'CARRY_SPEED',
+           'SWING_SETTLE', 'SETTLED_SPEED', 'SETTLED_FOR']
 
 CLEARANCE = 0.015       # tool clearance above the swinging part and below the jaws [m]
 JAW_CLEARANCE = 0.012   # jaw opening beyond the contact distance before closing [m]
 DROP = 0.002            # height of the part's support facet above the table at release [m]
+
+# The lift starts the pivot and the part swings on while it is carried (the lift height clears
+# the whole sweep). Before the set-down the part must hang still: the pads turning slower than
+# SETTLED_SPEED for SETTLED_FOR, about one half period of the swing, so that less than about
+# 1 deg of swing is left, or SWING_SETTLE at most. What creeps on below that speed during the
+# set-down is a degree or two, well inside the goal pose's capture region.
+#
+# At the arm's full limits the carry ends in a stop hard enough to fling a swinging part out
+# of the pads (seen in the cell at 2.6 m/s); at half of them it takes 0.15 s longer.
+CARRY_SPEED = 0.5       # fraction of the arm's limits while carrying a hanging part
+SWING_SETTLE = 1.5      # [s] longest wait for the swing to settle before the set-down
+SETTLED_SPEED = 0.25    # [rad/s] the part turning in the pads slower than this ...
+SETTLED_FOR = 0.15      # [s] ... for this long: the swing has settled
 
 
 def wrap_angle(angle: float) -> float:

@@ -34,6 +34,7 @@ from .sim.workcell import Workcell, WorkcellConfig
 
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
 ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]
+OPEN_TIMEOUT = 0.5         # the jaws not at the commanded opening by then: blocked [s]
 
 
 class WorkcellSimNode(Node):
@@ -54,6 +55,8 @@ class WorkcellSimNode(Node):
         self.declare_parameter('record_dir', '', ParameterDescriptor(
             description="write PNG frames of the run into this directory ('' = none)"))
         number('state_rate', 50.0, 1.0, 240.0, 'rate of joint_states and part_states [Hz]')
+        number('clock_rate', 120.0, 10.0, 240.0, 'rate of /clock in sim time [Hz]; every node '
+               'on sim time handles each tick, so a high rate costs them CPU')
         number('real_time_factor', 0.0, 0.0, 100.0,
                'sim seconds per wall second; 0 runs as fast as the CPU allows')
         number('belt_speed', 0.05, 0.0, 0.5, 'initial belt speed along +x [m/s]')
@@ -95,6 +98,7 @@ class WorkcellSimNode(Node):
         self._arm_command = None       # (command_id, target joints, deadline)
         self._gripper_command = None   # (command_id, action, done time)
         self._steps_since_state = 0
+        self._steps_since_clock = 0
 
     def _definition(self, part_type):
         if part_type not in self._definitions:
@@ -130,9 +134,13 @@ class WorkcellSimNode(Node):
                 self._report(MotionStatus.GRIPPER, command_id, Status.SUCCESS,
                              'holding a part' if held else 'closed on nothing',
                              held or 0)
-            elif action == GripperCommand.OPEN and now >= done_at:
+            elif action == GripperCommand.OPEN and (cell.gripper_open or now >= done_at):
                 self._gripper_command = None
-                self._report(MotionStatus.GRIPPER, command_id, Status.SUCCESS, 'open')
+                # Like a position-controlled gripper, it reports done where the fingers
+                # stopped if something blocks them.
+                self._report(MotionStatus.GRIPPER, command_id, Status.SUCCESS,
+                             'open' if cell.gripper_open else
+                             f'open, blocked at {1000 * cell.gripper_opening:.1f} mm')
         for instance_id in list(cell.parts):
             _, body = cell.parts[instance_id]
             position, rotation, _, _ = cell.part_state(instance_id)
@@ -147,7 +155,11 @@ class WorkcellSimNode(Node):
                 event.header.stamp = self._now()
                 self._removed.publish(event)
                 self.get_logger().info(f'part {instance_id} went to recirculation: {reason}')
-        self._clock.publish(Clock(clock=self._now()))
+        self._steps_since_clock += 1
+        if self._steps_since_clock * cell.config.time_step >= \
+                1.0 / self.get_parameter('clock_rate').value - 1e-9:
+            self._steps_since_clock = 0
+            self._clock.publish(Clock(clock=self._now()))
         record_dir = self.get_parameter('record_dir').value
         if record_dir and now >= self._next_frame:
             self._record(record_dir)
@@ -267,7 +279,8 @@ class WorkcellSimNode(Node):
         elif command.action == GripperCommand.OPEN:
             cell.set_pad_friction(None)
             cell.open_gripper(command.opening, wait=False)
-            self._gripper_command = (command.command_id, command.action, cell.time + 0.4)
+            self._gripper_command = (command.command_id, command.action,
+                                    cell.time + OPEN_TIMEOUT)
         else:
             self._report(MotionStatus.GRIPPER, command.command_id, Status.SIM_INTERNAL_ERROR,
                          f'unknown gripper action {command.action}')

@@ -6,6 +6,8 @@ pivot_planner:
     max_jaw_opening: 0.0             # largest distance between the contacts [m]; 0: no limit
     fingertip_radius: 0.0            # least distance of a contact from its face edges [m]
     min_axis_height: 0.0             # least grasp axis height above the table [m]
+    min_hang_distance: 0.002         # least distance of the COG below the grasp axis [m]
+    min_well_depth: 0.001            # plans avoid passing poses in shallower wells [m]
     cache_size: 64                   # transition matrices kept
     classification_tolerance: 0.087  # resting when within this angle of a pose normal [rad]
     marker_frame: world

@@ -51,6 +51,8 @@ def _parser():
                          help='least distance of a contact from its face edges')
         sub.add_argument('--min-axis-height', type=float,
                          help='least height of the grasp axis above the table')
+        sub.add_argument('--min-hang-distance', type=float,
+                         help='least distance of the COG below the grasp axis')
 
     def capture(sub, flag):
         if flag:
@@ -100,7 +102,8 @@ def _load(args):
 
 def _limits(args):
     return GripperLimits(max_opening=args.max_opening, fingertip_radius=args.fingertip_radius,
-                         min_axis_height=args.min_axis_height)
+                         min_axis_height=args.min_axis_height,
+                         min_hang_distance=args.min_hang_distance)
 
 
 def _write(path, document):

@@ -73,6 +73,9 @@ class PlannerNode(Node):
                                length('least distance of a contact from its face edges [m]'))
         self.declare_parameter('min_axis_height', 0.0,
                                length('least grasp axis height above the table [m]'))
+        self.declare_parameter('min_hang_distance', 0.002, length(
+            'least distance of the COG below the grasp axis, so that gravity turns the part '
+            'against the pivot bearing\'s friction [m]; 0: no limit'))
         self.declare_parameter('cache_size', 64, ParameterDescriptor(
             description='transition matrices kept (least recently used dropped)',
             integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)]))
@@ -80,13 +83,16 @@ class PlannerNode(Node):
             description='largest angle between the observed down direction and a stable '
                         'pose normal for the part to count as resting on it [rad]',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=0.5, step=0.0)]))
+        self.declare_parameter('min_well_depth', 0.001, length(
+            'plans pass only through poses whose energy well is at least this deep (the COG '
+            'rise to roll on), when such a plan exists [m]; 0: any pose'))
         self.declare_parameter('marker_frame', 'world', ParameterDescriptor(
             description='frame_id of the published markers'))
 
     def _settings(self, overrides=None):
         values = {name: self.get_parameter(name).value for name in (
             'parts_dir', 'default_mu', 'max_jaw_opening', 'fingertip_radius', 'min_axis_height',
-            'cache_size', 'classification_tolerance')}
+            'min_hang_distance', 'cache_size', 'classification_tolerance', 'min_well_depth')}
         values.update(overrides or {})
 
         def limit(name):
@@ -96,9 +102,11 @@ class PlannerNode(Node):
             parts_dir=values['parts_dir'], default_mu=values['default_mu'],
             limits=GripperLimits(max_opening=limit('max_jaw_opening'),
                                  fingertip_radius=limit('fingertip_radius'),
-                                 min_axis_height=limit('min_axis_height')),
+                                 min_axis_height=limit('min_axis_height'),
+                                 min_hang_distance=limit('min_hang_distance')),
             cache_size=values['cache_size'],
-            classification_tolerance=values['classification_tolerance'])
+            classification_tolerance=values['classification_tolerance'],
+            min_well_depth=values['min_well_depth'])
 
     def _on_set_parameters(self, parameters):
         """Validate a parameter change; a new library (empty caches) on success."""

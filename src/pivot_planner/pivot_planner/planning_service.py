@@ -35,6 +35,9 @@ class PlannerSettings:
     limits: GripperLimits = field(default_factory=GripperLimits)
     cache_size: int = 64
     classification_tolerance: float = 0.087   # [rad] ~5 degrees
+    # A part set down on a pose in a shallower well than this rolls on too easily (the
+    # chamfered block's 0.4 mm chamfer pose, say): plans avoid passing through such poses.
+    min_well_depth: float = 0.001             # [m]
 
 
 LoadedPart = LibraryPart   # a validated library part, in metres, with its stable poses
@@ -256,8 +259,14 @@ class PartsLibrary:
         matrix = self.matrix(part_id, mu, negative_means_default=False)
         if allow_capturing:
             matrix = augmented_matrix(matrix, self.captures(part_id))
+        shallow = self.shallow_poses(part_id)
         plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps,
-                                 allow_capturing)
+                                 allow_capturing, shallow)
+        through_shallow = ()
+        if plan is None and shallow:
+            plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps,
+                                     allow_capturing, frozenset())
+            through_shallow = [p for p in plan.poses[1:-1] if p in shallow] if plan else ()
         if plan is None:
             fewest = plan_lengths(matrix)[start_pose, goal_pose]
             reason = 'at any number of grasps' if fewest < 0 else \
@@ -281,19 +290,30 @@ class PartsLibrary:
         message = (f'{len(plan.steps)} grasps ({captured} capturing) '
                    f'{" -> ".join(map(str, plan.poses))}, '
                    f'worst required mu {plan.worst_required_mu:.3f}')
+        if through_shallow:
+            message += (f'; only through pose(s) {", ".join(map(str, through_shallow))} of '
+                        f'an energy well shallower than {self.settings.min_well_depth:g} m')
         if predicted:
             message += (f'; the part is not at rest ({math.degrees(error):.1f} deg from pose '
                         f'{nearest}): tumbling predicts pose {start_pose}')
         return PlanResult(part_id, plan, matrix.mu, goal_yaw, tuple(orientations), error,
                           at_rest, predicted, message)
 
-    def _cached_plan(self, part_id, matrix, start, goal, max_steps, allow_capturing):
-        key = (part_id, matrix.mu, start, goal, max_steps, allow_capturing)
+    def shallow_poses(self, part_id: str) -> frozenset:
+        """Poses whose energy well is shallower than settings.min_well_depth."""
+        if self.settings.min_well_depth <= 0.0:
+            return frozenset()
+        depths = self.tumbling(part_id).regions.well_depths()
+        return frozenset(int(i) for i in np.flatnonzero(depths < self.settings.min_well_depth))
+
+    def _cached_plan(self, part_id, matrix, start, goal, max_steps, allow_capturing, avoid):
+        key = (part_id, matrix.mu, start, goal, max_steps, allow_capturing, avoid)
         with self._lock:
             if key in self._plans:
                 self._plans.move_to_end(key)
                 return self._plans[key]
-        plan = shortest_plan(matrix, start, goal, max_steps=max_steps if max_steps > 0 else None)
+        plan = shortest_plan(matrix, start, goal, max_steps=max_steps if max_steps > 0 else None,
+                             avoid=avoid)
         with self._lock:
             current = self._parts.get(part_id)
             if current is not None and current.loaded is not None and \

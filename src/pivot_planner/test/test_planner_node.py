@@ -21,9 +21,9 @@ from pivot_msgs.srv import (GetStablePoses, GetTransitionMatrix, ListParts, Load
 from geometry_msgs.msg import Quaternion
 from visualization_msgs.msg import MarkerArray
 
-from pivot_planner.core import (augmented_matrix, capture_regions, capturing_grasps, gauss_map,
-                                load_part, shortest_plan, stable_poses, transition_matrix,
-                                tumble)
+from pivot_planner.core import (GripperLimits, augmented_matrix, capture_regions,
+                                capturing_grasps, gauss_map, load_part, plan_lengths,
+                                shortest_plan, stable_poses, transition_matrix, tumble)
 from pivot_planner.core.orientation import DOWN, quaternion_to_matrix, yaw_about_vertical
 from pivot_planner.planner_node import PlannerNode
 from planner_library import make_library
@@ -358,3 +358,27 @@ def test_markers_use_sim_time_when_set(library):
         assert received[-1].markers[0].header.stamp.sec == 42
     finally:
         graph.close()
+
+
+def test_plans_avoid_poses_in_shallow_wells(graph, library):
+    """The chamfered block's chamfer poses sit in wells far shallower than 1 mm (the node's
+    default min_well_depth): plans pass through them only when nothing else reaches the goal."""
+    part = load_part(os.path.join(library, 'chamfered_block.stl'), scale=0.001)
+    poses = stable_poses(part)
+    depths = capture_regions(gauss_map(part, poses)).well_depths()
+    shallow = set(np.flatnonzero(depths < 0.001).tolist())
+    assert shallow, 'the chamfered block has shallow poses'
+    matrix = transition_matrix(part, poses, 0.6, limits=GripperLimits(min_hang_distance=0.002))
+    lengths = plan_lengths(matrix, avoid=shallow)
+    crossed = 0
+    for start in range(len(poses)):
+        response = _plan(graph, part_id='chamfered_block', start_pose_id=start, goal_pose_id=0)
+        assert response.status.code == Status.SUCCESS, response.status.message
+        steps = response.plan.steps
+        path = [s.pose_before for s in steps] + [steps[-1].pose_after] if steps else [start]
+        unconstrained = shortest_plan(matrix, start, 0)
+        crossed += bool(set(unconstrained.poses[1:-1]) & shallow)
+        if lengths[start, 0] >= 0:
+            assert not set(path[1:-1]) & shallow, (start, path)
+            assert len(steps) == lengths[start, 0]
+    assert crossed, 'some fewest-grasp plan would cross a shallow pose'

@@ -213,3 +213,62 @@ def test_star_shaped_walk_equals_the_general_sweep(maker):
 def test_non_star_shaped_parts_are_detected(notched_part):
     assert not notched_part.star_shaped
     assert mesh_part(trimesh.creation.box()).star_shaped
+
+
+def _brute_force_lengths(matrix, avoid):
+    """Fewest grasps by breadth-first search over every path, no avoided pose in between."""
+    m = matrix.m
+    lengths = np.full((m, m), -1, dtype=int)
+    for start in range(m):
+        frontier, seen, level = [start], {start}, 0
+        lengths[start, start] = 0
+        while frontier:
+            level += 1
+            following = []
+            for u in frontier:
+                if u in avoid and u != start:
+                    continue
+                for v in range(m):
+                    if v not in seen and matrix.transitions[u][v].feasible(matrix.mu):
+                        seen.add(v)
+                        lengths[start, v] = level
+                        following.append(v)
+            frontier = following
+    return lengths
+
+
+@pytest.mark.parametrize('avoid', [(), (2,), (2, 3), (4, 5)])
+def test_plans_can_avoid_passing_through_poses(notched_part, avoid):
+    poses = stable_poses(notched_part)
+    matrix = transition_matrix(notched_part, poses, mu=0.5)
+    lengths = plan_lengths(matrix, avoid=avoid)
+    np.testing.assert_array_equal(lengths, _brute_force_lengths(matrix, set(avoid)))
+    for start in range(len(poses)):
+        for goal in range(len(poses)):
+            plan = shortest_plan(matrix, start, goal, avoid=avoid)
+            if lengths[start, goal] < 0:
+                assert plan is None
+                continue
+            assert len(plan.steps) == lengths[start, goal]
+            assert not set(plan.poses[1:-1]) & set(avoid)
+    with pytest.raises(UnknownPoseError):
+        shortest_plan(matrix, 0, 1, avoid=(9,))
+
+
+def test_min_hang_distance_keeps_the_cog_below_the_axis():
+    """Box 4 x 2 x 1, pose 0 -> 4 about an axis along y: the grasps are lambda in [0, 2]
+    (contacts (lambda, +-1, 0)); a 0.5 least hang leaves [0.5, 2], and the optimal grasp
+    moves to the middle of what is left."""
+    part = mesh_part(trimesh.creation.box([4.0, 2.0, 1.0]))
+    poses = stable_poses(part)
+    free = transition_matrix(part, poses, mu=0.5).transitions[0][4]
+    hung = transition_matrix(part, poses, mu=0.5,
+                             limits=GripperLimits(min_hang_distance=0.5)).transitions[0][4]
+    assert free.family.intervals[0].lambda_min == pytest.approx(0.0, abs=1e-12)
+    assert hung.family.intervals[0].lambda_min == pytest.approx(0.5)
+    assert hung.family.intervals[-1].lambda_max == pytest.approx(2.0)
+    assert hung.grasp.hang_distance == pytest.approx(1.25)
+    assert not transition_matrix(part, poses, mu=0.5, limits=GripperLimits(
+        min_hang_distance=2.5)).transitions[0][4].accessible
+    with pytest.raises(InvalidArgumentError):
+        GripperLimits(min_hang_distance=-1.0)

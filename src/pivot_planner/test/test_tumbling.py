@@ -130,6 +130,12 @@ def test_box_barriers_are_the_lowest_edge_heights():
         # Tipping over the edge to the smaller neighbouring half-extent is cheapest.
         expected = np.hypot(half[axis], min(others))
         assert barrier == pytest.approx(expected, rel=1e-12)
+    # The well depth is the COG's rise from resting on the face to balancing on that edge.
+    for pose, depth in zip(gauss.poses, regions.well_depths()):
+        axis = int(np.argmax(np.abs(pose.normal)))
+        half = np.array([5.0, 10.0, 15.0])
+        smaller = min(half[k] for k in range(3) if k != axis)
+        assert depth == pytest.approx(np.hypot(half[axis], smaller) - half[axis], rel=1e-12)
 
 
 @pytest.mark.parametrize('name', ['notched', 'random_extrusion'])

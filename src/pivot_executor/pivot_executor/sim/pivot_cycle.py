@@ -7,14 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..pivot_motion import CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE
+
 __all__ = ['CycleResult', 'run_pivot_cycle']
 
-SWING_SETTLE = 1.2      # time the part is given to pivot and settle [s]
 RELEASE_SETTLE = 0.6    # time after release before the part is measured [s]
-# A hanging part is a pendulum: the tool's acceleration a swings it by about atan(a / g), so
-# it is carried at a fraction of the arm's limits and left to settle before it is set down.
-CARRY_SPEED_SCALE = 0.3
-CARRY_SETTLE = 0.8      # [s]
 
 
 @dataclass(frozen=True)
@@ -43,14 +40,13 @@ def run_pivot_cycle(cell, instance_id, motion, speed_scale: float = 1.0,
         return CycleResult(False, False, 0.0, cell.time - start, position, rotation)
     grasped_position, grasped_rotation, _, _ = cell.part_state(instance_id)
     cell.move_tool(*motion.approach_point, motion.jaw_yaw, speed_scale)
-    cell.step(int(SWING_SETTLE / cell.config.time_step))
-    dropped = cell.held_part() != instance_id
+    cell.move_tool_turning(*motion.place_above, motion.wrist_turn,
+                           min(speed_scale, CARRY_SPEED))
+    wait_for_swing(cell)
     slip = _axial_drift(cell, instance_id, grasped_position, grasped_rotation, motion)
+    dropped = cell.held_part() != instance_id
     if not dropped:
-        carry = min(speed_scale, CARRY_SPEED_SCALE)
-        cell.move_tool_turning(*motion.place_above, motion.wrist_turn, carry)
-        cell.step(int(CARRY_SETTLE / cell.config.time_step))
-        cell.move_tool_turning(*motion.place_point, 0.0, carry)
+        cell.move_tool_turning(*motion.place_point, 0.0, speed_scale)
     release_time = cell.time
     cell.open_gripper(min(motion.opening, 0.14))
     if retreat:
@@ -70,3 +66,14 @@ def _axial_drift(cell, instance_id, position, rotation, motion):
     tool = cell.tool_point()
     centre_now = now_rotation.T @ (tool - now_position)
     return float(np.linalg.norm(centre_now - centre_then))
+
+
+def wait_for_swing(cell) -> float:
+    """Step until the held part has turned in the pads slower than SETTLED_SPEED for
+    SETTLED_FOR, or SWING_SETTLE at most (the executor's rule); returns the wait [s]."""
+    begin = last_swing = cell.time
+    while cell.time - begin < SWING_SETTLE and cell.time - last_swing < SETTLED_FOR:
+        cell.step()
+        if abs(cell.swing_rate()) > SETTLED_SPEED:
+            last_swing = cell.time
+    return cell.time - begin

@@ -25,6 +25,8 @@ __all__ = ['WorkcellConfig', 'Workcell', 'MotionError', 'default_urdf']
 
 ARM_JOINTS = ('j1', 'j2', 'j3', 'j4')
 ARM_FORCES = (300.0, 150.0, 300.0, 20.0)
+FINGER_SPEED = 0.2    # [m/s] each finger, opening
+CLOSING_SPEED = 0.1   # [m/s] each finger, closing until the pads press
 
 
 class MotionError(RuntimeError):
@@ -118,6 +120,7 @@ class Workcell:
         self._call(pybullet.changeConstraint, gear, gearRatio=-1, maxForce=1000, erp=0.2)
         self.parts: Dict[int, Tuple[str, PartBody]] = {}
         self._arm_target = np.zeros(4)
+        self._opening_target = 0.0
         self._motion = None          # (trajectory, start time) of the running arm motion
         self._closing = None         # (deadline, settle-until time) while the jaws close
         self.gripper_result = None   # instance id held after the last close, or None
@@ -264,6 +267,11 @@ class Workcell:
         return self.move_joints(self.turning_joints(x, y, z, wrist_turn, elbow_left),
                                 speed_scale)
 
+    def swing_rate(self) -> float:
+        """How fast a held part turns in the jaws [rad/s]: the mean of the two pad bearings,
+        which turn about mirrored axes."""
+        return 0.5 * (self.joint_state('jp_l')[1] - self.joint_state('jp_r')[1])
+
     def tool_point(self) -> np.ndarray:
         """World position of the jaw centre (midway between the pads)."""
         a = self._call(pybullet.getLinkState, self.robot, self.pads[0])[4]
@@ -275,16 +283,31 @@ class Workcell:
         return float(j[0] + j[1] + j[3] + math.pi / 2)
 
     # -- gripper -----------------------------------------------------------------------------
-    def open_gripper(self, opening: float, wait: bool = True):
-        """Open the jaws to ``opening`` [m] (at most 0.14)."""
+    def open_gripper(self, opening: float, wait: bool = True, timeout: float = 0.5):
+        """Open the jaws to ``opening`` [m] (at most 0.14); with ``wait``, step until the
+        fingers are there (or ``timeout`` [s] has passed)."""
         self._closing = None
         half = min(max(opening / 2.0, 0.0), 0.07)
+        self._opening_target = 2.0 * half
         for finger in self.fingers:
             self._call(pybullet.setJointMotorControl2, self.robot, finger,
                        pybullet.POSITION_CONTROL, targetPosition=half, force=40.0,
-                       maxVelocity=0.2)
+                       maxVelocity=FINGER_SPEED)
         if wait:
-            self.step(int(0.4 / self.config.time_step))
+            deadline = self.time + timeout
+            while not self.gripper_open and self.time < deadline:
+                self.step()
+
+    @property
+    def gripper_opening(self) -> float:
+        """Distance the fingers have travelled apart from closed [m]."""
+        return float(sum(self._call(pybullet.getJointState, self.robot, f)[0]
+                         for f in self.fingers))
+
+    @property
+    def gripper_open(self) -> bool:
+        """The fingers have reached the last commanded opening (within 1 mm)."""
+        return abs(self.gripper_opening - self._opening_target) <= 1e-3
 
     def set_pad_friction(self, coefficient: Optional[float] = None):
         """Set the pads' friction coefficient (None: the configured one), e.g. to make a grasp
@@ -299,7 +322,7 @@ class Workcell:
         force = min(force or self.config.grip_force, self.config.grip_force)
         for finger in self.fingers:
             self._call(pybullet.setJointMotorControl2, self.robot, finger,
-                       pybullet.VELOCITY_CONTROL, targetVelocity=-0.05, force=force)
+                       pybullet.VELOCITY_CONTROL, targetVelocity=-CLOSING_SPEED, force=force)
         self.gripper_result = None
         self._closing = (self.time + timeout, None)
 

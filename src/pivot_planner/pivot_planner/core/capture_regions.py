@@ -65,6 +65,11 @@ class CaptureRegions:
             result[below] = settled_pose(self.gauss, q[below]) == pose_id
         return result
 
+    def well_depths(self) -> np.ndarray:
+        """(m,) float: u*(f) minus the COG height on f, how far the COG must rise before a
+        part resting on f can roll on to another pose (inf for a part with one pose)."""
+        return self.barriers - np.array([pose.com_height for pose in self.gauss.poses])
+
     def depth(self, pose_id: int, configurations) -> np.ndarray:
         """(k,) float: u*(f) - h(q), how far below the barrier a configuration lies."""
         self._check(pose_id)

@@ -38,9 +38,12 @@ class GripperLimits:
     max_opening: Optional[float] = None      # largest distance between the two contacts
     fingertip_radius: Optional[float] = None  # each contact at least this far from its face's edges
     min_axis_height: Optional[float] = None  # axis height above the table in the start pose
+    # lambda at least this: the COG hangs this far below the axis, so that gravity turns the
+    # part against the bearing's friction (near lambda = 0 the hang is neutral).
+    min_hang_distance: Optional[float] = None
 
     def __post_init__(self):
-        for name in ('max_opening', 'fingertip_radius', 'min_axis_height'):
+        for name in ('max_opening', 'fingertip_radius', 'min_axis_height', 'min_hang_distance'):
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value < 0.0):
                 raise InvalidArgumentError(f'gripper limit {name} must be a non-negative finite '
@@ -135,7 +138,7 @@ class GraspFamily:
         if not self.accessible:
             return None
         best = self.required_mu
-        good = self.interval_mu <= best + tolerances.friction * max(1.0, best)
+        good = self.interval_mu <= best + tolerances.friction_tie * max(1.0, best)
         bounds = self.interval_bounds
         # A run continues while the next interval is good and starts where this one ends.
         joined = np.zeros(len(good), bool)
@@ -194,6 +197,8 @@ def grasp_family(part: PartModel, start_normal, configuration,
         return None
     com = part.com
     lambda_low, lambda_high = 0.0, np.inf
+    if limits.min_hang_distance is not None:
+        lambda_low = float(limits.min_hang_distance)
     if limits.min_axis_height is not None:
         if start_com_height is None:
             raise InvalidArgumentError('min_axis_height needs the start pose COG height')

@@ -27,8 +27,13 @@ class Tolerances:
     plane_distance: float = 1e-10
     # Lambda-intervals shorter than this are measure-zero contacts (edges met end-on) and dropped.
     interval_length: float = 1e-9
-    # Two required friction coefficients closer than this are equal (optimal-interval ties).
+    # Two required friction coefficients closer than this are equal (capturing-grasp search).
     friction: float = 1e-9
+    # Grasp intervals whose required friction is within this of the least are equally optimal
+    # (the longest run of them is chosen). Float32 STL vertices put about 1e-7 of noise on
+    # the required friction of a face parallel to the axis, enough to make a zero-length
+    # interval look better than a long one.
+    friction_tie: float = 1e-6
 
 
 DEFAULT_TOLERANCES = Tolerances()

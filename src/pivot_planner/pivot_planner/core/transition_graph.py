@@ -11,7 +11,7 @@ pose id, so every query returns the same canonical plan.
 
 from dataclasses import dataclass, replace
 import time
-from typing import Callable, Dict, Mapping, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -168,24 +168,29 @@ def augmented_matrix(matrix: TransitionMatrix,
     return replace(matrix, transitions=tuple(rows))
 
 
-def plan_lengths(matrix: TransitionMatrix) -> np.ndarray:
-    """(m, m) int: fewest grasps from i to j at the matrix's mu, UNREACHABLE if none."""
+def plan_lengths(matrix: TransitionMatrix, avoid: Iterable[int] = ()) -> np.ndarray:
+    """(m, m) int: fewest grasps from i to j at the matrix's mu, UNREACHABLE if none, with no
+    pose of ``avoid`` in between (as in shortest_plan)."""
+    avoid = _pose_set(matrix.poses, avoid)
     result = np.full((matrix.m, matrix.m), UNREACHABLE, dtype=int)
     for goal in range(matrix.m):
-        distance, _ = _backward_search(matrix.m, goal, _matrix_arc(matrix), matrix.mu)
+        distance, _ = _backward_search(matrix.m, goal, _matrix_arc(matrix), matrix.mu, avoid)
         result[:, goal] = distance
     return result
 
 
 def shortest_plan(matrix: TransitionMatrix, start: int, goal: int,
-                  max_steps: Optional[int] = None) -> Optional[Plan]:
+                  max_steps: Optional[int] = None, avoid: Iterable[int] = ()) -> Optional[Plan]:
     """The canonical plan from ``start`` to ``goal``, or None when none exists within
-    ``max_steps`` grasps."""
+    ``max_steps`` grasps. No pose of ``avoid`` is passed through on the way (it may still be
+    the start or the goal): e.g. poses in so shallow an energy well that a part set down on
+    them rolls on (CaptureRegions.well_depths)."""
     _pose(matrix.poses, start)
     _pose(matrix.poses, goal)
+    avoid = _pose_set(matrix.poses, avoid)
     arc = _matrix_arc(matrix)
-    distance, bottleneck = _backward_search(matrix.m, goal, arc, matrix.mu)
-    return _extract(start, goal, distance, bottleneck, arc, matrix.mu, max_steps)
+    distance, bottleneck = _backward_search(matrix.m, goal, arc, matrix.mu, avoid)
+    return _extract(start, goal, distance, bottleneck, arc, matrix.mu, max_steps, avoid)
 
 
 def plans_to_goal(part: PartModel, poses: Sequence[StablePose], goal: int, mu: float,
@@ -219,12 +224,17 @@ def _pose(poses, pose_id) -> StablePose:
     return poses[int(pose_id)]
 
 
+def _pose_set(poses, pose_ids) -> frozenset:
+    return frozenset(int(_pose(poses, pose_id).id) for pose_id in pose_ids)
+
+
 def _matrix_arc(matrix) -> Callable[[int, int], Transition]:
     return lambda i, j: matrix.transitions[i][j]
 
 
-def _backward_search(m, goal, arc, mu):
-    """Layered search towards ``goal``: distance and best bottleneck friction to it."""
+def _backward_search(m, goal, arc, mu, avoid=frozenset()):
+    """Layered search towards ``goal``: distance and best bottleneck friction to it. Poses
+    of ``avoid`` get a distance but are not searched on from (no path passes them)."""
     distance = np.full(m, UNREACHABLE, dtype=int)
     bottleneck = np.full(m, np.inf)
     distance[goal] = 0
@@ -247,11 +257,11 @@ def _backward_search(m, goal, arc, mu):
                 bottleneck[u] = best
         for u in next_layer:
             distance[u] = level
-        layer = next_layer
+        layer = [u for u in next_layer if u not in avoid]
     return distance, bottleneck
 
 
-def _extract(start, goal, distance, bottleneck, arc, mu, max_steps):
+def _extract(start, goal, distance, bottleneck, arc, mu, max_steps, avoid=frozenset()):
     if distance[start] == UNREACHABLE:
         return None
     if max_steps is not None and distance[start] > max_steps:
@@ -262,6 +272,8 @@ def _extract(start, goal, distance, bottleneck, arc, mu, max_steps):
         level = distance[current]
         options = []
         for v in np.flatnonzero(distance == level - 1):
+            if int(v) in avoid and int(v) != goal:
+                continue
             step = arc(current, int(v))
             if step.feasible(mu):
                 options.append((max(step.required_mu, bottleneck[v]), step.use_capture,
