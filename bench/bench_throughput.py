@@ -3,44 +3,56 @@
 For each sample part a stream of parts runs through the four-process cell (pivot-feeder-demo's
 DemoRun). Each part gets grasp cycles: one per pivot grasp of its plan, the last of which sets
 it down at the output, or one transfer (pick and place) when it already rests in the target
-pose, plus any repeated after a failure. From the FeederEvents (sim time from detection to
-outcome, grasp cycles per part) a least-squares fit gives the time per part outside the
-cycles (T0: detection, planning, waiting for rest) and per cycle (T_c).
+pose, plus any repeated after a failure. The executor's state (executor_state: active part,
+phase) gives each part's arm time, from the moment the executor takes it on to its outcome,
+and the time spent in each phase. A least-squares fit of arm time against grasp cycles gives
+the time per part outside the cycles (T0: seeing the part at rest, planning) and per cycle
+(T_c).
 
 The prediction uses only the geometry and those two cycle times: the exact drop probability
 P(s) of each stable pose, the fewest pivot grasps L(s) from s to the target at the part's
-friction (unreachable: recirculated at once), and
+friction with the planner node's defaults (COG at least 2 mm below the axis; no pass through
+a pose in a well shallower than 1 mm, where another plan exists; unreachable: recirculated at
+once), and
 
     cycles per fed part = sum over reachable s of P(s) max(L(s), 1) / P(reachable),
     parts per minute while busy = 60 / (T0 + T_c * cycles per fed part)
 (an unreachable part costs the arm nothing: it rides on to recirculation).
 
-The measured figures: fed parts per minute of sim time over the run (arrival to last outcome)
-and while the arm is busy (fed / sum of the parts' detection-to-outcome times).
+The measured figures: fed parts per minute of sim time over the run (first drop to last
+outcome) and while the arm is busy (fed / the sum of the parts' arm times).
 """
 
 import argparse
+from collections import Counter, defaultdict
 import json
 import os
 
 import numpy as np
 
 from pivot_executor.demo import DemoRun
-from pivot_msgs.msg import FeederEvent
-from pivot_planner.core import (gauss_map, load_definition_part, plan_lengths, read_definition,
-                                stable_poses, transition_matrix)
+from pivot_msgs.msg import ExecutorState, FeederEvent
+from pivot_planner.core import GripperLimits, UNREACHABLE, plan_lengths
+from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 from pivot_planner.ros_support import default_parts_dir
 
+PHASES = {getattr(ExecutorState, name): name.lower() for name in (
+    'IDLE', 'WAITING_FOR_PART', 'PLANNING', 'APPROACH', 'GRASP', 'PIVOT', 'ROTATE', 'PLACE',
+    'RELEASE')}
 
-def geometry(part_type, target):
-    parts = default_parts_dir()
-    definition = read_definition(os.path.join(parts, f'{part_type}.yaml'), parts)
-    part = load_definition_part(definition, to_metres=True)
-    poses = stable_poses(part, min_margin=definition.min_margin * definition.units)
-    target = definition.default_target_pose if target is None else target
-    probability = gauss_map(part, poses).probabilities()
-    lengths = plan_lengths(transition_matrix(part, poses, definition.mu))[:, target]
-    return probability, lengths, target
+
+def geometry(part_type):
+    """(P(s), fewest cycles L(s) to the default target or UNREACHABLE) as the node plans."""
+    library = PartsLibrary(PlannerSettings(
+        parts_dir=default_parts_dir(), limits=GripperLimits(min_hang_distance=0.002),
+        min_well_depth=0.001))
+    part = library.part(part_type)
+    target = part.definition.default_target_pose
+    matrix = library.matrix(part_type, 0.0)
+    avoiding = plan_lengths(matrix, avoid=library.shallow_poses(part_type))[:, target]
+    anyhow = plan_lengths(matrix)[:, target]
+    lengths = np.where(avoiding != UNREACHABLE, avoiding, anyhow)
+    return library.tumbling(part_type).gauss.probabilities(), lengths
 
 
 def run(part_type, parts, seed, out):
@@ -49,15 +61,29 @@ def run(part_type, parts, seed, out):
                               namespace=f'/throughput_{part_type}', slip_grasps='',
                               drop_rate=0.0)
     demo = DemoRun(args)
+    states = []
+    demo.node.create_subscription(ExecutorState, 'executor_state', lambda state: states.append(
+        (state.header.stamp.sec + 1e-9 * state.header.stamp.nanosec, state.phase,
+         state.active_instance_id)), 100)
     try:
         demo.run()
         with demo.lock:
             events = [event for _, event in demo.events.values()]
             times = [t for t, _ in demo.events.values()]
             spawned = list(demo.spawned.values())
-        return events, max(times) - min(spawned)
+        return events, max(times) - min(spawned), states
     finally:
         demo.close()
+
+
+def arm_times(states):
+    """Sim time with each part active, and the time in each phase while a part is active."""
+    per_part, per_phase = defaultdict(float), Counter()
+    for (t0, phase, active), (t1, _, _) in zip(states, states[1:]):
+        if active:
+            per_part[active] += t1 - t0
+            per_phase[PHASES.get(phase, str(phase))] += t1 - t0
+    return per_part, per_phase
 
 
 def main():
@@ -71,30 +97,40 @@ def main():
     rows = ['| part | P(reachable) | cycles per fed part: predicted | measured | T0 [s] | '
             'T_c [s] | ppm predicted (busy) | measured (busy) | measured (run) |',
             '|---|---:|---:|---:|---:|---:|---:|---:|---:|']
+    phase_rows = []
     for seed, part_type in enumerate(('notched_block', 'chamfered_block', 'motor_cover')):
-        probability, lengths, _ = geometry(part_type, None)
+        probability, lengths = geometry(part_type)
         reachable = lengths >= 0
         cycles = np.where(reachable, np.maximum(lengths, 1), 0)
         predicted_grasps = float((probability * cycles).sum() / probability[reachable].sum())
-        events, span = run(part_type, args.parts, 20 + seed, os.path.join(args.out, part_type))
+        events, span, states = run(part_type, args.parts, 20 + seed,
+                                   os.path.join(args.out, part_type))
+        per_part, per_phase = arm_times(states)
         with open(os.path.join(args.out, f'{part_type}_events.json'), 'w',
                   encoding='utf-8') as stream:
             json.dump([{'instance': e.instance_id, 'outcome': int(e.outcome),
-                        'grasps': int(e.grasps), 'duration': e.duration,
+                        'grasps': int(e.grasps), 'arm_time': per_part.get(e.instance_id, 0.0),
                         'reason': e.reason.message} for e in events], stream, indent=1)
         fed = [e for e in events if e.outcome == FeederEvent.FED]
         grasps = np.array([e.grasps for e in fed], float)
-        durations = np.array([e.duration for e in fed], float)
+        busy = np.array([per_part.get(e.instance_id, 0.0) for e in fed])
         design = np.column_stack([np.ones_like(grasps), grasps])
-        (t0, tg), *_ = np.linalg.lstsq(design, durations, rcond=None)
+        (t0, tg), *_ = np.linalg.lstsq(design, busy, rcond=None)
         predicted = 60.0 / (t0 + tg * predicted_grasps)
-        measured_busy = 60.0 * len(fed) / max(sum(e.duration for e in events), 1e-9)
+        measured_busy = 60.0 * len(fed) / max(sum(per_part.values()), 1e-9)
         measured_run = 60.0 * len(fed) / max(span, 1e-9)
         rows.append(f'| {part_type} | {probability[reachable].sum():.3f} | '
                     f'{predicted_grasps:.2f} | {grasps.mean():.2f} | {t0:.2f} | {tg:.2f} | '
                     f'{predicted:.1f} | {measured_busy:.1f} | {measured_run:.1f} |')
+        total_grasps = sum(e.grasps for e in events)
+        phase_rows.append(f'| {part_type} | ' + ' | '.join(
+            f'{per_phase[name] / max(total_grasps, 1):.2f}' for name in PHASES.values()
+            if name not in ('idle', 'waiting_for_part')) + ' |')
         print(rows[-1], flush=True)
-    text = '\n'.join(rows) + '\n'
+    header = [name for name in PHASES.values() if name not in ('idle', 'waiting_for_part')]
+    text = '\n'.join(rows) + '\n\nSim time per grasp cycle in each executor phase [s]:\n\n' + \
+        '| part | ' + ' | '.join(header) + ' |\n|---|' + '---:|' * len(header) + '\n' + \
+        '\n'.join(phase_rows) + '\n'
     print(text)
     if args.report:
         with open(args.report, 'w', encoding='utf-8') as stream:

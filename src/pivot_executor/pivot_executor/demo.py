@@ -28,7 +28,8 @@ from .cell_launcher import Cell
 # so that the arm, not the supply, sets the pace.
 DROP_X = 0.16
 QUEUE = 4
-DROP_CLEARANCE = 0.09   # [m] no waiting part this close to the drop point along the belt
+DROP_CLEARANCE = 0.12   # [m] no waiting part this close to the drop point along the belt: the
+                        # open jaws need room between neighbours (singulated supply)
 
 OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
             FeederEvent.FAILED: 'failed'}

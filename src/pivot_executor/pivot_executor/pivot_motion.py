@@ -46,13 +46,15 @@ class PivotMotion:
     opening: float            # jaw opening before closing [m]
     grasp_point: np.ndarray   # the axis centre, where the jaws close
     lift_height: float        # tool height for the swing
+    approach_height: float    # tool height above the grasp: the swing's, and clear of the
+                              # part's top, since the open jaws come in sideways
     wrist_turn: float         # alpha: turn about the vertical after the pivot (Appendix)
     place_point: np.ndarray   # the axis centre at release
     expected_rotation: np.ndarray   # part orientation after placing, world <- part
 
     @property
     def approach_point(self):
-        return np.array([self.grasp_point[0], self.grasp_point[1], self.lift_height])
+        return np.array([self.grasp_point[0], self.grasp_point[1], self.approach_height])
 
     @property
     def place_above(self):
@@ -77,13 +79,16 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
     reach = float(np.linalg.norm(radial, axis=1).max())
     lift_height = centre[2] + max(0.0, reach + CLEARANCE - centre[2])
     lift_height = max(lift_height, centre[2] + CLEARANCE)
+    top = float((position + part.vertices @ rotation.T)[:, 2].max())
+    approach_height = max(lift_height, top + CLEARANCE)
     after_pivot = pivot_rotation(rotation, grasp.axis, goal_pose.normal)
     if goal_yaw is None:
         goal_yaw = yaw_about_vertical(after_pivot, goal_pose.normal)
     wrist_turn = wrap_angle(goal_yaw - yaw_about_vertical(after_pivot, goal_pose.normal))
     axis_height = goal_pose.com_height + grasp.hang_distance + DROP
     return PivotMotion(jaw_yaw=jaw_yaw, opening=opening, grasp_point=centre,
-                       lift_height=float(lift_height), wrist_turn=wrist_turn,
+                       lift_height=float(lift_height),
+                       approach_height=float(approach_height), wrist_turn=wrist_turn,
                        place_point=np.array([place_xy[0], place_xy[1], axis_height]),
                        expected_rotation=rest_rotation(goal_pose.normal, goal_yaw))
 
