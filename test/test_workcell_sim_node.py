@@ -140,7 +140,8 @@ def test_arm_and_gripper_commands_report_completion(sim):
     joints = sim.latest['joint_states']
     assert list(joints.name[:4]) == ['j1', 'j2', 'j3', 'j4']
     opening = joints.position[4] + joints.position[5]
-    assert opening == pytest.approx(0.1, abs=0.005)
+    # The gripper reports "open" once the fingers are there (within 1 mm), not after a fixed time.
+    assert opening == pytest.approx(0.1, abs=0.002)
 
 
 def test_reset_world_restarts_time_and_empties_the_belt(sim):

@@ -64,7 +64,8 @@ class ExecutorNode(Node):
         number('rest_timeout', 6.0, 0.5, 60.0, 'longest wait for a part to be seen at rest [s]')
         number('yaw_tolerance', 0.15, 0.0, 3.2, 'largest final yaw error of a fed part [rad]')
         number('mu', 0.0, 0.0, 10.0, 'friction for planning; 0: the part definition\'s')
-        number('speed_scale', 1.0, 0.05, 1.0, 'fraction of the arm\'s velocity and acceleration limits for every motion')
+        number('speed_scale', 1.0, 0.05, 1.0, 'fraction of the arm\'s velocity and '
+               'acceleration limits for every motion (a hanging part: at most CARRY_SPEED)')
         self.declare_parameter('max_attempts', 3, ParameterDescriptor(
             description='failed grasps before a part goes to recirculation',
             integer_range=[IntegerRange(from_value=1, to_value=20, step=1)]))
