@@ -11,14 +11,16 @@ from rclpy.executors import SingleThreadedExecutor
 
 from pivot_executor.cell_launcher import Cell
 from pivot_msgs.action import FeedPart
-from pivot_msgs.msg import FeederEvent, PartDetectionArray
+from pivot_msgs.msg import FeederEvent, PartDetectionArray, Status
 from pivot_msgs.srv import SpawnPart
 
 TIMEOUT = 180.0
 
 
 def test_feed_one_part_by_action(tmp_path):
-    cell = Cell('/action_cell', str(tmp_path / 'logs'), sim=['seed:=3'])
+    # The belt stands still from the start: with feeding off the executor keeps it stopped,
+    # but a sim faster than the executor's start-up would otherwise carry the part on.
+    cell = Cell('/action_cell', str(tmp_path / 'logs'), sim=['seed:=3', 'belt_speed:=0.0'])
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node('feed_part_test', namespace='/action_cell', context=context)
@@ -60,6 +62,18 @@ def test_feed_one_part_by_action(tmp_path):
         if outcome.event.outcome == FeederEvent.RECIRCULATED:
             assert outcome.status.message      # the reason
         assert feedback, 'feedback while the part was fed'
+        # A part that is not in the cell: the goal ends (aborted) with the reason, no waiting.
+        goal = client.send_goal_async(FeedPart.Goal(instance_id=999, part_type='notched_block',
+                                                    target_pose_id=0, target_yaw=0.0))
+        while not goal.done() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        result = goal.result().get_result_async()
+        while not result.done() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert result.done(), 'a goal for a missing part must end'
+        missing = result.result().result
+        assert missing.status.code == Status.NO_DETECTION
+        assert 'did not come into the pick zone' in missing.status.message
     finally:
         executor.shutdown()
         spinner.join(timeout=10)

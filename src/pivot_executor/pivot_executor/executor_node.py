@@ -40,6 +40,9 @@ from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE
                            transfer_grasp)
 
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
+# A service request can be lost (a response writer not yet matched right after discovery);
+# one unanswered this long [s of wall time: planning is computation] is asked again.
+PLAN_TIMEOUT = 10.0
 
 
 class ExecutorNode(Node):
@@ -91,7 +94,7 @@ class ExecutorNode(Node):
         self._waiting = None           # ('command', {(source, id)}, deadline), ('settle',
                                        # since, latest) or ('wait', until)
         self._command_id = 0
-        self._actions_goals = {}       # instance id -> (Future, goal handle) of feed_part goals
+        self._actions_goals = {}       # instance id -> (Future, goal handle, sim time given)
         self._wall_start = None
         self._sim_start = None
 
@@ -215,7 +218,7 @@ class ExecutorNode(Node):
                 else:
                     self._advance(now)
                 self._publish_state()
-                self._serve_action_goals()
+                self._serve_action_goals(now)
             except Exception as error:  # never let the feeding loop die
                 self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
                 if self._job is not None:
@@ -260,7 +263,8 @@ class ExecutorNode(Node):
         if not candidates:
             self._phase = ExecutorState.WAITING_FOR_PART if self._feeding else \
                 ExecutorState.IDLE
-            self._set_belt(self.get_parameter('belt_speed').value if self._feeding else 0.0)
+            run = self._feeding or self._brings_wanted_part(now)
+            self._set_belt(self.get_parameter('belt_speed').value if run else 0.0)
             return
         self._set_belt(0.0)
         detection = min(candidates, key=lambda d: d.instance_id)
@@ -268,9 +272,10 @@ class ExecutorNode(Node):
         self._job = SimpleNamespace(instance_id=detection.instance_id,
                                     part_type=detection.part_type, record=record,
                                     since=now, plan=None, step=0, close_command=None,
-                                    off_belt=False, planning=False, expected_pose=None,
+                                    off_belt=False, planning=None, expected_pose=None,
                                     final=False)
         self._phase = ExecutorState.PLANNING
+        self.get_logger().debug(f'part {detection.instance_id}: taken on')
 
     def _advance(self, now):
         job = self._job
@@ -293,7 +298,14 @@ class ExecutorNode(Node):
         if self._queue:
             self._run_action(self._queue.pop(0), now)
             return
-        if job.planning:
+        if job.planning is not None:
+            future, asked = job.planning
+            if time.monotonic() - asked > PLAN_TIMEOUT:
+                self.get_logger().warning(f'part {job.instance_id}: no answer from the planner '
+                                          f'in {PLAN_TIMEOUT:.0f} s; asking again')
+                self._plan_client.remove_pending_request(future)
+                job.planning = None
+                job.since = now
             return
         # Nothing queued: observe, then plan or verify.
         seen = self._detections.get(job.instance_id)
@@ -343,17 +355,17 @@ class ExecutorNode(Node):
             part_id=job.part_type, start_kind=PlanReorientation.Request.START_ORIENTATION,
             start_orientation=detection.pose.orientation, goal_pose_id=target, goal_yaw=yaw,
             mu=self.get_parameter('mu').value, max_steps=self.get_parameter('max_steps').value)
-        job.planning = True
         self._phase = ExecutorState.PLANNING
         future = self._plan_client.call_async(request)
+        job.planning = (future, time.monotonic())
         future.add_done_callback(lambda f, d=detection: self._on_plan(f, d))
 
     def _on_plan(self, future, detection):
         with self._lock:
             job = self._job
-            if job is None:
-                return
-            job.planning = False
+            if job is None or job.planning is None or job.planning[0] is not future:
+                return   # the answer to a request given up on, or for a part that has ended
+            job.planning = None
             response = future.result()
             if response is None:
                 job.since = self._now()
@@ -513,9 +525,6 @@ class ExecutorNode(Node):
                                    f'{": " + reason if reason else ""}')
             if self._remove_client.service_is_ready():
                 self._remove_client.call_async(RemovePart.Request(instance_id=job.instance_id))
-            goal = self._actions_goals.get(job.instance_id)
-            if goal is not None and not goal[0].done():
-                goal[0].set_result('ended')
         self._detections.pop(job.instance_id, None)
         self._job = None
         self._queue = []
@@ -611,11 +620,13 @@ class ExecutorNode(Node):
         A coroutine: it waits on a future that _finish (or a cancel seen by the tick) sets,
         so one thread serves the action and the feeding loop alike."""
         goal = goal_handle.request
+        self.get_logger().info(f'feed_part goal: part {goal.instance_id} ({goal.part_type}) to '
+                               f'pose {goal.target_pose_id}')
         done = Future()
         with self._lock:
             if goal.part_type in self._parts:
                 self._targets[goal.part_type] = (goal.target_pose_id, goal.target_yaw)
-            self._actions_goals[goal.instance_id] = (done, goal_handle)
+            self._actions_goals[goal.instance_id] = (done, goal_handle, self._now())
         await done
         with self._lock:
             self._actions_goals.pop(goal.instance_id, None)
@@ -623,6 +634,10 @@ class ExecutorNode(Node):
         if done.result() == 'cancelled':
             goal_handle.canceled()
             return FeedPart.Result(status=Status(code=Status.CANCELLED, message='cancelled'))
+        if record is None or record.outcome is None:
+            goal_handle.abort()
+            return FeedPart.Result(status=Status(code=Status.NO_DETECTION,
+                                                 message=done.result()))
         goal_handle.succeed()
         outcome = {FED: FeederEvent.FED, RECIRCULATED: FeederEvent.RECIRCULATED,
                    FAILED: FeederEvent.FAILED}[record.outcome]
@@ -632,19 +647,36 @@ class ExecutorNode(Node):
             event=FeederEvent(instance_id=record.instance_id, part_type=record.part_type,
                               outcome=outcome, grasps=record.grasps))
 
-    def _serve_action_goals(self):
-        """Feedback for the goal whose part is being fed; end cancelled goals."""
-        for instance_id, (done, goal_handle) in list(self._actions_goals.items()):
+    def _serve_action_goals(self, now):
+        """Feedback for the goal whose part is being fed; end cancelled goals, goals whose
+        part has its outcome, and goals whose part does not come into the pick zone within
+        rest_timeout (it is not in the cell, or lies beyond the pick zone)."""
+        for instance_id, (done, goal_handle, given) in list(self._actions_goals.items()):
             if done.done():
                 continue
+            record = self.ledger.records.get(instance_id)
+            job = self._job
             if goal_handle.is_cancel_requested:
                 done.set_result('cancelled')
-                continue
-            job = self._job
-            if job is not None and job.instance_id == instance_id:
+            elif record is not None and record.outcome is not None:
+                done.set_result('ended')
+            elif job is not None and job.instance_id == instance_id:
                 goal_handle.publish_feedback(FeedPart.Feedback(
                     phase=self._phase, current_step=job.step,
                     total_steps=len(job.plan.steps) if job.plan else 0))
+            elif record is None and now - given > self.get_parameter('rest_timeout').value:
+                done.set_result(f'part {instance_id} did not come into the pick zone in '
+                                f'{now - given:.1f} s')
+
+    def _brings_wanted_part(self, now):
+        """A feed_part goal's part lies upstream of the pick zone: the belt must bring it."""
+        zone_start = self.get_parameter('pick_zone_x_min').value
+        for instance_id in self._actions_goals:
+            seen = self._detections.get(instance_id)
+            if seen is not None and now - seen[0] < 1.0 and self._on_belt(seen[1]) and \
+                    self._centre(seen[1])[0] < zone_start:
+                return True
+        return False
 
 
 def main(args=None):

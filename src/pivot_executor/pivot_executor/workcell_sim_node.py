@@ -347,7 +347,14 @@ class WorkcellSimNode(Node):
         begin_wall, begin_sim = time.monotonic(), self._cell.time
         while rclpy.ok(context=executor.context):
             executor.spin_once(timeout_sec=0.0)
-            self.step()
+            try:
+                self.step()
+            except Exception:
+                # A shutdown signal between the check and a publish invalidates the context
+                # mid-step: stop quietly then, and only then.
+                if rclpy.ok(context=executor.context):
+                    raise
+                break
             if factor > 0.0:
                 ahead = (self._cell.time - begin_sim) / factor - (time.monotonic() - begin_wall)
                 if ahead > 0.0:
