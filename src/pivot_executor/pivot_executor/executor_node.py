@@ -25,6 +25,7 @@ from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, Rem
                             SetTargetPose)
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import JointState
@@ -106,7 +107,11 @@ class ExecutorNode(Node):
         self.create_subscription(PartDetectionArray, 'part_detections', self._on_detections, 10)
         self.create_subscription(MotionStatus, 'motion_status', self._on_motion_status, 50)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
-        self.create_subscription(FeederEvent, 'removed_parts', self._on_removed, 50)
+        # Latched by the sim: parts removed before this subscription matched arrive too (the
+        # ledger takes each part's outcome once, so a repeat is harmless).
+        self.create_subscription(FeederEvent, 'removed_parts', self._on_removed, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._jaw_yaw = 0.0
         self._swinging_at = 0.0        # sim time the pads' encoders last showed a swing
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')

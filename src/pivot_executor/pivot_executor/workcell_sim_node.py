@@ -20,6 +20,7 @@ import rclpy
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -33,6 +34,8 @@ from .sim.kinematics import UnreachableError
 from .sim.workcell import Workcell, WorkcellConfig
 
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
+REMOVED_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]
 OPEN_TIMEOUT = 0.5         # the jaws not at the commanded opening by then: blocked [s]
 
@@ -76,7 +79,9 @@ class WorkcellSimNode(Node):
         self._states = self.create_publisher(PartStateArray, 'part_states', 10)
         self._status = self.create_publisher(MotionStatus, 'motion_status', 10)
         # Parts the world itself sends to recirculation (off the belt's end, onto the floor).
-        self._removed = self.create_publisher(FeederEvent, 'removed_parts', 50)
+        # Latched: a part can fall off before the executor's subscription has matched (the sim
+        # runs far faster than the executor starts), and it must still get its outcome.
+        self._removed = self.create_publisher(FeederEvent, 'removed_parts', REMOVED_QOS)
         self.create_subscription(ArmCommand, 'arm_command', self._on_arm_command, 10)
         self.create_subscription(GripperCommand, 'gripper_command', self._on_gripper_command, 10)
         self.create_subscription(Float64, 'belt_speed', self._on_belt_speed, 10)
@@ -335,6 +340,9 @@ class WorkcellSimNode(Node):
         """Rebuild the world: no parts, arm home, sim time 0, reseeded."""
         try:
             self._build_world(seed=request.seed)
+            # Instance ids start again at 1: the latched history of the old world must go.
+            self.destroy_publisher(self._removed)
+            self._removed = self.create_publisher(FeederEvent, 'removed_parts', REMOVED_QOS)
             response.status = Status(code=Status.SUCCESS, message='world reset')
         except Exception as error:
             response.status = Status(code=Status.SIM_INTERNAL_ERROR,
