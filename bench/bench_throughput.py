@@ -32,7 +32,7 @@ import numpy as np
 
 from pivot_executor.demo import DemoRun
 from pivot_msgs.msg import ExecutorState, FeederEvent
-from pivot_planner.core import GripperLimits, UNREACHABLE, plan_lengths
+from pivot_planner.core import GripperLimits
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 from pivot_planner.ros_support import default_parts_dir
 
@@ -48,10 +48,7 @@ def geometry(part_type):
         min_well_depth=0.001))
     part = library.part(part_type)
     target = part.definition.default_target_pose
-    matrix = library.matrix(part_type, 0.0)
-    avoiding = plan_lengths(matrix, avoid=library.shallow_poses(part_type))[:, target]
-    anyhow = plan_lengths(matrix)[:, target]
-    lengths = np.where(avoiding != UNREACHABLE, avoiding, anyhow)
+    lengths = library.plan_lengths(part_type, library.matrix(part_type, 0.0))[:, target]
     return library.tumbling(part_type).gauss.probabilities(), lengths
 
 

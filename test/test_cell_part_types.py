@@ -12,6 +12,7 @@ import pytest
 
 from pivot_executor.demo import DemoRun, fed_pose_errors
 from pivot_msgs.msg import FeederEvent
+from pivot_planner.ros_support import default_parts_dir
 
 PARTS = 20
 TOLERANCE_DEG = 3.0
@@ -55,7 +56,7 @@ def test_a_stream_of_twenty_parts_is_fed_or_recirculated_exactly_once(tmp_path, 
                                            seed)
     fed, recirculated = _check_accounting(spawned, log, statistics, PARTS)
     assert len(fed) >= PARTS // 2, [(e.instance_id, e.reason.message) for e in recirculated]
-    errors = fed_pose_errors(DemoRun.parts_dir(), fed, truth)
+    errors = fed_pose_errors(default_parts_dir(), fed, truth)
     assert len(errors) == len(fed)
     assert max(errors.values()) < TOLERANCE_DEG, errors
     assert all(e.final_pose_id == e.target_pose_id for e in fed)
@@ -67,7 +68,7 @@ def test_slipping_grasps_lose_no_part(tmp_path):
     spawned, log, truth, statistics = _run(tmp_path, 'notched_block', parts, '/slip', 6,
                                            slip_grasps='1,2,4')
     fed, recirculated = _check_accounting(spawned, log, statistics, parts)
-    errors = fed_pose_errors(DemoRun.parts_dir(), fed, truth)
+    errors = fed_pose_errors(default_parts_dir(), fed, truth)
     assert all(angle < TOLERANCE_DEG for angle in errors.values()), errors
     # The part that lost its grasps was re-planned: recirculated after its failed attempts,
     # or fed with more grasps than one plan.

@@ -22,6 +22,8 @@ from rosgraph_msgs.msg import Clock
 from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import FeederControl, GetStatistics, SetTargetPose, SpawnPart
 
+from pivot_planner.ros_support import default_parts_dir
+
 from .cell_launcher import Cell
 
 # Parts are dropped just upstream of the pick zone (x 0.3..0.5), up to QUEUE waiting at once,
@@ -57,7 +59,7 @@ def fed_pose_errors(parts_dir, events, truth):
     """Angle [deg] between each fed part's ground-truth down direction and its target pose's
     normal: {instance: angle}."""
     import numpy as np
-    from pivot_planner.core import load_definition_part, read_definition, stable_poses
+    from pivot_planner.core import load_library_part, read_definition
     from pivot_planner.core.orientation import DOWN, quaternion_to_matrix
     normals = {}
     errors = {}
@@ -67,8 +69,7 @@ def fed_pose_errors(parts_dir, events, truth):
         if event.part_type not in normals:
             definition = read_definition(os.path.join(parts_dir, f'{event.part_type}.yaml'),
                                          parts_dir)
-            part = load_definition_part(definition, to_metres=True)
-            poses = stable_poses(part, min_margin=definition.min_margin * definition.units)
+            poses = load_library_part(definition).poses
             normals[event.part_type] = [pose.normal for pose in poses]
         o = truth[event.instance_id].pose.orientation
         down = quaternion_to_matrix([o.x, o.y, o.z, o.w]).T @ DOWN
@@ -198,7 +199,7 @@ class DemoRun:
             lines.append(f'  not fed ({count}): {reason}')
         with self.lock:
             truth = dict(self.truth)
-        errors = fed_pose_errors(self.parts_dir(), [e for _, e in events.values()], truth)
+        errors = fed_pose_errors(default_parts_dir(), [e for _, e in events.values()], truth)
         if errors:
             lines.append(f'ground truth: {sum(a < 3.0 for a in errors.values())} of '
                          f'{len(errors)} fed parts rest on the target pose within 3 deg '
@@ -211,11 +212,6 @@ class DemoRun:
             out.write(text + '\n')
         self._figure(spawned, events)
         return 1 if missing else 0
-
-    @staticmethod
-    def parts_dir():
-        from pivot_planner.ros_support import default_parts_dir
-        return default_parts_dir()
 
     def _figure(self, spawned, events):
         import matplotlib

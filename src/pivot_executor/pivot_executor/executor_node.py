@@ -25,7 +25,6 @@ from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, Rem
                             SetTargetPose)
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import JointState
@@ -34,9 +33,9 @@ from std_msgs.msg import Float64
 from pivot_planner.core import (PivotPlannerError, list_definitions, load_library_part,
                                 read_definition)
 from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_vertical
-from pivot_planner.ros_support import declare_bounded, default_parts_dir, run_node
+from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
-from .feeding import FAILED, FED, RECIRCULATED, FeedingLedger
+from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
 from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE, plan_pivot_motion,
                            transfer_grasp)
 
@@ -92,8 +91,8 @@ class ExecutorNode(Node):
         self._phase = ExecutorState.IDLE
         self._job = None               # the part being fed (SimpleNamespace)
         self._queue = []               # remaining actions of the current grasp
-        self._waiting = None           # ('command', {(source, id)}, deadline), ('settle',
-                                       # since, latest) or ('wait', until)
+        self._waiting = None           # ('command', {(source, id)}, deadline) or ('settle',
+                                       # since, latest)
         self._command_id = 0
         self._actions_goals = {}       # instance id -> (Future, goal handle, sim time given)
         self._wall_start = None
@@ -109,9 +108,8 @@ class ExecutorNode(Node):
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
         # Latched by the sim: parts removed before this subscription matched arrive too (the
         # ledger takes each part's outcome once, so a repeat is harmless).
-        self.create_subscription(FeederEvent, 'removed_parts', self._on_removed, QoSProfile(
-            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.create_subscription(FeederEvent, 'removed_parts', self._on_removed,
+                                 latched_qos(REMOVED_PARTS_KEPT))
         self._jaw_yaw = 0.0
         self._swinging_at = 0.0        # sim time the pads' encoders last showed a swing
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
@@ -234,13 +232,15 @@ class ExecutorNode(Node):
         position, rotation = self._pose(detection)
         return position + (rotation @ info.model.com if info else 0.0)
 
-    def _on_belt(self, detection):
-        return bool(abs(self._centre(detection)[1]) <= self.get_parameter('belt_half_width').value)
+    def _on_belt(self, detection, centre=None):
+        centre = self._centre(detection) if centre is None else centre
+        return bool(abs(centre[1]) <= self.get_parameter('belt_half_width').value)
 
     def _in_pick_zone(self, detection):
         centre = self._centre(detection)
         return bool(self.get_parameter('pick_zone_x_min').value <= centre[0] <=
-                    self.get_parameter('pick_zone_x_max').value and self._on_belt(detection))
+                    self.get_parameter('pick_zone_x_max').value and
+                    self._on_belt(detection, centre))
 
     def _waiting_parts(self, now):
         """Detections (seen in the last second) of parts in the pick zone without an outcome."""
@@ -290,9 +290,7 @@ class ExecutorNode(Node):
         self._run_belt_behind(job, now)
         if self._waiting is not None:
             kind = self._waiting[0]
-            if kind == 'wait' and now >= self._waiting[1]:
-                self._waiting = None
-            elif kind == 'settle':
+            if kind == 'settle':
                 _, since, latest = self._waiting
                 if now >= latest or now - max(since, self._swinging_at) >= SETTLED_FOR:
                     self._waiting = None
@@ -453,9 +451,7 @@ class ExecutorNode(Node):
         # Only detections after the last action began tell where the part is now: while it
         # is held the camera does not report it.
         self._job.since = now
-        if kind == 'wait':
-            self._waiting = ('wait', now + action[1])
-        elif kind == 'settle':
+        if kind == 'settle':
             self._waiting = ('settle', now, now + action[1])
         elif kind == 'together':
             self._waiting = ('command', {self._send(part) for part in action[1]},
@@ -622,8 +618,8 @@ class ExecutorNode(Node):
     async def _feed_part(self, goal_handle):
         """Action: feed one detected part into the given target; result when it has ended.
 
-        A coroutine: it waits on a future that _finish (or a cancel seen by the tick) sets,
-        so one thread serves the action and the feeding loop alike."""
+        A coroutine: it waits on a future that the tick sets (_serve_action_goals), so one
+        thread serves the action and the feeding loop alike."""
         goal = goal_handle.request
         self.get_logger().info(f'feed_part goal: part {goal.instance_id} ({goal.part_type}) to '
                                f'pose {goal.target_pose_id}')
@@ -678,8 +674,10 @@ class ExecutorNode(Node):
         zone_start = self.get_parameter('pick_zone_x_min').value
         for instance_id in self._actions_goals:
             seen = self._detections.get(instance_id)
-            if seen is not None and now - seen[0] < 1.0 and self._on_belt(seen[1]) and \
-                    self._centre(seen[1])[0] < zone_start:
+            if seen is None or now - seen[0] >= 1.0:
+                continue
+            centre = self._centre(seen[1])
+            if centre[0] < zone_start and self._on_belt(seen[1], centre):
                 return True
         return False
 
@@ -688,6 +686,7 @@ def main(args=None):
     # One thread: rclpy's multi-threaded executor spends most of a core on its own
     # bookkeeping at this cell's message rates, and the action server is a coroutine.
     run_node(ExecutorNode, args)
+
 
 if __name__ == '__main__':
     main()

@@ -5,9 +5,12 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Dict, Optional
 
-__all__ = ['PartRecord', 'FeedingLedger', 'FED', 'RECIRCULATED', 'FAILED']
+__all__ = ['PartRecord', 'FeedingLedger', 'FED', 'RECIRCULATED', 'FAILED', 'REMOVED_PARTS_KEPT']
 
 FED, RECIRCULATED, FAILED = 'fed', 'recirculated', 'failed'
+# removed_parts messages the sim keeps latched for an executor that matches late: the
+# outcomes of the parts the world itself sent to recirculation.
+REMOVED_PARTS_KEPT = 1000
 
 
 @dataclass

@@ -20,22 +20,20 @@ import rclpy
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from pivot_planner.core import PivotPlannerError, load_definition_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
-from pivot_planner.ros_support import declare_bounded, default_parts_dir, run_node
+from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
+from .feeding import REMOVED_PARTS_KEPT
 from .sim.belt import BeltConfig
 from .sim.kinematics import UnreachableError
 from .sim.workcell import Workcell, WorkcellConfig
 
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
-REMOVED_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]
 OPEN_TIMEOUT = 0.5         # the jaws not at the commanded opening by then: blocked [s]
 
@@ -81,7 +79,8 @@ class WorkcellSimNode(Node):
         # Parts the world itself sends to recirculation (off the belt's end, onto the floor).
         # Latched: a part can fall off before the executor's subscription has matched (the sim
         # runs far faster than the executor starts), and it must still get its outcome.
-        self._removed = self.create_publisher(FeederEvent, 'removed_parts', REMOVED_QOS)
+        self._removed = self.create_publisher(FeederEvent, 'removed_parts',
+                                              latched_qos(REMOVED_PARTS_KEPT))
         self.create_subscription(ArmCommand, 'arm_command', self._on_arm_command, 10)
         self.create_subscription(GripperCommand, 'gripper_command', self._on_gripper_command, 10)
         self.create_subscription(Float64, 'belt_speed', self._on_belt_speed, 10)
@@ -342,7 +341,8 @@ class WorkcellSimNode(Node):
             self._build_world(seed=request.seed)
             # Instance ids start again at 1: the latched history of the old world must go.
             self.destroy_publisher(self._removed)
-            self._removed = self.create_publisher(FeederEvent, 'removed_parts', REMOVED_QOS)
+            self._removed = self.create_publisher(FeederEvent, 'removed_parts',
+                                                  latched_qos(REMOVED_PARTS_KEPT))
             response.status = Status(code=Status.SUCCESS, message='world reset')
         except Exception as error:
             response.status = Status(code=Status.SIM_INTERNAL_ERROR,

@@ -15,7 +15,6 @@ from pivot_msgs.srv import (GetStablePoses, GetTransitionMatrix, ListParts, Load
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from std_msgs.msg import ColorRGBA
@@ -26,10 +25,9 @@ from .core import GripperLimits, PivotPlannerError
 from .core.orientation import rest_rotation
 from .core.transition_graph import plan_lengths
 from .planning_service import PartsLibrary, PlannerSettings
-from .ros_support import default_parts_dir, run_node
+from .ros_support import default_parts_dir, latched_qos, run_node
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = latched_qos()
 
 
 class PlannerNode(Node):

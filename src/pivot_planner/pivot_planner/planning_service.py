@@ -20,7 +20,7 @@ from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
 from .core.orientation import (DOWN, classify_orientation, pivot_rotation,
                                quaternion_to_matrix, rest_rotation)
-from .core.transition_graph import Plan, check_mu, plan_lengths
+from .core.transition_graph import UNREACHABLE, Plan, check_mu, plan_lengths
 
 __all__ = ['PlannerSettings', 'LoadedPart', 'PlanResult', 'PartsLibrary', 'PartStatus',
            'Tumbling']
@@ -305,6 +305,12 @@ class PartsLibrary:
             return frozenset()
         depths = self.tumbling(part_id).regions.well_depths()
         return frozenset(int(i) for i in np.flatnonzero(depths < self.settings.min_well_depth))
+
+    def plan_lengths(self, part_id: str, matrix) -> np.ndarray:
+        """(m, m) fewest grasps as plan() plans them: avoiding the shallow poses where that
+        still reaches the goal, through them where nothing else does (UNREACHABLE: none)."""
+        avoiding = plan_lengths(matrix, avoid=self.shallow_poses(part_id))
+        return np.where(avoiding != UNREACHABLE, avoiding, plan_lengths(matrix))
 
     def _cached_plan(self, part_id, matrix, start, goal, max_steps, allow_capturing, avoid):
         key = (part_id, matrix.mu, start, goal, max_steps, allow_capturing, avoid)

@@ -1,5 +1,6 @@
 """Small ROS helpers shared by the cell's nodes: where the parts library is, declaring a
-bounded floating-point parameter, and running a node with the Jazzy shutdown idiom."""
+bounded floating-point parameter, the latched QoS, and running a node with the Jazzy shutdown
+idiom."""
 
 import os
 
@@ -7,8 +8,9 @@ from ament_index_python.packages import PackageNotFoundError, get_package_share_
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ['default_parts_dir', 'declare_bounded', 'run_node']
+__all__ = ['default_parts_dir', 'declare_bounded', 'latched_qos', 'run_node']
 
 
 def default_parts_dir() -> str:
@@ -25,6 +27,13 @@ def declare_bounded(node, name, default, low, high, description):
         description=description,
         floating_point_range=[FloatingPointRange(from_value=float(low), to_value=float(high),
                                                  step=0.0)]))
+
+
+def latched_qos(depth: int = 1) -> QoSProfile:
+    """Reliable and transient-local: a subscriber that matches late still gets the last
+    ``depth`` messages (publisher and subscriber must both use it)."""
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=None):
