@@ -88,14 +88,18 @@ def main():
     parser.add_argument('--parts', type=int, default=20)
     parser.add_argument('--out', default='out/bench/throughput')
     parser.add_argument('--report', default=None)
+    parser.add_argument('--part-types', default='notched_block,chamfered_block,motor_cover',
+                        help='comma-separated sample parts (each keeps its seed)')
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    rows = ['| part | P(reachable) | cycles per fed part: predicted | measured | T0 [s] | '
-            'T_c [s] | ppm predicted (busy) | measured (busy) | measured (run) |',
-            '|---|---:|---:|---:|---:|---:|---:|---:|---:|']
+    rows = ['| part | fed / parts | P(reachable) | cycles per fed part: predicted | measured | '
+            'T0 [s] | T_c [s] | ppm predicted (busy) | measured (busy) | measured (run) |',
+            '|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|']
     phase_rows = []
     for seed, part_type in enumerate(('notched_block', 'chamfered_block', 'motor_cover')):
+        if part_type not in args.part_types.split(','):
+            continue
         probability, lengths = geometry(part_type)
         reachable = lengths >= 0
         cycles = np.where(reachable, np.maximum(lengths, 1), 0)
@@ -116,7 +120,8 @@ def main():
         predicted = 60.0 / (t0 + tg * predicted_grasps)
         measured_busy = 60.0 * len(fed) / max(sum(per_part.values()), 1e-9)
         measured_run = 60.0 * len(fed) / max(span, 1e-9)
-        rows.append(f'| {part_type} | {probability[reachable].sum():.3f} | '
+        rows.append(f'| {part_type} | {len(fed)} / {len(events)} | '
+                    f'{probability[reachable].sum():.3f} | '
                     f'{predicted_grasps:.2f} | {grasps.mean():.2f} | {t0:.2f} | {tg:.2f} | '
                     f'{predicted:.1f} | {measured_busy:.1f} | {measured_run:.1f} |')
         total_grasps = sum(e.grasps for e in events)

@@ -9,8 +9,8 @@ executor:
     belt_speed: 0.1          # while it brings the next part into the pick zone [m/s]
     place_x: 0.62            # output place of fed parts [m]
     place_y: -0.26
-    regrasp_x: 0.66          # set-down spot between the grasps of a plan [m]
-    regrasp_y: -0.48
+    regrasp_x: 0.76          # set-down spot between the grasps of a plan [m]
+    regrasp_y: -0.26
     rest_timeout: 6.0        # longest wait to see a part at rest [s]
     yaw_tolerance: 0.15      # largest final yaw error of a fed part [rad]
     mu: 0.0                  # planning friction; 0: the part definition's

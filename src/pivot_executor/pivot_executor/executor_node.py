@@ -61,9 +61,9 @@ class ExecutorNode(Node):
         number('belt_speed', 0.1, 0.0, 0.5, 'belt speed while it brings the next part [m/s]')
         number('place_x', 0.62, -2.0, 2.0, 'output place for fed parts, x [m]')
         number('place_y', -0.26, -2.0, 2.0, 'output place, y [m]')
-        number('regrasp_x', 0.66, -2.0, 2.0, 'where a multi-step part is set down between '
+        number('regrasp_x', 0.76, -2.0, 2.0, 'where a multi-step part is set down between '
                'grasps, x [m]')
-        number('regrasp_y', -0.48, -2.0, 2.0, 'regrasp spot, y [m]')
+        number('regrasp_y', -0.26, -2.0, 2.0, 'regrasp spot, y [m]')
         number('rest_timeout', 6.0, 0.5, 60.0, 'longest wait for a part to be seen at rest [s]')
         number('yaw_tolerance', 0.15, 0.0, 3.2, 'largest final yaw error of a fed part [rad]')
         number('mu', 0.0, 0.0, 10.0, 'friction for planning; 0: the part definition\'s')
@@ -438,7 +438,7 @@ class ExecutorNode(Node):
             ('settle', SWING_SETTLE, ExecutorState.ROTATE),
             ('arm', motion.place_point, carried_yaw, speed, ExecutorState.PLACE),
             ('open', opening, ExecutorState.RELEASE),
-            ('arm', motion.place_above, carried_yaw, speed, ExecutorState.RELEASE),
+            ('arm', motion.retreat_point, carried_yaw, speed, ExecutorState.RELEASE),
         ]
         job.expected_pose = goal_pose.id
         job.final = final

@@ -23,7 +23,11 @@ DROP = 0.002            # height of the part's support facet above the table at 
 # the whole sweep). Before the set-down the part must hang still: the pads turning slower than
 # SETTLED_SPEED for SETTLED_FOR, about one half period of the swing, so that less than about
 # 1 deg of swing is left, or SWING_SETTLE at most. What creeps on below that speed during the
-# set-down is a degree or two, well inside the goal pose's capture region.
+# set-down is a degree or two, well inside the goal pose's capture region. A looser rule does
+# not pay: set down at 0.5 or 1 rad/s, the motor cover's cell transitions landed in their
+# goal pose 6 times in 20 instead of 10 (PyBullet, the executor's sequence), although the
+# capture regions leave 30 deg or more about the axis: the light part turns on in the pads
+# after they have stopped.
 #
 # At the arm's full limits the carry ends in a stop hard enough to fling a swinging part out
 # of the pads (seen in the cell at 2.6 m/s); at half of them it takes 0.15 s longer.
@@ -46,6 +50,7 @@ class PivotMotion:
     opening: float            # jaw opening before closing [m]
     grasp_point: np.ndarray   # the axis centre, where the jaws close
     lift_height: float        # tool height for the swing
+    retreat_height: float     # tool height after the release: the open jaws clear the part
     approach_height: float    # tool height above the grasp: the swing's, and clear of the
                               # part's top, since the open jaws come in sideways
     wrist_turn: float         # alpha: turn about the vertical after the pivot (Appendix)
@@ -59,6 +64,10 @@ class PivotMotion:
     @property
     def place_above(self):
         return np.array([self.place_point[0], self.place_point[1], self.lift_height])
+
+    @property
+    def retreat_point(self):
+        return np.array([self.place_point[0], self.place_point[1], self.retreat_height])
 
 
 def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, place_xy):
@@ -86,11 +95,15 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
         goal_yaw = yaw_about_vertical(after_pivot, goal_pose.normal)
     wrist_turn = wrap_angle(goal_yaw - yaw_about_vertical(after_pivot, goal_pose.normal))
     axis_height = goal_pose.com_height + grasp.hang_distance + DROP
+    expected_rotation = rest_rotation(goal_pose.normal, goal_yaw)
+    heights = part.vertices @ expected_rotation[2]
+    placed_top = DROP + float(heights.max() - heights.min())
+    retreat_height = max(axis_height + CLEARANCE, placed_top + CLEARANCE)
     return PivotMotion(jaw_yaw=jaw_yaw, opening=opening, grasp_point=centre,
-                       lift_height=float(lift_height),
+                       lift_height=float(lift_height), retreat_height=float(retreat_height),
                        approach_height=float(approach_height), wrist_turn=wrist_turn,
                        place_point=np.array([place_xy[0], place_xy[1], axis_height]),
-                       expected_rotation=rest_rotation(goal_pose.normal, goal_yaw))
+                       expected_rotation=expected_rotation)
 
 
 def transfer_grasp(part, start_normal, max_opening=0.12):

@@ -50,10 +50,7 @@ def run_pivot_cycle(cell, instance_id, motion, speed_scale: float = 1.0,
     release_time = cell.time
     cell.open_gripper(min(motion.opening, 0.14))
     if retreat:
-        joints = cell.joint_positions()
-        target = joints.copy()
-        target[2] = 0.0
-        cell.move_joints(target, speed_scale)
+        cell.move_tool_turning(*motion.retreat_point, 0.0, speed_scale)
     cell.step(int(RELEASE_SETTLE / cell.config.time_step))
     position, rotation, _, _ = cell.part_state(instance_id)
     return CycleResult(True, dropped, slip, release_time - start, position, rotation)
