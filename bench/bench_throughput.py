@@ -11,9 +11,10 @@ the time per part outside the cycles (T0: seeing the part at rest, planning) and
 
 The prediction uses only the geometry and those two cycle times: the exact drop probability
 P(s) of each stable pose, the fewest pivot grasps L(s) from s to the target at the part's
-friction with the planner node's defaults (COG at least 2 mm below the axis; no pass through
-a pose in a well shallower than 1 mm, where another plan exists; unreachable: recirculated at
-once), and
+friction as the cell's planner plans (the node's default gripper limits NODE_LIMITS, the axis
+at least the launcher's MIN_AXIS_HEIGHT above the table; no pass through a pose in a well shallower than
+1 mm, where another plan exists; capturing pivot grasps where no pivot grasp holds, as the
+executor asks for them; unreachable: recirculated at once), and
 
     cycles per fed part = sum over reachable s of P(s) max(L(s), 1) / P(reachable),
     parts per minute while busy = 60 / (T0 + T_c * cycles per fed part)
@@ -25,15 +26,17 @@ outcome) and while the arm is busy (fed / the sum of the parts' arm times).
 
 import argparse
 from collections import Counter, defaultdict
+import dataclasses
 import json
 import os
 
 import numpy as np
 
+from pivot_executor.cell_launcher import MIN_AXIS_HEIGHT
 from pivot_executor.demo import DemoRun
 from pivot_msgs.msg import ExecutorState, FeederEvent
-from pivot_planner.core import GripperLimits
-from pivot_planner.planning_service import PartsLibrary, PlannerSettings
+from pivot_planner.core import augmented_matrix
+from pivot_planner.planning_service import NODE_LIMITS, PartsLibrary, PlannerSettings
 from pivot_planner.ros_support import default_parts_dir
 
 PHASES = {getattr(ExecutorState, name): name.lower() for name in (
@@ -44,11 +47,14 @@ PHASES = {getattr(ExecutorState, name): name.lower() for name in (
 def geometry(part_type):
     """(P(s), fewest cycles L(s) to the default target or UNREACHABLE) as the node plans."""
     library = PartsLibrary(PlannerSettings(
-        parts_dir=default_parts_dir(), limits=GripperLimits(min_hang_distance=0.002),
+        parts_dir=default_parts_dir(),
+        limits=dataclasses.replace(NODE_LIMITS, min_axis_height=MIN_AXIS_HEIGHT),
         min_well_depth=0.001))
     part = library.part(part_type)
     target = part.definition.default_target_pose
-    lengths = library.plan_lengths(part_type, library.matrix(part_type, 0.0))[:, target]
+    # The executor plans capturing pivot grasps too (its allow_capturing default).
+    matrix = augmented_matrix(library.matrix(part_type, 0.0), library.captures(part_type))
+    lengths = library.plan_lengths(part_type, matrix)[:, target]
     return library.tumbling(part_type).gauss.probabilities(), lengths
 
 

@@ -2,12 +2,14 @@
 
 - Capturing pivot grasps: hinged on the planned contacts and lifted, the part hangs in the
   planned configuration q; lowered until it first touches the table and released from rest
-  (with small random perturbations of the release pose), it tumbles onto the goal pose f.
+  (with small random perturbations of the release pose), it tumbles onto the goal pose f,
+  with the yaw that the tumble's rotation (TumblePath.rotation) predicts.
 - Pose probabilities: gentle releases (at rest, lowest point 0.1 mm above the table) from
   uniformly random orientations land on the stable poses with the exact quasi-static
   probabilities (total variation distance at most 0.05 over 2000 drops).
 """
 
+import math
 import os
 
 from ament_index_python.packages import get_package_share_directory
@@ -17,7 +19,8 @@ from scipy.spatial.transform import Rotation
 
 from physics_harness import Table, angle_deg
 from pivot_planner.core import (capture_regions, capturing_grasps, gauss_map, load_part,
-                                stable_poses)
+                                stable_poses, tumble)
+from pivot_planner.core.orientation import DOWN, yaw_about_vertical
 
 PARTS_DIR = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
 TRIALS = 20
@@ -49,6 +52,7 @@ def test_every_capturing_grasp_tumbles_onto_its_goal(name, density):
     assert len(captures) >= len(poses)
     rng = np.random.default_rng(7)
     failures = []
+    worst_yaw = 0.0
     for capture in captures:
         grasp = capture.grasp
         table = Table(part, density)
@@ -72,14 +76,26 @@ def test_every_capturing_grasp_tumbles_onto_its_goal(name, density):
                 tilt = Rotation.from_rotvec(np.radians(PERTURBATION_DEG) *
                                             Rotation.random(random_state=rng.integers(1 << 31))
                                             .apply([1.0, 0.0, 0.0])).as_matrix()
-                table.place(tilt @ rotation)
+                released = tilt @ rotation
+                table.place(released)
                 table.settle()
-                landed += _final_pose(table, poses) == capture.to_id
+                if _final_pose(table, poses) != capture.to_id:
+                    continue
+                landed += 1
+                # Rolling without spin, the tumble leaves a known yaw.
+                predicted = released @ tumble(gauss, released.T @ DOWN).rotation
+                normal = poses[capture.to_id].normal
+                yaw_error = abs(math.remainder(yaw_about_vertical(table.pose()[1], normal) -
+                                               yaw_about_vertical(predicted, normal),
+                                               2 * math.pi))
+                worst_yaw = max(worst_yaw, math.degrees(yaw_error))
             if landed < 0.95 * TRIALS:
                 failures.append((capture.from_id, capture.to_id, landed, capture.depth))
         finally:
             table.close()
     assert not failures, (name, len(captures), failures)
+    # The executor turns the wrist by the predicted yaw; the cell's tolerance is 0.15 rad.
+    assert worst_yaw < 3.0, (name, worst_yaw)
 
 
 @pytest.mark.parametrize('name', ['notched_block', 'motor_cover'])

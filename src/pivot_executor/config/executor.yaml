@@ -17,3 +17,4 @@ executor:
     speed_scale: 1.0         # fraction of the arm limits for every motion (carrying: at most 0.5)
     max_attempts: 3          # failed grasps before recirculation
     max_steps: 4             # most pivot grasps in a plan
+    allow_capturing: true    # also capturing pivot grasps (tumble onto the goal after the set-down)

@@ -8,6 +8,11 @@ from ament_index_python.packages import get_package_prefix
 
 # The camera sees the belt's pick zone and the output table.
 SENSOR_VIEW = ['fov_x_min:=0.2', 'fov_x_max:=1.0', 'fov_y_min:=-0.65', 'fov_y_max:=0.12']
+# The sim gripper's pads are 12 mm square about the axis: grasps with the axis lower than
+# this above the table would put a pad into the table (the planner's ideal point fingers
+# do not care, so the node's own default is no limit).
+MIN_AXIS_HEIGHT = 0.009   # [m]
+PLANNER_GRIPPER = [f'min_axis_height:={MIN_AXIS_HEIGHT}']
 
 
 def executable(package, name):
@@ -44,6 +49,8 @@ class Cell:
                        ['use_sim_time:=true', *executor])
 
     def start(self, role, package, name, parameters):
+        if role == 'planner':
+            parameters = PLANNER_GRIPPER + list(parameters)
         arguments = [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}']
         for source, target in self.remap.items():
             arguments += ['-r', f'{source}:={target}']

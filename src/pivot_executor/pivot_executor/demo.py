@@ -20,7 +20,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from pivot_msgs.msg import FeederEvent, PartStateArray
-from pivot_msgs.srv import FeederControl, GetStatistics, SetTargetPose, SpawnPart
+from pivot_msgs.srv import FeederControl, GetStatistics, ListParts, SetTargetPose, SpawnPart
 
 from pivot_planner.ros_support import default_parts_dir
 
@@ -140,6 +140,19 @@ class DemoRun:
             raise RuntimeError(f'{name} is not available')
         return client
 
+    def _wait_for_planner(self, part_type, timeout=120.0):
+        """Start feeding once the planner has prepared the part type (its warm-up), as a
+        line starts once its cell is up; the first part would otherwise wait seconds."""
+        parts = self._client(ListParts, 'list_parts')
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            response = parts.call(ListParts.Request())
+            if any(p.part_id == part_type and (p.prepared or p.status.code != 0)
+                   for p in response.parts):
+                return
+            time.sleep(0.2)
+        raise RuntimeError(f'the planner did not prepare {part_type!r} in {timeout:.0f} s')
+
     def run(self):
         args = self.args
         spawn = self._client(SpawnPart, 'spawn_part')
@@ -147,6 +160,7 @@ class DemoRun:
         if args.target is not None:
             self._client(SetTargetPose, 'set_target_pose').call(SetTargetPose.Request(
                 part_type=args.part_type, target_pose_id=args.target))
+        self._wait_for_planner(args.part_type)
         control.call(FeederControl.Request(command=FeederControl.Request.START))
         begin = time.monotonic()
         while time.monotonic() - begin < args.timeout:

@@ -75,6 +75,9 @@ class ExecutorNode(Node):
         self.declare_parameter('max_steps', 4, ParameterDescriptor(
             description='most pivot grasps in a plan',
             integer_range=[IntegerRange(from_value=1, to_value=10, step=1)]))
+        self.declare_parameter('allow_capturing', True, ParameterDescriptor(
+            description='also plan capturing pivot grasps (set down in the goal pose\'s '
+                        'capture region, the part tumbles onto it): fewer grasps per part'))
         self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
             description="the planner's parts library (geometry for the tool clearances)"))
         self.declare_parameter('feeding', False, ParameterDescriptor(
@@ -112,6 +115,7 @@ class ExecutorNode(Node):
                                  latched_qos(REMOVED_PARTS_KEPT))
         self._jaw_yaw = 0.0
         self._swinging_at = 0.0        # sim time the pads' encoders last showed a swing
+        self._settled_speed = SETTLED_SPEED   # [rad/s] the current grasp's settle rule
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
         self._remove_client = self.create_client(RemovePart, 'remove_part')
         self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
@@ -176,7 +180,7 @@ class ExecutorNode(Node):
             # The pads turn about mirrored axes; their mean is the part's turn in the jaws
             # (each pad alone chatters as it sticks and slips).
             if 'jp_l' in speeds and 'jp_r' in speeds and \
-                    abs(speeds['jp_l'] - speeds['jp_r']) / 2 > SETTLED_SPEED:
+                    abs(speeds['jp_l'] - speeds['jp_r']) / 2 > self._settled_speed:
                 stamp = message.header.stamp
                 self._swinging_at = max(self._swinging_at, stamp.sec + stamp.nanosec * 1e-9)
 
@@ -357,7 +361,8 @@ class ExecutorNode(Node):
         request = PlanReorientation.Request(
             part_id=job.part_type, start_kind=PlanReorientation.Request.START_ORIENTATION,
             start_orientation=detection.pose.orientation, goal_pose_id=target, goal_yaw=yaw,
-            mu=self.get_parameter('mu').value, max_steps=self.get_parameter('max_steps').value)
+            mu=self.get_parameter('mu').value, max_steps=self.get_parameter('max_steps').value,
+            allow_capturing=self.get_parameter('allow_capturing').value)
         self._phase = ExecutorState.PLANNING
         future = self._plan_client.call_async(request)
         job.planning = (future, time.monotonic())
@@ -402,7 +407,7 @@ class ExecutorNode(Node):
             grasp = SimpleNamespace(contact_positive=contacts[0], contact_negative=contacts[1],
                                     axis=contacts[2], hang_distance=0.0,
                                     configuration=info.poses[target].normal)
-            goal_pose, final = info.poses[target], True
+            goal_pose, final, tumble = info.poses[target], True, None
         else:
             message = steps[job.step].grasp
             vector = lambda v: np.array([v.x, v.y, v.z])  # noqa: E731
@@ -412,12 +417,15 @@ class ExecutorNode(Node):
                                     hang_distance=message.hang_distance,
                                     configuration=vector(message.pivot_configuration))
             goal_pose = info.poses[steps[job.step].pose_after]
+            turn = steps[job.step].tumble_rotation
+            tumble = quaternion_to_matrix([turn.x, turn.y, turn.z, turn.w]) \
+                if message.capturing else None
             final = job.step == len(steps) - 1
         place = (self.get_parameter('place_x').value, self.get_parameter('place_y').value) \
             if final else (self.get_parameter('regrasp_x').value,
                            self.get_parameter('regrasp_y').value)
         motion = plan_pivot_motion(position, rotation, grasp, info.model, goal_pose,
-                                   yaw if final else None, place)
+                                   yaw if final else None, place, tumble)
         speed = self.get_parameter('speed_scale').value
         # Parallel jaws: psi and psi + pi grasp alike; take the one nearer the wrist's yaw.
         jaw_yaw = motion.jaw_yaw
@@ -440,6 +448,7 @@ class ExecutorNode(Node):
             ('open', opening, ExecutorState.RELEASE),
             ('arm', motion.retreat_point, carried_yaw, speed, ExecutorState.RELEASE),
         ]
+        self._settled_speed = motion.settled_speed
         job.expected_pose = goal_pose.id
         job.final = final
         job.record.grasps += 1

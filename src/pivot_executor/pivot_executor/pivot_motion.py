@@ -13,27 +13,30 @@ import numpy as np
 from pivot_planner.core.orientation import pivot_rotation, rest_rotation, yaw_about_vertical
 
 __all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_grasp', 'CARRY_SPEED',
-           'SWING_SETTLE', 'SETTLED_SPEED', 'SETTLED_FOR']
+           'SWING_SETTLE', 'SETTLED_SPEED', 'SETTLED_SPEED_CAPTURING', 'SETTLED_FOR']
 
 CLEARANCE = 0.015       # tool clearance above the swinging part and below the jaws [m]
 JAW_CLEARANCE = 0.012   # jaw opening beyond the contact distance before closing [m]
 DROP = 0.002            # height of the part's support facet above the table at release [m]
 
 # The lift starts the pivot and the part swings on while it is carried (the lift height clears
-# the whole sweep). Before the set-down the part must hang still: the pads turning slower than
-# SETTLED_SPEED for SETTLED_FOR, about one half period of the swing, so that less than about
-# 1 deg of swing is left, or SWING_SETTLE at most. What creeps on below that speed during the
-# set-down is a degree or two, well inside the goal pose's capture region. A looser rule does
-# not pay: set down at 0.5 or 1 rad/s, the motor cover's cell transitions landed in their
-# goal pose 6 times in 20 instead of 10 (PyBullet, the executor's sequence), although the
-# capture regions leave 30 deg or more about the axis: the light part turns on in the pads
-# after they have stopped.
+# the whole sweep). Before the set-down the swing must have died down: the pads turning slower
+# than the motion's settled_speed for SETTLED_FOR, or SWING_SETTLE at most. At the swing's
+# frequency (periods of 0.3 to 0.55 s for the sample parts) 1 rad/s is a swing of about 3 deg.
+# An ordinary pivot grasp sets the part down face first, and the goal pose's capture region
+# leaves it 30 deg or more about the axis, so 1 rad/s is enough: over the cell's transitions
+# of the three sample parts in PyBullet (the executor's sequence, 4 yaws each) as many landed
+# right at 1 rad/s as at 0.25 (the wait 0.2 to 0.6 s shorter). A capturing grasp releases
+# the part in a configuration only just inside the capture region (2 % of the part's size
+# below the barrier): there 1 rad/s tipped 6 of the chamfered block's 12 capturing set-downs
+# the wrong way against 2 at 0.25, so it waits for 0.25 rad/s (less than 1 deg of swing).
 #
 # At the arm's full limits the carry ends in a stop hard enough to fling a swinging part out
 # of the pads (seen in the cell at 2.6 m/s); at half of them it takes 0.15 s longer.
 CARRY_SPEED = 0.5       # fraction of the arm's limits while carrying a hanging part
 SWING_SETTLE = 1.5      # [s] longest wait for the swing to settle before the set-down
-SETTLED_SPEED = 0.25    # [rad/s] the part turning in the pads slower than this ...
+SETTLED_SPEED = 1.0     # [rad/s] the part turning in the pads slower than this ...
+SETTLED_SPEED_CAPTURING = 0.25   # [rad/s] ... or this, before a capturing set-down ...
 SETTLED_FOR = 0.15      # [s] ... for this long: the swing has settled
 
 
@@ -56,6 +59,7 @@ class PivotMotion:
     wrist_turn: float         # alpha: turn about the vertical after the pivot (Appendix)
     place_point: np.ndarray   # the axis centre at release
     expected_rotation: np.ndarray   # part orientation after placing, world <- part
+    settled_speed: float = SETTLED_SPEED   # [rad/s] pad rate below which the swing has settled
 
     @property
     def approach_point(self):
@@ -70,10 +74,17 @@ class PivotMotion:
         return np.array([self.place_point[0], self.place_point[1], self.retreat_height])
 
 
-def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, place_xy):
+def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, place_xy,
+                      tumble=None):
     """Waypoints for ``grasp`` (a pivot_planner Grasp, part frame, metres) on a part observed
     at (position, rotation), ending on ``goal_pose`` (StablePose) with yaw ``goal_yaw`` (None:
-    no wrist turn, as between the grasps of a plan) and the axis centre above ``place_xy``."""
+    no wrist turn, as between the grasps of a plan) and the axis centre above ``place_xy``.
+
+    The part hangs with gravity along grasp.configuration q. For a capturing grasp q lies in
+    the goal pose's capture region and ``tumble`` is the planner's tumble rotation Q (3, 3):
+    the part is set down touching the table and, released, tumbles onto the goal pose, in
+    orientation (hanging orientation) @ Q. None: an ordinary pivot grasp, q = f.
+    """
     position = np.asarray(position, dtype=np.float64)
     rotation = np.asarray(rotation, dtype=np.float64)
     contacts = [position + rotation @ c for c in (grasp.contact_positive, grasp.contact_negative)]
@@ -90,11 +101,15 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
     lift_height = max(lift_height, centre[2] + CLEARANCE)
     top = float((position + part.vertices @ rotation.T)[:, 2].max())
     approach_height = max(lift_height, top + CLEARANCE)
-    after_pivot = pivot_rotation(rotation, grasp.axis, goal_pose.normal)
+    hanging = pivot_rotation(rotation, grasp.axis, grasp.configuration)
+    at_rest = hanging if tumble is None else hanging @ np.asarray(tumble, dtype=np.float64)
     if goal_yaw is None:
-        goal_yaw = yaw_about_vertical(after_pivot, goal_pose.normal)
-    wrist_turn = wrap_angle(goal_yaw - yaw_about_vertical(after_pivot, goal_pose.normal))
-    axis_height = goal_pose.com_height + grasp.hang_distance + DROP
+        goal_yaw = yaw_about_vertical(at_rest, goal_pose.normal)
+    wrist_turn = wrap_angle(goal_yaw - yaw_about_vertical(at_rest, goal_pose.normal))
+    # Set down with the hanging part's lowest point DROP above the table: for an ordinary
+    # pivot grasp its goal facet, for a capturing one the vertex or edge it tumbles over.
+    below_com = -float(((part.vertices - part.com) @ hanging[2]).min())
+    axis_height = below_com + grasp.hang_distance + DROP
     expected_rotation = rest_rotation(goal_pose.normal, goal_yaw)
     heights = part.vertices @ expected_rotation[2]
     placed_top = DROP + float(heights.max() - heights.min())
@@ -103,7 +118,9 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
                        lift_height=float(lift_height), retreat_height=float(retreat_height),
                        approach_height=float(approach_height), wrist_turn=wrist_turn,
                        place_point=np.array([place_xy[0], place_xy[1], axis_height]),
-                       expected_rotation=expected_rotation)
+                       expected_rotation=expected_rotation,
+                       settled_speed=SETTLED_SPEED if tumble is None else
+                       SETTLED_SPEED_CAPTURING)
 
 
 def transfer_grasp(part, start_normal, max_opening=0.12):

@@ -53,6 +53,9 @@ def _parser():
                          help='least height of the grasp axis above the table')
         sub.add_argument('--min-hang-distance', type=float,
                          help='least distance of the COG below the grasp axis')
+        sub.add_argument('--min-start-lever', type=float,
+                         help='for a turn of more than 90 deg, least lever of gravity about '
+                              'the axis at the start, lambda sin(turn)')
 
     def capture(sub, flag):
         if flag:
@@ -103,7 +106,8 @@ def _load(args):
 def _limits(args):
     return GripperLimits(max_opening=args.max_opening, fingertip_radius=args.fingertip_radius,
                          min_axis_height=args.min_axis_height,
-                         min_hang_distance=args.min_hang_distance)
+                         min_hang_distance=args.min_hang_distance,
+                         min_start_lever=args.min_start_lever)
 
 
 def _write(path, document):

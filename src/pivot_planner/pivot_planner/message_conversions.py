@@ -3,6 +3,7 @@
 import math
 
 from geometry_msgs.msg import Point, Quaternion, Vector3
+import numpy as np
 from pivot_msgs.msg import (LambdaInterval, PartInfo, PivotGrasp, Plan, PlanStep, StablePose,
                             Status, TransitionEntry, TransitionMatrix)
 
@@ -54,8 +55,8 @@ def stable_pose_message(pose, probability=None):
                       has_probability=probability is not None)
 
 
-def part_info_message(entry):
-    info = PartInfo(part_id=entry.part_id, status=status())
+def part_info_message(entry, prepared=False):
+    info = PartInfo(part_id=entry.part_id, status=status(), prepared=bool(prepared))
     if entry.definition is not None:
         definition = entry.definition
         info.mesh_file = definition.mesh_name
@@ -116,9 +117,12 @@ def transition_matrix_message(part_id, matrix, lengths):
 
 def plan_message(result):
     plan = result.plan
+    tumbles = result.tumbles or (np.eye(3),) * len(plan.steps)
     steps = [PlanStep(index=k, grasp=grasp_message(step), pose_before=step.from_id,
-                      pose_after=step.to_id, orientation_after=quaternion(rotation))
-             for k, (step, rotation) in enumerate(zip(plan.steps, result.orientations))]
+                      pose_after=step.to_id, orientation_after=quaternion(rotation),
+                      tumble_rotation=quaternion(tumble_turn))
+             for k, (step, rotation, tumble_turn) in enumerate(
+                 zip(plan.steps, result.orientations, tumbles))]
     return Plan(part_id=result.part_id, start_pose_id=plan.start, goal_pose_id=plan.goal,
                 goal_yaw=float(result.goal_yaw), mu=float(result.mu),
                 worst_required_mu=_finite(plan.worst_required_mu), steps=steps)

@@ -24,7 +24,7 @@ from . import message_conversions as convert
 from .core import GripperLimits, PivotPlannerError
 from .core.orientation import rest_rotation
 from .core.transition_graph import plan_lengths
-from .planning_service import PartsLibrary, PlannerSettings
+from .planning_service import NODE_LIMITS, PartsLibrary, PlannerSettings
 from .ros_support import default_parts_dir, latched_qos, run_node
 
 LATCHED = latched_qos()
@@ -53,6 +53,25 @@ class PlannerNode(Node):
         self._pose_markers = self.create_publisher(MarkerArray, 'stable_pose_markers', LATCHED)
         self._plan_markers = self.create_publisher(MarkerArray, 'plan_markers', LATCHED)
         self._report_library()
+        if self.get_parameter('warm_up').value:
+            threading.Thread(target=self._warm_up, args=(self.library,), daemon=True).start()
+
+    def _warm_up(self, library):
+        """Prepare every library part in the background (a capturing plan's first request
+        would otherwise take seconds)."""
+        try:
+            ids = library.part_ids()
+        except PivotPlannerError:
+            return   # already reported
+        for part_id in ids:
+            try:
+                library.warm_up(part_id)
+            except PivotPlannerError as error:
+                self.get_logger().warning(f'warm-up of {part_id!r}: {error}')
+            except Exception as error:  # a background thread must not die silently
+                self.get_logger().error(f'warm-up of {part_id!r}: '
+                                        f'{type(error).__name__}: {error}')
+        self.get_logger().info(f'warmed up: {", ".join(ids) or "no parts"}')
 
     # -- parameters --------------------------------------------------------------------------
     def _declare_parameters(self):
@@ -71,9 +90,13 @@ class PlannerNode(Node):
                                length('least distance of a contact from its face edges [m]'))
         self.declare_parameter('min_axis_height', 0.0,
                                length('least grasp axis height above the table [m]'))
-        self.declare_parameter('min_hang_distance', 0.002, length(
+        self.declare_parameter('min_hang_distance', NODE_LIMITS.min_hang_distance, length(
             'least distance of the COG below the grasp axis, so that gravity turns the part '
             'against the pivot bearing\'s friction [m]; 0: no limit'))
+        self.declare_parameter('min_start_lever', NODE_LIMITS.min_start_lever, length(
+            'for a turn of more than 90 deg, least lever of gravity about the axis at the '
+            'start, lambda sin(turn): near a half turn the part starts from its inverted '
+            'balance [m]; 0: no limit'))
         self.declare_parameter('cache_size', 64, ParameterDescriptor(
             description='transition matrices kept (least recently used dropped)',
             integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)]))
@@ -84,13 +107,16 @@ class PlannerNode(Node):
         self.declare_parameter('min_well_depth', 0.001, length(
             'plans pass only through poses whose energy well is at least this deep (the COG '
             'rise to roll on), when such a plan exists [m]; 0: any pose'))
+        self.declare_parameter('warm_up', True, ParameterDescriptor(
+            description='prepare every library part at start-up, in the background'))
         self.declare_parameter('marker_frame', 'world', ParameterDescriptor(
             description='frame_id of the published markers'))
 
     def _settings(self, overrides=None):
         values = {name: self.get_parameter(name).value for name in (
             'parts_dir', 'default_mu', 'max_jaw_opening', 'fingertip_radius', 'min_axis_height',
-            'min_hang_distance', 'cache_size', 'classification_tolerance', 'min_well_depth')}
+            'min_hang_distance', 'min_start_lever', 'cache_size', 'classification_tolerance',
+            'min_well_depth')}
         values.update(overrides or {})
 
         def limit(name):
@@ -101,7 +127,8 @@ class PlannerNode(Node):
             limits=GripperLimits(max_opening=limit('max_jaw_opening'),
                                  fingertip_radius=limit('fingertip_radius'),
                                  min_axis_height=limit('min_axis_height'),
-                                 min_hang_distance=limit('min_hang_distance')),
+                                 min_hang_distance=limit('min_hang_distance'),
+                                 min_start_lever=limit('min_start_lever')),
             cache_size=values['cache_size'],
             classification_tolerance=values['classification_tolerance'],
             min_well_depth=values['min_well_depth'])
@@ -116,7 +143,7 @@ class PlannerNode(Node):
             settings = self._settings(overrides)
         except PivotPlannerError as error:
             return SetParametersResult(successful=False, reason=str(error))
-        if set(overrides) - {'marker_frame', 'use_sim_time'}:
+        if set(overrides) - {'marker_frame', 'use_sim_time', 'warm_up'}:
             with self._library_lock:
                 self._library = PartsLibrary(settings)
             self.get_logger().info(f'parameters changed ({", ".join(sorted(overrides))}): '
@@ -158,7 +185,8 @@ class PlannerNode(Node):
         """All part types of the library with their load status."""
         def work(response):
             library = self.library
-            response.parts = [convert.part_info_message(library.status(part_id))
+            response.parts = [convert.part_info_message(library.status(part_id),
+                                                        library.prepared(part_id))
                               for part_id in library.part_ids()]
             response.status = convert.status(message=f'{len(response.parts)} parts')
         return self._answer(response, work)
@@ -169,7 +197,7 @@ class PlannerNode(Node):
             library = self.library
             entry = library.reload(request.part_id) if request.reload else \
                 library.status(request.part_id)
-            response.part = convert.part_info_message(entry)
+            response.part = convert.part_info_message(entry, library.prepared(request.part_id))
             if entry.error is not None:
                 raise entry.error
             response.status = convert.status(

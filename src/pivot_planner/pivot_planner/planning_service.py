@@ -19,11 +19,11 @@ from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
 from .core.orientation import (DOWN, classify_orientation, pivot_rotation,
-                               quaternion_to_matrix, rest_rotation)
+                               quaternion_to_matrix, rest_rotation, yaw_about_vertical)
 from .core.transition_graph import UNREACHABLE, Plan, check_mu, plan_lengths
 
 __all__ = ['PlannerSettings', 'LoadedPart', 'PlanResult', 'PartsLibrary', 'PartStatus',
-           'Tumbling']
+           'NODE_LIMITS', 'Tumbling']
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,13 @@ class PlannerSettings:
 
 
 LoadedPart = LibraryPart   # a validated library part, in metres, with its stable poses
+
+# The planner node's default limits of a real pivot gripper (metres): the COG at least 4 mm
+# below the axis, and at least 2 mm of gravity's lever at the start of a turn of more than
+# 90 deg. In PyBullet's cell the sample parts' pivots land right more often at 4 mm than
+# at 2 mm (the chamfered block 21 of 24 set-downs against 18, the motor cover 14 of 20
+# against 11); near lambda = 0 the part hardly swings against the bearing.
+NODE_LIMITS = GripperLimits(min_hang_distance=0.004, min_start_lever=0.002)
 
 
 @dataclass(frozen=True)
@@ -78,6 +85,8 @@ class PlanResult:
     start_at_rest: bool
     start_predicted: bool
     message: str
+    tumbles: Tuple[np.ndarray, ...] = ()   # per step: the tumble Q after a capturing set-down
+                                           # (part frame, (3, 3)); identity for a pivot grasp
 
 
 class PartsLibrary:
@@ -165,6 +174,21 @@ class PartsLibrary:
     def _make_tumbling(part):
         gauss = gauss_map(part.model, part.poses)
         return Tumbling(gauss, capture_regions(gauss))
+
+    def warm_up(self, part_id: str):
+        """Compute what a first plan of the part needs (part, Gauss map and capture regions,
+        capturing grasps, the matrix at the part's friction), so that it is answered at once.
+        Raises the part's load error."""
+        part = self.part(part_id)
+        self.tumbling(part_id)
+        self.captures(part_id)
+        self.matrix(part_id, 0.0)
+        return part
+
+    def prepared(self, part_id: str) -> bool:
+        """Whether warm_up's results are all cached (no load is started)."""
+        with self._lock:
+            return part_id in self._captures and part_id in self._tumbling
 
     def captures(self, part_id: str) -> Dict[Tuple[int, int], Optional[CaptureGrasp]]:
         """The optimal capturing grasp of every ordered pose pair (independent of mu)."""
@@ -275,17 +299,23 @@ class PartsLibrary:
             raise UnreachableGoalError(f'no plan of {kinds} from pose {start_pose} to pose '
                                        f'{goal_pose} of {part_id!r} {reason} at '
                                        f'mu = {matrix.mu:g}')
-        orientations = []
+        orientations, tumbles = [], []
         for index, step in enumerate(plan.steps):
             goal_normal = part.poses[step.to_id].normal
+            grasp = step.step_grasp
+            rotation = pivot_rotation(rotation, grasp.axis,
+                                      grasp.configuration if step.use_capture else goal_normal)
+            tumble_turn = np.eye(3)
             if step.use_capture:
-                # After tumbling the yaw is not known until the part is seen again.
-                rotation = rest_rotation(goal_normal, 0.0)
-            else:
-                rotation = pivot_rotation(rotation, step.step_grasp.axis, goal_normal)
+                # Set down hanging in q, the part tumbles onto the goal pose; rolling without
+                # spin, the tumble fixes its yaw too.
+                tumble_turn = tumble(self.tumbling(part_id).gauss, grasp.configuration).rotation
+                rotation = rest_rotation(goal_normal, yaw_about_vertical(
+                    rotation @ tumble_turn, goal_normal))
             if index == len(plan.steps) - 1:
                 rotation = rest_rotation(goal_normal, goal_yaw)
             orientations.append(rotation)
+            tumbles.append(tumble_turn)
         captured = sum(step.use_capture for step in plan.steps)
         message = (f'{len(plan.steps)} grasps ({captured} capturing) '
                    f'{" -> ".join(map(str, plan.poses))}, '
@@ -297,7 +327,7 @@ class PartsLibrary:
             message += (f'; the part is not at rest ({math.degrees(error):.1f} deg from pose '
                         f'{nearest}): tumbling predicts pose {start_pose}')
         return PlanResult(part_id, plan, matrix.mu, goal_yaw, tuple(orientations), error,
-                          at_rest, predicted, message)
+                          at_rest, predicted, message, tuple(tumbles))
 
     def shallow_poses(self, part_id: str) -> frozenset:
         """Poses whose energy well is shallower than settings.min_well_depth."""

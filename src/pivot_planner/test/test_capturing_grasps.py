@@ -6,9 +6,9 @@ import pytest
 import trimesh
 
 from part_builders import NOTCHED_OUTLINE, extrusion, mesh_part
-from pivot_planner.core import (augmented_matrix, capture_regions, capturing_grasp,
-                                capturing_grasps, gauss_map, shortest_plan, stable_poses,
-                                transition_matrix, tumble)
+from pivot_planner.core import (GripperLimits, augmented_matrix, capture_regions,
+                                capturing_grasp, capturing_grasps, gauss_map, shortest_plan,
+                                stable_poses, transition_matrix, tumble)
 
 RESOLUTION = np.radians(6.0)
 DEPTH = 0.02   # of the part's size, as capturing_grasps' default
@@ -171,3 +171,33 @@ def test_capturing_grasps_widen_the_graph(notched):
                 assert not item.use_capture and item.grasp is matrix.transitions[i][j].grasp
             elif item.use_capture:
                 assert item.capture.required_mu <= 0.3
+
+
+def test_min_start_lever_keeps_half_turns_off_the_inverted_balance(box):
+    """The box's opposite faces are a half turn apart: without the limit their capturing
+    grasps start close to the inverted balance, with it gravity's lever at the start,
+    lambda |s x q|, is at least the limit (a brute-force check of every grasp found)."""
+    part, poses, gauss, regions = box
+    anti = [(i, j) for i in range(6) for j in range(6)
+            if i != j and poses[i].normal @ poses[j].normal < -0.999]
+    lever = 0.025 * part.size
+
+    def start_lever(capture):
+        grasp = capture.grasp
+        return grasp.hang_distance * np.linalg.norm(np.cross(poses[capture.from_id].normal,
+                                                             grasp.configuration))
+
+    free = capturing_grasps(part, poses, regions, resolution=RESOLUTION, pairs=anti)
+    assert min(start_lever(c) for c in free.values()) < lever
+    limited = capturing_grasps(part, poses, regions, resolution=RESOLUTION, pairs=anti,
+                               limits=GripperLimits(min_start_lever=lever))
+    found = [c for c in limited.values() if c is not None]
+    assert found
+    for capture in found:
+        assert start_lever(capture) >= lever * (1 - 1e-9), capture
+        _check_valid(part, gauss, regions, poses[capture.from_id], capture)
+    # Turns of at most 90 deg are not limited.
+    i, j = next((i, j) for i in range(6) for j in range(6)
+                if abs(poses[i].normal @ poses[j].normal) < 1e-9)
+    assert transition_matrix(part, poses, mu=0.5, limits=GripperLimits(
+        min_start_lever=10 * part.size)).transitions[i][j].accessible

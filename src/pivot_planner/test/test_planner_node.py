@@ -21,11 +21,12 @@ from pivot_msgs.srv import (GetStablePoses, GetTransitionMatrix, ListParts, Load
 from geometry_msgs.msg import Quaternion
 from visualization_msgs.msg import MarkerArray
 
-from pivot_planner.core import (GripperLimits, augmented_matrix, capture_regions,
-                                capturing_grasps, gauss_map, load_part, plan_lengths,
-                                shortest_plan, stable_poses, transition_matrix, tumble)
+from pivot_planner.core import (augmented_matrix, capture_regions, capturing_grasps, gauss_map,
+                                load_part, plan_lengths, shortest_plan, stable_poses,
+                                transition_matrix, tumble)
 from pivot_planner.core.orientation import DOWN, quaternion_to_matrix, yaw_about_vertical
 from pivot_planner.planner_node import PlannerNode
+from pivot_planner.planning_service import NODE_LIMITS
 from planner_library import make_library
 
 TIMEOUT = 60.0
@@ -91,6 +92,21 @@ def test_list_parts_reports_load_errors_without_stopping(graph):
     assert 'not watertight' in parts['broken'].status.message
     assert parts['escape'].status.code == Status.PATH_OUTSIDE_LIBRARY
     assert parts['symlinked'].status.code == Status.PATH_OUTSIDE_LIBRARY
+
+
+def test_the_warm_up_prepares_the_parts_in_the_background(graph):
+    """Each loadable part gets its capture regions and capturing grasps soon after start-up
+    (list_parts says so), so that the first capturing plan is answered at once."""
+    deadline = time.monotonic() + 120.0
+    while True:
+        parts = {p.part_id: p for p in graph.call(ListParts, 'list_parts').parts}
+        if parts['notched_block'].prepared and parts['chamfered_block'].prepared:
+            break
+        assert time.monotonic() < deadline, 'the warm-up did not finish'
+        time.sleep(0.2)
+    assert not parts['broken'].prepared
+    response = _plan(graph, start_pose_id=1, goal_pose_id=0, allow_capturing=True)
+    assert response.status.code == Status.SUCCESS, response.status.message
 
 
 @pytest.mark.parametrize('part_id, code, text', [
@@ -218,9 +234,16 @@ def test_capturing_grasps_shorten_plans_between_opposite_faces(graph, library):
         assert [s.grasp.capturing for s in steps] == [s.use_capture for s in core.steps]
         assert len(steps) <= len(pivots_only.plan.steps)
         for step, arc in zip(steps, core.steps):
+            turn = step.tumble_rotation
+            turn = quaternion_to_matrix([turn.x, turn.y, turn.z, turn.w])
             if arc.use_capture:
                 q = step.grasp.pivot_configuration
-                assert regions.contains(arc.to_id, [q.x, q.y, q.z])[0]
+                q = np.array([q.x, q.y, q.z])
+                assert regions.contains(arc.to_id, q)[0]
+                # The tumble's rotation takes the release configuration to the goal pose.
+                np.testing.assert_allclose(turn.T @ q, poses[arc.to_id].normal, atol=1e-9)
+            else:
+                np.testing.assert_allclose(turn, np.eye(3), atol=1e-12)
     assert any(len(shortest_plan(augmented, i, j).steps) == 1 for i, j in opposite)
 
 
@@ -368,7 +391,7 @@ def test_plans_avoid_poses_in_shallow_wells(graph, library):
     depths = capture_regions(gauss_map(part, poses)).well_depths()
     shallow = set(np.flatnonzero(depths < 0.001).tolist())
     assert shallow, 'the chamfered block has shallow poses'
-    matrix = transition_matrix(part, poses, 0.6, limits=GripperLimits(min_hang_distance=0.002))
+    matrix = transition_matrix(part, poses, 0.6, limits=NODE_LIMITS)
     lengths = plan_lengths(matrix, avoid=shallow)
     crossed = 0
     for start in range(len(poses)):

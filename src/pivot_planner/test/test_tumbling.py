@@ -7,6 +7,7 @@ import os
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 import trimesh
 
 from part_builders import DIFFERENTIAL, NOTCHED_OUTLINE, extrusion, mesh_part, random_extrusion
@@ -106,6 +107,49 @@ def test_tumble_path_features_descend():
         assert all(b <= a + 1e-9 * gauss.size for a, b in zip(heights, heights[1:]))
         assert path.features[-1].kind == 'facet'
         assert gauss.facet_pose[path.features[-1].index[0]] == path.pose_id
+
+
+def _descend_turning(gauss, q, step=1e-3, max_steps=100000):
+    """The same steepest descent for one configuration, composing the turn of each small
+    step (about q x q', no spin) into the part-frame rotation of the whole path."""
+    vertices = gauss.vertices / gauss.size
+    normals = np.array([pose.normal for pose in gauss.poses])
+    turn = np.eye(3)
+    q = np.asarray(q, dtype=float)
+    for _ in range(max_steps):
+        lowest = vertices[np.argmax(vertices @ q)]
+        moved = q - step * (lowest - (lowest @ q) * q)
+        moved /= np.linalg.norm(moved)
+        normal = np.cross(q, moved)
+        size = np.linalg.norm(normal)
+        if size < 1e-14:
+            break
+        angle = np.arctan2(size, q @ moved)
+        turn = turn @ Rotation.from_rotvec(-angle * normal / size).as_matrix()
+        q = moved
+        if (q @ normals.T).max() > 1.0 - 1e-7:
+            break
+    return int(np.argmax(q @ normals.T)), turn
+
+
+@pytest.mark.parametrize('name', ['box', 'notched'])
+def test_tumble_rotation_is_the_turn_integrated_along_the_descent(name):
+    """TumblePath.rotation (from the event endpoints) against the small turns of a
+    time-stepped descent; it takes the start configuration to the final pose normal."""
+    gauss = gauss_map(PARTS[name]())
+    compared = 0
+    for q in _random_directions(12, seed=21):
+        path = tumble(gauss, q)
+        turn = path.rotation
+        np.testing.assert_allclose(turn @ turn.T, np.eye(3), atol=1e-9)
+        np.testing.assert_allclose(turn.T @ q, gauss.poses[path.pose_id].normal, atol=1e-9)
+        label, integrated = _descend_turning(gauss, q)
+        if label != path.pose_id:
+            continue   # a start next to a basin boundary
+        compared += 1
+        difference = Rotation.from_matrix(turn.T @ integrated).magnitude()
+        assert np.degrees(difference) < 1.0, (q, np.degrees(difference))
+    assert compared >= 10
 
 
 def test_degenerate_balance_points_are_deterministic():

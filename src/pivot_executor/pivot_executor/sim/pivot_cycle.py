@@ -42,7 +42,7 @@ def run_pivot_cycle(cell, instance_id, motion, speed_scale: float = 1.0,
     cell.move_tool(*motion.approach_point, motion.jaw_yaw, speed_scale)
     cell.move_tool_turning(*motion.place_above, motion.wrist_turn,
                            min(speed_scale, CARRY_SPEED))
-    wait_for_swing(cell)
+    wait_for_swing(cell, motion.settled_speed)
     slip = _axial_drift(cell, instance_id, grasped_position, grasped_rotation, motion)
     dropped = cell.held_part() != instance_id
     if not dropped:
@@ -65,12 +65,12 @@ def _axial_drift(cell, instance_id, position, rotation, motion):
     return float(np.linalg.norm(centre_now - centre_then))
 
 
-def wait_for_swing(cell) -> float:
-    """Step until the held part has turned in the pads slower than SETTLED_SPEED for
-    SETTLED_FOR, or SWING_SETTLE at most (the executor's rule); returns the wait [s]."""
+def wait_for_swing(cell, settled_speed: float = SETTLED_SPEED) -> float:
+    """Step until the held part has turned in the pads slower than ``settled_speed`` [rad/s]
+    for SETTLED_FOR, or SWING_SETTLE at most (the executor's rule); returns the wait [s]."""
     begin = last_swing = cell.time
     while cell.time - begin < SWING_SETTLE and cell.time - last_swing < SETTLED_FOR:
         cell.step()
-        if abs(cell.swing_rate()) > SETTLED_SPEED:
+        if abs(cell.swing_rate()) > settled_speed:
             last_swing = cell.time
     return cell.time - begin

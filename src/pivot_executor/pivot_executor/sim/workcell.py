@@ -27,6 +27,9 @@ ARM_JOINTS = ('j1', 'j2', 'j3', 'j4')
 ARM_FORCES = (300.0, 150.0, 300.0, 20.0)
 FINGER_SPEED = 0.2    # [m/s] each finger, opening
 CLOSING_SPEED = 0.1   # [m/s] each finger, closing until the pads press
+GRIP_CONFIRM = 0.15   # [s] both pads pressing for this long: the close reports the part held
+# (0.06 s saves 0.09 s a cycle but lifts before the squeeze has settled: fewer pivots land
+# right, 34 of 44 in the bare cell against 36)
 
 
 class MotionError(RuntimeError):
@@ -52,7 +55,8 @@ class WorkcellConfig:
     solver_iterations: int = 100
     grip_force: float = 15.0              # squeeze force limit of the jaws [N]
     pad_friction: float = 1.0             # pad coefficient; the contact uses pad x part
-    pad_bearing_damping: float = 5e-4     # viscous damping of the passive pivot [N m s/rad]
+    pad_bearing_damping: float = 5e-4     # viscous damper on each pad bearing [N m s/rad]
+    pad_damper_torque: float = 1.0        # the damper's torque limit on each pad [N m]
     contact_force_threshold: float = 0.5  # both pads above this: the part is held [N]
     table_friction: float = 0.6
     geometry: ScaraGeometry = ScaraGeometry()
@@ -113,8 +117,7 @@ class Workcell:
             self._call(pybullet.setJointMotorControl2, self.robot, pad,
                        pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
             self._call(pybullet.changeDynamics, self.robot, pad,
-                       lateralFriction=config.pad_friction,
-                       jointDamping=config.pad_bearing_damping)
+                       lateralFriction=config.pad_friction, jointDamping=0.0)
         gear = self._call(pybullet.createConstraint, self.robot, self.fingers[0], self.robot,
                           self.fingers[1], pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0])
         self._call(pybullet.changeConstraint, gear, gearRatio=-1, maxForce=1000, erp=0.2)
@@ -145,19 +148,31 @@ class Workcell:
                     self._motion = None
             if self.belt is not None:
                 self.belt.before_step()
+            self._damp_bearings()
             self._call(pybullet.stepSimulation)
             self.time += self.config.time_step
             if self._closing is not None:
                 deadline, settle_until = self._closing
                 held = self.held_part()
                 if held is not None and settle_until is None:
-                    self._closing = (deadline, self.time + 0.15)
+                    self._closing = (deadline, self.time + GRIP_CONFIRM)
                 elif settle_until is not None and self.time >= settle_until:
                     self._closing = None
                     self.gripper_result = self.held_part()
                 elif self.time >= deadline:
                     self._closing = None
                     self.gripper_result = None
+
+    def _damp_bearings(self):
+        # The damper is a velocity motor towards rest whose force limit is the viscous torque
+        # c |w| (capped): the solver meets it implicitly, so even a damper stiff against the
+        # light pads cannot overshoot, which explicit jointDamping (c dt / I_pad) does.
+        config = self.config
+        for pad in self.pads:
+            rate = self._call(pybullet.getJointState, self.robot, pad)[1]
+            torque = min(config.pad_bearing_damping * abs(rate), config.pad_damper_torque)
+            self._call(pybullet.setJointMotorControl2, self.robot, pad,
+                       pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=torque)
 
     @property
     def arm_busy(self) -> bool:

@@ -41,9 +41,14 @@ class GripperLimits:
     # lambda at least this: the COG hangs this far below the axis, so that gravity turns the
     # part against the bearing's friction (near lambda = 0 the hang is neutral).
     min_hang_distance: Optional[float] = None
+    # For a turn of more than 90 deg, the COG's lever about the axis at the start,
+    # lambda sin(angle(s, q)), at least this: near a half turn the part starts from its
+    # inverted balance, where gravity can hardly start the swing against the bearing.
+    min_start_lever: Optional[float] = None
 
     def __post_init__(self):
-        for name in ('max_opening', 'fingertip_radius', 'min_axis_height', 'min_hang_distance'):
+        for name in ('max_opening', 'fingertip_radius', 'min_axis_height', 'min_hang_distance',
+                     'min_start_lever'):
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value < 0.0):
                 raise InvalidArgumentError(f'gripper limit {name} must be a non-negative finite '
@@ -199,6 +204,10 @@ def grasp_family(part: PartModel, start_normal, configuration,
     lambda_low, lambda_high = 0.0, np.inf
     if limits.min_hang_distance is not None:
         lambda_low = float(limits.min_hang_distance)
+    if limits.min_start_lever is not None and limits.min_start_lever > 0.0 and q @ s < 0.0:
+        # q . a = s . a = 0, so |s x q| is the sine of the turn.
+        lambda_low = max(lambda_low, float(limits.min_start_lever) /
+                         max(float(np.linalg.norm(np.cross(s, q))), 1e-300))
     if limits.min_axis_height is not None:
         if start_com_height is None:
             raise InvalidArgumentError('min_axis_height needs the start pose COG height')

@@ -19,6 +19,7 @@ each. Basins (and so drop probabilities) are exact sums of spherical triangles.
 
 from dataclasses import dataclass
 from functools import cached_property
+import math
 import sys
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -26,6 +27,7 @@ from numba import njit
 import numpy as np
 
 from .errors import InvalidArgumentError, TumblingError
+from .orientation import rotation_about
 from .part_model import PartModel
 from .stable_poses import ConvexHullModel, StablePose, convex_hull, cross3, stable_poses
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
@@ -53,6 +55,28 @@ class TumblePath:
     start: np.ndarray
     pose_id: int
     features: Tuple[ContactFeature, ...]
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """(3, 3) float: the tumble as a rotation Q of the part frame. A part touching the
+        table in orientation R (world <- part) whose gravity direction R^T (0, 0, -1) is
+        ``start`` comes to rest in R @ Q.
+
+        Each arc of the path is a turn about a horizontal world axis (rolling over an edge,
+        or falling about a vertex in the vertical plane through it and the COG, with no spin
+        about the vertical), so the yaw it leaves is known, as in the quasi-static model.
+        """
+        turn = np.eye(3)
+        here = np.asarray(self.start, dtype=np.float64)
+        for feature in self.features[1:]:
+            there = feature.configuration
+            normal = np.cross(here, there)
+            size = float(np.linalg.norm(normal))
+            if size > 1e-12:
+                angle = math.atan2(size, float(here @ there))
+                turn = turn @ rotation_about(normal / size, -angle)
+            here = there
+        return turn
 
 
 @dataclass(frozen=True)
