@@ -121,7 +121,9 @@ def test_two_cells_share_one_planner(tmp_path, ros):
 
 def test_planner_killed_and_restarted_mid_run_with_dropped_detections(tmp_path, ros):
     context, add = ros
-    cell = Cell('/faulty', str(tmp_path / 'logs'), sensor=['miss_probability:=0.2'])
+    # Without the executor's plan cache every part needs the planner, down or not.
+    cell = Cell('/faulty', str(tmp_path / 'logs'), sensor=['miss_probability:=0.2'],
+                executor=['plan_cache_time:=0.0'])
     try:
         feeder = Feeder(context, '/faulty', 'notched_block', 5)
         add(feeder.node)

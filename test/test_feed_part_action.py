@@ -36,7 +36,7 @@ def test_feed_one_part_by_action(tmp_path):
         assert spawn.wait_for_service(timeout_sec=60)
         # Dropped right in the pick zone: the belt is stopped while feeding is off.
         instance = spawn.call(SpawnPart.Request(
-            part_type='notched_block', pose=Pose(position=Point(x=0.4, y=0.0)),
+            part_type='notched_block', pose=Pose(position=Point(x=0.5, y=0.0)),
             random_orientation=True), timeout_sec=30).instance_id
         deadline = time.monotonic() + TIMEOUT
         while instance not in seen and time.monotonic() < deadline:

@@ -3,8 +3,8 @@
 executor:
   ros__parameters:
     feeding: false           # start feeding at once, else on feeder_control START
-    pick_zone_x_min: 0.3     # pick zone on the belt [m]
-    pick_zone_x_max: 0.5
+    pick_zone_x_min: 0.42    # pick zone on the belt, near the output [m]
+    pick_zone_x_max: 0.58
     belt_half_width: 0.1     # the belt and pick zone span |y| up to this [m]
     belt_speed: 0.1          # while it brings the next part into the pick zone [m/s]
     place_x: 0.62            # output place of fed parts [m]
@@ -14,6 +14,7 @@ executor:
     rest_timeout: 6.0        # longest wait to see a part at rest [s]
     yaw_tolerance: 0.15      # largest final yaw error of a fed part [rad]
     mu: 0.0                  # planning friction; 0: the part definition's
+    plan_cache_time: 120.0   # reuse a plan for parts in the same stable pose this long [s]; 0: never
     speed_scale: 1.0         # fraction of the arm limits for every motion (carrying: at most 0.5)
     max_attempts: 3          # failed grasps before recirculation
     max_steps: 4             # most pivot grasps in a plan

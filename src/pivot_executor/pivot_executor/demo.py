@@ -26,9 +26,9 @@ from pivot_planner.ros_support import default_parts_dir
 
 from .cell_launcher import Cell
 
-# Parts are dropped just upstream of the pick zone (x 0.3..0.5), up to QUEUE waiting at once,
-# so that the arm, not the supply, sets the pace.
-DROP_X = 0.16
+# Parts are dropped just upstream of the executor's default pick zone (x 0.42..0.58), up to
+# QUEUE waiting at once, so that the arm, not the supply, sets the pace.
+DROP_X = 0.28
 QUEUE = 4
 DROP_CLEARANCE = 0.12   # [m] no waiting part this close to the drop point along the belt: the
                         # open jaws need room between neighbours (singulated supply)

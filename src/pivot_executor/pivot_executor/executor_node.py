@@ -9,6 +9,7 @@ after max_attempts failures it sends the part to recirculation with the reason. 
 part ends with exactly one feeder event.
 """
 
+from collections import OrderedDict
 import math
 import os
 import threading
@@ -43,6 +44,7 @@ MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 # A service request can be lost (a response writer not yet matched right after discovery);
 # one unanswered this long [s of wall time: planning is computation] is asked again.
 PLAN_TIMEOUT = 10.0
+PLAN_CACHE_SIZE = 256   # plans kept (least recently used dropped)
 
 
 class ExecutorNode(Node):
@@ -54,8 +56,8 @@ class ExecutorNode(Node):
         def number(name, default, low, high, description):
             declare_bounded(self, name, default, low, high, description)
 
-        number('pick_zone_x_min', 0.3, -2.0, 2.0, 'pick zone on the belt, x lower bound [m]')
-        number('pick_zone_x_max', 0.5, -2.0, 2.0, 'pick zone, x upper bound [m]')
+        number('pick_zone_x_min', 0.42, -2.0, 2.0, 'pick zone on the belt, x lower bound [m]')
+        number('pick_zone_x_max', 0.58, -2.0, 2.0, 'pick zone, x upper bound [m]')
         number('belt_half_width', 0.1, 0.0, 1.0, 'the belt (and pick zone) spans |y| up to '
                'this [m]')
         number('belt_speed', 0.1, 0.0, 0.5, 'belt speed while it brings the next part [m/s]')
@@ -67,6 +69,8 @@ class ExecutorNode(Node):
         number('rest_timeout', 6.0, 0.5, 60.0, 'longest wait for a part to be seen at rest [s]')
         number('yaw_tolerance', 0.15, 0.0, 3.2, 'largest final yaw error of a fed part [rad]')
         number('mu', 0.0, 0.0, 10.0, 'friction for planning; 0: the part definition\'s')
+        number('plan_cache_time', 120.0, 0.0, 1e6, 'a plan is reused for parts arriving in '
+               'the same stable pose for this long [s of sim time]; 0: always ask the planner')
         number('speed_scale', 1.0, 0.05, 1.0, 'fraction of the arm\'s velocity and '
                'acceleration limits for every motion (a hanging part: at most CARRY_SPEED)')
         self.declare_parameter('max_attempts', 3, ParameterDescriptor(
@@ -116,6 +120,7 @@ class ExecutorNode(Node):
         self._jaw_yaw = 0.0
         self._swinging_at = 0.0        # sim time the pads' encoders last showed a swing
         self._settled_speed = SETTLED_SPEED   # [rad/s] the current grasp's settle rule
+        self._plan_cache = OrderedDict()  # plan key -> (sim time, Plan): see _request_plan
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
         self._remove_client = self.create_client(RemovePart, 'remove_part')
         self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
@@ -352,8 +357,26 @@ class ExecutorNode(Node):
         error = yaw_about_vertical(rotation, poses[target].normal) - yaw
         return abs(math.remainder(error, 2 * math.pi))
 
+    def _plan_key(self, part_type, start_pose_id, target, yaw):
+        return (part_type, int(start_pose_id), int(target), float(yaw),
+                float(self.get_parameter('mu').value),
+                int(self.get_parameter('max_steps').value),
+                bool(self.get_parameter('allow_capturing').value))
+
     def _request_plan(self, detection, target, yaw):
         job = self._job
+        # A plan depends only on the stable pose a part rests on (its grasps are in the part
+        # frame; the motions come from the observed pose), so one answer serves every part
+        # that arrives in the same pose.
+        key = self._plan_key(job.part_type, detection.stable_pose_id, target, yaw)
+        cached = self._plan_cache.get(key)
+        if cached is not None and self._now() - cached[0] <= \
+                self.get_parameter('plan_cache_time').value:
+            self._plan_cache.move_to_end(key)
+            job.plan = cached[1]
+            job.step = 0
+            self._start_grasp(detection, self._now())
+            return
         if not self._plan_client.service_is_ready():
             if self._now() - job.since > self.get_parameter('rest_timeout').value:
                 self._finish(RECIRCULATED, 'planner unavailable')
@@ -366,9 +389,9 @@ class ExecutorNode(Node):
         self._phase = ExecutorState.PLANNING
         future = self._plan_client.call_async(request)
         job.planning = (future, time.monotonic())
-        future.add_done_callback(lambda f, d=detection: self._on_plan(f, d))
+        future.add_done_callback(lambda f, d=detection, r=request: self._on_plan(f, d, r))
 
-    def _on_plan(self, future, detection):
+    def _on_plan(self, future, detection, request):
         with self._lock:
             job = self._job
             if job is None or job.planning is None or job.planning[0] is not future:
@@ -390,6 +413,11 @@ class ExecutorNode(Node):
                 return
             job.plan = response.plan
             job.step = 0
+            self._plan_cache[self._plan_key(request.part_id, response.classified_start_pose_id,
+                                            request.goal_pose_id, request.goal_yaw)] = \
+                (self._now(), response.plan)
+            while len(self._plan_cache) > PLAN_CACHE_SIZE:
+                self._plan_cache.popitem(last=False)
             self._start_grasp(detection, self._now())
 
     def _start_grasp(self, detection, now):
