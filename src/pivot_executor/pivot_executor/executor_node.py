@@ -227,8 +227,18 @@ class ExecutorNode(Node):
                 self._account_vanished(now)
                 if self._job is None:
                     self._look_for_part(now)
-                else:
+                # Take a part on, start its (cached) plan and send the first command in one
+                # tick rather than one tick each: a tick is 0.05 s of sim time. (_advance
+                # also watches the settle and the command deadlines: once every tick.)
+                for attempt in range(3):
+                    job = self._job
+                    if job is None or (attempt > 0 and self._waiting is not None):
+                        break
+                    before = (len(self._queue), job.planning, job.plan, job.step)
                     self._advance(now)
+                    if self._job is not job or \
+                            (len(self._queue), job.planning, job.plan, job.step) == before:
+                        break
                 self._publish_state()
                 self._serve_action_goals(now)
             except Exception as error:  # never let the feeding loop die
@@ -283,9 +293,13 @@ class ExecutorNode(Node):
         self._set_belt(0.0)
         detection = min(candidates, key=lambda d: d.instance_id)
         record = self.ledger.records[detection.instance_id]
+        # A part seen at rest was not riding the belt then: that sighting already tells its
+        # pose, and saves waiting for the next camera frame.
+        seen_at = self._detections[detection.instance_id][0]
+        since = seen_at if detection.stable_pose_id != PartDetection.NOT_AT_REST else now
         self._job = SimpleNamespace(instance_id=detection.instance_id,
                                     part_type=detection.part_type, record=record,
-                                    since=now, plan=None, step=0, close_command=None,
+                                    since=since, plan=None, step=0, close_command=None,
                                     off_belt=False, planning=None, expected_pose=None,
                                     final=False)
         self._phase = ExecutorState.PLANNING
