@@ -35,7 +35,6 @@ import numpy as np
 from pivot_executor.cell_launcher import MIN_AXIS_HEIGHT
 from pivot_executor.demo import DemoRun
 from pivot_msgs.msg import ExecutorState, FeederEvent
-from pivot_planner.core import augmented_matrix
 from pivot_planner.planning_service import NODE_LIMITS, PartsLibrary, PlannerSettings
 from pivot_planner.ros_support import default_parts_dir
 
@@ -48,12 +47,10 @@ def geometry(part_type):
     """(P(s), fewest cycles L(s) to the default target or UNREACHABLE) as the node plans."""
     library = PartsLibrary(PlannerSettings(
         parts_dir=default_parts_dir(),
-        limits=dataclasses.replace(NODE_LIMITS, min_axis_height=MIN_AXIS_HEIGHT),
-        min_well_depth=0.001))
-    part = library.part(part_type)
-    target = part.definition.default_target_pose
+        limits=dataclasses.replace(NODE_LIMITS, min_axis_height=MIN_AXIS_HEIGHT)))
+    target = library.part(part_type).definition.default_target_pose
     # The executor plans capturing pivot grasps too (its allow_capturing default).
-    matrix = augmented_matrix(library.matrix(part_type, 0.0), library.captures(part_type))
+    matrix = library.planning_matrix(part_type, 0.0, allow_capturing=True)
     lengths = library.plan_lengths(part_type, matrix)[:, target]
     return library.tumbling(part_type).gauss.probabilities(), lengths
 

@@ -234,10 +234,10 @@ class ExecutorNode(Node):
                     job = self._job
                     if job is None or (attempt > 0 and self._waiting is not None):
                         break
-                    before = (len(self._queue), job.planning, job.plan, job.step)
+                    before = (len(self._queue), job.planning, id(job.plan), job.step)
                     self._advance(now)
                     if self._job is not job or \
-                            (len(self._queue), job.planning, job.plan, job.step) == before:
+                            (len(self._queue), job.planning, id(job.plan), job.step) == before:
                         break
                 self._publish_state()
                 self._serve_action_goals(now)
@@ -387,9 +387,7 @@ class ExecutorNode(Node):
         if cached is not None and self._now() - cached[0] <= \
                 self.get_parameter('plan_cache_time').value:
             self._plan_cache.move_to_end(key)
-            job.plan = cached[1]
-            job.step = 0
-            self._start_grasp(detection, self._now())
+            self._begin_plan(cached[1], detection)
             return
         if not self._plan_client.service_is_ready():
             if self._now() - job.since > self.get_parameter('rest_timeout').value:
@@ -425,14 +423,18 @@ class ExecutorNode(Node):
                 self._finish(RECIRCULATED, f'no plan: {response.status.message}',
                              code=code)
                 return
-            job.plan = response.plan
-            job.step = 0
             self._plan_cache[self._plan_key(request.part_id, response.classified_start_pose_id,
                                             request.goal_pose_id, request.goal_yaw)] = \
                 (self._now(), response.plan)
             while len(self._plan_cache) > PLAN_CACHE_SIZE:
                 self._plan_cache.popitem(last=False)
-            self._start_grasp(detection, self._now())
+            self._begin_plan(response.plan, detection)
+
+    def _begin_plan(self, plan, detection):
+        job = self._job
+        job.plan = plan
+        job.step = 0
+        self._start_grasp(detection, self._now())
 
     def _start_grasp(self, detection, now):
         """Queue the commands of the current plan step (or a transfer if none is left)."""

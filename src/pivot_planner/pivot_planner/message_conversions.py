@@ -3,7 +3,6 @@
 import math
 
 from geometry_msgs.msg import Point, Quaternion, Vector3
-import numpy as np
 from pivot_msgs.msg import (LambdaInterval, PartInfo, PivotGrasp, Plan, PlanStep, StablePose,
                             Status, TransitionEntry, TransitionMatrix)
 
@@ -117,12 +116,11 @@ def transition_matrix_message(part_id, matrix, lengths):
 
 def plan_message(result):
     plan = result.plan
-    tumbles = result.tumbles or (np.eye(3),) * len(plan.steps)
     steps = [PlanStep(index=k, grasp=grasp_message(step), pose_before=step.from_id,
                       pose_after=step.to_id, orientation_after=quaternion(rotation),
                       tumble_rotation=quaternion(tumble_turn))
              for k, (step, rotation, tumble_turn) in enumerate(
-                 zip(plan.steps, result.orientations, tumbles))]
+                 zip(plan.steps, result.orientations, result.tumbles))]
     return Plan(part_id=result.part_id, start_pose_id=plan.start, goal_pose_id=plan.goal,
                 goal_yaw=float(result.goal_yaw), mu=float(result.mu),
                 worst_required_mu=_finite(plan.worst_required_mu), steps=steps)

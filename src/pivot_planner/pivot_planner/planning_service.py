@@ -85,8 +85,8 @@ class PlanResult:
     start_at_rest: bool
     start_predicted: bool
     message: str
-    tumbles: Tuple[np.ndarray, ...] = ()   # per step: the tumble Q after a capturing set-down
-                                           # (part frame, (3, 3)); identity for a pivot grasp
+    tumbles: Tuple[np.ndarray, ...]   # per step: the tumble Q after a capturing set-down
+                                      # (part frame, (3, 3)); identity for a pivot grasp
 
 
 class PartsLibrary:
@@ -179,11 +179,8 @@ class PartsLibrary:
         """Compute what a first plan of the part needs (part, Gauss map and capture regions,
         capturing grasps, the matrix at the part's friction), so that it is answered at once.
         Raises the part's load error."""
-        part = self.part(part_id)
         self.tumbling(part_id)
-        self.captures(part_id)
-        self.matrix(part_id, 0.0)
-        return part
+        self.planning_matrix(part_id, 0.0, allow_capturing=True)
 
     def prepared(self, part_id: str) -> bool:
         """Whether warm_up's results are all cached (no load is started)."""
@@ -280,9 +277,8 @@ class PartsLibrary:
             raise InvalidArgumentError('give a start pose id or a start orientation')
         else:
             rotation = rest_rotation(part.poses[start_pose].normal, 0.0)
-        matrix = self.matrix(part_id, mu, negative_means_default=False)
-        if allow_capturing:
-            matrix = augmented_matrix(matrix, self.captures(part_id))
+        matrix = self.planning_matrix(part_id, mu, allow_capturing,
+                                      negative_means_default=False)
         shallow = self.shallow_poses(part_id)
         plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps,
                                  allow_capturing, shallow)
@@ -328,6 +324,13 @@ class PartsLibrary:
                         f'{nearest}): tumbling predicts pose {start_pose}')
         return PlanResult(part_id, plan, matrix.mu, goal_yaw, tuple(orientations), error,
                           at_rest, predicted, message, tuple(tumbles))
+
+    def planning_matrix(self, part_id: str, mu: float, allow_capturing: bool,
+                        negative_means_default: bool = True):
+        """The graph plan() searches: the matrix at mu, with the capturing grasps where no
+        pivot grasp holds when ``allow_capturing``."""
+        matrix = self.matrix(part_id, mu, negative_means_default)
+        return augmented_matrix(matrix, self.captures(part_id)) if allow_capturing else matrix
 
     def shallow_poses(self, part_id: str) -> frozenset:
         """Poses whose energy well is shallower than settings.min_well_depth."""

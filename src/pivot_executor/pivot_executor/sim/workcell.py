@@ -56,7 +56,6 @@ class WorkcellConfig:
     grip_force: float = 15.0              # squeeze force limit of the jaws [N]
     pad_friction: float = 1.0             # pad coefficient; the contact uses pad x part
     pad_bearing_damping: float = 5e-4     # viscous damper on each pad bearing [N m s/rad]
-    pad_damper_torque: float = 1.0        # the damper's torque limit on each pad [N m]
     contact_force_threshold: float = 0.5  # both pads above this: the part is held [N]
     table_friction: float = 0.6
     geometry: ScaraGeometry = ScaraGeometry()
@@ -165,14 +164,13 @@ class Workcell:
 
     def _damp_bearings(self):
         # The damper is a velocity motor towards rest whose force limit is the viscous torque
-        # c |w| (capped): the solver meets it implicitly, so even a damper stiff against the
-        # light pads cannot overshoot, which explicit jointDamping (c dt / I_pad) does.
-        config = self.config
-        for pad in self.pads:
-            rate = self._call(pybullet.getJointState, self.robot, pad)[1]
-            torque = min(config.pad_bearing_damping * abs(rate), config.pad_damper_torque)
-            self._call(pybullet.setJointMotorControl2, self.robot, pad,
-                       pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=torque)
+        # c |w|: the solver meets it implicitly, so even a damper stiff against the light
+        # pads cannot overshoot, which explicit jointDamping (c dt / I_pad) does.
+        pads = list(self.pads)
+        rates = [state[1] for state in self._call(pybullet.getJointStates, self.robot, pads)]
+        self._call(pybullet.setJointMotorControlArray, self.robot, pads,
+                   pybullet.VELOCITY_CONTROL, targetVelocities=[0.0] * len(pads),
+                   forces=[self.config.pad_bearing_damping * abs(rate) for rate in rates])
 
     @property
     def arm_busy(self) -> bool:

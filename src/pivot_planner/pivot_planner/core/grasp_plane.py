@@ -205,9 +205,9 @@ def grasp_family(part: PartModel, start_normal, configuration,
     if limits.min_hang_distance is not None:
         lambda_low = float(limits.min_hang_distance)
     if limits.min_start_lever is not None and limits.min_start_lever > 0.0 and q @ s < 0.0:
-        # q . a = s . a = 0, so |s x q| is the sine of the turn.
+        # |s x q| is the sine of the turn (not 0: axis_direction found an axis).
         lambda_low = max(lambda_low, float(limits.min_start_lever) /
-                         max(float(np.linalg.norm(np.cross(s, q))), 1e-300))
+                         float(np.linalg.norm(np.cross(s, q))))
     if limits.min_axis_height is not None:
         if start_com_height is None:
             raise InvalidArgumentError('min_axis_height needs the start pose COG height')
