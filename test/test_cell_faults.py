@@ -3,7 +3,8 @@
 - two cells in separate namespaces share one planner, each feeding its own stream;
 - the planner process is killed and restarted while parts are being fed;
 - 20 % of the detections are dropped;
-- a target pose with no plan at the planning friction: recirculated with that reason.
+- a target pose with no plan at the planning friction: recirculated with that reason;
+- set-downs that the camera refuses after the arm has moved on to the next part.
 """
 
 import threading
@@ -164,3 +165,28 @@ def test_target_without_a_plan_is_recirculated_with_the_reason(tmp_path, ros):
         assert fed, 'the cell kept running and fed the parts that have a plan'
     finally:
         cell.close()
+
+
+def test_a_set_down_refused_by_the_camera_takes_the_arm_back(tmp_path, ros):
+    context, add = ros
+    # No set-down meets a yaw tolerance of 0: each is refused by the camera after the arm
+    # has moved on to the next part (the executor does not wait at the output). The arm must
+    # come back for the refused part before that next part's jaws close, put the next part
+    # back, and lose neither: every part ends recirculated after max_attempts, with the reason.
+    log_dir = tmp_path / 'logs'
+    cell = Cell('/refused', str(log_dir), executor=['yaw_tolerance:=0.0', 'max_attempts:=2'])
+    try:
+        feeder = Feeder(context, '/refused', 'notched_block', 3)
+        add(feeder.node)
+        feeder.start()
+        _run([feeder])
+        fed, recirculated = feeder.check_accounting()
+        assert not fed
+        assert all(e.reason.code == Status.GRASP_LOST and '2 failed attempts' in
+                   e.reason.message for e in recirculated), \
+            [(e.instance_id, e.reason.message) for e in recirculated]
+        assert any('off the target yaw' in e.reason.message for e in recirculated)
+    finally:
+        cell.close()
+    log = (log_dir / 'executor.log').read_text()
+    assert 'put back for part' in log, 'no part was waiting when a set-down was refused'

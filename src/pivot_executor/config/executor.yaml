@@ -7,10 +7,10 @@ executor:
     pick_zone_x_max: 0.58
     belt_half_width: 0.1     # the belt and pick zone span |y| up to this [m]
     belt_speed: 0.1          # while it brings the next part into the pick zone [m/s]
-    place_x: 0.62            # output place of fed parts [m]
-    place_y: -0.26
-    regrasp_x: 0.76          # set-down spot between the grasps of a plan [m]
-    regrasp_y: -0.26
+    place_x: 0.49            # output place of fed parts [m]
+    place_y: -0.22
+    regrasp_x: 0.59          # set-down spot between the grasps of a plan [m]
+    regrasp_y: -0.22
     rest_timeout: 6.0        # longest wait to see a part at rest [s]
     yaw_tolerance: 0.15      # largest final yaw error of a fed part [rad]
     mu: 0.0                  # planning friction; 0: the part definition's

@@ -61,11 +61,11 @@ class ExecutorNode(Node):
         number('belt_half_width', 0.1, 0.0, 1.0, 'the belt (and pick zone) spans |y| up to '
                'this [m]')
         number('belt_speed', 0.1, 0.0, 0.5, 'belt speed while it brings the next part [m/s]')
-        number('place_x', 0.62, -2.0, 2.0, 'output place for fed parts, x [m]')
-        number('place_y', -0.26, -2.0, 2.0, 'output place, y [m]')
-        number('regrasp_x', 0.76, -2.0, 2.0, 'where a multi-step part is set down between '
+        number('place_x', 0.49, -2.0, 2.0, 'output place for fed parts, x [m]')
+        number('place_y', -0.22, -2.0, 2.0, 'output place, y [m]')
+        number('regrasp_x', 0.59, -2.0, 2.0, 'where a multi-step part is set down between '
                'grasps, x [m]')
-        number('regrasp_y', -0.26, -2.0, 2.0, 'regrasp spot, y [m]')
+        number('regrasp_y', -0.22, -2.0, 2.0, 'regrasp spot, y [m]')
         number('rest_timeout', 6.0, 0.5, 60.0, 'longest wait for a part to be seen at rest [s]')
         number('yaw_tolerance', 0.15, 0.0, 3.2, 'largest final yaw error of a fed part [rad]')
         number('mu', 0.0, 0.0, 10.0, 'friction for planning; 0: the part definition\'s')
@@ -97,6 +97,8 @@ class ExecutorNode(Node):
         self._feeding = bool(self.get_parameter('feeding').value)
         self._phase = ExecutorState.IDLE
         self._job = None               # the part being fed (SimpleNamespace)
+        self._verifying = None         # the part last set down at the output, until the
+                                       # camera has seen it there at rest (see _hand_off)
         self._queue = []               # remaining actions of the current grasp
         self._waiting = None           # ('command', {(source, id)}, deadline) or ('settle',
                                        # since, latest)
@@ -170,6 +172,10 @@ class ExecutorNode(Node):
             if self._job is not None and self._job.instance_id == event.instance_id:
                 self._finish(RECIRCULATED, event.reason.message, code=event.reason.code)
                 return
+            if self._verifying is not None and self._verifying.instance_id == event.instance_id:
+                self._finish(RECIRCULATED, event.reason.message, code=event.reason.code,
+                             job=self._verifying)
+                return
             if self.ledger.finish(event.instance_id, RECIRCULATED, event.reason.message, now):
                 event.header.stamp = self.get_clock().now().to_msg()
                 self._events.publish(event)
@@ -225,18 +231,20 @@ class ExecutorNode(Node):
                 if self._sim_start is None and now > 0:
                     self._sim_start, self._wall_start = now, time.monotonic()
                 self._account_vanished(now)
-                if self._job is None:
-                    self._look_for_part(now)
+                if self._verifying is not None:
+                    self._check_verifying(now)
                 # Take a part on, start its (cached) plan and send the first command in one
                 # tick rather than one tick each: a tick is 0.05 s of sim time. (_advance
                 # also watches the settle and the command deadlines: once every tick.)
-                for attempt in range(3):
+                for attempt in range(4):
+                    if self._job is None:
+                        self._look_for_part(now)
                     job = self._job
                     if job is None or (attempt > 0 and self._waiting is not None):
                         break
                     before = (len(self._queue), job.planning, id(job.plan), job.step)
                     self._advance(now)
-                    if self._job is not job or \
+                    if self._job is job and \
                             (len(self._queue), job.planning, id(job.plan), job.step) == before:
                         break
                 self._publish_state()
@@ -245,6 +253,8 @@ class ExecutorNode(Node):
                 self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
                 if self._job is not None:
                     self._finish(FAILED, f'internal error: {error}')
+                if self._verifying is not None:
+                    self._finish(FAILED, f'internal error: {error}', job=self._verifying)
 
     def _centre(self, detection):
         info = self._parts.get(detection.part_type)
@@ -320,6 +330,10 @@ class ExecutorNode(Node):
             elif kind == 'command' and now > self._waiting[2]:
                 self._waiting = None
                 self._grasp_failed('a motion command got no status in time')
+            elif kind == 'verified' and self._verifying is None:
+                self._waiting = None
+                if self._queue:
+                    self._run_action(self._queue.pop(0), now)
             return
         if self._queue:
             self._run_action(self._queue.pop(0), now)
@@ -332,6 +346,9 @@ class ExecutorNode(Node):
                 self._plan_client.remove_pending_request(future)
                 job.planning = None
                 job.since = now
+            return
+        if job.final and job.expected_pose is not None and self._verifying is None:
+            self._hand_off(job)
             return
         # Nothing queued: observe, then plan or verify.
         seen = self._detections.get(job.instance_id)
@@ -348,22 +365,65 @@ class ExecutorNode(Node):
             job.off_belt = True
         target, yaw = self._targets[job.part_type]
         if job.expected_pose is not None:
-            if job.final and detection.stable_pose_id == target:
-                error = self._yaw_error(detection, target, yaw)
-                if error <= self.get_parameter('yaw_tolerance').value:
-                    self._finish(FED, '')
-                    return
-                self._grasp_failed(f'in the target pose but {math.degrees(error):.0f} deg off '
-                                   f'the target yaw', replan=True)
-                return
             if not job.final and detection.stable_pose_id == job.expected_pose:
                 job.step += 1
                 self._start_grasp(detection, now)
                 return
-            self._grasp_failed(f'expected pose {job.expected_pose}, saw '
-                               f'{detection.stable_pose_id}', replan=True)
+            failure = self._set_down_failure(job, detection)
+            if failure is None:
+                self._finish(FED, '')
+            else:
+                self._grasp_failed(failure, replan=True)
             return
         self._request_plan(detection, target, yaw)
+
+    def _set_down_failure(self, job, detection):
+        """Why the part's last set-down went wrong, seen at rest; None: it is fed."""
+        target, yaw = self._targets[job.part_type]
+        if not job.final or detection.stable_pose_id != target:
+            return f'expected pose {job.expected_pose}, saw {detection.stable_pose_id}'
+        error = self._yaw_error(detection, target, yaw)
+        if error > self.get_parameter('yaw_tolerance').value:
+            return f'in the target pose but {math.degrees(error):.0f} deg off the target yaw'
+        return None
+
+    def _hand_off(self, job):
+        """After the last set-down the arm moves on to the next part while the camera
+        confirms this one (_check_verifying). The next part's jaws close only once it has:
+        on a failed set-down the arm comes back, and the output place must be free."""
+        self._verifying = job
+        self._job = None
+        self._queue = []
+        self._waiting = None
+
+    def _check_verifying(self, now):
+        """The outcome of the part set down at the output, once the camera sees it at rest;
+        a failed set-down takes the arm back from the next part (not yet grasped)."""
+        job = self._verifying
+        seen = self._detections.get(job.instance_id)
+        if seen is None or seen[0] < job.since or \
+                seen[1].stable_pose_id == PartDetection.NOT_AT_REST:
+            if now - job.since > self.get_parameter('rest_timeout').value:
+                self._finish(RECIRCULATED, 'part lost: not seen after the grasp' if seen is None
+                             else 'part not seen at rest in time', job=job)
+            return
+        failure = self._set_down_failure(job, seen[1])
+        if failure is None:
+            self._finish(FED, '', job=job)
+            return
+        if self._waiting is not None and self._waiting[0] == 'command':
+            return   # the next part's approach is under way: take the arm back once it stops
+        displaced = self._job
+        if displaced is not None:
+            # Its jaws have not closed (the 'verified' wait): it is taken on again later.
+            displaced.record.grasps -= 1
+            self.get_logger().info(f'part {displaced.instance_id}: put back for part '
+                                   f'{job.instance_id}')
+        self._verifying = None
+        self._job = job
+        self._queue = []
+        self._waiting = None
+        self._grasp_failed(failure, replan=True)
 
     def _yaw_error(self, detection, target, yaw):
         poses = self._parts[detection.part_type].poses
@@ -480,6 +540,8 @@ class ExecutorNode(Node):
         self._queue = [
             ('together', [('open', opening), ('arm', motion.approach_point, jaw_yaw, speed)],
              ExecutorState.APPROACH),
+            # The part set down before this one is confirmed before these jaws close.
+            ('verified', ExecutorState.APPROACH),
             ('arm', motion.grasp_point, jaw_yaw, speed, ExecutorState.GRASP),
             ('close', ExecutorState.GRASP),
             # The lift clears the whole sweep of the swing (pivot_motion), so the part may
@@ -506,6 +568,10 @@ class ExecutorNode(Node):
         self._job.since = now
         if kind == 'settle':
             self._waiting = ('settle', now, now + action[1])
+        elif kind == 'verified':
+            self._waiting = ('verified',) if self._verifying is not None else None
+            if self._waiting is None and self._queue:
+                self._run_action(self._queue.pop(0), now)
         elif kind == 'together':
             self._waiting = ('command', {self._send(part) for part in action[1]},
                              now + MOTION_TIMEOUT)
@@ -555,9 +621,11 @@ class ExecutorNode(Node):
         return np.array([self.get_parameter('place_x').value,
                          self.get_parameter('place_y').value, 0.15])
 
-    def _finish(self, outcome, reason, code=None):
-        """Record the part's one outcome, publish its event, take it out of the cell."""
-        job = self._job
+    def _finish(self, outcome, reason, code=None, job=None):
+        """Record the part's one outcome, publish its event, take it out of the cell: the
+        part being fed, or ``job``, the one awaiting confirmation at the output."""
+        verifying = job is not None
+        job = job if verifying else self._job
         now = self._now()
         if self.ledger.finish(job.instance_id, outcome, reason, now):
             target, _ = self._targets.get(job.part_type, (0, 0.0))
@@ -580,14 +648,18 @@ class ExecutorNode(Node):
             if self._remove_client.service_is_ready():
                 self._remove_client.call_async(RemovePart.Request(instance_id=job.instance_id))
         self._detections.pop(job.instance_id, None)
+        if verifying:
+            self._verifying = None
+            return
         self._job = None
         self._queue = []
         self._waiting = None
 
     def _account_vanished(self, now):
         """A part not handled that has not been seen for 3 s left the cell on the belt."""
+        handled = {job.instance_id for job in (self._job, self._verifying) if job is not None}
         for record in self.ledger.open_parts():
-            if self._job is not None and record.instance_id == self._job.instance_id:
+            if record.instance_id in handled:
                 continue
             seen = self._detections.get(record.instance_id)
             if seen is None or now - seen[0] > 3.0:

@@ -61,7 +61,7 @@ class WorkcellConfig:
     geometry: ScaraGeometry = ScaraGeometry()
     base_position: Tuple[float, float] = (0.4, -0.45)   # SCARA base on the floor [m]
     belt: Optional[BeltConfig] = None                  # None: a table plane z = 0 only
-    output_table: Tuple[Tuple[float, float], Tuple[float, float]] = ((0.55, -0.65),
+    output_table: Tuple[Tuple[float, float], Tuple[float, float]] = ((0.3, -0.65),
                                                                       (1.0, -0.15))
 
 
