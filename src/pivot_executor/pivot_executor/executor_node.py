@@ -162,6 +162,12 @@ class ExecutorNode(Node):
                 if detection.instance_id not in self.ledger.records and \
                         self._in_pick_zone(detection):
                     self.ledger.arrive(detection.instance_id, detection.part_type, now)
+            # What the camera sees now decides what the arm does next (take a part on, plan,
+            # confirm a set-down): at once, rather than at the next tick.
+            if self._sim_start is not None and (
+                    self._job is None or self._verifying is not None or
+                    (self._waiting is None and not self._queue)):
+                self._drive_safely(now)
 
     def _on_removed(self, event):
         """The cell sent a part to recirculation by itself (off the belt's end, or onto the
@@ -194,6 +200,11 @@ class ExecutorNode(Node):
                     abs(speeds['jp_l'] - speeds['jp_r']) / 2 > self._settled_speed:
                 stamp = message.header.stamp
                 self._swinging_at = max(self._swinging_at, stamp.sec + stamp.nanosec * 1e-9)
+            if self._job is not None and self._waiting is not None and \
+                    self._waiting[0] == 'settle':
+                # At the encoders' rate rather than the tick's: the set-down starts as soon
+                # as the swing has settled.
+                self._end_settle(self._now())
 
     def _on_motion_status(self, status):
         """Advance the grasp sequence when the awaited command reports."""
@@ -231,30 +242,43 @@ class ExecutorNode(Node):
                 if self._sim_start is None and now > 0:
                     self._sim_start, self._wall_start = now, time.monotonic()
                 self._account_vanished(now)
-                if self._verifying is not None:
-                    self._check_verifying(now)
-                # Take a part on, start its (cached) plan and send the first command in one
-                # tick rather than one tick each: a tick is 0.05 s of sim time. (_advance
-                # also watches the settle and the command deadlines: once every tick.)
-                for attempt in range(4):
-                    if self._job is None:
-                        self._look_for_part(now)
-                    job = self._job
-                    if job is None or (attempt > 0 and self._waiting is not None):
-                        break
-                    before = (len(self._queue), job.planning, id(job.plan), job.step)
-                    self._advance(now)
-                    if self._job is job and \
-                            (len(self._queue), job.planning, id(job.plan), job.step) == before:
-                        break
+                self._drive(now)
                 self._publish_state()
                 self._serve_action_goals(now)
             except Exception as error:  # never let the feeding loop die
-                self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
-                if self._job is not None:
-                    self._finish(FAILED, f'internal error: {error}')
-                if self._verifying is not None:
-                    self._finish(FAILED, f'internal error: {error}', job=self._verifying)
+                self._internal_error(error)
+
+    def _drive_safely(self, now):
+        try:
+            self._drive(now)
+        except Exception as error:  # a callback must not raise
+            self._internal_error(error)
+
+    def _internal_error(self, error):
+        """The parts in hand end as failed with the error; the loop goes on."""
+        self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
+        if self._job is not None:
+            self._finish(FAILED, f'internal error: {error}')
+        if self._verifying is not None:
+            self._finish(FAILED, f'internal error: {error}', job=self._verifying)
+
+    def _drive(self, now):
+        """Confirm the last set-down, and take a part on, start its (cached) plan and send
+        the first command in one go rather than one tick each: a tick is 0.05 s of sim time.
+        (_advance also watches the settle and the command deadlines: once every tick.)"""
+        if self._verifying is not None:
+            self._check_verifying(now)
+        for attempt in range(4):
+            if self._job is None:
+                self._look_for_part(now)
+            job = self._job
+            if job is None or (attempt > 0 and self._waiting is not None):
+                break
+            before = (len(self._queue), job.planning, id(job.plan), job.step)
+            self._advance(now)
+            if self._job is job and \
+                    (len(self._queue), job.planning, id(job.plan), job.step) == before:
+                break
 
     def _centre(self, detection):
         info = self._parts.get(detection.part_type)
@@ -324,9 +348,7 @@ class ExecutorNode(Node):
         if self._waiting is not None:
             kind = self._waiting[0]
             if kind == 'settle':
-                _, since, latest = self._waiting
-                if now >= latest or now - max(since, self._swinging_at) >= SETTLED_FOR:
-                    self._waiting = None
+                self._end_settle(now)
             elif kind == 'command' and now > self._waiting[2]:
                 self._waiting = None
                 self._grasp_failed('a motion command got no status in time')
@@ -376,6 +398,15 @@ class ExecutorNode(Node):
                 self._grasp_failed(failure, replan=True)
             return
         self._request_plan(detection, target, yaw)
+
+    def _end_settle(self, now):
+        """End the wait for the swing once it has settled (or the wait is over), and send
+        the set-down."""
+        _, since, latest = self._waiting
+        if now >= latest or now - max(since, self._swinging_at) >= SETTLED_FOR:
+            self._waiting = None
+            if self._queue:
+                self._run_action(self._queue.pop(0), now)
 
     def _set_down_failure(self, job, detection):
         """Why the part's last set-down went wrong, seen at rest; None: it is fed."""

@@ -30,6 +30,10 @@ DROP = 0.002            # height of the part's support facet above the table at 
 # the part in a configuration only just inside the capture region (2 % of the part's size
 # below the barrier): there 1 rad/s tipped 6 of the chamfered block's 12 capturing set-downs
 # the wrong way against 2 at 0.25, so it waits for 0.25 rad/s (less than 1 deg of swing).
+# Over 240 bare-cell plans of each sample part (the executor's sequence from random start
+# poses and yaws, bench notes in the README) 0.08 s below the threshold landed as many parts
+# right as 0.15 s (chamfered block 203 against 204, motor cover 179 against 177) with a
+# grasp 0.11 and 0.21 s shorter; 0.05 s lost the motor cover 11 more.
 #
 # At the arm's full limits the carry ends in a stop hard enough to fling a swinging part out
 # of the pads (seen in the cell at 2.6 m/s); at half of them it takes 0.15 s longer.
@@ -37,7 +41,7 @@ CARRY_SPEED = 0.5       # fraction of the arm's limits while carrying a hanging 
 SWING_SETTLE = 1.5      # [s] longest wait for the swing to settle before the set-down
 SETTLED_SPEED = 1.0     # [rad/s] the part turning in the pads slower than this ...
 SETTLED_SPEED_CAPTURING = 0.25   # [rad/s] ... or this, before a capturing set-down ...
-SETTLED_FOR = 0.15      # [s] ... for this long: the swing has settled
+SETTLED_FOR = 0.08      # [s] ... for this long: the swing has settled
 
 
 def wrap_angle(angle: float) -> float:
