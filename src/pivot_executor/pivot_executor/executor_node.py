@@ -37,8 +37,8 @@ from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_verti
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
 from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
-from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE, plan_pivot_motion,
-                           transfer_grasp)
+from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE, fingers_meet,
+                           plan_pivot_motion, transfer_grasp)
 
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 # A service request can be lost (a response writer not yet matched right after discovery);
@@ -335,7 +335,7 @@ class ExecutorNode(Node):
                                     part_type=detection.part_type, record=record,
                                     since=since, plan=None, step=0, close_command=None,
                                     off_belt=False, planning=None, expected_pose=None,
-                                    final=False)
+                                    final=False, give_up=None)
         self._phase = ExecutorState.PLANNING
         self.get_logger().debug(f'part {detection.instance_id}: taken on')
 
@@ -368,6 +368,9 @@ class ExecutorNode(Node):
                 self._plan_client.remove_pending_request(future)
                 job.planning = None
                 job.since = now
+            return
+        if job.give_up is not None:
+            self._finish(RECIRCULATED, job.give_up[0], code=job.give_up[1])
             return
         if job.final and job.expected_pose is not None and self._verifying is None:
             self._hand_off(job)
@@ -568,6 +571,12 @@ class ExecutorNode(Node):
             jaw_yaw += math.pi
         carried_yaw = jaw_yaw + motion.wrist_turn
         opening = min(motion.opening, 0.14)
+        blocker = self._part_in_the_jaws_way(job.instance_id, motion.grasp_point, jaw_yaw,
+                                             opening)
+        if blocker is not None:
+            self._finish(RECIRCULATED, f'part {blocker} lies where the open jaws would go',
+                         code=Status.JAWS_BLOCKED)
+            return
         self._queue = [
             ('together', [('open', opening), ('arm', motion.approach_point, jaw_yaw, speed)],
              ExecutorState.APPROACH),
@@ -590,6 +599,23 @@ class ExecutorNode(Node):
         job.final = final
         job.record.grasps += 1
         job.since = now
+
+    def _part_in_the_jaws_way(self, instance_id, grasp_point, jaw_yaw, opening):
+        """Another part on the table (seen in the last second, without an outcome) that a
+        finger of the jaws opened to ``opening`` would come down on at ``grasp_point``, or
+        None."""
+        now = self._now()
+        for other, (seen, detection) in self._detections.items():
+            info = self._parts.get(detection.part_type)
+            record = self.ledger.records.get(other)
+            if other == instance_id or info is None or now - seen >= 1.0 or \
+                    (record is not None and record.outcome is not None):
+                continue
+            position, rotation = self._pose(detection)
+            if fingers_meet(info.model.vertices @ rotation.T + position, grasp_point, jaw_yaw,
+                            opening):
+                return other
+        return None
 
     def _run_action(self, action, now):
         kind = action[0]
@@ -645,8 +671,16 @@ class ExecutorNode(Node):
         job.off_belt = False   # until it is seen again: it may have fallen back on the belt
         job.since = self._now()
         if job.record.attempts >= self.get_parameter('max_attempts').value:
-            self._finish(RECIRCULATED, f'{job.record.attempts} failed attempts; last: {reason}',
-                         code=Status.GRASP_LOST)
+            self._give_up(f'{job.record.attempts} failed attempts; last: {reason}',
+                          Status.GRASP_LOST)
+
+    def _give_up(self, reason, code):
+        """Recirculate the part being fed, once the arm is clear: a job must not end with
+        the jaws where a motion stopped, in the belt's way."""
+        if self._queue:
+            self._job.give_up = (reason, code)
+        else:
+            self._finish(RECIRCULATED, reason, code=code)
 
     def _safe_point(self):
         return np.array([self.get_parameter('place_x').value,

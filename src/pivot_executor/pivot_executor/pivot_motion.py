@@ -9,15 +9,26 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from pivot_planner.core.orientation import pivot_rotation, rest_rotation, yaw_about_vertical
 
-__all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_grasp', 'CARRY_SPEED',
-           'SWING_SETTLE', 'SETTLED_SPEED', 'SETTLED_SPEED_CAPTURING', 'SETTLED_FOR']
+__all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_grasp', 'fingers_meet',
+           'CARRY_SPEED', 'SWING_SETTLE', 'SETTLED_SPEED', 'SETTLED_SPEED_CAPTURING',
+           'SETTLED_FOR']
 
 CLEARANCE = 0.015       # tool clearance above the swinging part and below the jaws [m]
 JAW_CLEARANCE = 0.012   # jaw opening beyond the contact distance before closing [m]
 DROP = 0.002            # height of the part's support facet above the table at release [m]
+# The jaws' collision shapes (urdf/scara_pivot_gripper.urdf), outward from each pad's face
+# along the closing direction [m]: the pad, PAD_DEPTH deep and 2 PAD_HALF_SIZE square about
+# the grasp axis; above it the finger, out to FINGER_DEPTH, from FINGER_LOWEST above the axis
+# up; both 2 PAD_HALF_SIZE wide.
+PAD_DEPTH = 0.004
+PAD_HALF_SIZE = 0.006
+FINGER_DEPTH = 0.008
+FINGER_LOWEST = 0.014
+FINGER_MARGIN = 0.002   # clearance kept from neighbouring parts [m]
 
 # The lift starts the pivot and the part swings on while it is carried (the lift height clears
 # the whole sweep). Before the set-down the swing must have died down: the pads turning slower
@@ -178,3 +189,45 @@ def _line_hits(corners, origin, direction):
     index = np.flatnonzero(hit)
     top, bottom = index[np.argmax(t[index])], index[np.argmin(t[index])]
     return (t[top], normals[top]), (t[bottom], normals[bottom])
+
+
+def fingers_meet(points, grasp_point, jaw_yaw: float, opening: float) -> bool:
+    """Whether the jaws, opened to ``opening`` [m] and lowered to ``grasp_point`` (3,) with
+    the closing direction at ``jaw_yaw`` [rad], would come down on a neighbouring part given
+    as its vertices in the world (n, 3): the convex footprint of its vertices above a pad's
+    (or a finger's) lower end meets that pad's (finger's) footprint grown by FINGER_MARGIN."""
+    points = np.asarray(points, dtype=np.float64)
+    centre = np.asarray(grasp_point, dtype=np.float64)
+    closing = np.array([math.cos(jaw_yaw), math.sin(jaw_yaw)])
+    across = np.array([-closing[1], closing[0]])
+    half_width = PAD_HALF_SIZE + FINGER_MARGIN
+    for lowest, inner, outer in ((-PAD_HALF_SIZE, 0.0, PAD_DEPTH),
+                                 (FINGER_LOWEST, PAD_DEPTH, FINGER_DEPTH)):
+        footprint = points[points[:, 2] > centre[2] + lowest - FINGER_MARGIN, :2]
+        if not len(footprint):
+            continue
+        near = opening / 2 + inner - FINGER_MARGIN
+        far = opening / 2 + outer + FINGER_MARGIN
+        for side in (1.0, -1.0):
+            shape = centre[:2] + np.array([side * a * closing + b * half_width * across
+                                           for a, b in ((near, -1), (far, -1), (far, 1),
+                                                        (near, 1))])
+            if _convex_overlap(footprint, shape):
+                return True
+    return False
+
+
+def _convex_overlap(points, polygon) -> bool:
+    """Whether the convex hulls of two point sets in the plane ((n, 2), (k, 2)) overlap: no
+    edge normal of either separates them (separating axis theorem)."""
+    for hull in (points, polygon):
+        try:
+            ordered = hull[ConvexHull(hull).vertices]
+        except QhullError:   # fewer than three points or all in a line: the other's edges
+            continue
+        edges = np.roll(ordered, -1, axis=0) - ordered
+        for normal in np.stack([edges[:, 1], -edges[:, 0]], axis=1):
+            a, b = points @ normal, polygon @ normal
+            if a.max() < b.min() or b.max() < a.min():
+                return False
+    return True

@@ -27,6 +27,7 @@ uint16 GRASP_LOST = 303            # slip or drop detected while holding the par
 uint16 WRONG_FINAL_POSE = 304      # the part did not end in the target stable pose
 uint16 PLANNER_UNAVAILABLE = 305   # the plan service did not answer in time
 uint16 CANCELLED = 306
+uint16 JAWS_BLOCKED = 307          # another part lies where the open jaws would go
 uint16 FEEDER_INTERNAL_ERROR = 399
 
 uint16 code 0                      # one of the constants above; 0 = SUCCESS
