@@ -316,8 +316,12 @@ class ExecutorNode(Node):
 
     def _look_for_part(self, now):
         wanted = set(self._actions_goals)
+        # A part awaiting confirmation may have fallen back into the pick zone (a grasp that
+        # slipped): it stays with _check_verifying, which takes the arm back to it.
+        confirming = self._verifying.instance_id if self._verifying is not None else None
         candidates = [d for d in self._waiting_parts(now)
-                      if self._feeding or d.instance_id in wanted]
+                      if (self._feeding or d.instance_id in wanted) and
+                      d.instance_id != confirming]
         if not candidates:
             self._phase = ExecutorState.WAITING_FOR_PART if self._feeding else \
                 ExecutorState.IDLE
