@@ -22,6 +22,8 @@ from rosgraph_msgs.msg import Clock
 from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import FeederControl, GetStatistics, ListParts, SetTargetPose, SpawnPart
 
+from pivot_planner.core import load_library_part, read_definition
+from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.ros_support import default_parts_dir
 
 from .cell_launcher import Cell
@@ -30,8 +32,13 @@ from .cell_launcher import Cell
 # QUEUE waiting at once, so that the arm, not the supply, sets the pace.
 DROP_X = 0.28
 QUEUE = 4
-DROP_CLEARANCE = 0.12   # [m] no waiting part this close to the drop point along the belt: the
-                        # open jaws need room between neighbours (singulated supply)
+# A singulated supply: a part is dropped once no waiting part's COG is within its pitch of the
+# drop point along the belt, twice the part's bounding radius r plus JAW_ROOM. The open jaws
+# reach at most r + 22 mm from the grasp centre (half the largest contact distance, the jaw
+# clearance, pad, finger and margin: pivot_motion), and the grasp centre lies up to about
+# 17 mm from the COG (the largest hang distance of the sample parts' plans); a neighbour
+# closer than that is recirculated by the executor (JAWS_BLOCKED).
+JAW_ROOM = 0.04   # [m]
 
 OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
             FeederEvent.FAILED: 'failed'}
@@ -81,6 +88,10 @@ def fed_pose_errors(parts_dir, events, truth):
 class DemoRun:
     def __init__(self, args):
         self.args = args
+        parts_dir = default_parts_dir()
+        self.part = load_library_part(read_definition(
+            os.path.join(parts_dir, f'{args.part_type}.yaml'), parts_dir))
+        self.pitch = 2.0 * self.part.bounding_radius + JAW_ROOM
         os.makedirs(args.out, exist_ok=True)
         sim = [f'seed:={args.seed}']
         if getattr(args, 'real_time_factor', 0.0) > 0.0:
@@ -131,8 +142,15 @@ class DemoRun:
     def _drop_zone_clear(self, open_parts):
         with self.lock:
             states = [self.truth.get(i) for i in open_parts]
-        return all(state is not None and abs(state.pose.position.x - DROP_X) > DROP_CLEARANCE
-                   for state in states)
+        if any(state is None for state in states):
+            return False
+        for state in states:
+            o = state.pose.orientation
+            centre_x = state.pose.position.x + (
+                quaternion_to_matrix([o.x, o.y, o.z, o.w]) @ self.part.model.com)[0]
+            if abs(centre_x - DROP_X) <= self.pitch:
+                return False
+        return True
 
     def _client(self, kind, name):
         client = self.node.create_client(kind, name)

@@ -11,6 +11,7 @@ import math
 import os
 from typing import Optional, Tuple
 
+import numpy as np
 import yaml
 
 from .errors import PartFileError
@@ -136,6 +137,12 @@ class LibraryPart:
     def mass(self) -> float:
         """[kg] at the definition's density."""
         return self.model.volume * self.definition.density
+
+    @property
+    def bounding_radius(self) -> float:
+        """[m] the largest distance of a vertex from the COG: in any pose the part lies within
+        this of its COG."""
+        return float(np.max(np.linalg.norm(self.model.vertices - self.model.com, axis=1)))
 
 
 def load_library_part(definition: PartDefinition,
