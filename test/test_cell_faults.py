@@ -82,6 +82,17 @@ def ros():
     rclpy.shutdown(context=context)
 
 
+def _feed_one_stream(ros, namespace, part_type, count):
+    """Feed ``count`` parts into the cell in ``namespace``; each has its one outcome: (fed,
+    recirculated)."""
+    context, add = ros
+    feeder = Feeder(context, namespace, part_type, count)
+    add(feeder.node)
+    feeder.start()
+    _run([feeder])
+    return feeder.check_accounting()
+
+
 def _run(feeders, during=None):
     deadline = time.monotonic() + WALL_LIMIT
     while time.monotonic() < deadline:
@@ -148,17 +159,12 @@ def test_planner_killed_and_restarted_mid_run_with_dropped_detections(tmp_path, 
 
 
 def test_target_without_a_plan_is_recirculated_with_the_reason(tmp_path, ros):
-    context, add = ros
     # The notched block reaches its target pose 0 from poses 1 (anti-parallel), 4 and 5 (which
     # need mu = 1 directly) only in two grasps: with max_steps 1 and mu 0.01, parts dropped
     # onto those poses have no plan and are recirculated with that reason.
     cell = Cell('/no_plan', str(tmp_path / 'logs'), executor=['max_steps:=1', 'mu:=0.01'])
     try:
-        feeder = Feeder(context, '/no_plan', 'notched_block', 6)
-        add(feeder.node)
-        feeder.start()
-        _run([feeder])
-        fed, recirculated = feeder.check_accounting()
+        fed, recirculated = _feed_one_stream(ros, '/no_plan', 'notched_block', 6)
         no_plan = [e for e in recirculated if e.reason.code == Status.UNREACHABLE_GOAL]
         assert no_plan, [(e.instance_id, e.reason.message) for e in recirculated]
         assert all('no plan' in e.reason.message for e in no_plan)
@@ -168,7 +174,6 @@ def test_target_without_a_plan_is_recirculated_with_the_reason(tmp_path, ros):
 
 
 def test_a_set_down_refused_by_the_camera_takes_the_arm_back(tmp_path, ros):
-    context, add = ros
     # No set-down meets a yaw tolerance of 0: each is refused by the camera after the arm
     # has moved on to the next part (the executor does not wait at the output). The arm must
     # come back for the refused part before that next part's jaws close, put the next part
@@ -176,11 +181,7 @@ def test_a_set_down_refused_by_the_camera_takes_the_arm_back(tmp_path, ros):
     log_dir = tmp_path / 'logs'
     cell = Cell('/refused', str(log_dir), executor=['yaw_tolerance:=0.0', 'max_attempts:=2'])
     try:
-        feeder = Feeder(context, '/refused', 'notched_block', 3)
-        add(feeder.node)
-        feeder.start()
-        _run([feeder])
-        fed, recirculated = feeder.check_accounting()
+        fed, recirculated = _feed_one_stream(ros, '/refused', 'notched_block', 3)
         assert not fed
         assert all(e.reason.code == Status.GRASP_LOST and '2 failed attempts' in
                    e.reason.message for e in recirculated), \
