@@ -100,8 +100,8 @@ class ExecutorNode(Node):
         self._verifying = None         # the part last set down at the output, until the
                                        # camera has seen it there at rest (see _hand_off)
         self._queue = []               # remaining actions of the current grasp
-        self._waiting = None           # ('command', {(source, id)}, deadline) or ('settle',
-                                       # since, latest)
+        self._waiting = None           # ('command', {(source, id)}, deadline), ('settle',
+                                       # since, latest) or ('verified',): see _run_action
         self._command_id = 0
         self._actions_goals = {}       # instance id -> (Future, goal handle, sim time given)
         self._wall_start = None
