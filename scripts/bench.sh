@@ -10,3 +10,4 @@ python "${WS}/bench/bench_planner_node.py" --out "${WS}/out/bench/planner_node.m
 python "${WS}/bench/bench_workcell.py" --out "${WS}/out/bench/workcell.md"
 python "${WS}/bench/bench_tumbling.py" --out "${WS}/out/bench/tumbling.md"
 python "${WS}/bench/bench_throughput.py" --out "${WS}/out/bench/throughput" --report "${WS}/out/bench/throughput.md"
+python "${WS}/bench/bench_set_downs.py" --out "${WS}/out/bench/set_downs.md"
