@@ -43,9 +43,8 @@ FINGER_MARGIN = 0.002   # clearance kept from neighbouring parts [m]
 # the wrong way against 2 at 0.25, so it waits for 0.25 rad/s (less than 1 deg of swing).
 # Over 240 bare-cell plans of each sample part (the executor's sequence from random start
 # poses and yaws, as bench/bench_set_downs.py replays them) 0.08 s below the threshold landed
-# as many parts
-# right as 0.15 s (chamfered block 203 against 204, motor cover 179 against 177) with a
-# grasp 0.11 and 0.21 s shorter; 0.05 s lost the motor cover 11 more.
+# as many parts right as 0.15 s (chamfered block 203 against 204, motor cover 179 against
+# 177) with a grasp 0.11 and 0.21 s shorter; 0.05 s lost the motor cover 11 more.
 #
 # At the arm's full limits the carry ends in a stop hard enough to fling a swinging part out
 # of the pads (seen in the cell at 2.6 m/s); at half of them it takes 0.15 s longer.
