@@ -453,8 +453,10 @@ class ExecutorNode(Node):
             return   # the next part's approach is under way: take the arm back once it stops
         displaced = self._job
         if displaced is not None:
-            # Its jaws have not closed (the 'verified' wait): it is taken on again later.
-            displaced.record.grasps -= 1
+            # Its jaws have not closed (the 'verified' wait): it is taken on again later. Its
+            # grasp is not counted if it had begun (it may still have been planning).
+            if displaced.expected_pose is not None:
+                displaced.record.grasps = max(displaced.record.grasps - 1, 0)
             self.get_logger().info(f'part {displaced.instance_id}: put back for part '
                                    f'{job.instance_id}')
         self._verifying = None
@@ -499,7 +501,15 @@ class ExecutorNode(Node):
         self._phase = ExecutorState.PLANNING
         future = self._plan_client.call_async(request)
         job.planning = (future, time.monotonic())
-        future.add_done_callback(lambda f, d=detection, r=request: self._on_plan(f, d, r))
+        future.add_done_callback(
+            lambda f, d=detection, r=request: self._on_plan_safely(f, d, r))
+
+    def _on_plan_safely(self, future, detection, request):
+        with self._lock:
+            try:
+                self._on_plan(future, detection, request)
+            except Exception as error:  # a callback must not raise
+                self._internal_error(error)
 
     def _on_plan(self, future, detection, request):
         with self._lock:
