@@ -14,7 +14,9 @@ import dataclasses
 import math
 import os
 
+from ament_index_python.packages import get_package_share_directory
 import numpy as np
+import yaml
 
 from pivot_executor.cell_launcher import MIN_AXIS_HEIGHT
 from pivot_executor.pivot_motion import plan_pivot_motion
@@ -26,9 +28,14 @@ from pivot_planner.core.orientation import DOWN, rest_rotation, yaw_about_vertic
 from pivot_planner.planning_service import NODE_LIMITS, PartsLibrary, PlannerSettings
 from pivot_planner.ros_support import default_parts_dir
 
-PLACE = (0.49, -0.22)      # the executor's default output place and regrasp spot [m]
-REGRASP = (0.59, -0.22)
-YAW_TOLERANCE = 0.15       # [rad] the executor's default
+
+def executor_defaults():
+    """The output place, regrasp spot [m] and yaw tolerance [rad] of config/executor.yaml."""
+    path = os.path.join(get_package_share_directory('pivot_executor'), 'config', 'executor.yaml')
+    with open(path, encoding='utf-8') as stream:
+        values = yaml.safe_load(stream)['executor']['ros__parameters']
+    return ((values['place_x'], values['place_y']), (values['regrasp_x'], values['regrasp_y']),
+            values['yaw_tolerance'])
 
 
 def replay(library, part_type, trials, seed):
@@ -39,6 +46,7 @@ def replay(library, part_type, trials, seed):
     normals = np.array([pose.normal for pose in info.poses])
     target, yaw = definition.default_target_pose, definition.default_target_yaw
     starts = [s for s in range(len(info.poses)) if s != target]
+    place, regrasp, yaw_tolerance = executor_defaults()
     rng = np.random.default_rng(seed)
     counts = {s: [0, 0] for s in starts}
     grasp_time, grasps = 0.0, 0
@@ -64,7 +72,7 @@ def replay(library, part_type, trials, seed):
                 grasp = step.capture.grasp if step.use_capture else step.grasp
                 motion = plan_pivot_motion(position, rotation, grasp, info.model,
                                            info.poses[step.to_id], yaw if final else None,
-                                           PLACE if final else REGRASP,
+                                           place if final else regrasp,
                                            result.tumbles[index] if step.use_capture else None)
                 cycle = run_pivot_cycle(cell, 1, motion)
                 grasp_time, grasps = grasp_time + cycle.cycle_time, grasps + 1
@@ -76,7 +84,7 @@ def replay(library, part_type, trials, seed):
                 error = math.remainder(yaw_about_vertical(rotation, normals[target]) - yaw,
                                        2 * math.pi)
                 right = int(np.argmax(normals @ (rotation.T @ DOWN))) == target and \
-                    abs(error) < YAW_TOLERANCE
+                    abs(error) < yaw_tolerance
             counts[start][0] += right
             counts[start][1] += 1
         finally:

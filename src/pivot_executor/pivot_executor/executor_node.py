@@ -228,10 +228,8 @@ class ExecutorNode(Node):
                     return
                 job.off_belt = True
             if not pending:
-                self._waiting = None
-                if self._queue:
-                    # Send the next command now rather than on the next tick.
-                    self._run_action(self._queue.pop(0), self._now())
+                # Send the next command now rather than on the next tick.
+                self._next_action(self._now())
 
     # -- the state machine -------------------------------------------------------------------
     def _tick(self):
@@ -357,9 +355,7 @@ class ExecutorNode(Node):
                 self._waiting = None
                 self._grasp_failed('a motion command got no status in time')
             elif kind == 'verified' and self._verifying is None:
-                self._waiting = None
-                if self._queue:
-                    self._run_action(self._queue.pop(0), now)
+                self._next_action(now)
             return
         if self._queue:
             self._run_action(self._queue.pop(0), now)
@@ -411,9 +407,7 @@ class ExecutorNode(Node):
         the set-down."""
         _, since, latest = self._waiting
         if now >= latest or now - max(since, self._swinging_at) >= SETTLED_FOR:
-            self._waiting = None
-            if self._queue:
-                self._run_action(self._queue.pop(0), now)
+            self._next_action(now)
 
     def _set_down_failure(self, job, detection):
         """Why the part's last set-down went wrong, seen at rest; None: it is fed."""
@@ -631,6 +625,12 @@ class ExecutorNode(Node):
                 return other
         return None
 
+    def _next_action(self, now):
+        """The awaited step is done: start the next action of the grasp, if any."""
+        self._waiting = None
+        if self._queue:
+            self._run_action(self._queue.pop(0), now)
+
     def _run_action(self, action, now):
         kind = action[0]
         self._phase = action[-1]
@@ -640,9 +640,10 @@ class ExecutorNode(Node):
         if kind == 'settle':
             self._waiting = ('settle', now, now + action[1])
         elif kind == 'verified':
-            self._waiting = ('verified',) if self._verifying is not None else None
-            if self._waiting is None and self._queue:
-                self._run_action(self._queue.pop(0), now)
+            if self._verifying is not None:
+                self._waiting = ('verified',)
+            else:
+                self._next_action(now)
         elif kind == 'together':
             self._waiting = ('command', {self._send(part) for part in action[1]},
                              now + MOTION_TIMEOUT)
