@@ -19,7 +19,8 @@ import numpy as np
 import yaml
 
 from pivot_executor.cell_launcher import MIN_AXIS_HEIGHT
-from pivot_executor.pivot_motion import plan_pivot_motion
+from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
+                                         squeeze_force)
 from pivot_executor.sim.belt import BeltConfig
 from pivot_executor.sim.pivot_cycle import run_pivot_cycle
 from pivot_executor.sim.workcell import Workcell, WorkcellConfig
@@ -43,6 +44,7 @@ def replay(library, part_type, trials, seed):
     info = library.part(part_type)
     definition = info.definition
     sim_part = load_definition_part(definition, to_metres=True)
+    inertia = part_inertia(info.model, definition.density)
     normals = np.array([pose.normal for pose in info.poses])
     target, yaw = definition.default_target_pose, definition.default_target_yaw
     starts = [s for s in range(len(info.poses)) if s != target]
@@ -73,7 +75,9 @@ def replay(library, part_type, trials, seed):
                 motion = plan_pivot_motion(position, rotation, grasp, info.model,
                                            info.poses[step.to_id], yaw if final else None,
                                            place if final else regrasp,
-                                           result.tumbles[index] if step.use_capture else None)
+                                           result.tumbles[index] if step.use_capture else None,
+                                           squeeze_force(info.mass, definition.mu),
+                                           bearing_damping(inertia, info.mass, grasp))
                 cycle = run_pivot_cycle(cell, 1, motion)
                 grasp_time, grasps = grasp_time + cycle.cycle_time, grasps + 1
                 if not cycle.held or cycle.dropped:

@@ -9,7 +9,8 @@ from ament_index_python.packages import get_package_share_directory
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pivot_executor.pivot_motion import plan_pivot_motion
+from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
+                                         squeeze_force)
 from pivot_executor.sim.belt import BeltConfig
 from pivot_executor.sim.pivot_cycle import run_pivot_cycle
 from pivot_executor.sim.workcell import Workcell, WorkcellConfig
@@ -49,7 +50,10 @@ def cycle_time(name, density, start, goal):
     cell.add_part(1, name, part, density, 0.8, position, rotation)
     cell.step(120)
     position, rotation, _, _ = cell.part_state(1)
-    motion = plan_pivot_motion(position, rotation, grasp, part, poses[goal], 0.5, (0.78, -0.57))
+    motion = plan_pivot_motion(position, rotation, grasp, part, poses[goal], 0.5, (0.78, -0.57),
+                               squeeze=squeeze_force(part.volume * density, 0.8),
+                               damping=bearing_damping(part_inertia(part, density),
+                                                       part.volume * density, grasp))
     result = run_pivot_cycle(cell, 1, motion, retreat=False)
     cell.close()
     return result.cycle_time

@@ -37,8 +37,9 @@ from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_verti
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
 from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
-from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE, fingers_meet,
-                           plan_pivot_motion, transfer_grasp)
+from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE,
+                           bearing_damping, fingers_meet, part_inertia, plan_pivot_motion,
+                           squeeze_force, transfer_grasp)
 
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 # A service request can be lost (a response writer not yet matched right after discovery);
@@ -89,6 +90,8 @@ class ExecutorNode(Node):
 
         self._lock = threading.RLock()
         self._parts = self._load_parts()
+        self._inertias = {part_type: part_inertia(info.model, info.definition.density)
+                          for part_type, info in self._parts.items()}
         self._targets = {part_type: (info.definition.default_target_pose,
                                      info.definition.default_target_yaw)
                          for part_type, info in self._parts.items()}
@@ -571,7 +574,10 @@ class ExecutorNode(Node):
             if final else (self.get_parameter('regrasp_x').value,
                            self.get_parameter('regrasp_y').value)
         motion = plan_pivot_motion(position, rotation, grasp, info.model, goal_pose,
-                                   yaw if final else None, place, tumble)
+                                   yaw if final else None, place, tumble,
+                                   squeeze_force(info.mass, info.definition.mu),
+                                   bearing_damping(self._inertias[job.part_type], info.mass,
+                                                   grasp))
         speed = self.get_parameter('speed_scale').value
         # Parallel jaws: psi and psi + pi grasp alike; take the one nearer the wrist's yaw.
         jaw_yaw = motion.jaw_yaw
@@ -591,7 +597,7 @@ class ExecutorNode(Node):
             # The part set down before this one is confirmed before these jaws close.
             ('verified', ExecutorState.APPROACH),
             ('arm', motion.grasp_point, jaw_yaw, speed, ExecutorState.GRASP),
-            ('close', ExecutorState.GRASP),
+            ('close', motion.squeeze, motion.bearing_damping, ExecutorState.GRASP),
             # The lift clears the whole sweep of the swing (pivot_motion), so the part may
             # go on swinging while it is carried.
             ('arm', motion.approach_point, jaw_yaw, speed, ExecutorState.PIVOT),
@@ -668,7 +674,9 @@ class ExecutorNode(Node):
             return MotionStatus.GRIPPER, self._command_id
         self._job.close_command = (MotionStatus.GRIPPER, self._command_id)
         self._gripper.publish(GripperCommand(command_id=self._command_id,
-                                             action=GripperCommand.CLOSE, squeeze_force=15.0))
+                                             action=GripperCommand.CLOSE,
+                                             squeeze_force=float(action[1]),
+                                             bearing_damping=float(action[2] or 0.0)))
         return MotionStatus.GRIPPER, self._command_id
 
     def _grasp_failed(self, reason, replan=True):

@@ -1,20 +1,24 @@
 """Where the tool goes for one pivot grasp (paper Sec. I, steps 1-3, and the Appendix).
 
 ROS-free geometry shared by the executor and the simulator tests: from the observed part
-pose, the planned grasp (part frame) and the goal, the jaw yaw and the tool waypoints.
+pose, the planned grasp (part frame) and the goal, the jaw yaw and the tool waypoints, and
+from the part's mass the jaws' squeeze and the pad bearings' damping.
 Poses are world <- part (position (3,), rotation (3, 3)) in metres.
 """
 
 from dataclasses import dataclass
 import math
+from typing import Optional
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
+import trimesh
 
 from pivot_planner.core.orientation import pivot_rotation, rest_rotation, yaw_about_vertical
 
 __all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_grasp', 'fingers_meet',
-           'CARRY_SPEED', 'SWING_SETTLE', 'SETTLED_SPEED', 'SETTLED_SPEED_CAPTURING',
+           'squeeze_force', 'MIN_SQUEEZE', 'MAX_SQUEEZE', 'SQUEEZE_SAFETY', 'part_inertia',
+           'bearing_damping', 'DAMPING_RATIO', 'PAD_INERTIA', 'CARRY_SPEED', 'SWING_SETTLE', 'SETTLED_SPEED', 'SETTLED_SPEED_CAPTURING',
            'SETTLED_FOR']
 
 CLEARANCE = 0.015       # tool clearance above the swinging part and below the jaws [m]
@@ -55,6 +59,71 @@ SETTLED_SPEED_CAPTURING = 0.25   # [rad/s] ... or this, before a capturing set-d
 SETTLED_FOR = 0.08      # [s] ... for this long: the swing has settled
 
 
+# The squeeze holds SQUEEZE_SAFETY times the part's weight by friction on the two pads
+# (2 mu N >= SQUEEZE_SAFETY m g), at least MIN_SQUEEZE and at most the gripper's MAX_SQUEEZE.
+# More is not safer: in PyBullet a squeeze far above a light part's weight makes the stiff pad
+# contacts jolt the part about in the jaws during the lift and the carry (the 8 g motor cover
+# turned 8 to 20 deg against both pads at 15 N), and the swing goes wrong. Over 240 bare-cell
+# plans per part (bench/bench_set_downs.py, seed 6; 120 where marked *) the right set-downs:
+#   notched block (162 g, mu 0.5):   5 N 43/120*, 8 N 97/120*, 11 N 118/120*, 12.7 N 239,
+#                                    15 N 239, 25 N 120/120*
+#   chamfered block (29 g, mu 0.6):  3 N 95/120*, 4 N 112/120*, 5 N 223, 6.5 N 113/120*,
+#                                    8 N 111/120*, 15 N 203
+#   motor cover (8 g, mu 0.6):       3 N 104/120*, 5 N 214, 6.5 N 103/120*, 8 N 102/120*,
+#                                    15 N 179, 25 N 33/120*
+# The rule gives 12.7, 5 and 5 N.
+SQUEEZE_SAFETY = 8.0
+MIN_SQUEEZE = 5.0       # [N] below this the flat pads do not seat firmly on the faces
+MAX_SQUEEZE = 15.0      # [N] the gripper's limit (sim.workcell.WorkcellConfig.grip_force)
+GRAVITY = 9.81          # [m/s^2]
+
+
+def squeeze_force(mass: float, mu: float) -> float:
+    """The jaws' squeeze [N] for a part of ``mass`` [kg] with pad friction ``mu`` [1]."""
+    if not mass > 0.0 or not mu > 0.0:
+        raise ValueError(f'squeeze_force needs a positive mass and friction, got mass {mass} '
+                         f'kg and mu {mu}')
+    holding = SQUEEZE_SAFETY * mass * GRAVITY / (2.0 * mu)
+    return float(min(max(holding, MIN_SQUEEZE), MAX_SQUEEZE))
+
+
+# The pad bearings' dampers are set for each grasp (the gripper's eddy-current dampers take a
+# coil current): the part hanging in the pads is a pendulum of inertia I about the axis (the
+# part's, plus both pads') and gravity stiffness m g h, damped at DAMPING_RATIO times the
+# critical 2 sqrt(I m g h), shared by the two bearings. One fixed damper cannot serve an 8 g
+# and a 162 g part: the 5e-4 N m s/rad the cell had before is 5 times critical for the motor
+# cover hanging 5 mm below its axis (it crept towards its hang for seconds and was set down
+# on the way) and 0.6 times for the notched block. Over 120 bare-cell plans per part at the
+# squeeze above, the right set-downs and the mean time per grasp:
+#   damping ratio      0.7           1.0           1.5           2.0         fixed 5e-4
+#   notched block      117, 2.13 s   119, 2.10 s   120, 2.08 s   120, 2.10 s  120, 2.16 s
+#   chamfered block     98, 2.20 s   108, 2.18 s   113, 2.20 s   112, 2.28 s  112, 2.39 s
+#   motor cover        120, 2.26 s   120, 2.28 s   119, 2.33 s   107, 2.33 s  105, 2.23 s
+DAMPING_RATIO = 1.5
+PAD_INERTIA = 1e-5      # [kg m^2] each pad about its bearing (urdf/scara_pivot_gripper.urdf)
+NEUTRAL_HANG = 1e-3     # [m] a grasp this close to the COG hangs neutrally: no pendulum
+
+
+def part_inertia(part, density: float) -> np.ndarray:
+    """(3, 3) inertia tensor [kg m^2] of ``part`` (a PartModel in metres) about its COG, in
+    the part frame, at uniform ``density`` [kg/m^3]."""
+    mesh = trimesh.Trimesh(np.asarray(part.vertices), np.asarray(part.triangles), process=False)
+    mesh.density = float(density)
+    return np.asarray(mesh.moment_inertia, dtype=np.float64)
+
+
+def bearing_damping(inertia: np.ndarray, mass: float, grasp) -> Optional[float]:
+    """Viscous damping [N m s/rad] of each pad bearing for ``grasp`` on a part of ``mass``
+    [kg] and ``inertia`` (3, 3) about its COG (part frame); None for a neutral hang (the
+    gripper's own damping)."""
+    hang = float(grasp.hang_distance)
+    if hang < NEUTRAL_HANG:
+        return None
+    axis = np.asarray(grasp.axis, dtype=np.float64)
+    about_axis = float(axis @ inertia @ axis) + mass * hang ** 2 + 2.0 * PAD_INERTIA
+    return DAMPING_RATIO * math.sqrt(about_axis * mass * GRAVITY * hang)
+
+
 def wrap_angle(angle: float) -> float:
     """The angle in (-pi, pi]."""
     return math.atan2(math.sin(angle), math.cos(angle))
@@ -75,6 +144,9 @@ class PivotMotion:
     place_point: np.ndarray   # the axis centre at release
     expected_rotation: np.ndarray   # part orientation after placing, world <- part
     settled_speed: float = SETTLED_SPEED   # [rad/s] pad rate below which the swing has settled
+    squeeze: float = MAX_SQUEEZE           # [N] jaw squeeze force (squeeze_force)
+    bearing_damping: Optional[float] = None   # [N m s/rad] each pad bearing; None: the
+                                              # gripper's own (bearing_damping)
 
     @property
     def approach_point(self):
@@ -90,7 +162,7 @@ class PivotMotion:
 
 
 def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, place_xy,
-                      tumble=None):
+                      tumble=None, squeeze=MAX_SQUEEZE, damping=None):
     """Waypoints for ``grasp`` (a pivot_planner Grasp, part frame, metres) on a part observed
     at (position, rotation), ending on ``goal_pose`` (StablePose) with yaw ``goal_yaw`` (None:
     no wrist turn, as between the grasps of a plan) and the axis centre above ``place_xy``.
@@ -99,6 +171,8 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
     the goal pose's capture region and ``tumble`` is the planner's tumble rotation Q (3, 3):
     the part is set down touching the table and, released, tumbles onto the goal pose, in
     orientation (hanging orientation) @ Q. None: an ordinary pivot grasp, q = f.
+    ``squeeze`` [N] is the jaws' squeeze force, squeeze_force of the part, and ``damping``
+    the pad bearings' damping, bearing_damping of the grasp.
     """
     position = np.asarray(position, dtype=np.float64)
     rotation = np.asarray(rotation, dtype=np.float64)
@@ -135,7 +209,8 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
                        place_point=np.array([place_xy[0], place_xy[1], axis_height]),
                        expected_rotation=expected_rotation,
                        settled_speed=SETTLED_SPEED if tumble is None else
-                       SETTLED_SPEED_CAPTURING)
+                       SETTLED_SPEED_CAPTURING, squeeze=float(squeeze),
+                       bearing_damping=None if damping is None else float(damping))
 
 
 def transfer_grasp(part, start_normal, max_opening=0.12):

@@ -278,7 +278,9 @@ class WorkcellSimNode(Node):
                 self.get_logger().warning(f'fault injection: grasp {self._closes} slips (pad '
                                           f'friction {friction})')
                 cell.set_pad_friction(friction)
-            cell.command_close(command.squeeze_force if command.squeeze_force > 0 else None)
+            cell.command_close(command.squeeze_force if command.squeeze_force > 0 else None,
+                               bearing_damping=command.bearing_damping
+                               if command.bearing_damping > 0 else None)
             self._gripper_command = (command.command_id, command.action, None)
         elif command.action == GripperCommand.OPEN:
             cell.set_pad_friction(None)

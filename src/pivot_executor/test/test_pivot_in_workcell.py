@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from pivot_executor.pivot_motion import plan_pivot_motion
+from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
+                                         squeeze_force)
 from pivot_executor.sim.pivot_cycle import run_pivot_cycle
 from pivot_executor.sim.workcell import Workcell
 from pivot_planner.core import (load_part, part_from_arrays, stable_poses, transition_matrix)
@@ -39,7 +40,10 @@ def _run(part, density, mu_part, start_id, goal_id, goal_yaw, start_yaw=0.4):
         cell.step(120)
         position, rotation, _, _ = cell.part_state(1)
         motion = plan_pivot_motion(position, rotation, arc.grasp, part, poses[goal_id], goal_yaw,
-                                   place_xy=(0.78, -0.57))
+                                   place_xy=(0.78, -0.57),
+                                   squeeze=squeeze_force(part.volume * density, mu_part),
+                                   damping=bearing_damping(part_inertia(part, density),
+                                                           part.volume * density, arc.grasp))
         result = run_pivot_cycle(cell, 1, motion)
         return arc, poses, result
     finally:

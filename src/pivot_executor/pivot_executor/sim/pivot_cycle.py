@@ -33,7 +33,8 @@ def run_pivot_cycle(cell, instance_id, motion, speed_scale: float = 1.0,
     cell.open_gripper(min(motion.opening, 0.14), wait=False)
     cell.move_tool(*motion.approach_point, motion.jaw_yaw, speed_scale)
     cell.move_tool(*motion.grasp_point, motion.jaw_yaw, speed_scale)
-    held = cell.close_gripper() == instance_id
+    held = cell.close_gripper(motion.squeeze, bearing_damping=motion.bearing_damping) == \
+        instance_id
     if not held:
         cell.open_gripper(0.14)
         position, rotation, _, _ = cell.part_state(instance_id)

@@ -55,7 +55,8 @@ class WorkcellConfig:
     solver_iterations: int = 100
     grip_force: float = 15.0              # squeeze force limit of the jaws [N]
     pad_friction: float = 1.0             # pad coefficient; the contact uses pad x part
-    pad_bearing_damping: float = 5e-4     # viscous damper on each pad bearing [N m s/rad]
+    pad_bearing_damping: float = 5e-4     # viscous damper on each pad bearing unless a close
+                                          # sets it for the grasp [N m s/rad]
     contact_force_threshold: float = 0.5  # both pads above this: the part is held [N]
     table_friction: float = 0.6
     geometry: ScaraGeometry = ScaraGeometry()
@@ -126,6 +127,7 @@ class Workcell:
         self._motion = None          # (trajectory, start time) of the running arm motion
         self._closing = None         # (deadline, settle-until time) while the jaws close
         self.gripper_result = None   # instance id held after the last close, or None
+        self.bearing_damping = config.pad_bearing_damping   # [N m s/rad] set by each close
         self._hold_arm(np.zeros(4))
         self.open_gripper(0.07, wait=False)
 
@@ -170,7 +172,7 @@ class Workcell:
         rates = [state[1] for state in self._call(pybullet.getJointStates, self.robot, pads)]
         self._call(pybullet.setJointMotorControlArray, self.robot, pads,
                    pybullet.VELOCITY_CONTROL, targetVelocities=[0.0] * len(pads),
-                   forces=[self.config.pad_bearing_damping * abs(rate) for rate in rates])
+                   forces=[self.bearing_damping * abs(rate) for rate in rates])
 
     @property
     def arm_busy(self) -> bool:
@@ -329,9 +331,16 @@ class Workcell:
         for pad in self.pads:
             self._call(pybullet.changeDynamics, self.robot, pad, lateralFriction=value)
 
-    def command_close(self, force: Optional[float] = None, timeout: float = 1.0):
-        """Start squeezing with ``force`` [N] (limited by the gripper); gripper_result is the
-        part both pads press on once the grasp has settled, None if the jaws met nothing."""
+    def command_close(self, force: Optional[float] = None, timeout: float = 1.0,
+                      bearing_damping: Optional[float] = None):
+        """Start squeezing with ``force`` [N] (limited by the gripper), the pad bearings
+        damped at ``bearing_damping`` [N m s/rad] (None: the configured damping);
+        gripper_result is the part both pads press on once the grasp has settled, None if the
+        jaws met nothing."""
+        if bearing_damping is not None and not bearing_damping >= 0.0:
+            raise ValueError(f'bearing_damping must be >= 0 N m s/rad, got {bearing_damping}')
+        self.bearing_damping = self.config.pad_bearing_damping if bearing_damping is None \
+            else float(bearing_damping)
         force = min(force or self.config.grip_force, self.config.grip_force)
         for finger in self.fingers:
             self._call(pybullet.setJointMotorControl2, self.robot, finger,
@@ -339,10 +348,11 @@ class Workcell:
         self.gripper_result = None
         self._closing = (self.time + timeout, None)
 
-    def close_gripper(self, force: Optional[float] = None, timeout: float = 1.0
-                      ) -> Optional[int]:
-        """Squeeze and wait; returns the held part's instance id or None."""
-        self.command_close(force, timeout)
+    def close_gripper(self, force: Optional[float] = None, timeout: float = 1.0,
+                      bearing_damping: Optional[float] = None) -> Optional[int]:
+        """Squeeze and wait (as command_close); returns the held part's instance id or
+        None."""
+        self.command_close(force, timeout, bearing_damping)
         while self.gripper_busy:
             self.step()
         return self.gripper_result
