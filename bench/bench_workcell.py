@@ -70,7 +70,8 @@ def main():
              '| one pivot grasp, approach to release (sim time) | cycle [s] |', '|---|---:|']
     for name, density, start, goal in (('notched_block', 2700.0, 0, 2),
                                        ('chamfered_block', 1050.0, 2, 5)):
-        lines.append(f'| {name} {start} -> {goal} | {cycle_time(name, density, start, goal):.2f} |')
+        seconds = cycle_time(name, density, start, goal)
+        lines.append(f'| {name} {start} -> {goal} | {seconds:.2f} |')
     table = '\n'.join(lines)
     print(table)
     if args.out:

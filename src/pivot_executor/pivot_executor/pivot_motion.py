@@ -18,8 +18,8 @@ from pivot_planner.core.orientation import pivot_rotation, rest_rotation, yaw_ab
 
 __all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_grasp', 'fingers_meet',
            'squeeze_force', 'MIN_SQUEEZE', 'MAX_SQUEEZE', 'SQUEEZE_SAFETY', 'part_inertia',
-           'bearing_damping', 'DAMPING_RATIO', 'PAD_INERTIA', 'CARRY_SPEED', 'SWING_SETTLE', 'SETTLED_SPEED', 'SETTLED_SPEED_CAPTURING',
-           'SETTLED_FOR']
+           'bearing_damping', 'DAMPING_RATIO', 'PAD_INERTIA', 'CARRY_SPEED', 'SWING_SETTLE',
+           'SETTLED_SPEED', 'SETTLED_SPEED_CAPTURING', 'SETTLED_FOR']
 
 CLEARANCE = 0.015       # tool clearance above the swinging part and below the jaws [m]
 JAW_CLEARANCE = 0.012   # jaw opening beyond the contact distance before closing [m]
