@@ -43,20 +43,28 @@ FINGER_MARGIN = 0.002   # clearance kept from neighbouring parts [m]
 # of the three sample parts in PyBullet (the executor's sequence, 4 yaws each) as many landed
 # right at 1 rad/s as at 0.25 (the wait 0.2 to 0.6 s shorter). A capturing grasp releases
 # the part in a configuration only just inside the capture region (2 % of the part's size
-# below the barrier): there 1 rad/s tipped 6 of the chamfered block's 12 capturing set-downs
-# the wrong way against 2 at 0.25, so it waits for 0.25 rad/s (less than 1 deg of swing).
-# Over 240 bare-cell plans of each sample part (the executor's sequence from random start
-# poses and yaws, as bench/bench_set_downs.py replays them) 0.08 s below the threshold landed
-# as many parts right as 0.15 s (chamfered block 203 against 204, motor cover 179 against
-# 177) with a grasp 0.11 and 0.21 s shorter; 0.05 s lost the motor cover 11 more.
+# below the barrier): with the fixed bearing damper of before, 1 rad/s tipped 6 of the
+# chamfered block's 12 capturing set-downs the wrong way against 2 at 0.25, so it waited for
+# 0.25 rad/s. With the dampers set for each grasp (below) the swing dies down faster and
+# steadier. Over 240 bare-cell plans of each sample part (the executor's sequence from
+# random start poses and yaws, as bench/bench_set_downs.py replays them; right set-downs,
+# mean time per grasp):
+#   settle rule (capturing speed, time below it)   0.25 rad/s, 0.08 s   0.5 rad/s, 0.05 s
+#   notched block                                  240, 2.09 s          239, 2.05 s (*)
+#   chamfered block                                220, 2.21 s          221, 2.07 s
+#   motor cover                                    235, 2.30 s          233, 2.16 s
+# (* 0.05 s alone: the notched block has no capturing grasp.) At 1 rad/s before a capturing
+# set-down the motor cover's pose 1 (released 2.4 mm inside its capture region) landed right
+# 12 times of 24 against 23 at 0.25. With the fixed damper 0.05 s had lost the motor cover 11
+# set-downs of 240 against 0.08 s.
 #
 # At the arm's full limits the carry ends in a stop hard enough to fling a swinging part out
 # of the pads (seen in the cell at 2.6 m/s); at half of them it takes 0.15 s longer.
 CARRY_SPEED = 0.5       # fraction of the arm's limits while carrying a hanging part
 SWING_SETTLE = 1.5      # [s] longest wait for the swing to settle before the set-down
 SETTLED_SPEED = 1.0     # [rad/s] the part turning in the pads slower than this ...
-SETTLED_SPEED_CAPTURING = 0.25   # [rad/s] ... or this, before a capturing set-down ...
-SETTLED_FOR = 0.08      # [s] ... for this long: the swing has settled
+SETTLED_SPEED_CAPTURING = 0.5    # [rad/s] ... or this, before a capturing set-down ...
+SETTLED_FOR = 0.05      # [s] ... for this long: the swing has settled
 
 
 # The squeeze holds SQUEEZE_SAFETY times the part's weight by friction on the two pads
