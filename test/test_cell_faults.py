@@ -7,29 +7,46 @@
 - set-downs that the camera refuses after the arm has moved on to the next part.
 """
 
+import os
 import threading
 import time
 
 from geometry_msgs.msg import Point, Pose
+import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from pivot_executor.cell_launcher import Cell
-from pivot_msgs.msg import FeederEvent, Status
+from pivot_executor.demo import JAW_ROOM
+from pivot_msgs.msg import FeederEvent, PartStateArray, Status
 from pivot_msgs.srv import FeederControl, SetTargetPose, SpawnPart
+from pivot_planner.core import load_library_part, read_definition
+from pivot_planner.core.orientation import quaternion_to_matrix
+from pivot_planner.ros_support import default_parts_dir
 
 WALL_LIMIT = 300.0
+DROP_X = -0.2       # [m] where the stream drops its parts on the belt
 
 
 class Feeder:
-    """Spawns a stream of parts into one cell and collects its feeder events."""
+    """Spawns a singulated stream of parts into one cell and collects its feeder events.
+
+    The next part is dropped once every waiting part's COG has ridden the demo's pitch (twice
+    the part's bounding radius plus JAW_ROOM) from the drop point: parts dropped closer can
+    roll against each other, and the executor then rightly recirculates one as JAWS_BLOCKED.
+    """
 
     def __init__(self, context, namespace, part_type, count):
         self.node = rclpy.create_node('stream', namespace=namespace, context=context)
         self.events = []
         self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 100)
+        self.poses = {}         # instance id -> world <- part Pose, ground truth
+        self.node.create_subscription(PartStateArray, 'part_states', self._on_states, 10)
         self.part_type, self.count, self.spawned = part_type, count, []
+        parts_dir = default_parts_dir()
+        self.part = load_library_part(read_definition(
+            os.path.join(parts_dir, f'{part_type}.yaml'), parts_dir))
         self.spawn = self.node.create_client(SpawnPart, 'spawn_part')
         self.control = self.node.create_client(FeederControl, 'feeder_control')
         self.target = self.node.create_client(SetTargetPose, 'set_target_pose')
@@ -40,12 +57,37 @@ class Feeder:
         self.control.call(FeederControl.Request(command=FeederControl.Request.START),
                           timeout_sec=30)
 
+    def _on_states(self, message):
+        for state in message.parts:
+            self.poses[state.instance_id] = state.pose
+
+    def centre(self, instance_id):
+        """World COG (3,) of a part from its last ground-truth pose, or None."""
+        pose = self.poses.get(instance_id)
+        if pose is None:
+            return None
+        o = pose.orientation
+        rotation = quaternion_to_matrix([o.x, o.y, o.z, o.w])
+        return np.array([pose.position.x, pose.position.y, pose.position.z]) + \
+            rotation @ self.part.model.com
+
+    def drop_point(self, open_parts):
+        """Where to drop the next part (x, y), or None while the drop point is not clear."""
+        pitch = 2.0 * self.part.bounding_radius + JAW_ROOM
+        centres = [self.centre(i) for i in open_parts]
+        if any(c is None or c[0] < DROP_X + pitch for c in centres):
+            return None
+        return DROP_X, 0.0
+
     def feed(self):
         """Keep at most two parts waiting; returns when all have an event or at the limit."""
         open_parts = [i for i in self.spawned if i not in {e.instance_id for e in self.events}]
         if len(self.spawned) < self.count and len(open_parts) < 2:
+            point = self.drop_point(open_parts)
+            if point is None:
+                return False
             response = self.spawn.call(SpawnPart.Request(
-                part_type=self.part_type, pose=Pose(position=Point(x=-0.2, y=0.0)),
+                part_type=self.part_type, pose=Pose(position=Point(x=point[0], y=point[1])),
                 random_orientation=True), timeout_sec=30)
             if response is not None and response.status.code == Status.SUCCESS:
                 self.spawned.append(response.instance_id)
@@ -60,6 +102,22 @@ class Feeder:
         assert all(e.reason.message for e in recirculated)
         return fed, recirculated
 
+
+
+class PickZoneFeeder(Feeder):
+    """Drops the next part straight into the pick zone once the parts before it have left the
+    belt (for the output): a part is waiting whenever a set-down is refused."""
+
+    PICK_X = 0.5             # [m] inside the executor's default pick zone, x 0.42 to 0.58
+    BELT_HALF_WIDTH = 0.1    # [m]
+
+    def drop_point(self, open_parts):
+        if not open_parts:
+            return super().drop_point(open_parts)
+        centres = [self.centre(i) for i in open_parts]
+        if any(c is None or abs(c[1]) <= self.BELT_HALF_WIDTH + 0.02 for c in centres):
+            return None
+        return self.PICK_X, 0.0
 
 @pytest.fixture
 def ros():
@@ -82,11 +140,11 @@ def ros():
     rclpy.shutdown(context=context)
 
 
-def _feed_one_stream(ros, namespace, part_type, count):
+def _feed_one_stream(ros, namespace, part_type, count, feeder_type=Feeder):
     """Feed ``count`` parts into the cell in ``namespace``; each has its one outcome: (fed,
     recirculated)."""
     context, add = ros
-    feeder = Feeder(context, namespace, part_type, count)
+    feeder = feeder_type(context, namespace, part_type, count)
     add(feeder.node)
     feeder.start()
     _run([feeder])
@@ -178,10 +236,13 @@ def test_a_set_down_refused_by_the_camera_takes_the_arm_back(tmp_path, ros):
     # has moved on to the next part (the executor does not wait at the output). The arm must
     # come back for the refused part before that next part's jaws close, put the next part
     # back, and lose neither: every part ends recirculated after max_attempts, with the reason.
+    # The stream drops each next part into the pick zone while the one before is carried, so
+    # that a part is waiting there when a set-down is refused.
     log_dir = tmp_path / 'logs'
     cell = Cell('/refused', str(log_dir), executor=['yaw_tolerance:=0.0', 'max_attempts:=2'])
     try:
-        fed, recirculated = _feed_one_stream(ros, '/refused', 'notched_block', 3)
+        fed, recirculated = _feed_one_stream(ros, '/refused', 'notched_block', 3,
+                                             PickZoneFeeder)
         assert not fed
         assert all(e.reason.code == Status.GRASP_LOST and '2 failed attempts' in
                    e.reason.message for e in recirculated), \
