@@ -1,6 +1,7 @@
 """The workcell_sim node as its own process: clock, part states on the moving belt, arm and
 gripper commands with their status, spawn / remove / reset services and their errors."""
 
+import math
 import os
 import subprocess
 import threading
@@ -137,6 +138,11 @@ def test_arm_and_gripper_commands_report_completion(sim):
     assert status.status.code == Status.SUCCESS and status.grasped_instance_id == 0
     sim.gripper.publish(GripperCommand(command_id=15, action=GripperCommand.OPEN, opening=0.1))
     assert sim.wait_status(15, MotionStatus.GRIPPER).status.code == Status.SUCCESS
+    sim.gripper.publish(GripperCommand(command_id=16, action=GripperCommand.CLOSE,
+                                       squeeze_force=5.0, bearing_damping=math.inf))
+    status = sim.wait_status(16, MotionStatus.GRIPPER)
+    assert status.status.code == Status.INVALID_REQUEST
+    assert 'bearing_damping' in status.status.message
     joints = sim.latest['joint_states']
     assert list(joints.name[:4]) == ['j1', 'j2', 'j3', 'j4']
     opening = joints.position[4] + joints.position[5]

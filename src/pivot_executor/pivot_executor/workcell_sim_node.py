@@ -271,6 +271,12 @@ class WorkcellSimNode(Node):
     def _gripper(self, command):
         cell = self._cell
         if command.action == GripperCommand.CLOSE:
+            for field in ('squeeze_force', 'bearing_damping'):
+                if not math.isfinite(getattr(command, field)):
+                    self._report(MotionStatus.GRIPPER, command.command_id,
+                                 Status.INVALID_REQUEST,
+                                 f'{field} must be finite, got {getattr(command, field)}')
+                    return
             self._closes += 1
             slips = self.get_parameter_or('slip_grasps', Parameter('slip_grasps', value=[]))
             if self._closes in (slips.value or ()):

@@ -337,8 +337,9 @@ class Workcell:
         damped at ``bearing_damping`` [N m s/rad] (None: the configured damping);
         gripper_result is the part both pads press on once the grasp has settled, None if the
         jaws met nothing."""
-        if bearing_damping is not None and not bearing_damping >= 0.0:
-            raise ValueError(f'bearing_damping must be >= 0 N m s/rad, got {bearing_damping}')
+        if bearing_damping is not None and not 0.0 <= bearing_damping < math.inf:
+            raise ValueError(f'bearing_damping must be finite and >= 0 N m s/rad, got '
+                             f'{bearing_damping}')
         self.bearing_damping = self.config.pad_bearing_damping if bearing_damping is None \
             else float(bearing_damping)
         force = min(force or self.config.grip_force, self.config.grip_force)
