@@ -12,17 +12,15 @@ import threading
 import time
 
 from geometry_msgs.msg import Point, Pose
-import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from pivot_executor.cell_launcher import Cell
-from pivot_executor.demo import JAW_ROOM
+from pivot_executor.demo import part_cog, supply_pitch
 from pivot_msgs.msg import FeederEvent, PartStateArray, Status
 from pivot_msgs.srv import FeederControl, SetTargetPose, SpawnPart
 from pivot_planner.core import load_library_part, read_definition
-from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.ros_support import default_parts_dir
 
 WALL_LIMIT = 300.0
@@ -64,16 +62,11 @@ class Feeder:
     def centre(self, instance_id):
         """World COG (3,) of a part from its last ground-truth pose, or None."""
         pose = self.poses.get(instance_id)
-        if pose is None:
-            return None
-        o = pose.orientation
-        rotation = quaternion_to_matrix([o.x, o.y, o.z, o.w])
-        return np.array([pose.position.x, pose.position.y, pose.position.z]) + \
-            rotation @ self.part.model.com
+        return None if pose is None else part_cog(self.part, pose)
 
     def drop_point(self, open_parts):
         """Where to drop the next part (x, y), or None while the drop point is not clear."""
-        pitch = 2.0 * self.part.bounding_radius + JAW_ROOM
+        pitch = supply_pitch(self.part)
         centres = [self.centre(i) for i in open_parts]
         if any(c is None or c[0] < DROP_X + pitch for c in centres):
             return None

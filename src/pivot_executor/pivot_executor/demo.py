@@ -15,6 +15,7 @@ import threading
 import time
 
 from geometry_msgs.msg import Point, Pose
+import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
@@ -39,6 +40,19 @@ QUEUE = 4
 # 17 mm from the COG (the largest hang distance of the sample parts' plans); a neighbour
 # closer than that is recirculated by the executor (JAWS_BLOCKED).
 JAW_ROOM = 0.04   # [m]
+
+
+def supply_pitch(part) -> float:
+    """[m] the least spacing of the singulated supply's COGs for ``part`` (a LibraryPart)."""
+    return 2.0 * part.bounding_radius + JAW_ROOM
+
+
+def part_cog(part, pose) -> np.ndarray:
+    """World COG (3,) [m] of ``part`` (a LibraryPart) at ``pose`` (geometry_msgs/Pose,
+    world <- part)."""
+    o = pose.orientation
+    return np.array([pose.position.x, pose.position.y, pose.position.z]) + \
+        quaternion_to_matrix([o.x, o.y, o.z, o.w]) @ part.model.com
 
 OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
             FeederEvent.FAILED: 'failed'}
@@ -91,7 +105,7 @@ class DemoRun:
         parts_dir = default_parts_dir()
         self.part = load_library_part(read_definition(
             os.path.join(parts_dir, f'{args.part_type}.yaml'), parts_dir))
-        self.pitch = 2.0 * self.part.bounding_radius + JAW_ROOM
+        self.pitch = supply_pitch(self.part)
         os.makedirs(args.out, exist_ok=True)
         sim = [f'seed:={args.seed}']
         if getattr(args, 'real_time_factor', 0.0) > 0.0:
@@ -144,13 +158,8 @@ class DemoRun:
             states = [self.truth.get(i) for i in open_parts]
         if any(state is None for state in states):
             return False
-        for state in states:
-            o = state.pose.orientation
-            centre_x = state.pose.position.x + (
-                quaternion_to_matrix([o.x, o.y, o.z, o.w]) @ self.part.model.com)[0]
-            if abs(centre_x - DROP_X) <= self.pitch:
-                return False
-        return True
+        return all(abs(part_cog(self.part, state.pose)[0] - DROP_X) > self.pitch
+                   for state in states)
 
     def _client(self, kind, name):
         client = self.node.create_client(kind, name)
