@@ -2,7 +2,7 @@
 rotation (paper Appendix: any rotation is V(alpha) H(phi, k)).
 
 Rotations are (3, 3) matrices R = world <- part; gravity in the world is (0, 0, -1), so the
-gravity direction in the part frame is q = R^T (0, 0, -1) (conventions.md).
+gravity direction in the part frame is q = R^T (0, 0, -1) (docs/conventions.md).
 """
 
 from typing import Sequence, Tuple

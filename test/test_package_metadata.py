@@ -1,0 +1,72 @@
+"""package.xml of each ament_python package declares what its code imports, with rosdep keys.
+
+ROS-free: the imports are read from the sources with `ast`, the dependencies from package.xml.
+A module not in the table below fails the test, so a new import needs a decision here (and a
+dependency there)."""
+
+import ast
+import os
+import sys
+import xml.etree.ElementTree as ElementTree
+
+import pytest
+
+SRC = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'src')
+
+# Top-level module -> the package.xml key that provides it. ROS packages use their package
+# name; third-party Python packages use the rosdep key that resolves on Debian/Ubuntu
+# (rosdistro's rosdep/python.yaml: pip-only packages end in -pip).
+PROVIDERS = {
+    'rclpy': 'rclpy', 'ament_index_python': 'ament_index_python', 'pivot_msgs': 'pivot_msgs',
+    'pivot_planner': 'pivot_planner', 'builtin_interfaces': 'builtin_interfaces',
+    'geometry_msgs': 'geometry_msgs', 'rcl_interfaces': 'rcl_interfaces',
+    'std_msgs': 'std_msgs', 'visualization_msgs': 'visualization_msgs',
+    'sensor_msgs': 'sensor_msgs', 'rosgraph_msgs': 'rosgraph_msgs',
+    'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
+    'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil', 'shapely': 'python3-shapely',
+    'trimesh': 'python3-trimesh-pip', 'pybullet': 'python3-pybullet-pip',
+    'numba': 'python3-numba', 'coacd': 'python3-coacd-pip',
+}
+# Keys known not to resolve (issue 18): they must not come back.
+UNRESOLVABLE = {'python3-trimesh', 'python3-pybullet'}
+PACKAGES = ('pivot_planner', 'pivot_executor', 'pose_sensor_sim')
+
+
+def imported_modules(package):
+    """Top-level modules imported by the package's installed code (tests excluded)."""
+    modules = set()
+    root = os.path.join(SRC, package, package)
+    for directory, _, files in os.walk(root):
+        for name in files:
+            if not name.endswith('.py'):
+                continue
+            with open(os.path.join(directory, name), encoding='utf-8') as stream:
+                tree = ast.parse(stream.read())
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Import):
+                    modules.update(alias.name.split('.')[0] for alias in node.names)
+                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    modules.add(node.module.split('.')[0])
+    return modules - set(sys.stdlib_module_names) - {package}
+
+
+def declared(package):
+    tree = ElementTree.parse(os.path.join(SRC, package, 'package.xml'))
+    assert tree.getroot().get('format') == '3'
+    return {element.text.strip() for tag in ('depend', 'exec_depend')
+            for element in tree.getroot().iter(tag)}
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_every_import_is_an_exec_depend(package):
+    modules = imported_modules(package)
+    unknown = sorted(module for module in modules if module not in PROVIDERS)
+    assert not unknown, f'{package} imports {unknown}: add them to PROVIDERS and package.xml'
+    missing = sorted(PROVIDERS[module] for module in modules
+                     if PROVIDERS[module] not in declared(package))
+    assert not missing, f'{package}/package.xml lacks exec_depends {missing}'
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_no_unresolvable_rosdep_keys(package):
+    assert not declared(package) & UNRESOLVABLE
