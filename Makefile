@@ -1,5 +1,6 @@
 # pivot_feeder_ws: the two commands are `make demo` and `make test`; both set up first.
-.PHONY: setup demo test bench clean
+# `make test-fast`: the unit tests only (no DDS graph, no whole-cell or long physics runs).
+.PHONY: setup demo test test-fast bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -9,6 +10,9 @@ demo: setup
 
 test: setup
 	@bash scripts/run_tests.sh
+
+test-fast: setup
+	@bash scripts/run_tests.sh -m "not integration and not slow"
 
 bench: setup
 	@bash scripts/bench.sh

@@ -1,9 +1,12 @@
 """The cell under faults and sharing: every part is still accounted for exactly once.
 
-- two cells in separate namespaces share one planner, each feeding its own stream;
-- the planner process is killed and restarted while parts are being fed;
-- 20 % of the detections are dropped;
-- a target pose with no plan at the planning friction: recirculated with that reason;
+- two cells in separate namespaces share one planner, each feeding its own stream on its own
+  sim clock, and each feeds every part;
+- the planner process is killed while parts are being fed (with 20 % of the detections
+  dropped): the waiting part is recirculated with PLANNER_UNAVAILABLE, and once the planner
+  is back parts are fed again;
+- a target pose with no plan at the planning friction: the parts dropped onto the poses
+  without one are recirculated with that reason, the others fed;
 - set-downs that the camera refuses after the arm has moved on to the next part.
 """
 
@@ -11,17 +14,21 @@ import os
 import threading
 import time
 
-from geometry_msgs.msg import Point, Pose
+from geometry_msgs.msg import Point, Pose, Quaternion
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
 
 from pivot_executor.cell_launcher import Cell
 from pivot_executor.demo import part_cog, supply_pitch
-from pivot_msgs.msg import FeederEvent, PartStateArray, Status
+from pivot_msgs.msg import ExecutorState, FeederEvent, PartStateArray, Status
 from pivot_msgs.srv import FeederControl, SetTargetPose, SpawnPart
 from pivot_planner.core import load_library_part, read_definition
+from pivot_planner.core.orientation import matrix_to_quaternion, rest_rotation
 from pivot_planner.ros_support import default_parts_dir
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 WALL_LIMIT = 300.0
 DROP_X = -0.2       # [m] where the stream drops its parts on the belt
@@ -35,7 +42,9 @@ class Feeder:
     roll against each other, and the executor then rightly recirculates one as JAWS_BLOCKED.
     """
 
-    def __init__(self, context, namespace, part_type, count):
+    def __init__(self, context, namespace, part_type, count, rest_on=None):
+        """``rest_on``: the stable pose id each part in turn is dropped resting on (yaw 0;
+        default: uniformly random orientations)."""
         self.node = rclpy.create_node('stream', namespace=namespace, context=context)
         self.events = []
         self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 100)
@@ -45,6 +54,9 @@ class Feeder:
         parts_dir = default_parts_dir()
         self.part = load_library_part(read_definition(
             os.path.join(parts_dir, f'{part_type}.yaml'), parts_dir))
+        assert rest_on is None or len(rest_on) == count
+        self.rest_on = rest_on
+        self.dropped_on = {}    # instance id -> the stable pose it was dropped resting on
         self.spawn = self.node.create_client(SpawnPart, 'spawn_part')
         self.control = self.node.create_client(FeederControl, 'feeder_control')
         self.target = self.node.create_client(SetTargetPose, 'set_target_pose')
@@ -79,11 +91,17 @@ class Feeder:
             point = self.drop_point(open_parts)
             if point is None:
                 return False
+            pose = Pose(position=Point(x=point[0], y=point[1]))
+            pose_id = None if self.rest_on is None else self.rest_on[len(self.spawned)]
+            if pose_id is not None:
+                x, y, z, w = matrix_to_quaternion(rest_rotation(self.part.poses[pose_id].normal))
+                pose.orientation = Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
             response = self.spawn.call(SpawnPart.Request(
-                part_type=self.part_type, pose=Pose(position=Point(x=point[0], y=point[1])),
-                random_orientation=True), timeout_sec=30)
+                part_type=self.part_type, pose=pose, random_orientation=pose_id is None),
+                timeout_sec=30)
             if response is not None and response.status.code == Status.SUCCESS:
                 self.spawned.append(response.instance_id)
+                self.dropped_on[response.instance_id] = pose_id
         return len(self.spawned) == self.count and not open_parts
 
     def check_accounting(self):
@@ -111,6 +129,36 @@ class PickZoneFeeder(Feeder):
         if any(c is None or abs(c[1]) <= self.BELT_HALF_WIDTH + 0.02 for c in centres):
             return None
         return self.PICK_X, 0.0
+
+class ClockWatch:
+    """What one cell's nodes see as time: its sim clock topic and its executor's state stamps
+    (the executor's use_sim_time clock), both of which must only move forward."""
+
+    def __init__(self, context, namespace):
+        self.node = rclpy.create_node('clock_watch', namespace=namespace, context=context)
+        self.lock = threading.Lock()
+        self.clock, self.executor = [], []
+        self.node.create_subscription(Clock, f'{namespace}/clock', self._on_clock, 100)
+        self.node.create_subscription(ExecutorState, 'executor_state', self._on_state, 100)
+
+    def _on_clock(self, message):
+        with self.lock:
+            self.clock.append(message.clock.sec + message.clock.nanosec * 1e-9)
+
+    def _on_state(self, message):
+        with self.lock:
+            self.executor.append(message.header.stamp.sec + message.header.stamp.nanosec * 1e-9)
+
+    def check(self):
+        with self.lock:
+            clock, executor = list(self.clock), list(self.executor)
+        assert len(clock) > 100 and len(executor) > 20, (len(clock), len(executor))
+        backwards = [(a, b) for a, b in zip(clock, clock[1:]) if b < a]
+        assert not backwards, f'the cell clock went back: {backwards[:5]}'
+        backwards = [(a, b) for a, b in zip(executor, executor[1:]) if b < a]
+        assert not backwards, f"the executor's sim time went back: {backwards[:5]}"
+        return clock[-1]
+
 
 @pytest.fixture
 def ros():
@@ -156,7 +204,7 @@ def _run(feeders, during=None):
     raise AssertionError('not every part got its outcome in time')
 
 
-def test_two_cells_share_one_planner(tmp_path, ros):
+def test_two_cells_share_one_planner_each_on_its_own_clock(tmp_path, ros):
     context, add = ros
     planner = Cell('/shared', str(tmp_path / 'planner'), roles=('planner',))
     cells = []
@@ -166,6 +214,9 @@ def test_two_cells_share_one_planner(tmp_path, ros):
             cells.append(Cell(f'/{name}', str(tmp_path / name),
                               roles=('sim', 'sensor', 'executor'),
                               remap={'plan_reorientation': '/shared/plan_reorientation'}))
+        watches = [ClockWatch(context, '/cell_a'), ClockWatch(context, '/cell_b')]
+        for watch in watches:
+            add(watch.node)
         feeders = [Feeder(context, '/cell_a', 'notched_block', 3),
                    Feeder(context, '/cell_b', 'chamfered_block', 3)]
         for feeder in feeders:
@@ -173,53 +224,85 @@ def test_two_cells_share_one_planner(tmp_path, ros):
             feeder.start()
         _run(feeders)
         for feeder in feeders:
-            fed, _ = feeder.check_accounting()
-            assert fed, f'{feeder.part_type}: nothing fed'
+            fed, recirculated = feeder.check_accounting()
+            assert len(fed) == feeder.count, \
+                (feeder.part_type, [(e.instance_id, e.reason.message) for e in recirculated])
             assert {e.part_type for e in feeder.events} == {feeder.part_type}
+        ends = [watch.check() for watch in watches]
+        # No node publishes or listens to the shared '/clock': each cell's sim time is its own.
+        graph = watches[0].node
+        assert graph.count_publishers('/clock') == 0 and graph.count_subscribers('/clock') == 0
+        for name in ('cell_a', 'cell_b'):
+            assert graph.count_publishers(f'/{name}/clock') == 1
+            assert graph.count_subscribers(f'/{name}/clock') >= 3   # sensor, executor, watch
+        assert ends[0] != ends[1]
     finally:
         for cell in cells:
             cell.close()
         planner.close()
 
 
-def test_planner_killed_and_restarted_mid_run_with_dropped_detections(tmp_path, ros):
+def test_planner_killed_mid_run_with_dropped_detections(tmp_path, ros):
     context, add = ros
     # Without the executor's plan cache every part needs the planner, down or not.
     cell = Cell('/faulty', str(tmp_path / 'logs'), sensor=['miss_probability:=0.2'],
                 executor=['plan_cache_time:=0.0'])
     try:
-        feeder = Feeder(context, '/faulty', 'notched_block', 5)
+        feeder = Feeder(context, '/faulty', 'notched_block', 6)
         add(feeder.node)
         feeder.start()
-        state = {'killed': False, 'restarted': False, 'at': None}
+        state = {'killed': None, 'restarted': None}
 
         def chaos():
-            if not state['killed'] and len(feeder.events) >= 1:
+            if state['killed'] is None and len(feeder.events) >= 1:
                 cell.stop('planner')
-                state['killed'], state['at'] = True, time.monotonic()
-            elif state['killed'] and not state['restarted'] and \
-                    time.monotonic() - state['at'] > 3.0:
+                state['killed'] = len(feeder.events)
+            elif state['killed'] is not None and state['restarted'] is None and any(
+                    e.reason.code == Status.PLANNER_UNAVAILABLE for e in feeder.events):
+                # The executor has given a waiting part up for the outage: the planner
+                # comes back.
                 cell.start('planner', 'pivot_planner', 'planner_node', [])
-                state['restarted'] = True
+                state['restarted'] = len(feeder.events)
         _run([feeder], during=chaos)
-        assert state['restarted']
         fed, recirculated = feeder.check_accounting()
-        assert len(fed) >= 2
+        reasons = [(e.instance_id, e.reason.code, e.reason.message) for e in feeder.events]
+        assert state['killed'] is not None and state['restarted'] is not None, reasons
+        unavailable = [e for e in recirculated if e.reason.code == Status.PLANNER_UNAVAILABLE]
+        assert all(e.reason.message == 'planner unavailable' for e in unavailable), reasons
+        assert unavailable and all(e.reason.code != Status.PLANNER_UNAVAILABLE
+                                   for e in feeder.events[:state['killed']]), reasons
+        # Each part is fed but for the outage (at most one more for the physics).
+        assert len(fed) >= len(feeder.spawned) - len(unavailable) - 1, reasons
+        # Once the planner is back, parts are fed again.
+        assert any(e.outcome == FeederEvent.FED for e in feeder.events[state['restarted']:]), \
+            reasons
     finally:
         cell.close()
 
 
 def test_target_without_a_plan_is_recirculated_with_the_reason(tmp_path, ros):
     # The notched block reaches its target pose 0 from poses 1 (anti-parallel), 4 and 5 (which
-    # need mu = 1 directly) only in two grasps: with max_steps 1 and mu 0.01, parts dropped
-    # onto those poses have no plan and are recirculated with that reason.
-    cell = Cell('/no_plan', str(tmp_path / 'logs'), executor=['max_steps:=1', 'mu:=0.01'])
+    # need mu = 1 directly) only in two grasps: with max_steps 1 and mu 0.01, the parts
+    # dropped resting on those poses have no plan and are recirculated with that reason, the
+    # ones on poses 0 (a transfer), 2 and 3 are fed. Dropped from 5 mm, each lands on the
+    # pose it was released on.
+    cell = Cell('/no_plan', str(tmp_path / 'logs'), sim=['drop_height:=0.005'],
+                executor=['max_steps:=1', 'mu:=0.01'])
     try:
-        fed, recirculated = _feed_one_stream(ros, '/no_plan', 'notched_block', 6)
-        no_plan = [e for e in recirculated if e.reason.code == Status.UNREACHABLE_GOAL]
-        assert no_plan, [(e.instance_id, e.reason.message) for e in recirculated]
-        assert all('no plan' in e.reason.message for e in no_plan)
-        assert fed, 'the cell kept running and fed the parts that have a plan'
+        context, add = ros
+        feeder = Feeder(context, '/no_plan', 'notched_block', 6, rest_on=[1, 0, 4, 2, 5, 3])
+        add(feeder.node)
+        feeder.start()
+        _run([feeder])
+        fed, recirculated = feeder.check_accounting()
+        outcomes = {e.instance_id: (feeder.dropped_on[e.instance_id], e.outcome,
+                                    e.reason.code, e.reason.message) for e in feeder.events}
+        for instance_id, (pose_id, outcome, code, message) in outcomes.items():
+            if pose_id in (1, 4, 5):
+                assert outcome == FeederEvent.RECIRCULATED and \
+                    code == Status.UNREACHABLE_GOAL and 'no plan' in message, outcomes
+            else:
+                assert outcome == FeederEvent.FED, outcomes
     finally:
         cell.close()
 

@@ -23,17 +23,30 @@ def executable(package, name):
 ROLES = ('planner', 'sim', 'sensor', 'executor')
 
 
+def cell_clock_topic(namespace):
+    """The sim-time topic of the cell in ``namespace`` ('/cell_a' -> '/cell_a/clock')."""
+    return '/' + '/'.join(part for part in (namespace.strip('/'), 'clock') if part)
+
+
 class Cell:
     """planner, pose_sensor, workcell_sim and executor (or some of them) in one namespace.
 
     ``remap`` maps names for every node, e.g. {'plan_reorientation':
     '/shared/plan_reorientation'} for cells sharing one planner.
+
+    Each cell has its own sim time: the sim publishes the absolute '/clock' (where every
+    use_sim_time node's time source listens), and every node of the cell has '/clock' remapped
+    to ``clock_topic``, '<namespace>/clock', so that two cells on one domain do not see each
+    other's clocks.
     """
 
     def __init__(self, namespace, log_dir, sim=(), sensor=(), executor=(), planner=(),
                  roles=ROLES, remap=None):
         self.namespace = namespace
+        self.clock_topic = cell_clock_topic(namespace)
         self.remap = dict(remap or {})
+        if self.clock_topic != '/clock':
+            self.remap.setdefault('/clock', self.clock_topic)
         self.log_dir = log_dir
         self.processes = {}
         os.makedirs(log_dir, exist_ok=True)

@@ -9,10 +9,12 @@ unaccounted for.
 
 import argparse
 from collections import Counter
+import math
 import os
 import sys
 import threading
 import time
+from typing import NamedTuple
 
 from geometry_msgs.msg import Point, Pose
 import numpy as np
@@ -76,26 +78,38 @@ def _parser():
     return parser
 
 
-def fed_pose_errors(parts_dir, events, truth):
-    """Angle [deg] between each fed part's ground-truth down direction and its target pose's
-    normal: {instance: angle}."""
-    import numpy as np
-    from pivot_planner.core import load_library_part, read_definition
-    from pivot_planner.core.orientation import DOWN, quaternion_to_matrix
-    normals = {}
+class FedPoseError(NamedTuple):
+    """How far a fed part's ground truth is from its target [deg]."""
+    tilt: float   # between the down direction and the target pose's normal
+    yaw: float    # of the turn about the vertical from the target yaw, |.| in [0, 180]
+
+
+def fed_pose_errors(parts_dir, events, truth, target_yaws=None):
+    """Each fed part's ground truth against its target pose and yaw: {instance: FedPoseError}.
+
+    ``truth`` maps instance ids to their last PartState; ``target_yaws`` maps part types to
+    the target yaw [rad] they were fed to (default: each part definition's).
+    """
+    from pivot_planner.core.orientation import DOWN, yaw_about_vertical
+    target_yaws = dict(target_yaws or {})
+    poses = {}
     errors = {}
     for event in events:
         if event.outcome != FeederEvent.FED or event.instance_id not in truth:
             continue
-        if event.part_type not in normals:
+        if event.part_type not in poses:
             definition = read_definition(os.path.join(parts_dir, f'{event.part_type}.yaml'),
                                          parts_dir)
-            poses = load_library_part(definition).poses
-            normals[event.part_type] = [pose.normal for pose in poses]
+            poses[event.part_type] = load_library_part(definition).poses
+            target_yaws.setdefault(event.part_type, definition.default_target_yaw)
         o = truth[event.instance_id].pose.orientation
-        down = quaternion_to_matrix([o.x, o.y, o.z, o.w]).T @ DOWN
-        normal = normals[event.part_type][event.target_pose_id]
-        errors[event.instance_id] = float(np.degrees(np.arccos(np.clip(down @ normal, -1, 1))))
+        rotation = quaternion_to_matrix([o.x, o.y, o.z, o.w])
+        normal = poses[event.part_type][event.target_pose_id].normal
+        tilt = np.arccos(np.clip((rotation.T @ DOWN) @ normal, -1.0, 1.0))
+        yaw = math.remainder(yaw_about_vertical(rotation, normal) -
+                             target_yaws[event.part_type], 2.0 * math.pi)
+        errors[event.instance_id] = FedPoseError(float(np.degrees(tilt)),
+                                                 float(np.degrees(abs(yaw))))
     return errors
 
 
@@ -106,6 +120,8 @@ class DemoRun:
         self.part = load_library_part(read_definition(
             os.path.join(parts_dir, f'{args.part_type}.yaml'), parts_dir))
         self.pitch = supply_pitch(self.part)
+        # The demo sets a --target pose at the definition's yaw.
+        self.target_yaw = self.part.definition.default_target_yaw
         os.makedirs(args.out, exist_ok=True)
         sim = [f'seed:={args.seed}']
         if getattr(args, 'real_time_factor', 0.0) > 0.0:
@@ -131,7 +147,7 @@ class DemoRun:
         self.event_log = []   # every event received, duplicates included
         self.node.create_subscription(FeederEvent, 'feeder_events', self._on_event, 100)
         self.node.create_subscription(PartStateArray, 'part_states', self._on_truth, 10)
-        self.node.create_subscription(Clock, '/clock', self._on_clock, 10)
+        self.node.create_subscription(Clock, self.cell.clock_topic, self._on_clock, 10)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -186,7 +202,8 @@ class DemoRun:
         control = self._client(FeederControl, 'feeder_control')
         if args.target is not None:
             self._client(SetTargetPose, 'set_target_pose').call(SetTargetPose.Request(
-                part_type=args.part_type, target_pose_id=args.target))
+                part_type=args.part_type, target_pose_id=args.target,
+                target_yaw=self.target_yaw))
         self._wait_for_planner(args.part_type)
         control.call(FeederControl.Request(command=FeederControl.Request.START))
         begin = time.monotonic()
@@ -240,11 +257,15 @@ class DemoRun:
             lines.append(f'  not fed ({count}): {reason}')
         with self.lock:
             truth = dict(self.truth)
-        errors = fed_pose_errors(default_parts_dir(), [e for _, e in events.values()], truth)
+        errors = fed_pose_errors(default_parts_dir(), [e for _, e in events.values()], truth,
+                                 {self.args.part_type: self.target_yaw})
         if errors:
-            lines.append(f'ground truth: {sum(a < 3.0 for a in errors.values())} of '
+            tilts = [error.tilt for error in errors.values()]
+            yaws = [error.yaw for error in errors.values()]
+            lines.append(f'ground truth: {sum(a < 3.0 for a in tilts)} of '
                          f'{len(errors)} fed parts rest on the target pose within 3 deg '
-                         f'(worst {max(errors.values()):.2f} deg)')
+                         f'(worst {max(tilts):.2f} deg), {sum(a < 5.0 for a in yaws)} at the '
+                         f'target yaw within 5 deg (worst {max(yaws):.2f} deg)')
         if missing:
             lines.append(f'  UNACCOUNTED: {missing}')
         text = '\n'.join(lines)

@@ -488,7 +488,8 @@ class ExecutorNode(Node):
             return
         if not self._plan_client.service_is_ready():
             if self._now() - job.since > self.get_parameter('rest_timeout').value:
-                self._finish(RECIRCULATED, 'planner unavailable')
+                self._finish(RECIRCULATED, 'planner unavailable',
+                             code=Status.PLANNER_UNAVAILABLE)
             return
         request = PlanReorientation.Request(
             part_id=job.part_type, start_kind=PlanReorientation.Request.START_ORIENTATION,
