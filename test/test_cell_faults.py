@@ -281,11 +281,11 @@ def test_planner_killed_mid_run_with_dropped_detections(tmp_path, ros):
 
 
 def test_target_without_a_plan_is_recirculated_with_the_reason(tmp_path, ros):
-    # The notched block reaches its target pose 0 from poses 1 (anti-parallel), 4 and 5 (which
-    # need mu = 1 directly) only in two grasps: with max_steps 1 and mu 0.01, the parts
-    # dropped resting on those poses have no plan and are recirculated with that reason, the
-    # ones on poses 0 (a transfer), 2 and 3 are fed. Dropped from 5 mm, each lands on the
-    # pose it was released on.
+    # Standing on an end (poses 4 and 5) the notched block reaches its target pose 0 only in
+    # two grasps (the direct one needs mu = 1): with max_steps 1 and mu 0.01 the parts dropped
+    # resting on those poses have no plan and are recirculated with that reason. The ones on
+    # poses 0 (a transfer), 2, 3 and 1 (upside down: one capturing grasp) are fed. Dropped
+    # from 5 mm, each lands on the pose it was released on.
     cell = Cell('/no_plan', str(tmp_path / 'logs'), sim=['drop_height:=0.005'],
                 executor=['max_steps:=1', 'mu:=0.01'])
     try:
@@ -298,7 +298,7 @@ def test_target_without_a_plan_is_recirculated_with_the_reason(tmp_path, ros):
         outcomes = {e.instance_id: (feeder.dropped_on[e.instance_id], e.outcome,
                                     e.reason.code, e.reason.message) for e in feeder.events}
         for instance_id, (pose_id, outcome, code, message) in outcomes.items():
-            if pose_id in (1, 4, 5):
+            if pose_id in (4, 5):
                 assert outcome == FeederEvent.RECIRCULATED and \
                     code == Status.UNREACHABLE_GOAL and 'no plan' in message, outcomes
             else:

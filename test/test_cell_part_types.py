@@ -2,8 +2,11 @@
 topics (four processes over DDS): a convex part (chamfered_block), a non-convex one
 (notched_block) and a real CAD mesh from pybullet_data (motor_cover, differential/
 diff_motor_cover.stl). Every part is accounted for exactly once: fed with the ground truth
-within 3 degrees of the target pose, or recirculated with a reason; none is lost or
-duplicated, and the fed parts are the arrivals minus the recirculated ones. Also a run in
+within 3 degrees of the target pose and 5 degrees of the target yaw, or recirculated with a
+reason; none is lost or duplicated, and the fed parts are the arrivals minus the recirculated
+ones. The README's runs feed every part (20 of 20, and 60 of 60 of each type in the
+throughput bench; one motor cover in 60 and one chamfered block in 200 recirculated in other
+runs): at least 19 of 20 must be fed, the one part of margin for the physics. Also a run in
 which grasps slip (fault injection in the sim)."""
 
 import argparse
@@ -14,8 +17,12 @@ from pivot_executor.demo import DemoRun, fed_pose_errors
 from pivot_msgs.msg import FeederEvent
 from pivot_planner.ros_support import default_parts_dir
 
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
 PARTS = 20
-TOLERANCE_DEG = 3.0
+LEAST_FED = 19             # of PARTS: the physics' margin on the README's 20 of 20
+TOLERANCE_DEG = 3.0        # tilt: the fed part's down direction off the target pose's normal
+YAW_TOLERANCE_DEG = 5.0    # the fed part's turn about the vertical off the target yaw
 
 
 def _run(tmp_path, part_type, parts, namespace, seed, slip_grasps=''):
@@ -55,10 +62,11 @@ def test_a_stream_of_twenty_parts_is_fed_or_recirculated_exactly_once(tmp_path, 
     spawned, log, truth, statistics = _run(tmp_path, part_type, PARTS, f'/types_{part_type}',
                                            seed)
     fed, recirculated = _check_accounting(spawned, log, statistics, PARTS)
-    assert len(fed) >= PARTS // 2, [(e.instance_id, e.reason.message) for e in recirculated]
+    assert len(fed) >= LEAST_FED, [(e.instance_id, e.reason.message) for e in recirculated]
     errors = fed_pose_errors(default_parts_dir(), fed, truth)
     assert len(errors) == len(fed)
-    assert max(errors.values()) < TOLERANCE_DEG, errors
+    assert max(error.tilt for error in errors.values()) < TOLERANCE_DEG, errors
+    assert max(error.yaw for error in errors.values()) < YAW_TOLERANCE_DEG, errors
     assert all(e.final_pose_id == e.target_pose_id for e in fed)
 
 
@@ -69,7 +77,9 @@ def test_slipping_grasps_lose_no_part(tmp_path):
                                            slip_grasps='1,2,4')
     fed, recirculated = _check_accounting(spawned, log, statistics, parts)
     errors = fed_pose_errors(default_parts_dir(), fed, truth)
-    assert all(angle < TOLERANCE_DEG for angle in errors.values()), errors
+    assert len(errors) == len(fed)
+    assert all(error.tilt < TOLERANCE_DEG and error.yaw < YAW_TOLERANCE_DEG
+               for error in errors.values()), errors
     # The part that lost its grasps was re-planned: recirculated after its failed attempts,
     # or fed with more grasps than one plan.
     assert any('failed attempts' in e.reason.message or e.grasps >= 3 for e in log), \

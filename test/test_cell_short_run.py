@@ -1,33 +1,31 @@
 """A short run of the real nodes (planner, pose sensor, workcell sim, executor) as separate
 processes over DDS: parts dropped on the belt are fed into the target pose or recirculated
-with a reason, each exactly once, and the ground truth confirms the fed ones."""
+with a reason, each exactly once, and the ground truth confirms the fed ones (pose and yaw).
+The four parts dropped onto the belt, singulated like the demo's supply, are all fed (the
+README's runs feed every notched block); the fifth misses the belt."""
 
 import os
 import threading
 import time
 
 from geometry_msgs.msg import Point, Pose
-import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from ament_index_python.packages import get_package_share_directory
 from pivot_executor.cell_launcher import Cell
+from pivot_executor.demo import fed_pose_errors, supply_pitch
 from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import FeederControl, GetStatistics, SpawnPart
-from pivot_planner.core import load_definition_part, read_definition, stable_poses
-from pivot_planner.core.orientation import DOWN, quaternion_to_matrix
+from pivot_planner.core import load_library_part, read_definition
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 PARTS = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
 WALL_LIMIT = 240.0
-
-
-def _target_normal(part_type):
-    definition = read_definition(os.path.join(PARTS, f'{part_type}.yaml'), PARTS)
-    part = load_definition_part(definition, to_metres=True)
-    poses = stable_poses(part, min_margin=definition.min_margin * definition.units)
-    return poses[definition.default_target_pose].normal
+TOLERANCE_DEG = 3.0        # tilt off the target pose's normal
+YAW_TOLERANCE_DEG = 5.0    # turn about the vertical off the target yaw
 
 
 def test_parts_on_the_belt_are_fed_or_recirculated_exactly_once(tmp_path):
@@ -55,9 +53,14 @@ def test_parts_on_the_belt_are_fed_or_recirculated_exactly_once(tmp_path):
         assert spawn.wait_for_service(timeout_sec=60) and control.wait_for_service(timeout_sec=60)
         count = 5
         spawned = []
+        # Spaced along the belt by more than the singulated supply's pitch (0.121 m): nearer,
+        # a part that rolls could lie in the open jaws' way (JAWS_BLOCKED).
+        part = load_library_part(read_definition(os.path.join(PARTS, 'notched_block.yaml'),
+                                                 PARTS))
+        spacing = supply_pitch(part) + 0.01
         for k in range(count - 1):
             response = spawn.call(SpawnPart.Request(
-                part_type='notched_block', pose=Pose(position=Point(x=0.1 - 0.12 * k, y=0.0)),
+                part_type='notched_block', pose=Pose(position=Point(x=0.15 - spacing * k, y=0.0)),
                 random_orientation=True), timeout_sec=30)
             spawned.append(response.instance_id)
         # One part misses the belt and falls to the floor, unseen by the camera: it must still
@@ -79,14 +82,15 @@ def test_parts_on_the_belt_are_fed_or_recirculated_exactly_once(tmp_path):
         assert all(e.reason.message for e in recirculated)
         assert [e.reason.message for e in events if e.instance_id == off_belt] == \
             ['fell off the belt']
-        assert len(fed) >= 2, [(e.instance_id, e.reason.message) for e in events]
-        normal = _target_normal('notched_block')
-        for event in fed:
-            truth = last_truth[event.instance_id].pose.orientation
-            rotation = quaternion_to_matrix([truth.x, truth.y, truth.z, truth.w])
-            angle = np.degrees(np.arccos(np.clip((rotation.T @ DOWN) @ normal, -1, 1)))
-            assert angle < 3.0, (event.instance_id, angle)
-            assert event.final_pose_id == event.target_pose_id
+        assert len(fed) == count - 1, [(e.instance_id, e.reason.message) for e in events]
+        with lock:
+            truth = dict(last_truth)
+        errors = fed_pose_errors(PARTS, fed, truth)
+        assert sorted(errors) == sorted(e.instance_id for e in fed)
+        for instance_id, error in errors.items():
+            assert error.tilt < TOLERANCE_DEG and error.yaw < YAW_TOLERANCE_DEG, \
+                (instance_id, error)
+        assert all(event.final_pose_id == event.target_pose_id for event in fed)
         statistics = node.create_client(GetStatistics, 'get_statistics')
         assert statistics.wait_for_service(timeout_sec=30)
         counts = statistics.call(GetStatistics.Request(), timeout_sec=30).statistics

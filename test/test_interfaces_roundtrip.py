@@ -16,6 +16,8 @@ import pivot_msgs.msg
 import pivot_msgs.srv
 from interface_fill import fill
 
+pytestmark = pytest.mark.integration
+
 SOURCE = pathlib.Path(__file__).resolve().parents[1] / 'src' / 'pivot_msgs'
 MESSAGES = sorted(p.stem for p in (SOURCE / 'msg').glob('*.msg'))
 SERVICES = sorted(p.stem for p in (SOURCE / 'srv').glob('*.srv'))

@@ -5,6 +5,12 @@ set down it rests on face f.
 The hinge is two point-to-point constraints at the planned contacts (pybullet.md, model B);
 the part body (pivot_executor.sim.part_body) is its convex hull with the mesh's exact mass,
 COM and principal inertia.
+
+Every grasp that hangs the COG less than 8 % of the part's size below the axis is run too:
+the small-hang case of the executor README's known limitation. A hinge cannot slip, so these
+swing onto the goal like the others: the limitation (a grasp slipping while the part still
+drags on the table) is one of the friction pads, not of the plan; the pads on such a grasp
+are tested in src/pivot_executor/test/test_pivot_in_workcell.py.
 """
 
 import os
@@ -16,7 +22,11 @@ import pytest
 from physics_harness import Table, angle_deg
 from pivot_planner.core import load_part, stable_poses, transition_matrix
 
+pytestmark = pytest.mark.slow
+
 PARTS_DIR = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+SMALL_HANG = 0.08    # of the part's size: the hang distances of the known limitation
+SMALL_HANG_GRASPS = {'notched_block': 0, 'chamfered_block': 8, 'motor_cover': 3}
 
 
 def simulate_pivot(part, poses, transition, density):
@@ -57,13 +67,16 @@ def test_optimal_grasps_end_on_the_goal_face(name, density):
     matrix = transition_matrix(part, poses, mu=np.inf)
     arcs = [item for row in matrix.transitions for item in row
             if item is not None and item.accessible and item.to_id in robust and
-            item.from_id in robust and
-            item.grasp.hang_distance > 0.08 * part.size]
+            item.from_id in robust]
+    small = [arc for arc in arcs if arc.grasp.hang_distance <= SMALL_HANG * part.size]
+    large = [arc for arc in arcs if arc.grasp.hang_distance > SMALL_HANG * part.size]
     rng = np.random.default_rng(23)
-    chosen = [arcs[k] for k in sorted(rng.choice(len(arcs), size=min(6, len(arcs)),
-                                                 replace=False))]
-    assert len(chosen) >= 3, (name, len(arcs))
-    for arc in chosen:
+    chosen = [large[k] for k in sorted(rng.choice(len(large), size=min(6, len(large)),
+                                                  replace=False))]
+    assert len(chosen) >= 3, (name, len(large))
+    # The chamfered block 8 such grasps (0.3 to 4.7 mm), the motor cover 3 (2.0 to 3.0 mm).
+    assert len(small) == SMALL_HANG_GRASPS[name], (name, len(small))
+    for arc in small + chosen:
         hang_error, resting = simulate_pivot(part, poses, arc, density)
         assert hang_error < 3.0, (name, arc.from_id, arc.to_id, hang_error)
         faces = [angle_deg(resting, pose.normal) for pose in poses]

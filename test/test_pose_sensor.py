@@ -23,6 +23,8 @@ from pivot_planner.core import load_definition_part, read_definition, stable_pos
 from pivot_planner.core.orientation import quaternion_to_matrix
 from pose_sensor_sim.sensor_node import PoseSensorNode
 
+pytestmark = pytest.mark.integration
+
 PARTS_DIR = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
 TYPES = ('notched_block', 'chamfered_block', 'motor_cover')
 TIMEOUT = 30.0
@@ -128,6 +130,46 @@ class SensorGraph:
         with self.lock:
             self.frames.append((time.time(), message))
 
+    def expose_in_sim_time(self, count):
+        """``count`` frames of ``self.states`` on sim time (the sensor needs use_sim_time):
+        a clock ticks 10 ms of sim time each 5 ms of wall time from 100 s, and the truth is
+        stamped 1 s + k ms for the k-th frame, published once the frame before has come. The
+        noise of a frame is drawn from (seed, exposure stamp): the same frames on every run."""
+        from rosgraph_msgs.msg import Clock
+        clock = self.peer.create_publisher(Clock, '/clock', 10)
+        ticks = [10000]
+
+        def tick():
+            message = Clock()
+            message.clock.sec, message.clock.nanosec = divmod(ticks[0] * 10 ** 7, 10 ** 9)
+            ticks[0] += 1
+            clock.publish(message)
+        timer = self.peer.create_timer(0.005, tick)
+        with self.lock:
+            self.frames.clear()
+        try:
+            for k in range(1, count + 1):
+                message = PartStateArray(parts=[_state_message(s) for s in self.states])
+                message.header.stamp.sec, message.header.stamp.nanosec = 1, k * 10 ** 6
+                message.header.frame_id = 'world'
+                self.truth_publisher.publish(message)
+                deadline = time.monotonic() + TIMEOUT
+                while time.monotonic() < deadline:
+                    with self.lock:
+                        if self.frames and self.frames[-1][1].header.stamp == \
+                                message.header.stamp:
+                            break
+                    time.sleep(0.002)
+                else:
+                    raise AssertionError(f'no frame of exposure {k} in {TIMEOUT} s')
+        finally:
+            self.peer.destroy_timer(timer)
+        with self.lock:
+            frames = [m for _, m in self.frames]
+        assert [f.header.stamp.nanosec for f in frames] == \
+            [k * 10 ** 6 for k in range(1, count + 1)], 'one frame per exposure'
+        return frames
+
     def collect(self, count, fresh=True):
         if fresh:
             with self.lock:
@@ -183,15 +225,17 @@ def test_without_noise_detections_equal_the_physics_truth(truth):
 
 
 def test_noise_and_faults_follow_the_parameters(truth):
+    # On sim time, with every exposure stamp set by the test: the same noise on every run.
     graph = SensorGraph([Parameter('rate', value=100.0), Parameter('latency', value=0.0),
                          Parameter('position_sigma', value=0.002),
                          Parameter('yaw_sigma', value=0.01), Parameter('tilt_sigma', value=0.02),
                          Parameter('miss_probability', value=0.2),
                          Parameter('false_class_probability', value=0.1),
-                         Parameter('seed', value=5)], '/sensor_noise')
+                         Parameter('seed', value=5), Parameter('use_sim_time', value=True)],
+                        '/sensor_noise', publish_truth=False)
     try:
         graph.states = truth
-        frames = graph.collect(250)
+        frames = graph.expose_in_sim_time(250)
         by_id = {s['instance_id']: s for s in truth}
         dx, yaw, tilt, wrong, seen = [], [], [], [], 0
         for frame in frames:

@@ -7,6 +7,8 @@ import pytest
 
 from pivot_executor.cell_launcher import Cell, executable
 
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
 
 @pytest.fixture(scope='module')
 def cell(tmp_path_factory):

@@ -19,6 +19,8 @@ from std_msgs.msg import Float64
 from pivot_msgs.msg import ArmCommand, GripperCommand, MotionStatus, PartStateArray, Status
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 
+pytestmark = pytest.mark.integration
+
 TIMEOUT = 60.0
 
 

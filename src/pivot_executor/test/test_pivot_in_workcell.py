@@ -73,6 +73,23 @@ def test_non_convex_part_pivot_ends_on_the_planned_face():
     assert abs(math.remainder(yaw + 1.0, 2 * math.pi)) < math.radians(4.0)
 
 
+def test_small_hang_grasp_of_the_known_limitation_lands_on_its_face():
+    """The README's known limitation: notched_block 4 -> 2 hangs the COG 6.25 mm below the
+    axis, 8 % of the part's 78 mm size, and might slip while the part still drags on the
+    table. With the squeeze and bearing dampers set for the part (pivot_motion) the pads hold
+    it: the part swings onto face 2 at the planned yaw, the axis stays put in the part."""
+    part = load_part(os.path.join(PARTS, 'notched_block.stl'), scale=0.001)
+    arc, poses, result = _run(part, 2700.0, 0.5, 4, 2, goal_yaw=1.0, start_yaw=0.0)
+    assert arc.grasp.hang_distance == pytest.approx(0.00625, abs=1e-6)
+    assert arc.grasp.hang_distance < 0.08 * part.size
+    assert result.held and not result.dropped and result.slip < 0.002, result.slip
+    down = result.rotation.T @ DOWN
+    angles = [math.degrees(math.acos(np.clip(down @ p.normal, -1, 1))) for p in poses]
+    assert int(np.argmin(angles)) == 2 and min(angles) < 2.0, angles
+    yaw = yaw_about_vertical(result.rotation, poses[2].normal)
+    assert abs(math.remainder(yaw - 1.0, 2 * math.pi)) < math.radians(4.0)
+
+
 def test_grasp_needing_more_friction_than_simulated_slips_and_is_reported():
     """Chamfered block 2 -> 5 contacts the 45-degree chamfer: it needs mu = 1."""
     part = load_part(os.path.join(PARTS, 'chamfered_block.stl'), scale=0.001)

@@ -29,6 +29,8 @@ from pivot_planner.planner_node import PlannerNode
 from pivot_planner.planning_service import NODE_LIMITS
 from planner_library import make_library
 
+pytestmark = pytest.mark.integration
+
 TIMEOUT = 60.0
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
