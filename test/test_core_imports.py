@@ -22,6 +22,7 @@ print('ok', module.__name__)
 '''
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('module', ['pivot_planner.core', 'pivot_planner.cli',
                                     'pivot_planner.report', 'pivot_planner.viz',
                                     'pivot_executor.sim', 'pose_sensor_sim.camera'])

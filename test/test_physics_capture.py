@@ -22,6 +22,8 @@ from pivot_planner.core import (capture_regions, capturing_grasps, gauss_map, lo
                                 stable_poses, tumble)
 from pivot_planner.core.orientation import DOWN, yaw_about_vertical
 
+pytestmark = pytest.mark.slow
+
 PARTS_DIR = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
 TRIALS = 20
 PERTURBATION_DEG = 0.5

@@ -17,6 +17,8 @@ from pivot_executor.sim.workcell import Workcell
 from pivot_planner.core import (load_part, part_from_arrays, stable_poses, transition_matrix)
 from pivot_planner.core.orientation import DOWN, rest_rotation, yaw_about_vertical
 
+pytestmark = pytest.mark.slow
+
 PARTS = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
 
 

@@ -103,6 +103,7 @@ def box():
     return part, poses, gauss, capture_regions(gauss)
 
 
+@pytest.mark.slow
 def test_anti_parallel_pairs_of_a_box_get_single_capturing_grasps(box):
     part, poses, gauss, regions = box
     matrix = transition_matrix(part, poses, mu=0.5)
@@ -125,6 +126,7 @@ def test_anti_parallel_pairs_of_a_box_get_single_capturing_grasps(box):
     assert len(plan.steps) == 1 and not plan.steps[0].use_capture
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('pair', [(0, 1), (2, 3), (4, 5)])
 def test_box_capturing_grasp_is_optimal_against_brute_force(box, pair):
     part, poses, gauss, regions = box
@@ -141,6 +143,7 @@ def notched():
     return part, poses, gauss, capture_regions(gauss)
 
 
+@pytest.mark.slow
 def test_non_convex_capturing_grasps_are_valid_and_optimal(notched):
     part, poses, gauss, regions = notched
     captures = capturing_grasps(part, poses, regions)

@@ -9,6 +9,9 @@ import pytest
 
 from part_builders import PARTS_DIR
 
+# Each test starts the console script as a process (seconds of imports apiece).
+pytestmark = pytest.mark.slow
+
 
 def _pivot_plan():
     path = shutil.which('pivot-plan')

@@ -78,6 +78,7 @@ PARTS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name', sorted(PARTS))
 def test_envelopes_are_complete_and_sound(name):
     part = PARTS[name]()

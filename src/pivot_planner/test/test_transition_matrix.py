@@ -79,6 +79,7 @@ def test_pyramid_on_its_base_cannot_be_reoriented_with_small_friction():
     assert shortest_plan(transition_matrix(part, poses, mu=0.7), base, 1) is not None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('maker', [
     lambda: mesh_part(random_extrusion(3)),
     lambda: mesh_part(random_extrusion(11)),
@@ -185,6 +186,7 @@ def test_plans_prefer_fewer_grasps_then_lower_friction(notched_part):
     assert shortest_plan(matrix, 3, 3).steps == ()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('maker', [
     lambda: trimesh.creation.box([4.0, 2.0, 1.0]),
     lambda: trimesh.creation.cylinder(radius=1.0, height=3.0, sections=9),

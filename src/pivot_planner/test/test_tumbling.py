@@ -74,6 +74,7 @@ def test_box_probabilities_are_symmetric_and_favour_the_large_faces():
     assert min(by_axis[0]) > min(by_axis[1]) > min(by_axis[2])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name', sorted(PARTS))
 def test_tumble_matches_time_stepped_gradient_descent(name):
     gauss = gauss_map(PARTS[name]())
@@ -84,6 +85,7 @@ def test_tumble_matches_time_stepped_gradient_descent(name):
     assert (event_driven == stepped).mean() >= 0.95, (event_driven, stepped)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name', sorted(PARTS))
 def test_exact_basins_match_tumbling_and_dense_sampling(name):
     gauss = gauss_map(PARTS[name]())
@@ -132,6 +134,7 @@ def _descend_turning(gauss, q, step=1e-3, max_steps=100000):
     return int(np.argmax(q @ normals.T)), turn
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name', ['box', 'notched'])
 def test_tumble_rotation_is_the_turn_integrated_along_the_descent(name):
     """TumblePath.rotation (from the event endpoints) against the small turns of a
@@ -182,6 +185,7 @@ def test_box_barriers_are_the_lowest_edge_heights():
         assert depth == pytest.approx(np.hypot(half[axis], smaller) - half[axis], rel=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name', ['notched', 'random_extrusion'])
 def test_capture_region_membership_and_barriers_against_brute_force(name):
     gauss = gauss_map(PARTS[name]())
