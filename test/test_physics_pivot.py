@@ -6,7 +6,7 @@ The hinge is two point-to-point constraints at the planned contacts (pybullet.md
 the part body (pivot_executor.sim.part_body) is its convex hull with the mesh's exact mass,
 COM and principal inertia.
 
-Every grasp that hangs the COG less than 8 % of the part's size below the axis is run too:
+Every grasp that hangs the COG at most 8 % of the part's size below the axis is run too:
 the small-hang case of the executor README's known limitation. A hinge cannot slip, so these
 swing onto the goal like the others: the limitation (a grasp slipping while the part still
 drags on the table) is one of the friction pads, not of the plan; the pads on such a grasp

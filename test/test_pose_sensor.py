@@ -101,7 +101,9 @@ def _state_message(state):
 class SensorGraph:
     """The sensor node and a truth publisher / detection listener, spun in the background."""
 
-    def __init__(self, parameters, namespace, publish_truth=True):
+    def __init__(self, parameters, namespace, publish_truth=True, states=()):
+        """``states``: the truth published from the start (set before the first publication,
+        so that no frame exposes an empty world)."""
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.sensor = PoseSensorNode(context=self.context, namespace=namespace,
@@ -111,7 +113,7 @@ class SensorGraph:
         self.frames = []
         self.lock = threading.Lock()
         self.peer.create_subscription(PartDetectionArray, 'part_detections', self._received, 50)
-        self.states = []
+        self.states = list(states)
         if publish_truth:
             self.peer.create_timer(0.01, self._publish_truth)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -197,9 +199,8 @@ def _rotation(detection):
 
 def test_without_noise_detections_equal_the_physics_truth(truth):
     graph = SensorGraph([Parameter('rate', value=50.0), Parameter('latency', value=0.0)],
-                        '/sensor_exact')
+                        '/sensor_exact', states=truth)
     try:
-        graph.states = truth
         frames = graph.collect(5)
         in_view = [s for s in truth if 0.2 <= s['centre'][0] <= 0.6 and
                    -0.15 <= s['centre'][1] <= 0.15]
@@ -260,13 +261,12 @@ def test_noise_and_faults_follow_the_parameters(truth):
 
 
 def test_moving_and_leaning_parts_are_not_at_rest_and_latency_holds(truth):
+    moving = dict(truth[0], linear=np.array([0.05, 0.0, 0.0]))
+    tilt = Rotation.from_rotvec([0.4, 0.0, 0.0]).as_matrix()
+    leaning = dict(truth[1], rotation=tilt @ truth[1]['rotation'])
     graph = SensorGraph([Parameter('rate', value=20.0), Parameter('latency', value=0.25)],
-                        '/sensor_moving')
+                        '/sensor_moving', states=[moving, leaning, truth[2]])
     try:
-        moving = dict(truth[0], linear=np.array([0.05, 0.0, 0.0]))
-        tilt = Rotation.from_rotvec([0.4, 0.0, 0.0]).as_matrix()
-        leaning = dict(truth[1], rotation=tilt @ truth[1]['rotation'])
-        graph.states = [moving, leaning, truth[2]]
         frames = graph.collect(4)
         for frame in frames:
             seen = {d.instance_id: d for d in frame.detections}

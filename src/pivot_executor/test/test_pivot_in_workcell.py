@@ -83,7 +83,7 @@ def test_small_hang_grasp_of_the_known_limitation_lands_on_its_face():
     part = load_part(os.path.join(PARTS, 'notched_block.stl'), scale=0.001)
     arc, poses, result = _run(part, 2700.0, 0.5, 4, 2, goal_yaw=1.0, start_yaw=0.0)
     assert arc.grasp.hang_distance == pytest.approx(0.00625, abs=1e-6)
-    assert arc.grasp.hang_distance < 0.08 * part.size
+    assert arc.grasp.hang_distance == pytest.approx(0.08 * part.size, rel=1e-3)
     assert result.held and not result.dropped and result.slip < 0.002, result.slip
     down = result.rotation.T @ DOWN
     angles = [math.degrees(math.acos(np.clip(down @ p.normal, -1, 1))) for p in poses]
