@@ -13,6 +13,7 @@ SENSOR_VIEW = ['fov_x_min:=0.2', 'fov_x_max:=1.0', 'fov_y_min:=-0.65', 'fov_y_ma
 # do not care, so the node's own default is no limit).
 MIN_AXIS_HEIGHT = 0.009   # [m]
 PLANNER_GRIPPER = [f'min_axis_height:={MIN_AXIS_HEIGHT}']
+EXECUTOR_GRIPPER = [f'min_axis_height:={MIN_AXIS_HEIGHT}']   # for its transfer grasps
 
 
 def executable(package, name):
@@ -51,6 +52,8 @@ class Cell:
     def start(self, role, package, name, parameters):
         if role == 'planner':
             parameters = PLANNER_GRIPPER + list(parameters)
+        if role == 'executor':
+            parameters = EXECUTOR_GRIPPER + list(parameters)
         arguments = [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}']
         for source, target in self.remap.items():
             arguments += ['-r', f'{source}:={target}']

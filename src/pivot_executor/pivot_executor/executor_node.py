@@ -21,7 +21,7 @@ import numpy as np
 from pivot_msgs.action import FeedPart
 from pivot_msgs.msg import (ArmCommand, ExecutorState, FeederEvent, FeederStatistics,
                             GripperCommand, MotionStatus, PartDetection, PartDetectionArray,
-                            Status)
+                            Plan, Status)
 from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, RemovePart,
                             SetTargetPose)
 from rclpy.action import ActionServer, CancelResponse
@@ -31,15 +31,16 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from pivot_planner.core import (PivotPlannerError, list_definitions, load_library_part,
-                                read_definition)
+from pivot_planner.core import (GripperLimits, NoTransferGraspError, PivotPlannerError,
+                                list_definitions, load_library_part, read_definition,
+                                transfer_grasp)
 from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_vertical
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
 from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
 from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE,
                            bearing_damping, fingers_meet, part_inertia, plan_pivot_motion,
-                           squeeze_force, transfer_grasp)
+                           squeeze_force, transfer_limits)
 
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 # A service request can be lost (a response writer not yet matched right after discovery);
@@ -77,6 +78,13 @@ class ExecutorNode(Node):
         self.declare_parameter('max_attempts', 3, ParameterDescriptor(
             description='failed grasps before a part goes to recirculation',
             integer_range=[IntegerRange(from_value=1, to_value=20, step=1)]))
+        self.declare_parameter('max_yaw_corrections', 2, ParameterDescriptor(
+            description='transfers (pick, turn about the vertical, place) that may correct a '
+                        'part set down in the target pose but off the target yaw, before that '
+                        'counts as a failed attempt',
+            integer_range=[IntegerRange(from_value=0, to_value=20, step=1)]))
+        number('min_axis_height', 0.0, 0.0, 2.0, 'least grasp axis height above the table '
+               'of a transfer grasp (the pads\' reach) [m]; 0: no limit')
         self.declare_parameter('max_steps', 4, ParameterDescriptor(
             description='most pivot grasps in a plan',
             integer_range=[IntegerRange(from_value=1, to_value=10, step=1)]))
@@ -126,6 +134,7 @@ class ExecutorNode(Node):
         self._swinging_at = 0.0        # sim time the pads' encoders last showed a swing
         self._settled_speed = SETTLED_SPEED   # [rad/s] the current grasp's settle rule
         self._plan_cache = OrderedDict()  # plan key -> (sim time, Plan): see _request_plan
+        self._transfers = {}           # (part type, pose id, mu) -> Grasp or the reason none
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
         self._remove_client = self.create_client(RemovePart, 'remove_part')
         self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
@@ -340,7 +349,7 @@ class ExecutorNode(Node):
                                     part_type=detection.part_type, record=record,
                                     since=since, plan=None, step=0, close_command=None,
                                     off_belt=False, planning=None, expected_pose=None,
-                                    final=False, give_up=None)
+                                    final=False, give_up=None, yaw_corrections=0)
         self._phase = ExecutorState.PLANNING
         self.get_logger().debug(f'part {detection.instance_id}: taken on')
 
@@ -401,7 +410,7 @@ class ExecutorNode(Node):
             if failure is None:
                 self._finish(FED, '')
             else:
-                self._grasp_failed(failure, replan=True)
+                self._set_down_went_wrong(detection, failure, now)
             return
         self._request_plan(detection, target, yaw)
 
@@ -460,6 +469,23 @@ class ExecutorNode(Node):
         self._job = job
         self._queue = []
         self._waiting = None
+        self._set_down_went_wrong(seen[1], failure, now)
+
+    def _set_down_went_wrong(self, detection, failure, now):
+        """The part being fed was seen at rest, not as its last set-down should have left it.
+        In the target pose but off the target yaw it is turned by a transfer (pick, turn
+        about the vertical, place), up to max_yaw_corrections times, not counted as a failed
+        attempt; anything else is one."""
+        job = self._job
+        target, _ = self._targets[job.part_type]
+        if job.final and detection.stable_pose_id == target and \
+                job.yaw_corrections < self.get_parameter('max_yaw_corrections').value:
+            job.yaw_corrections += 1
+            self.get_logger().info(f'part {job.instance_id}: {failure}; turning it by a '
+                                   f'transfer (yaw correction {job.yaw_corrections})')
+            job.plan, job.step = Plan(), 0   # no pivot grasp: a transfer (_start_grasp)
+            self._start_grasp(detection, now)
+            return
         self._grasp_failed(failure, replan=True)
 
     def _yaw_error(self, detection, target, yaw):
@@ -549,13 +575,11 @@ class ExecutorNode(Node):
         target, yaw = self._targets[job.part_type]
         steps = job.plan.steps
         if job.step >= len(steps):
-            contacts = transfer_grasp(info.model, info.poses[target].normal)
-            if contacts is None:
-                self._finish(RECIRCULATED, 'in the target pose, but no transfer grasp fits')
+            grasp = self._transfer_grasp(job.part_type, target)
+            if isinstance(grasp, str):
+                self._finish(RECIRCULATED, f'in the target pose, but {grasp}',
+                             code=Status.UNREACHABLE_GOAL)
                 return
-            grasp = SimpleNamespace(contact_positive=contacts[0], contact_negative=contacts[1],
-                                    axis=contacts[2], hang_distance=0.0,
-                                    configuration=info.poses[target].normal)
             goal_pose, final, tumble = info.poses[target], True, None
         else:
             message = steps[job.step].grasp
@@ -613,6 +637,22 @@ class ExecutorNode(Node):
         job.final = final
         job.record.grasps += 1
         job.since = now
+
+    def _transfer_grasp(self, part_type, pose_id):
+        """The transfer grasp (pivot_planner.core.transfer_grasp) that keeps a part of
+        ``part_type`` in pose ``pose_id``, or the reason there is none (str); computed once."""
+        info = self._parts[part_type]
+        mu = self.get_parameter('mu').value or info.definition.mu
+        key = (part_type, pose_id, mu)
+        if key not in self._transfers:
+            height = self.get_parameter('min_axis_height').value
+            limits = transfer_limits(GripperLimits(min_axis_height=height or None))
+            try:
+                self._transfers[key] = transfer_grasp(info.model, info.poses[pose_id], mu,
+                                                      limits)
+            except NoTransferGraspError as error:
+                self._transfers[key] = str(error)
+        return self._transfers[key]
 
     def _part_in_the_jaws_way(self, instance_id, grasp_point, jaw_yaw, opening):
         """Another part on the table (seen in the last second, without an outcome) that a

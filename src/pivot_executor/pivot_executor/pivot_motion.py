@@ -6,7 +6,7 @@ from the part's mass the jaws' squeeze and the pad bearings' damping.
 Poses are world <- part (position (3,), rotation (3, 3)) in metres.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import Optional
 
@@ -14,15 +14,17 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 import trimesh
 
+from pivot_planner.core import GripperLimits
 from pivot_planner.core.orientation import pivot_rotation, rest_rotation, yaw_about_vertical
 
-__all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_grasp', 'fingers_meet',
+__all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_limits', 'fingers_meet',
            'squeeze_force', 'MIN_SQUEEZE', 'MAX_SQUEEZE', 'SQUEEZE_SAFETY', 'part_inertia',
            'bearing_damping', 'DAMPING_RATIO', 'PAD_INERTIA', 'CARRY_SPEED', 'SWING_SETTLE',
            'SETTLED_SPEED', 'SETTLED_SPEED_CAPTURING', 'SETTLED_FOR']
 
 CLEARANCE = 0.015       # tool clearance above the swinging part and below the jaws [m]
 JAW_CLEARANCE = 0.012   # jaw opening beyond the contact distance before closing [m]
+MAX_JAW_OPENING = 0.14  # the jaws' full opening [m] (sim.workcell.Workcell.open_gripper)
 DROP = 0.002            # height of the part's support facet above the table at release [m]
 # The jaws' collision shapes (urdf/scara_pivot_gripper.urdf), outward from each pad's face
 # along the closing direction [m]: the pad, PAD_DEPTH deep and 2 PAD_HALF_SIZE square about
@@ -221,57 +223,16 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
                        bearing_damping=None if damping is None else float(damping))
 
 
-def transfer_grasp(part, start_normal, max_opening=0.12):
-    """A grasp for a part already resting on its goal pose: contacts on a horizontal line
-    through the COG (lambda = 0, a neutral hang, so the part keeps its orientation), in the
-    direction whose contacts need the least friction and fit the jaws.
-
-    Returns (contact_positive, contact_negative, axis) in the part frame, or None.
-    """
-    s = np.asarray(start_normal, dtype=np.float64)
-    helper = np.eye(3)[int(np.argmin(np.abs(s)))]
-    u = np.cross(s, helper)
-    u /= np.linalg.norm(u)
-    v = np.cross(s, u)
-    corners = part.vertices[part.triangles]
-    best = None
-    for angle in np.linspace(0.0, np.pi, 24, endpoint=False):
-        axis = np.cos(angle) * u + np.sin(angle) * v
-        hits = _line_hits(corners, part.com, axis)
-        if hits is None:
-            continue
-        (t_max, n_max), (t_min, n_min) = hits
-        if t_max - t_min > max_opening:
-            continue
-        cost = max(np.linalg.norm(np.cross(n_max, axis)) / max(abs(n_max @ axis), 1e-12),
-                   np.linalg.norm(np.cross(n_min, axis)) / max(abs(n_min @ axis), 1e-12))
-        if best is None or cost < best[0]:
-            best = (cost, part.com + t_max * axis, part.com + t_min * axis, axis)
-    return None if best is None else best[1:]
-
-
-def _line_hits(corners, origin, direction):
-    """Farthest and nearest crossings of the line origin + t direction with the triangles:
-    ((t, normal), (t, normal)) or None."""
-    e1 = corners[:, 1] - corners[:, 0]
-    e2 = corners[:, 2] - corners[:, 0]
-    p = np.cross(direction, e2)
-    det = np.einsum('ij,ij->i', e1, p)
-    ok = np.abs(det) > 1e-15
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    s = origin - corners[:, 0]
-    u = np.einsum('ij,ij->i', s, p) * inv
-    q = np.cross(s, e1)
-    w = (q @ direction) * inv
-    t = np.einsum('ij,ij->i', e2, q) * inv
-    hit = ok & (u >= 0) & (w >= 0) & (u + w <= 1)
-    if not hit.any():
-        return None
-    normals = np.cross(e1, e2)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    index = np.flatnonzero(hit)
-    top, bottom = index[np.argmax(t[index])], index[np.argmin(t[index])]
-    return (t[top], normals[top]), (t[bottom], normals[bottom])
+def transfer_limits(limits: GripperLimits) -> GripperLimits:
+    """The gripper's ``limits`` for a transfer grasp (pivot_planner.core.transfer_grasp):
+    the contacts at most the jaws' full opening less JAW_CLEARANCE on each side apart (the
+    open jaws come down beside the part), and the COG at least NEUTRAL_HANG below the axis
+    (nearer, the part would hang neutrally and could end turned any way about the axis)."""
+    reach = MAX_JAW_OPENING - 2 * JAW_CLEARANCE
+    opening = reach if limits.max_opening is None else min(limits.max_opening, reach)
+    hang = NEUTRAL_HANG if limits.min_hang_distance is None else \
+        max(limits.min_hang_distance, NEUTRAL_HANG)
+    return replace(limits, max_opening=opening, min_hang_distance=hang)
 
 
 def fingers_meet(points, grasp_point, jaw_yaw: float, opening: float) -> bool:

@@ -5,6 +5,7 @@ Imports neither rclpy nor any message package.
 """
 
 from .errors import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, NotAtRestError,
+                     NoTransferGraspError,
                      PartFileError, PivotPlannerError, UnknownPartError, UnknownPoseError,
                      TumblingError, UnreachableGoalError)
 from .capture_regions import BoundaryArc, CaptureRegions, capture_regions
@@ -16,6 +17,7 @@ from .part_library import (LibraryPart, PartDefinition, PathOutsideLibraryError,
 from .part_model import PartModel, load_part, part_from_arrays
 from .stable_poses import StablePose, convex_hull, stable_poses
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
+from .transfer_grasps import transfer_grasp, transfer_grasps
 from .transition_graph import (UNREACHABLE, Plan, Transition, TransitionMatrix,
                                augmented_matrix, plan_lengths, plans_to_goal, shortest_plan,
                                transition, transition_matrix)
@@ -38,4 +40,5 @@ __all__ = [
     'settled_pose', 'tumble',
     'CaptureRegions', 'BoundaryArc', 'capture_regions',
     'CaptureGrasp', 'capturing_grasp', 'capturing_grasps',
+    'NoTransferGraspError', 'transfer_grasp', 'transfer_grasps',
 ]

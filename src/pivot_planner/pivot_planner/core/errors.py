@@ -11,6 +11,7 @@ __all__ = [
     'UnreachableGoalError',
     'NotAtRestError',
     'TumblingError',
+    'NoTransferGraspError',
 ]
 
 
@@ -63,3 +64,7 @@ class NotAtRestError(PivotPlannerError):
 
 class TumblingError(PivotPlannerError):
     """The hull's Gauss map is numerically inconsistent, so a tumble cannot be followed."""
+
+
+class NoTransferGraspError(PivotPlannerError):
+    """No grasp keeps the part in its pose within the gripper's limits and the friction."""

@@ -181,8 +181,8 @@ def axis_direction(start_normal, configuration, tolerances: Tolerances = DEFAULT
 
 def grasp_family(part: PartModel, start_normal, configuration,
                  limits: GripperLimits = NO_LIMITS, start_com_height: Optional[float] = None,
-                 method: str = 'auto',
-                 tolerances: Tolerances = DEFAULT_TOLERANCES) -> Optional[GraspFamily]:
+                 method: str = 'auto', tolerances: Tolerances = DEFAULT_TOLERANCES,
+                 axis=None) -> Optional[GraspFamily]:
     """Every accessible pivot grasp from pose ``start_normal`` pivoting to ``configuration``.
 
     start_normal, configuration : (3,) float unit vectors (s and q)
@@ -190,16 +190,22 @@ def grasp_family(part: PartModel, start_normal, configuration,
     ``method``: 'sweep' is the general O(n log n) path; 'star' the O(n) boundary walk for parts
     star-shaped about the COG (falling back to 'sweep' on a degenerate plane); 'auto' takes
     'star' whenever the part is star-shaped.
-    Returns None when s and q are parallel or anti-parallel (no single pivot axis).
+    ``axis`` (3,): the axis direction, a unit vector orthogonal to s and q; needed when q = s
+    (a transfer grasp, which keeps the pose: any horizontal axis will do), else Eq. 1's.
+    Returns None when s and q are parallel or anti-parallel (no single pivot axis) and no
+    ``axis`` is given.
     """
     if method not in ENVELOPE_METHODS:
         raise InvalidArgumentError(f'envelope method must be one of {ENVELOPE_METHODS}, '
                                    f'got {method!r}')
     s = np.asarray(start_normal, dtype=np.float64)
     q = np.asarray(configuration, dtype=np.float64)
-    axis = axis_direction(s, q, tolerances)
     if axis is None:
-        return None
+        axis = axis_direction(s, q, tolerances)
+        if axis is None:
+            return None
+    else:
+        axis = _checked_axis(axis, s, q)
     com = part.com
     lambda_low, lambda_high = 0.0, np.inf
     if limits.min_hang_distance is not None:
@@ -227,6 +233,17 @@ def grasp_family(part: PartModel, start_normal, configuration,
     if limits.fingertip_radius is not None and limits.fingertip_radius > 0.0:
         pieces = _clip_fingertip(pieces, part, axis, q, limits.fingertip_radius, tolerances)
     return _family_from_pieces(pieces, axis, q, com, part, tolerances)
+
+
+def _checked_axis(axis, s, q):
+    """The given grasp axis as a float array, if it is a unit vector orthogonal to s and q."""
+    axis = np.asarray(axis, dtype=np.float64)
+    if axis.shape != (3,) or not np.all(np.isfinite(axis)) or \
+            abs(float(axis @ axis) - 1.0) > 1e-9 or abs(float(axis @ s)) > 1e-9 or \
+            abs(float(axis @ q)) > 1e-9:
+        raise InvalidArgumentError(f'grasp axis must be a unit vector orthogonal to the start '
+                                   f'normal and the configuration, got {axis.tolist()!r}')
+    return axis
 
 
 @dataclass

@@ -1,0 +1,152 @@
+"""Transfer grasps: pick a part resting on a stable pose and set it down on the same pose.
+
+A transfer (a part that already rests on its goal pose, or one that must only turn about the
+vertical to its goal yaw) is the pivot grasp with s = f: any axis direction a orthogonal to s,
+horizontal in the resting pose, and the axis line L_lambda(t) = c + t a - lambda s straight
+above the COG (Eq. 2 with q = s). The contacts, the friction each needs, the jaws' opening and
+the axis height above the table come from ``grasp_family`` under the same ``GripperLimits`` as
+every pivot grasp, so no transfer puts its axis below the pads' reach.
+
+Which transfer grasp, physically. Lifted on any of them the part hangs in equilibrium in its
+resting orientation (the COG is already straight below the axis), and the wrist turns it
+about the vertical. What turns it about the axis is the axis's error: an axis a distance e
+off the vertical through the COG (pose estimate, jaw placement) leaves the part hanging
+turned by atan(e / lambda), and a bearing friction torque tau by up to asin(tau / (m g
+lambda)). Both shrink as lambda grows; at lambda -> 0 the hang is neutral (the part may end
+turned any way about the axis) and below the COG it is unstable (the part flips). So a
+transfer wants the COG as far below the axis as the contacts allow, not lambda ~ 0: the
+caller's ``limits.min_hang_distance`` keeps the neutral hangs out. Among the grasps whose
+contacts hold at ``mu`` the choice is, in this order:
+  1. the least required friction (tied within tolerances.friction_tie): a flat pad seats
+     on a face normal to the axis; on a face inclined to it the pad touches at an edge and
+     the contact slips first;
+  2. the largest hang distance lambda, each direction's grasp taken, as optimal_grasp
+     does, at the middle of its longest least-friction lambda-run (half the run is the
+     tolerance for an axis misplaced along s either way);
+  3. the least jaw opening.
+The axis directions tried are the horizontal normals of the part's vertical faces (a pair of
+parallel vertical faces needs no friction at all) and every ``1 / directions`` of a half turn
+(a and -a give the same line).
+"""
+
+from dataclasses import replace
+from typing import List
+
+import numpy as np
+
+from .errors import InvalidArgumentError, NoTransferGraspError
+from .grasp_plane import NO_LIMITS, Grasp, GripperLimits, grasp_family
+from .part_model import PartModel
+from .stable_poses import StablePose
+from .tolerances import DEFAULT_TOLERANCES, Tolerances
+from .transition_graph import check_mu
+
+__all__ = ['transfer_grasp', 'transfer_grasps', 'transfer_axis_directions']
+
+DEFAULT_DIRECTIONS = 36     # uniform axis directions over a half turn (every 5 deg)
+VERTICAL_FACE_SINE = 1e-6   # a face whose normal is this close to horizontal is vertical
+
+
+def transfer_axis_directions(part: PartModel, normal, directions: int = DEFAULT_DIRECTIONS,
+                             tolerances: Tolerances = DEFAULT_TOLERANCES) -> np.ndarray:
+    """(k, 3) unit axis directions orthogonal to ``normal`` (the resting pose's s), one per
+    line direction: the vertical faces' normals, then ``directions`` uniform ones."""
+    if isinstance(directions, bool) or not isinstance(directions, (int, np.integer)) or \
+            directions < 1:
+        raise InvalidArgumentError(f'directions must be a positive integer, got {directions!r}')
+    s = np.asarray(normal, dtype=np.float64)
+    helper = np.eye(3)[int(np.argmin(np.abs(s)))]
+    u = np.cross(s, helper)
+    u /= np.linalg.norm(u)
+    v = np.cross(s, u)
+    normals = np.asarray(part.face_normals, dtype=np.float64)
+    vertical = normals[np.abs(normals @ s) < VERTICAL_FACE_SINE]
+    angles = list(np.arctan2(vertical @ v, vertical @ u) % np.pi)
+    angles += list(np.arange(directions) * (np.pi / directions))
+    kept: List[float] = []
+    for angle in angles:   # one per line direction, in order: the face normals first
+        if all(abs(np.remainder(angle - other + 0.5 * np.pi, np.pi) - 0.5 * np.pi) >
+               tolerances.parallel_sine for other in kept):
+            kept.append(float(angle))
+    kept = np.asarray(kept)
+    axes = np.outer(np.cos(kept), u) + np.outer(np.sin(kept), v)
+    # Exactly orthogonal to s and of unit length (grasp_family checks both).
+    axes -= np.outer(axes @ s, s)
+    return axes / np.linalg.norm(axes, axis=1, keepdims=True)
+
+
+def transfer_grasps(part: PartModel, pose: StablePose, limits: GripperLimits = NO_LIMITS,
+                    directions: int = DEFAULT_DIRECTIONS, method: str = 'auto',
+                    tolerances: Tolerances = DEFAULT_TOLERANCES) -> List[Grasp]:
+    """Every direction's transfer grasp on ``pose`` under ``limits`` (whatever friction it
+    needs), best first by the module's order; empty when no horizontal axis has one."""
+    s = np.asarray(pose.normal, dtype=np.float64)
+    found = []
+    for axis in transfer_axis_directions(part, s, directions, tolerances):
+        family = grasp_family(part, s, s, limits=limits, start_com_height=pose.com_height,
+                              method=method, tolerances=tolerances, axis=axis)
+        grasp = family.optimal_grasp(tolerances)
+        if grasp is not None and grasp.hang_distance > 0.0:
+            found.append(grasp)
+    return _ranked(found, tolerances)
+
+
+def transfer_grasp(part: PartModel, pose: StablePose, mu: float,
+                   limits: GripperLimits = NO_LIMITS, directions: int = DEFAULT_DIRECTIONS,
+                   method: str = 'auto', tolerances: Tolerances = DEFAULT_TOLERANCES) -> Grasp:
+    """The best transfer grasp on ``pose`` whose contacts hold at friction ``mu``.
+
+    Returns a Grasp with configuration = pose.normal (the part keeps its pose). Raises
+    NoTransferGraspError naming the limit (or the friction) that rules every one out.
+    """
+    mu = check_mu(mu)
+    found = transfer_grasps(part, pose, limits, directions, method, tolerances)
+    holding = [grasp for grasp in found if grasp.required_mu <= mu]
+    if holding:
+        return _ranked(holding, tolerances)[0]
+    raise NoTransferGraspError(f'no transfer grasp in pose {pose.id}: ' +
+                               _why_none(part, pose, mu, limits, found, directions, method,
+                                         tolerances))
+
+
+def _ranked(grasps, tolerances):
+    """The module's order: least friction (tied), then the largest lambda, then the least
+    opening."""
+    if not grasps:
+        return []
+    least = min(grasp.required_mu for grasp in grasps)
+    tie = tolerances.friction_tie * max(1.0, least) if np.isfinite(least) else 0.0
+
+    def key(grasp):
+        tied = grasp.required_mu <= least + tie
+        opening = float(np.linalg.norm(grasp.contact_positive - grasp.contact_negative))
+        return (not tied, grasp.required_mu if not tied else least, -grasp.hang_distance,
+                opening)
+
+    return sorted(grasps, key=key)
+
+
+def _why_none(part, pose, mu, limits, found, directions, method, tolerances):
+    """The reason no transfer grasp holds: friction, or the first limit whose removal would
+    give one."""
+    if found:
+        return (f'every horizontal axis needs friction >= {found[0].required_mu:.3g}, more '
+                f'than mu = {mu:.3g}')
+    height = float(pose.com_height + np.max((part.vertices - part.com) @ -pose.normal))
+    if limits.min_axis_height is not None and height <= limits.min_axis_height:
+        return (f'the part is {height:.4g} high, not above the least axis height '
+                f'{limits.min_axis_height:.4g} (the pads would touch the table)')
+    relaxed = {'max_opening': 'the jaws\' largest opening {:.4g}',
+               'fingertip_radius': 'the fingertip radius {:.4g} (contacts too near an edge)',
+               'min_axis_height': 'the least axis height {:.4g} (the pads would touch the '
+                                  'table)',
+               'min_hang_distance': 'the least hang distance {:.4g} of the COG below the axis'}
+    for name, text in relaxed.items():
+        value = getattr(limits, name)
+        if value is None:
+            continue
+        looser = replace(limits, **{name: None})
+        if transfer_grasps(part, pose, looser, directions, method, tolerances):
+            return 'every one is ruled out by ' + text.format(value)
+    return 'no horizontal line above the COG meets the part from both sides'
+
