@@ -232,7 +232,9 @@ def test_a_set_down_refused_by_the_camera_takes_the_arm_back(tmp_path, ros):
     # The stream drops each next part into the pick zone while the one before is carried, so
     # that a part is waiting there when a set-down is refused.
     log_dir = tmp_path / 'logs'
-    cell = Cell('/refused', str(log_dir), executor=['yaw_tolerance:=0.0', 'max_attempts:=2'])
+    # No yaw corrections: a refused set-down is at once a failed attempt.
+    cell = Cell('/refused', str(log_dir), executor=['yaw_tolerance:=0.0', 'max_attempts:=2',
+                                                    'max_yaw_corrections:=0'])
     try:
         fed, recirculated = _feed_one_stream(ros, '/refused', 'notched_block', 3,
                                              PickZoneFeeder)

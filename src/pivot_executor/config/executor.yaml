@@ -17,5 +17,7 @@ executor:
     plan_cache_time: 120.0   # reuse a plan for parts in the same stable pose this long [s]; 0: never
     speed_scale: 1.0         # fraction of the arm limits for every motion (carrying: at most 0.5)
     max_attempts: 3          # failed grasps before recirculation
+    max_yaw_corrections: 2   # transfers turning a part set down off the target yaw, not failures
+    min_axis_height: 0.0     # least transfer grasp axis height [m]; 0: none (the launcher: 0.009)
     max_steps: 4             # most pivot grasps in a plan
     allow_capturing: true    # also capturing pivot grasps (tumble onto the goal after the set-down)

@@ -10,7 +10,8 @@ from ament_index_python.packages import get_package_prefix
 SENSOR_VIEW = ['fov_x_min:=0.2', 'fov_x_max:=1.0', 'fov_y_min:=-0.65', 'fov_y_max:=0.12']
 # The sim gripper's pads are 12 mm square about the axis: grasps with the axis lower than
 # this above the table would put a pad into the table (the planner's ideal point fingers
-# do not care, so the node's own default is no limit).
+# do not care, so the nodes' own default is no limit). The planner's pivot grasps and the
+# executor's transfer grasps both keep to it.
 MIN_AXIS_HEIGHT = 0.009   # [m]
 PLANNER_GRIPPER = [f'min_axis_height:={MIN_AXIS_HEIGHT}']
 EXECUTOR_GRIPPER = [f'min_axis_height:={MIN_AXIS_HEIGHT}']   # for its transfer grasps
