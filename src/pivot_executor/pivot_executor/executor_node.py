@@ -134,7 +134,8 @@ class ExecutorNode(Node):
         self._swinging_at = 0.0        # sim time the pads' encoders last showed a swing
         self._settled_speed = SETTLED_SPEED   # [rad/s] the current grasp's settle rule
         self._plan_cache = OrderedDict()  # plan key -> (sim time, Plan): see _request_plan
-        self._transfers = {}           # (part type, pose id, mu) -> Grasp or the reason none
+        self._transfers = {}           # (part type, pose id, mu, least axis height) ->
+                                       # Grasp, or the reason there is none
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
         self._remove_client = self.create_client(RemovePart, 'remove_part')
         self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
@@ -643,9 +644,9 @@ class ExecutorNode(Node):
         ``part_type`` in pose ``pose_id``, or the reason there is none (str); computed once."""
         info = self._parts[part_type]
         mu = self.get_parameter('mu').value or info.definition.mu
-        key = (part_type, pose_id, mu)
+        height = self.get_parameter('min_axis_height').value
+        key = (part_type, pose_id, mu, height)
         if key not in self._transfers:
-            height = self.get_parameter('min_axis_height').value
             limits = transfer_limits(GripperLimits(min_axis_height=height or None))
             try:
                 self._transfers[key] = transfer_grasp(info.model, info.poses[pose_id], mu,
