@@ -224,17 +224,19 @@ def test_target_without_a_plan_is_recirculated_with_the_reason(tmp_path, ros):
         cell.close()
 
 
-def test_a_set_down_refused_by_the_camera_takes_the_arm_back(tmp_path, ros):
+@pytest.mark.parametrize('corrections', [0, 1])
+def test_a_set_down_refused_by_the_camera_takes_the_arm_back(tmp_path, ros, corrections):
     # No set-down meets a yaw tolerance of 0: each is refused by the camera after the arm
     # has moved on to the next part (the executor does not wait at the output). The arm must
     # come back for the refused part before that next part's jaws close, put the next part
     # back, and lose neither: every part ends recirculated after max_attempts, with the reason.
     # The stream drops each next part into the pick zone while the one before is carried, so
-    # that a part is waiting there when a set-down is refused.
+    # that a part is waiting there when a set-down is refused. With max_yaw_corrections 0 a
+    # set-down in the target pose off the yaw is at once a failed attempt; with 1 it is first
+    # turned by one transfer, and never by a second.
     log_dir = tmp_path / 'logs'
-    # No yaw corrections: a refused set-down is at once a failed attempt.
     cell = Cell('/refused', str(log_dir), executor=['yaw_tolerance:=0.0', 'max_attempts:=2',
-                                                    'max_yaw_corrections:=0'])
+                                                    f'max_yaw_corrections:={corrections}'])
     try:
         fed, recirculated = _feed_one_stream(ros, '/refused', 'notched_block', 3,
                                              PickZoneFeeder)
@@ -247,3 +249,5 @@ def test_a_set_down_refused_by_the_camera_takes_the_arm_back(tmp_path, ros):
         cell.close()
     log = (log_dir / 'executor.log').read_text()
     assert 'put back for part' in log, 'no part was waiting when a set-down was refused'
+    assert ('(yaw correction 1)' in log) == (corrections == 1)
+    assert '(yaw correction 2)' not in log

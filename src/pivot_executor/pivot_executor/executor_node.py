@@ -350,7 +350,7 @@ class ExecutorNode(Node):
                                     part_type=detection.part_type, record=record,
                                     since=since, plan=None, step=0, close_command=None,
                                     off_belt=False, planning=None, expected_pose=None,
-                                    final=False, give_up=None, yaw_corrections=0)
+                                    final=False, give_up=None)
         self._phase = ExecutorState.PLANNING
         self.get_logger().debug(f'part {detection.instance_id}: taken on')
 
@@ -480,10 +480,10 @@ class ExecutorNode(Node):
         job = self._job
         target, _ = self._targets[job.part_type]
         if job.final and detection.stable_pose_id == target and \
-                job.yaw_corrections < self.get_parameter('max_yaw_corrections').value:
-            job.yaw_corrections += 1
+                job.record.yaw_corrections < self.get_parameter('max_yaw_corrections').value:
+            job.record.yaw_corrections += 1
             self.get_logger().info(f'part {job.instance_id}: {failure}; turning it by a '
-                                   f'transfer (yaw correction {job.yaw_corrections})')
+                                   f'transfer (yaw correction {job.record.yaw_corrections})')
             job.plan, job.step = Plan(), 0   # no pivot grasp: a transfer (_start_grasp)
             self._start_grasp(detection, now)
             return

@@ -22,6 +22,7 @@ class PartRecord:
     arrived: float                  # sim time of its first detection [s]
     grasps: int = 0
     attempts: int = 0
+    yaw_corrections: int = 0        # transfers that turned it after a set-down off the yaw
     outcome: Optional[str] = None
     reason: str = ''
     finished: Optional[float] = None
