@@ -69,7 +69,7 @@ class ExecutorNode(Node):
                'grasps, x [m]')
         number('regrasp_y', -0.22, -2.0, 2.0, 'regrasp spot, y [m]')
         number('rest_timeout', 6.0, 0.5, 60.0, 'longest wait for a part to be seen at rest [s]')
-        number('yaw_tolerance', 0.15, 0.0, 3.2, 'largest final yaw error of a fed part [rad]')
+        number('yaw_tolerance', 0.07, 0.0, 3.2, 'largest final yaw error of a fed part [rad]')
         number('mu', 0.0, 0.0, 10.0, 'friction for planning; 0: the part definition\'s')
         number('plan_cache_time', 120.0, 0.0, 1e6, 'a plan is reused for parts arriving in '
                'the same stable pose for this long [s of sim time]; 0: always ask the planner')
