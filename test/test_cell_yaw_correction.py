@@ -14,6 +14,7 @@ import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion
 import numpy as np
+import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from scipy.spatial.transform import Rotation
@@ -25,6 +26,8 @@ from pivot_msgs.srv import FeederControl, SetTargetPose, SpawnPart
 from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import quaternion_to_matrix, rest_rotation, \
     yaw_about_vertical
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 WALL_LIMIT = 300.0
 YAW_TOLERANCE = 0.05     # [rad] the executor's, tighter than its default
