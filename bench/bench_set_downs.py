@@ -1,8 +1,8 @@
 """Set-down benchmark (not a test): the executor's plans replayed in a bare PyBullet cell.
 
 For each sample part, random starts (every stable pose but the target in turn, random yaw and
-spot in the pick zone) are planned as the cell's planner plans them (the node's NODE_LIMITS,
-the launcher's MIN_AXIS_HEIGHT, capturing grasps) and run grasp by grasp with the executor's
+spot in the pick zone) are planned as the cell's planner plans them (the cell gripper with the
+pads picked for the part, capturing grasps) and run grasp by grasp with the executor's
 sequence (pivot_motion, sim.pivot_cycle) on the workcell with its belt, without ROS. A start
 counts as right when every grasp finds the part in the planned pose and it ends on the target
 pose within the executor's default yaw tolerance. Reports the right starts per start pose and
@@ -10,7 +10,6 @@ the mean time per grasp (approach to release, from wherever the arm is).
 """
 
 import argparse
-import dataclasses
 import math
 import os
 
@@ -18,7 +17,6 @@ from ament_index_python.packages import get_package_share_directory
 import numpy as np
 import yaml
 
-from pivot_executor.cell_launcher import MIN_AXIS_HEIGHT
 from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
                                          squeeze_force)
 from pivot_executor.sim.belt import BeltConfig
@@ -26,7 +24,8 @@ from pivot_executor.sim.pivot_cycle import run_pivot_cycle
 from pivot_executor.sim.workcell import Workcell, WorkcellConfig
 from pivot_planner.core import load_definition_part
 from pivot_planner.core.orientation import DOWN, rest_rotation, yaw_about_vertical
-from pivot_planner.planning_service import NODE_LIMITS, PartsLibrary, PlannerSettings
+from pivot_planner.core.gripper import cell_gripper
+from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 from pivot_planner.ros_support import default_parts_dir
 
 
@@ -56,7 +55,8 @@ def replay(library, part_type, trials, seed):
         start = starts[trial % len(starts)]
         result = library.plan(part_type, target, yaw, 0.0, start_pose=start, max_steps=4,
                               allow_capturing=True)
-        cell = Workcell(WorkcellConfig(belt=BeltConfig()))
+        gripper = library.gripper(part_type)
+        cell = Workcell(WorkcellConfig(belt=BeltConfig()), gripper=gripper)
         try:
             rotation = rest_rotation(info.poses[start].normal, rng.uniform(-math.pi, math.pi))
             spot = np.array([rng.uniform(0.43, 0.47), rng.uniform(-0.03, 0.03), 0.0])
@@ -76,8 +76,9 @@ def replay(library, part_type, trials, seed):
                                            info.poses[step.to_id], yaw if final else None,
                                            place if final else regrasp,
                                            result.tumbles[index] if step.use_capture else None,
-                                           squeeze_force(info.mass, definition.mu),
-                                           bearing_damping(inertia, info.mass, grasp))
+                                           squeeze_force(info.mass, definition.mu, gripper),
+                                           bearing_damping(inertia, info.mass, grasp, gripper),
+                                           gripper)
                 cycle = run_pivot_cycle(cell, 1, motion)
                 grasp_time, grasps = grasp_time + cycle.cycle_time, grasps + 1
                 if not cycle.held or cycle.dropped:
@@ -104,8 +105,7 @@ def main():
     parser.add_argument('--out', default=None)
     args = parser.parse_args()
     library = PartsLibrary(PlannerSettings(
-        parts_dir=default_parts_dir(),
-        limits=dataclasses.replace(NODE_LIMITS, min_axis_height=MIN_AXIS_HEIGHT)))
+        parts_dir=default_parts_dir(), gripper=cell_gripper()))
     lines = ['| part | right / starts | per start pose (right / starts) | time per grasp [s] |',
              '|---|---:|---|---:|']
     for part_type in args.part_types.split(','):

@@ -11,8 +11,8 @@ the time per part outside the cycles (T0: seeing the part at rest, planning) and
 
 The prediction uses only the geometry and those two cycle times: the exact drop probability
 P(s) of each stable pose, the fewest pivot grasps L(s) from s to the target at the part's
-friction as the cell's planner plans (the node's default gripper limits NODE_LIMITS, the axis
-at least the launcher's MIN_AXIS_HEIGHT above the table; no pass through a pose in a well shallower than
+friction as the cell's planner plans (the cell gripper with the pads picked for the part; no
+pass through a pose in a well shallower than
 1 mm, where another plan exists; capturing pivot grasps where no pivot grasp holds, as the
 executor asks for them; unreachable: recirculated at once), and
 
@@ -26,16 +26,15 @@ outcome) and while the arm is busy (fed / the sum of the parts' arm times).
 
 import argparse
 from collections import Counter, defaultdict
-import dataclasses
 import json
 import os
 
 import numpy as np
 
-from pivot_executor.cell_launcher import MIN_AXIS_HEIGHT
 from pivot_executor.demo import DemoRun
 from pivot_msgs.msg import ExecutorState, FeederEvent
-from pivot_planner.planning_service import NODE_LIMITS, PartsLibrary, PlannerSettings
+from pivot_planner.core.gripper import cell_gripper
+from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 from pivot_planner.ros_support import default_parts_dir
 
 PHASES = {getattr(ExecutorState, name): name.lower() for name in (
@@ -46,8 +45,7 @@ PHASES = {getattr(ExecutorState, name): name.lower() for name in (
 def geometry(part_type):
     """(P(s), fewest cycles L(s) to the default target or UNREACHABLE) as the node plans."""
     library = PartsLibrary(PlannerSettings(
-        parts_dir=default_parts_dir(),
-        limits=dataclasses.replace(NODE_LIMITS, min_axis_height=MIN_AXIS_HEIGHT)))
+        parts_dir=default_parts_dir(), gripper=cell_gripper()))
     target = library.part(part_type).definition.default_target_pose
     # The executor plans capturing pivot grasps too (its allow_capturing default).
     matrix = library.planning_matrix(part_type, 0.0, allow_capturing=True)

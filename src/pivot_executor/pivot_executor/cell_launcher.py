@@ -1,18 +1,30 @@
 """Start the cell's nodes as separate processes, as `ros2 run` would on a workcell PC (used
-by the demo and the integration tests; ros2 launch is not available as a wheel)."""
+by the demo and the integration tests; ros2 launch is not available as a wheel).
+
+The planner, the sim and the executor all get the run's fingertip pads (the `pads`
+parameter): one tool change for the run, so that the plans' grasps fit the jaws that do them.
+"""
 
 import os
 import subprocess
 
 from ament_index_python.packages import get_package_prefix
 
+from pivot_planner.core.gripper import cell_gripper
+from pivot_planner.planning_service import PartsLibrary, PlannerSettings
+from pivot_planner.ros_support import default_parts_dir
+
 # The camera sees the belt's pick zone and the output table.
 SENSOR_VIEW = ['fov_x_min:=0.2', 'fov_x_max:=1.0', 'fov_y_min:=-0.65', 'fov_y_max:=0.12']
-# The sim gripper's pads are 12 mm square about the axis: grasps with the axis lower than
-# this above the table would put a pad into the table (the planner's ideal point fingers
-# do not care, so the node's own default is no limit).
-MIN_AXIS_HEIGHT = 0.009   # [m]
-PLANNER_GRIPPER = [f'min_axis_height:={MIN_AXIS_HEIGHT}']
+GRIPPER_ROLES = ('planner', 'sim', 'executor')
+
+
+def cell_pads(part_type, parts_dir=None):
+    """The cell gripper's pads for a run feeding ``part_type`` (core.pad_choice, as the
+    planner node picks them with its default settings): a PadChoice."""
+    library = PartsLibrary(PlannerSettings(parts_dir=parts_dir or default_parts_dir(),
+                                           gripper=cell_gripper()))
+    return library.pad_choice(part_type)
 
 
 def executable(package, name):
@@ -27,12 +39,15 @@ class Cell:
     """planner, pose_sensor, workcell_sim and executor (or some of them) in one namespace.
 
     ``remap`` maps names for every node, e.g. {'plan_reorientation':
-    '/shared/plan_reorientation'} for cells sharing one planner.
+    '/shared/plan_reorientation'} for cells sharing one planner. ``pads``: the gripper's pads
+    mounted for the run (None: the cell gripper's mounted pads; cell_pads picks them for a
+    part type).
     """
 
     def __init__(self, namespace, log_dir, sim=(), sensor=(), executor=(), planner=(),
-                 roles=ROLES, remap=None):
+                 roles=ROLES, remap=None, pads=None):
         self.namespace = namespace
+        self.pads = pads or cell_gripper().mounted
         self.remap = dict(remap or {})
         self.log_dir = log_dir
         self.processes = {}
@@ -49,8 +64,8 @@ class Cell:
                        ['use_sim_time:=true', *executor])
 
     def start(self, role, package, name, parameters):
-        if role == 'planner':
-            parameters = PLANNER_GRIPPER + list(parameters)
+        if role in GRIPPER_ROLES:
+            parameters = [f'pads:={self.pads}'] + list(parameters)
         arguments = [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}']
         for source, target in self.remap.items():
             arguments += ['-r', f'{source}:={target}']

@@ -27,7 +27,7 @@ from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.ros_support import default_parts_dir
 
-from .cell_launcher import Cell
+from .cell_launcher import Cell, cell_pads
 
 # Parts are dropped just upstream of the executor's default pick zone (x 0.42..0.58), up to
 # QUEUE waiting at once, so that the arm, not the supply, sets the pace.
@@ -119,8 +119,11 @@ class DemoRun:
         if args.video:
             sim += [f'record_dir:={os.path.abspath(os.path.join(args.out, "demo_frames"))}',
                     'record_period:=0.25']
+        # One tool change for the run: the pads that feed this part type best.
+        self.pads = cell_pads(args.part_type, parts_dir)
+        print(f'{args.part_type}: {self.pads.describe()}', flush=True)
         self.cell = Cell(args.namespace, os.path.join(args.out, 'demo_logs'), sim=sim,
-                         sensor=sensor)
+                         sensor=sensor, pads=self.pads.pad)
         rclpy.init()
         self.node = rclpy.create_node('pivot_feeder_demo', namespace=args.namespace)
         self.lock = threading.Lock()
@@ -230,6 +233,7 @@ class DemoRun:
             f'parts: {len(spawned)} dropped on the belt ({self.args.part_type}), '
             f'{outcomes["fed"]} fed into the target pose, {outcomes["recirculated"]} '
             f'recirculated, {outcomes["failed"]} failed, {len(missing)} unaccounted',
+            f'gripper: {self.pads.describe()}',
             f'grasps per part: {sum(e.grasps for _, e in events.values()) / max(1, len(events)):.2f}'
             f' (fed parts: {sum(e.grasps for e in fed) / max(1, len(fed)):.2f})',
             f'throughput: {outcomes["fed"] / max(span / 60.0, 1e-9):.1f} parts per minute of sim '

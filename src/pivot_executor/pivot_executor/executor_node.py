@@ -33,6 +33,7 @@ from std_msgs.msg import Float64
 
 from pivot_planner.core import (PivotPlannerError, list_definitions, load_library_part,
                                 read_definition)
+from pivot_planner.core.gripper import default_gripper_file, read_gripper
 from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_vertical
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
@@ -87,6 +88,18 @@ class ExecutorNode(Node):
             description="the planner's parts library (geometry for the tool clearances)"))
         self.declare_parameter('feeding', False, ParameterDescriptor(
             description='start feeding at once (else wait for feeder_control START)'))
+        self.declare_parameter('gripper_file', default_gripper_file(), ParameterDescriptor(
+            description='the gripper description YAML (jaws, pads, squeeze limits, bearings)'))
+        self.declare_parameter('pads', '', ParameterDescriptor(
+            description="the pads of the gripper's set mounted for this run; '' = the "
+                        "description's mounted pads"))
+        try:
+            self._gripper = read_gripper(self.get_parameter('gripper_file').value)
+            if self.get_parameter('pads').value:
+                self._gripper = self._gripper.with_pads(self.get_parameter('pads').value)
+        except PivotPlannerError as error:   # no jaws to drive
+            self.get_logger().fatal(str(error))
+            raise SystemExit(2) from None
 
         self._lock = threading.RLock()
         self._parts = self._load_parts()
@@ -549,7 +562,8 @@ class ExecutorNode(Node):
         target, yaw = self._targets[job.part_type]
         steps = job.plan.steps
         if job.step >= len(steps):
-            contacts = transfer_grasp(info.model, info.poses[target].normal)
+            contacts = transfer_grasp(info.model, info.poses[target].normal,
+                                      self._gripper.max_contact_distance)
             if contacts is None:
                 self._finish(RECIRCULATED, 'in the target pose, but no transfer grasp fits')
                 return
@@ -575,16 +589,16 @@ class ExecutorNode(Node):
                            self.get_parameter('regrasp_y').value)
         motion = plan_pivot_motion(position, rotation, grasp, info.model, goal_pose,
                                    yaw if final else None, place, tumble,
-                                   squeeze_force(info.mass, info.definition.mu),
+                                   squeeze_force(info.mass, info.definition.mu, self._gripper),
                                    bearing_damping(self._inertias[job.part_type], info.mass,
-                                                   grasp))
+                                                   grasp, self._gripper), self._gripper)
         speed = self.get_parameter('speed_scale').value
         # Parallel jaws: psi and psi + pi grasp alike; take the one nearer the wrist's yaw.
         jaw_yaw = motion.jaw_yaw
         if abs(math.remainder(jaw_yaw - self._jaw_yaw, 2 * math.pi)) > math.pi / 2:
             jaw_yaw += math.pi
         carried_yaw = jaw_yaw + motion.wrist_turn
-        opening = min(motion.opening, 0.14)
+        opening = min(motion.opening, self._gripper.max_opening)
         blocker = self._part_in_the_jaws_way(job.instance_id, motion.grasp_point, jaw_yaw,
                                              opening)
         if blocker is not None:
@@ -627,7 +641,7 @@ class ExecutorNode(Node):
                 continue
             position, rotation = self._pose(detection)
             if fingers_meet(info.model.vertices @ rotation.T + position, grasp_point, jaw_yaw,
-                            opening):
+                            opening, self._gripper):
                 return other
         return None
 
@@ -685,7 +699,8 @@ class ExecutorNode(Node):
         job.record.attempts += 1
         self.get_logger().warning(f'part {job.instance_id}: {reason} '
                                   f'(attempt {job.record.attempts})')
-        self._queue = [('open', 0.14, ExecutorState.RELEASE)] if self._queue else []
+        self._queue = [('open', self._gripper.max_opening, ExecutorState.RELEASE)] \
+            if self._queue else []
         if self._queue:
             self._queue.append(('arm', self._safe_point(), 0.0,
                                 self.get_parameter('speed_scale').value,

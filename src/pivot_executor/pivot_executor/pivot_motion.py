@@ -2,7 +2,9 @@
 
 ROS-free geometry shared by the executor and the simulator tests: from the observed part
 pose, the planned grasp (part frame) and the goal, the jaw yaw and the tool waypoints, and
-from the part's mass the jaws' squeeze and the pad bearings' damping.
+from the part's mass the jaws' squeeze and the pad bearings' damping. The gripper's numbers
+(pads, fingers, jaw opening, squeeze limits, bearings) come from its one description,
+pivot_planner.core.gripper (the cell's when none is given).
 Poses are world <- part (position (3,), rotation (3, 3)) in metres.
 """
 
@@ -14,24 +16,16 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 import trimesh
 
+from pivot_planner.core.gripper import GripperModel, cell_gripper
 from pivot_planner.core.orientation import pivot_rotation, rest_rotation, yaw_about_vertical
 
 __all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_grasp', 'fingers_meet',
-           'squeeze_force', 'MIN_SQUEEZE', 'MAX_SQUEEZE', 'SQUEEZE_SAFETY', 'part_inertia',
-           'bearing_damping', 'DAMPING_RATIO', 'PAD_INERTIA', 'CARRY_SPEED', 'SWING_SETTLE',
-           'SETTLED_SPEED', 'SETTLED_SPEED_CAPTURING', 'SETTLED_FOR']
+           'squeeze_force', 'SQUEEZE_SAFETY', 'part_inertia', 'bearing_damping',
+           'DAMPING_RATIO', 'CARRY_SPEED', 'SWING_SETTLE', 'SETTLED_SPEED',
+           'SETTLED_SPEED_CAPTURING', 'SETTLED_FOR']
 
 CLEARANCE = 0.015       # tool clearance above the swinging part and below the jaws [m]
-JAW_CLEARANCE = 0.012   # jaw opening beyond the contact distance before closing [m]
 DROP = 0.002            # height of the part's support facet above the table at release [m]
-# The jaws' collision shapes (urdf/scara_pivot_gripper.urdf), outward from each pad's face
-# along the closing direction [m]: the pad, PAD_DEPTH deep and 2 PAD_HALF_SIZE square about
-# the grasp axis; above it the finger, out to FINGER_DEPTH, from FINGER_LOWEST above the axis
-# up; both 2 PAD_HALF_SIZE wide.
-PAD_DEPTH = 0.004
-PAD_HALF_SIZE = 0.006
-FINGER_DEPTH = 0.008
-FINGER_LOWEST = 0.014
 FINGER_MARGIN = 0.002   # clearance kept from neighbouring parts [m]
 
 # The lift starts the pivot and the part swings on while it is carried (the lift height clears
@@ -68,7 +62,8 @@ SETTLED_FOR = 0.05      # [s] ... for this long: the swing has settled
 
 
 # The squeeze holds SQUEEZE_SAFETY times the part's weight by friction on the two pads
-# (2 mu N >= SQUEEZE_SAFETY m g), at least MIN_SQUEEZE and at most the gripper's MAX_SQUEEZE.
+# (2 mu N >= SQUEEZE_SAFETY m g), at least the gripper's min_squeeze (5 N: below it the flat
+# pads do not seat firmly on the faces) and at most its max_squeeze (15 N).
 # More is not safer: in PyBullet a squeeze far above a light part's weight makes the stiff pad
 # contacts jolt the part about in the jaws during the lift and the carry (the 8 g motor cover
 # turned 8 to 20 deg against both pads at 15 N), and the swing goes wrong. Over 240 bare-cell
@@ -81,18 +76,18 @@ SETTLED_FOR = 0.05      # [s] ... for this long: the swing has settled
 #                                    15 N 179, 25 N 33/120*
 # The rule gives 12.7, 5 and 5 N.
 SQUEEZE_SAFETY = 8.0
-MIN_SQUEEZE = 5.0       # [N] below this the flat pads do not seat firmly on the faces
-MAX_SQUEEZE = 15.0      # [N] the gripper's limit (sim.workcell.WorkcellConfig.grip_force)
 GRAVITY = 9.81          # [m/s^2]
 
 
-def squeeze_force(mass: float, mu: float) -> float:
-    """The jaws' squeeze [N] for a part of ``mass`` [kg] with pad friction ``mu`` [1]."""
+def squeeze_force(mass: float, mu: float, gripper: Optional[GripperModel] = None) -> float:
+    """The jaws' squeeze [N] for a part of ``mass`` [kg] with pad friction ``mu`` [1], within
+    the squeeze limits of ``gripper`` (None: the cell's)."""
     if not mass > 0.0 or not mu > 0.0:
         raise ValueError(f'squeeze_force needs a positive mass and friction, got mass {mass} '
                          f'kg and mu {mu}')
+    gripper = gripper or cell_gripper()
     holding = SQUEEZE_SAFETY * mass * GRAVITY / (2.0 * mu)
-    return float(min(max(holding, MIN_SQUEEZE), MAX_SQUEEZE))
+    return float(min(max(holding, gripper.min_squeeze), gripper.max_squeeze))
 
 
 # The pad bearings' dampers are set for each grasp (the gripper's eddy-current dampers take a
@@ -108,7 +103,6 @@ def squeeze_force(mass: float, mu: float) -> float:
 #   chamfered block     98, 2.20 s   108, 2.18 s   113, 2.20 s   112, 2.28 s  112, 2.39 s
 #   motor cover        120, 2.26 s   120, 2.28 s   119, 2.33 s   107, 2.33 s  105, 2.23 s
 DAMPING_RATIO = 1.5
-PAD_INERTIA = 1e-5      # [kg m^2] each pad about its bearing (urdf/scara_pivot_gripper.urdf)
 NEUTRAL_HANG = 1e-3     # [m] a grasp this close to the COG hangs neutrally: no pendulum
 
 
@@ -120,15 +114,17 @@ def part_inertia(part, density: float) -> np.ndarray:
     return np.asarray(mesh.moment_inertia, dtype=np.float64)
 
 
-def bearing_damping(inertia: np.ndarray, mass: float, grasp) -> Optional[float]:
-    """Viscous damping [N m s/rad] of each pad bearing for ``grasp`` on a part of ``mass``
-    [kg] and ``inertia`` (3, 3) about its COG (part frame); None for a neutral hang (the
-    gripper's own damping)."""
+def bearing_damping(inertia: np.ndarray, mass: float, grasp,
+                    gripper: Optional[GripperModel] = None) -> Optional[float]:
+    """Viscous damping [N m s/rad] of each pad bearing of ``gripper`` (None: the cell's) for
+    ``grasp`` on a part of ``mass`` [kg] and ``inertia`` (3, 3) about its COG (part frame);
+    None for a neutral hang (the gripper's own damping)."""
     hang = float(grasp.hang_distance)
     if hang < NEUTRAL_HANG:
         return None
+    gripper = gripper or cell_gripper()
     axis = np.asarray(grasp.axis, dtype=np.float64)
-    about_axis = float(axis @ inertia @ axis) + mass * hang ** 2 + 2.0 * PAD_INERTIA
+    about_axis = float(axis @ inertia @ axis) + mass * hang ** 2 + 2.0 * gripper.pad_inertia
     return DAMPING_RATIO * math.sqrt(about_axis * mass * GRAVITY * hang)
 
 
@@ -152,7 +148,8 @@ class PivotMotion:
     place_point: np.ndarray   # the axis centre at release
     expected_rotation: np.ndarray   # part orientation after placing, world <- part
     settled_speed: float = SETTLED_SPEED   # [rad/s] pad rate below which the swing has settled
-    squeeze: float = MAX_SQUEEZE           # [N] jaw squeeze force (squeeze_force)
+    squeeze: Optional[float] = None        # [N] jaw squeeze force (squeeze_force); None:
+                                           # the gripper's largest
     bearing_damping: Optional[float] = None   # [N m s/rad] each pad bearing; None: the
                                               # gripper's own (bearing_damping)
 
@@ -170,7 +167,7 @@ class PivotMotion:
 
 
 def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, place_xy,
-                      tumble=None, squeeze=MAX_SQUEEZE, damping=None):
+                      tumble=None, squeeze=None, damping=None, gripper=None):
     """Waypoints for ``grasp`` (a pivot_planner Grasp, part frame, metres) on a part observed
     at (position, rotation), ending on ``goal_pose`` (StablePose) with yaw ``goal_yaw`` (None:
     no wrist turn, as between the grasps of a plan) and the axis centre above ``place_xy``.
@@ -179,16 +176,18 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
     the goal pose's capture region and ``tumble`` is the planner's tumble rotation Q (3, 3):
     the part is set down touching the table and, released, tumbles onto the goal pose, in
     orientation (hanging orientation) @ Q. None: an ordinary pivot grasp, q = f.
-    ``squeeze`` [N] is the jaws' squeeze force, squeeze_force of the part, and ``damping``
-    the pad bearings' damping, bearing_damping of the grasp.
+    ``squeeze`` [N] is the jaws' squeeze force, squeeze_force of the part (None: the
+    gripper's largest), and ``damping`` the pad bearings' damping, bearing_damping of the
+    grasp; ``gripper`` the GripperModel (None: the cell's).
     """
+    gripper = gripper or cell_gripper()
     position = np.asarray(position, dtype=np.float64)
     rotation = np.asarray(rotation, dtype=np.float64)
     contacts = [position + rotation @ c for c in (grasp.contact_positive, grasp.contact_negative)]
     centre = 0.5 * (contacts[0] + contacts[1])
     axis_world = rotation @ grasp.axis
     jaw_yaw = math.atan2(axis_world[1], axis_world[0])
-    opening = float(np.linalg.norm(contacts[0] - contacts[1])) + 2 * JAW_CLEARANCE
+    opening = float(np.linalg.norm(contacts[0] - contacts[1])) + 2 * gripper.opening_clearance
     # The swing sweeps the part around the axis: clear its farthest point from the table.
     foot = part.com - grasp.hang_distance * grasp.configuration
     offsets = part.vertices - foot
@@ -217,17 +216,21 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
                        place_point=np.array([place_xy[0], place_xy[1], axis_height]),
                        expected_rotation=expected_rotation,
                        settled_speed=SETTLED_SPEED if tumble is None else
-                       SETTLED_SPEED_CAPTURING, squeeze=float(squeeze),
+                       SETTLED_SPEED_CAPTURING,
+                       squeeze=float(gripper.max_squeeze if squeeze is None else squeeze),
                        bearing_damping=None if damping is None else float(damping))
 
 
-def transfer_grasp(part, start_normal, max_opening=0.12):
+def transfer_grasp(part, start_normal, max_opening=None):
     """A grasp for a part already resting on its goal pose: contacts on a horizontal line
     through the COG (lambda = 0, a neutral hang, so the part keeps its orientation), in the
     direction whose contacts need the least friction and fit the jaws.
 
     Returns (contact_positive, contact_negative, axis) in the part frame, or None.
+    ``max_opening`` [m]: None, the cell gripper's largest contact distance.
     """
+    if max_opening is None:
+        max_opening = cell_gripper().max_contact_distance
     s = np.asarray(start_normal, dtype=np.float64)
     helper = np.eye(3)[int(np.argmin(np.abs(s)))]
     u = np.cross(s, helper)
@@ -274,21 +277,28 @@ def _line_hits(corners, origin, direction):
     return (t[top], normals[top]), (t[bottom], normals[bottom])
 
 
-def fingers_meet(points, grasp_point, jaw_yaw: float, opening: float) -> bool:
-    """Whether the jaws, opened to ``opening`` [m] and lowered to ``grasp_point`` (3,) with
-    the closing direction at ``jaw_yaw`` [rad], would come down on a neighbouring part given
-    as its vertices in the world (n, 3): the convex footprint of its vertices above a pad's
-    (or a finger's) lower end meets that pad's (finger's) footprint grown by FINGER_MARGIN."""
+def fingers_meet(points, grasp_point, jaw_yaw: float, opening: float,
+                 gripper: Optional[GripperModel] = None) -> bool:
+    """Whether the jaws of ``gripper`` (None: the cell's), opened to ``opening`` [m] and
+    lowered to ``grasp_point`` (3,) with the closing direction at ``jaw_yaw`` [rad], would
+    come down on a neighbouring part given as its vertices in the world (n, 3): the convex
+    footprint of its vertices above a pad's (or a finger's) lower end meets that pad's
+    (finger's) footprint grown by FINGER_MARGIN. The pads at rest: their faces' width and
+    height about the axis, their thickness outward; the fingers behind them."""
+    gripper = gripper or cell_gripper()
+    pad, finger = gripper.mounted_pad, gripper.finger
     points = np.asarray(points, dtype=np.float64)
     centre = np.asarray(grasp_point, dtype=np.float64)
     closing = np.array([math.cos(jaw_yaw), math.sin(jaw_yaw)])
     across = np.array([-closing[1], closing[0]])
-    half_width = PAD_HALF_SIZE + FINGER_MARGIN
-    for lowest, inner, outer in ((-PAD_HALF_SIZE, 0.0, PAD_DEPTH),
-                                 (FINGER_LOWEST, PAD_DEPTH, FINGER_DEPTH)):
+    for lowest, inner, outer, half_width in (
+            (-pad.half_height, 0.0, gripper.pad_thickness, pad.half_height),
+            (finger.lowest, gripper.pad_thickness, gripper.pad_thickness + finger.thickness,
+             finger.width / 2)):
         footprint = points[points[:, 2] > centre[2] + lowest - FINGER_MARGIN, :2]
         if not len(footprint):
             continue
+        half_width += FINGER_MARGIN
         near = opening / 2 + inner - FINGER_MARGIN
         far = opening / 2 + outer + FINGER_MARGIN
         for side in (1.0, -1.0):

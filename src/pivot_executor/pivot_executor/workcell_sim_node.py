@@ -25,6 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from pivot_planner.core import PivotPlannerError, load_definition_part, read_definition
+from pivot_planner.core.gripper import default_gripper_file, read_gripper
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
@@ -49,6 +50,11 @@ class WorkcellSimNode(Node):
 
         self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
             description="the planner's parts library: meshes, densities and friction"))
+        self.declare_parameter('gripper_file', default_gripper_file(), ParameterDescriptor(
+            description="the gripper description YAML the arm's jaws are built from"))
+        self.declare_parameter('pads', '', ParameterDescriptor(
+            description="the pads of the gripper's set mounted for this run (a tool change "
+                        "per part type); '' = the description's mounted pads"))
         self.declare_parameter('seed', 0, ParameterDescriptor(
             description='seed of the random drop orientations'))
         self.declare_parameter('gui', False, ParameterDescriptor(
@@ -71,6 +77,15 @@ class WorkcellSimNode(Node):
         self._next_frame = 0.0
         self._frame_index = 0
         self._cell = None
+        try:
+            self._gripper = read_gripper(self.get_parameter('gripper_file').value)
+            pads = self.get_parameter('pads').value
+            if pads:
+                self._gripper = self._gripper.with_pads(pads)
+        except PivotPlannerError as error:   # no jaws to build: nothing to simulate
+            self.get_logger().fatal(str(error))
+            raise SystemExit(2) from None
+        self.get_logger().info(f'gripper {self._gripper.name}: pads {self._gripper.mounted}')
         self._build_world()
         self._clock = self.create_publisher(Clock, '/clock', 10)
         self._joints = self.create_publisher(JointState, 'joint_states', 10)
@@ -93,7 +108,7 @@ class WorkcellSimNode(Node):
         if self._cell is not None:
             self._cell.close()
         self._cell = Workcell(WorkcellConfig(belt=BeltConfig()),
-                              gui=self.get_parameter('gui').value)
+                              gui=self.get_parameter('gui').value, gripper=self._gripper)
         self._cell.belt.speed = self.get_parameter('belt_speed').value
         self._rng = np.random.default_rng(self.get_parameter('seed').value if seed is None
                                           else seed)

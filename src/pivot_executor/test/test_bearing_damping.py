@@ -8,11 +8,14 @@ import numpy as np
 import pytest
 import trimesh
 
-from pivot_executor.pivot_motion import (DAMPING_RATIO, GRAVITY, PAD_INERTIA, bearing_damping,
+from pivot_executor.pivot_motion import (DAMPING_RATIO, GRAVITY, bearing_damping,
                                          part_inertia, plan_pivot_motion, squeeze_force)
 from pivot_executor.sim.workcell import Workcell
 from pivot_planner.core import part_from_arrays, stable_poses, transition_matrix
+from pivot_planner.core.gripper import cell_gripper
 from pivot_planner.core.orientation import rest_rotation
+
+PAD_INERTIA = cell_gripper().pad_inertia   # [kg m^2] each pad, as the sim builds it
 
 DENSITY = 1100.0    # [kg/m^3]
 MU = 0.8

@@ -6,10 +6,18 @@ import numpy as np
 import pytest
 import trimesh
 
-from pivot_executor.pivot_motion import (FINGER_DEPTH, FINGER_LOWEST, FINGER_MARGIN,
-                                         JAW_CLEARANCE, PAD_DEPTH, PAD_HALF_SIZE, fingers_meet)
+from pivot_executor.pivot_motion import FINGER_MARGIN, fingers_meet
 from pivot_executor.sim.workcell import MotionError, Workcell
 from pivot_planner.core import part_from_arrays
+from pivot_planner.core.gripper import cell_gripper
+
+# The cell gripper's jaws (config/gripper.yaml), outward from each pad's face [m].
+GRIPPER = cell_gripper()
+JAW_CLEARANCE = GRIPPER.opening_clearance
+PAD_DEPTH = GRIPPER.pad_thickness
+PAD_HALF_SIZE = GRIPPER.mounted_pad.half_height
+FINGER_DEPTH = GRIPPER.pad_thickness + GRIPPER.finger.thickness
+FINGER_LOWEST = GRIPPER.finger.lowest
 
 SPOT = np.array([0.82, -0.40])   # (0.42, 0.05) from the arm's base
 SIDE = 0.03                      # blocks' footprint [m]

@@ -1,11 +1,14 @@
 """The jaws' squeeze force from the part's weight and pad friction (pivot_motion.squeeze_force)."""
 
+import dataclasses
 import math
 
 import pytest
 
-from pivot_executor.pivot_motion import (GRAVITY, MAX_SQUEEZE, MIN_SQUEEZE, SQUEEZE_SAFETY,
-                                         squeeze_force)
+from pivot_executor.pivot_motion import GRAVITY, SQUEEZE_SAFETY, squeeze_force
+from pivot_planner.core.gripper import cell_gripper
+
+MIN_SQUEEZE, MAX_SQUEEZE = cell_gripper().min_squeeze, cell_gripper().max_squeeze
 
 
 def test_a_heavy_part_is_held_by_friction_with_the_safety_factor():
@@ -32,3 +35,11 @@ def test_the_squeeze_grows_with_the_weight_and_falls_with_the_friction():
 def test_a_massless_or_frictionless_part_is_refused_by_name(mass, mu):
     with pytest.raises(ValueError, match='mass .* and mu'):
         squeeze_force(mass, mu)
+
+
+def test_the_limits_are_the_grippers():
+    """Another gripper's squeeze limits bound the squeeze, not the cell's."""
+    gentle = dataclasses.replace(cell_gripper(), min_squeeze=1.0, max_squeeze=3.0)
+    assert squeeze_force(0.0084, 0.6, gentle) == 1.0
+    assert squeeze_force(0.162, 0.5, gentle) == 3.0
+    assert (MIN_SQUEEZE, MAX_SQUEEZE) == (5.0, 15.0)   # config/gripper.yaml

@@ -1,10 +1,12 @@
 """pivot-plan: stable poses, transition matrices and plans of a part from the command line.
 
 PART is a mesh file (STL, OBJ, PLY, OFF) or a part definition YAML of a parts library.
-Coordinates stay in the mesh file's frame and units (``--units`` scales them).
+Coordinates stay in the mesh file's frame and units (``--units`` scales them). Grasps are
+limited by the cell's gripper (``--gripper``) with the pads the cell mounts for the part.
 """
 
 import argparse
+from dataclasses import replace
 import json
 import os
 import sys
@@ -16,8 +18,12 @@ from .core import (GripperLimits, PivotPlannerError, augmented_matrix, capture_r
                    capturing_grasps, gauss_map, load_part, plan_lengths, shortest_plan,
                    stable_poses, transition_matrix)
 from .core.capturing_grasps import DEFAULT_RESOLUTION
+from .core.errors import InvalidArgumentError
+from .core.gripper import default_gripper_file, gripper_limits, read_gripper
+from .core.pad_choice import choose_pads
 from .core.part_library import load_definition_part, read_definition
-from .core.transition_graph import check_mu
+from .core.transition_graph import UNREACHABLE, check_mu
+from .planning_service import PlannerSettings
 from . import report
 
 
@@ -56,6 +62,18 @@ def _parser():
         sub.add_argument('--min-start-lever', type=float,
                          help='for a turn of more than 90 deg, least lever of gravity about '
                               'the axis at the start, lambda sin(turn)')
+        sub.add_argument('--gripper', metavar='FILE',
+                         help="gripper description YAML whose pads, jaw opening and pivot "
+                              "bearing limit the grasps (default: the cell's); 'none': the "
+                              "paper's ideal point fingers. The limit options above override "
+                              "its limits")
+        sub.add_argument('--pads', help="pads of the gripper's set to mount (default: the "
+                                        "part definition's, else the best for the part, as "
+                                        "the cell picks them)")
+        sub.add_argument('--length-unit', type=float, metavar='METRES',
+                         help="metres per unit of a mesh file's coordinates (after --units), "
+                              "for the gripper's limits; without it a mesh file is planned "
+                              "with ideal point fingers (a part definition gives its units)")
 
     def capture(sub, flag):
         if flag:
@@ -89,8 +107,10 @@ def _parser():
 
 
 def _load(args):
+    args.definition = None
     if args.part.endswith(('.yaml', '.yml')):
         definition = read_definition(args.part, os.path.dirname(os.path.abspath(args.part)))
+        args.definition = definition
         part = load_definition_part(definition)
         margin = definition.min_margin if args.min_margin is None else args.min_margin
         if args.com is not None:
@@ -103,14 +123,72 @@ def _load(args):
     return part, stable_poses(part, min_margin=margin)
 
 
-def _limits(args):
-    return GripperLimits(max_opening=args.max_opening, fingertip_radius=args.fingertip_radius,
-                         min_axis_height=args.min_axis_height,
-                         min_hang_distance=args.min_hang_distance,
-                         min_start_lever=args.min_start_lever)
+def _limits(args, part, poses, mu):
+    """(the grasp limits in the part's units, one line saying where they come from, its JSON):
+    the gripper's with the pads the cell mounts for the part, overridden by the limit flags."""
+    flags = GripperLimits(max_opening=args.max_opening, fingertip_radius=args.fingertip_radius,
+                          min_axis_height=args.min_axis_height,
+                          min_hang_distance=args.min_hang_distance,
+                          min_start_lever=args.min_start_lever)
+    given = {name: value for name, value in vars(flags).items() if value is not None}
+    definition = args.definition
+    if definition is not None and args.length_unit is not None:
+        raise InvalidArgumentError('--length-unit is for a mesh file: the part definition '
+                                   f'gives its units ({definition.units:g} m)')
+    if args.gripper == 'none' or (definition is None and args.length_unit is None):
+        if args.gripper not in (None, 'none') or args.pads:
+            raise InvalidArgumentError('--gripper and --pads on a mesh file need --length-unit '
+                                       '(metres per unit of its coordinates)')
+        why = 'as asked' if args.gripper == 'none' else \
+            'a mesh file has no length unit: give --length-unit or a part definition'
+        return flags, f'gripper: none, ideal point fingers ({why})', None
+    unit = definition.units if definition is not None else args.length_unit
+    path = args.gripper or default_gripper_file()
+    gripper = read_gripper(path)
+
+    def limits_of(mounted):
+        return replace(gripper_limits(mounted, unit), **given)
+
+    named = args.pads or (definition.pads if definition is not None else None)
+    if named is not None:
+        choice = choose_pads(gripper, (), None, 0, named=named, named_by=(
+            'command line' if args.pads else 'part definition'))
+    elif definition is None:
+        choice = choose_pads(gripper, (), None, 0, named=gripper.mounted,
+                             named_by='gripper description (a mesh file has no target pose)')
+    else:
+        choice = choose_pads(gripper, *_pad_prediction(part, poses, mu, unit,
+                                                       definition.default_target_pose,
+                                                       limits_of))
+    limits = limits_of(gripper.with_pads(choice.pad))
+    line = (f'gripper {gripper.name} ({path}): {choice.describe()}; limits in part units: '
+            + ', '.join(f'{name} {value:g}' for name, value in vars(limits).items()
+                        if value is not None))
+    return limits, line, {'file': os.path.abspath(path), 'pads': choice.pad,
+                          'limits_part_units': {k: v for k, v in vars(limits).items()}}
 
 
-def _write(path, document):
+def _pad_prediction(part, poses, mu, unit, target, limits_of):
+    """choose_pads' inputs as the cell's planner predicts: drop probabilities and, per pads,
+    the fewest pivot grasps to the target, avoiding poses in shallow wells where it can."""
+    if not 0 <= target < len(poses):
+        raise InvalidArgumentError(f'default_target_pose {target} is not one of the part\'s '
+                                   f'stable poses 0..{len(poses) - 1}')
+    gauss = gauss_map(part, poses)
+    depths = capture_regions(gauss).well_depths()
+    shallow = set(np.flatnonzero(depths < PlannerSettings.min_well_depth / unit).tolist())
+
+    def lengths_for(mounted):
+        matrix = transition_matrix(part, poses, mu, limits=limits_of(mounted))
+        avoiding = plan_lengths(matrix, avoid=shallow)
+        return np.where(avoiding != UNREACHABLE, avoiding, plan_lengths(matrix))[:, target]
+
+    return gauss.probabilities(), lengths_for, PlannerSettings.pad_choice_steps
+
+
+def _write(path, document, gripper=None):
+    if gripper is not None:
+        document['gripper'] = gripper
     with open(path, 'w', encoding='utf-8') as stream:
         json.dump(document, stream, indent=1)
 
@@ -136,7 +214,9 @@ def run(argv=None):
             draw_poses(part, poses, args.figure)
         return 0
     mu = check_mu(args.mu)
-    matrix = transition_matrix(part, poses, mu, limits=_limits(args))
+    limits, gripper_line, gripper_json = _limits(args, part, poses, mu)
+    print(gripper_line)
+    matrix = transition_matrix(part, poses, mu, limits=limits)
     regions = None
     if args.command == 'capture' or args.capture:
         started = time.perf_counter()
@@ -145,7 +225,7 @@ def run(argv=None):
         print(f'pose probabilities and capture regions in '
               f'{(time.perf_counter() - started) * 1000:.1f} ms')
         started = time.perf_counter()
-        captures = capturing_grasps(part, poses, regions, limits=_limits(args),
+        captures = capturing_grasps(part, poses, regions, limits=limits,
                                     resolution=np.radians(args.resolution))
         print(f'capturing grasps at {args.resolution:g} deg resolution in '
               f'{time.perf_counter() - started:.2f} s')
@@ -156,7 +236,7 @@ def run(argv=None):
         if args.json:
             document = report.matrix_json(matrix, lengths, regions)
             document['schema'] = 'pivot_planner/capture/1'
-            _write(args.json, document)
+            _write(args.json, document, gripper_json)
         if args.figure:
             from .viz import draw_capture_regions
             draw_capture_regions(regions.gauss, regions, args.figure)
@@ -165,7 +245,7 @@ def run(argv=None):
         print(report.matrix_table(matrix, lengths))
         print(f'computed in {matrix.seconds * 1000:.1f} ms')
         if args.json:
-            _write(args.json, report.matrix_json(matrix, lengths, regions))
+            _write(args.json, report.matrix_json(matrix, lengths, regions), gripper_json)
         if args.figure:
             from .viz import draw_matrix, draw_poses
             draw_matrix(matrix, args.figure)
@@ -189,7 +269,7 @@ def run(argv=None):
                   f'{[round(float(v), 4) for v in g.contact_negative]}')
     if args.json:
         _write(args.json, report.plan_json(part, plan, mu, args.start, args.goal,
-                                           regions is not None))
+                                           regions is not None), gripper_json)
     return 0 if plan is not None else 1
 
 

@@ -22,9 +22,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from . import message_conversions as convert
 from .core import GripperLimits, PivotPlannerError
+from .core.gripper import default_gripper_file, read_gripper
 from .core.orientation import rest_rotation
 from .core.transition_graph import plan_lengths
-from .planning_service import NODE_LIMITS, PartsLibrary, PlannerSettings
+from .planning_service import PartsLibrary, PlannerSettings
 from .ros_support import default_parts_dir, latched_qos, run_node
 
 LATCHED = latched_qos()
@@ -38,7 +39,12 @@ class PlannerNode(Node):
         super().__init__('pivot_planner', **kwargs)
         self._declare_parameters()
         self._library_lock = threading.Lock()
-        self._library = PartsLibrary(self._settings())
+        try:
+            settings = self._settings()
+        except PivotPlannerError as error:   # a bad gripper description: nothing to plan with
+            self.get_logger().fatal(str(error))
+            raise SystemExit(2) from None
+        self._library = PartsLibrary(settings)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # Every request in its own thread: a cached answer never waits for a new matrix.
         services = ReentrantCallbackGroup()
@@ -72,6 +78,10 @@ class PlannerNode(Node):
                 self.get_logger().error(f'warm-up of {part_id!r}: '
                                         f'{type(error).__name__}: {error}')
         self.get_logger().info(f'warmed up: {", ".join(ids) or "no parts"}')
+        for part_id in ids:
+            choice = library.known_pad_choice(part_id)
+            if choice is not None:
+                self.get_logger().info(f'{part_id}: {choice.describe()}')
 
     # -- parameters --------------------------------------------------------------------------
     def _declare_parameters(self):
@@ -84,19 +94,27 @@ class PlannerNode(Node):
         self.declare_parameter('default_mu', 0.5, ParameterDescriptor(
             description='friction when neither request nor part definition gives one [1]',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)]))
+        self.declare_parameter('gripper_file', default_gripper_file(), ParameterDescriptor(
+            description='the gripper description YAML the grasp limits come from (pads, jaw '
+                        "opening, pivot bearing); '' = the paper's ideal point fingers"))
+        self.declare_parameter('pads', '', ParameterDescriptor(
+            description="mount these pads of the gripper's set for every part; '' = per part "
+                        "type, its definition's pads or the best for it"))
+        # Each limit below, when > 0, overrides the gripper's (0: the gripper's; no limit
+        # without a gripper).
         self.declare_parameter('max_jaw_opening', 0.0,
-                               length('largest distance between the contacts [m]; 0: no limit'))
+                               length('largest distance between the contacts [m]'))
         self.declare_parameter('fingertip_radius', 0.0,
                                length('least distance of a contact from its face edges [m]'))
         self.declare_parameter('min_axis_height', 0.0,
                                length('least grasp axis height above the table [m]'))
-        self.declare_parameter('min_hang_distance', NODE_LIMITS.min_hang_distance, length(
+        self.declare_parameter('min_hang_distance', 0.0, length(
             'least distance of the COG below the grasp axis, so that gravity turns the part '
-            'against the pivot bearing\'s friction [m]; 0: no limit'))
-        self.declare_parameter('min_start_lever', NODE_LIMITS.min_start_lever, length(
+            'against the pivot bearing\'s friction [m]'))
+        self.declare_parameter('min_start_lever', 0.0, length(
             'for a turn of more than 90 deg, least lever of gravity about the axis at the '
             'start, lambda sin(turn): near a half turn the part starts from its inverted '
-            'balance [m]; 0: no limit'))
+            'balance [m]'))
         self.declare_parameter('cache_size', 64, ParameterDescriptor(
             description='transition matrices kept (least recently used dropped)',
             integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)]))
@@ -116,14 +134,20 @@ class PlannerNode(Node):
         values = {name: self.get_parameter(name).value for name in (
             'parts_dir', 'default_mu', 'max_jaw_opening', 'fingertip_radius', 'min_axis_height',
             'min_hang_distance', 'min_start_lever', 'cache_size', 'classification_tolerance',
-            'min_well_depth')}
+            'min_well_depth', 'gripper_file', 'pads')}
         values.update(overrides or {})
 
         def limit(name):
             return values[name] if values[name] > 0.0 else None
 
+        gripper = read_gripper(values['gripper_file']) if values['gripper_file'] else None
+        if values['pads']:
+            if gripper is None:
+                raise convert.InvalidArgumentError(f'pads {values["pads"]!r} need a gripper_file')
+            gripper.pad(values['pads'])
         return PlannerSettings(
             parts_dir=values['parts_dir'], default_mu=values['default_mu'],
+            gripper=gripper, pads=values['pads'] or None,
             limits=GripperLimits(max_opening=limit('max_jaw_opening'),
                                  fingertip_radius=limit('fingertip_radius'),
                                  min_axis_height=limit('min_axis_height'),
@@ -188,7 +212,12 @@ class PlannerNode(Node):
             response.parts = [convert.part_info_message(library.status(part_id),
                                                         library.prepared(part_id))
                               for part_id in library.part_ids()]
-            response.status = convert.status(message=f'{len(response.parts)} parts')
+            chosen = {part_id: library.known_pad_choice(part_id)
+                      for part_id in library.part_ids()}
+            pads = ', '.join(f'{part_id} {choice.pad}' for part_id, choice in chosen.items()
+                             if choice is not None)
+            response.status = convert.status(message=f'{len(response.parts)} parts'
+                                             + (f'; pads: {pads}' if pads else ''))
         return self._answer(response, work)
 
     def _load_part(self, request, response):
@@ -200,8 +229,10 @@ class PlannerNode(Node):
             response.part = convert.part_info_message(entry, library.prepared(request.part_id))
             if entry.error is not None:
                 raise entry.error
+            choice = library.pad_choice(request.part_id)
             response.status = convert.status(
                 message=f'{request.part_id}: {len(entry.loaded.poses)} stable poses'
+                        + (f'; {choice.describe()}' if choice is not None else '')
                         + ''.join(f'; warning: {w}' for w in entry.loaded.model.warnings))
             self._publish_pose_markers(request.part_id, entry.loaded)
         return self._answer(response, work)

@@ -5,7 +5,7 @@ Everything here is in metres (the part definitions' ``units`` scale the meshes o
 """
 
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 import math
 import os
 import threading
@@ -14,16 +14,19 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 
 from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
-                   InvalidArgumentError, LibraryPart, PartDefinition, PivotPlannerError,
+                   InvalidArgumentError, LibraryPart, PartDefinition, PartFileError,
+                   PivotPlannerError,
                    TransitionMatrix, UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
+from .core.gripper import GripperModel, gripper_limits
+from .core.pad_choice import PadChoice, choose_pads
 from .core.orientation import (DOWN, classify_orientation, pivot_rotation,
                                quaternion_to_matrix, rest_rotation, yaw_about_vertical)
 from .core.transition_graph import UNREACHABLE, Plan, check_mu, plan_lengths
 
 __all__ = ['PlannerSettings', 'LoadedPart', 'PlanResult', 'PartsLibrary', 'PartStatus',
-           'NODE_LIMITS', 'Tumbling']
+           'Tumbling']
 
 
 @dataclass(frozen=True)
@@ -32,7 +35,13 @@ class PlannerSettings:
 
     parts_dir: str
     default_mu: float = 0.5
+    # The limits of the gripper's pads mounted for each part (None: the paper's ideal point
+    # fingers); a limit given in ``limits`` overrides the gripper's.
+    gripper: Optional[GripperModel] = None
     limits: GripperLimits = field(default_factory=GripperLimits)
+    pads: Optional[str] = None                # mount these for every part; None: per part
+                                              # type, its definition's or the best (pad_choice)
+    pad_choice_steps: int = 4                 # plan length the pad choice counts as fed
     cache_size: int = 64
     classification_tolerance: float = 0.087   # [rad] ~5 degrees
     # A part set down on a pose in a shallower well than this rolls on too easily (the
@@ -41,13 +50,6 @@ class PlannerSettings:
 
 
 LoadedPart = LibraryPart   # a validated library part, in metres, with its stable poses
-
-# The planner node's default limits of a real pivot gripper (metres): the COG at least 4 mm
-# below the axis, and at least 2 mm of gravity's lever at the start of a turn of more than
-# 90 deg. In PyBullet's cell the sample parts' pivots land right more often at 4 mm than
-# at 2 mm (the chamfered block 21 of 24 set-downs against 18, the motor cover 14 of 20
-# against 11); near lambda = 0 the part hardly swings against the bearing.
-NODE_LIMITS = GripperLimits(min_hang_distance=0.004, min_start_lever=0.002)
 
 
 @dataclass(frozen=True)
@@ -104,6 +106,7 @@ class PartsLibrary:
         self._plans: 'OrderedDict[tuple, Optional[Plan]]' = OrderedDict()
         self._tumbling: Dict[str, Tumbling] = {}
         self._captures: Dict[str, Dict[Tuple[int, int], Optional[CaptureGrasp]]] = {}
+        self._pad_choices: Dict[str, PadChoice] = {}
         self._key_locks: Dict[object, threading.Lock] = {}
 
     # -- parts -----------------------------------------------------------------------------
@@ -141,6 +144,12 @@ class PartsLibrary:
         definition = None
         try:
             definition = read_definition(path, self.settings.parts_dir)
+            if self.settings.gripper is not None and definition.pads is not None:
+                try:
+                    self.settings.gripper.pad(definition.pads)
+                except PivotPlannerError as error:
+                    raise PartFileError(f'{definition.definition_file}: "pads": {error}') \
+                        from None
             return PartStatus(part_id, definition, load_library_part(definition), None)
         except PivotPlannerError as error:
             return PartStatus(part_id, definition, None, error)
@@ -163,6 +172,7 @@ class PartsLibrary:
                 del self._plans[key]
             self._tumbling.pop(part_id, None)
             self._captures.pop(part_id, None)
+            self._pad_choices.pop(part_id, None)
         return self.status(part_id)
 
     def tumbling(self, part_id: str) -> Tumbling:
@@ -191,8 +201,71 @@ class PartsLibrary:
         """The optimal capturing grasp of every ordered pose pair (independent of mu)."""
         part = self.part(part_id)
         regions = self.tumbling(part_id).regions
+        limits = self.limits(part_id)
         return self._once(self._captures, part_id, part, lambda: capturing_grasps(
-            part.model, part.poses, regions, limits=self.settings.limits))
+            part.model, part.poses, regions, limits=limits))
+
+    # -- the gripper -------------------------------------------------------------------------
+    def pad_choice(self, part_id: str) -> Optional[PadChoice]:
+        """The gripper pads mounted for the part (None without a gripper): the planner
+        parameter's, the part definition's, or the best by the pivot-grasp plans at the
+        part's friction (core.pad_choice), computed once."""
+        gripper = self.settings.gripper
+        if gripper is None:
+            return None
+        part = self.part(part_id)
+        return self._once(self._pad_choices, part_id, part,
+                          lambda: self._choose_pads(part_id, part, gripper))
+
+    def _choose_pads(self, part_id, part, gripper):
+        if self.settings.pads is not None:
+            return choose_pads(gripper, (), None, 0, named=self.settings.pads,
+                               named_by='planner parameter')
+        if part.definition.pads is not None:
+            return choose_pads(gripper, (), None, 0, named=part.definition.pads)
+        target = part.definition.default_target_pose
+        if not 0 <= target < len(part.poses):
+            raise InvalidArgumentError(
+                f'{part_id!r}: default_target_pose {target} is not one of its stable poses '
+                f'0..{len(part.poses) - 1}: the pads cannot be picked for it')
+        probabilities = self.tumbling(part_id).probabilities
+        matrices = {}
+
+        def lengths_for(mounted):
+            matrix = transition_matrix(part.model, part.poses, part.definition.mu,
+                                       limits=self._limits_of(mounted))
+            matrices[mounted.mounted] = matrix
+            return self.plan_lengths(part_id, matrix)[:, target]
+
+        choice = choose_pads(gripper, probabilities, lengths_for,
+                             self.settings.pad_choice_steps)
+        # The chosen pads' matrix is the one matrix() serves at the part's own friction.
+        with self._lock:
+            if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:
+                self._matrices.setdefault((part_id, part.definition.mu), matrices[choice.pad])
+        return choice
+
+    def known_pad_choice(self, part_id: str) -> Optional[PadChoice]:
+        """The part's pad choice if it has been made (nothing is computed)."""
+        with self._lock:
+            return self._pad_choices.get(part_id)
+
+    def gripper(self, part_id: str) -> Optional[GripperModel]:
+        """The gripper with the part's pads mounted (None: ideal point fingers)."""
+        choice = self.pad_choice(part_id)
+        return None if choice is None else self.settings.gripper.with_pads(choice.pad)
+
+    def limits(self, part_id: str) -> GripperLimits:
+        """The grasp limits the part is planned with (metres)."""
+        return self._limits_of(self.gripper(part_id))
+
+    def _limits_of(self, mounted: Optional[GripperModel]) -> GripperLimits:
+        overrides = self.settings.limits
+        if mounted is None:
+            return overrides
+        given = {f.name: getattr(overrides, f.name) for f in fields(overrides)
+                 if getattr(overrides, f.name) is not None}
+        return replace(gripper_limits(mounted), **given)
 
     def _once(self, store, part_id, part, make):
         with self._lock:
@@ -232,7 +305,7 @@ class PartsLibrary:
             with self._lock:
                 if key in self._matrices:
                     return self._matrices[key]
-            result = transition_matrix(part.model, part.poses, mu, limits=self.settings.limits)
+            result = transition_matrix(part.model, part.poses, mu, limits=self.limits(part_id))
             with self._lock:
                 if self._parts.get(part_id) is not None and \
                         self._parts[part_id].loaded is part:

@@ -30,13 +30,13 @@ def run_pivot_cycle(cell, instance_id, motion, speed_scale: float = 1.0,
                     retreat: bool = True) -> CycleResult:
     """Execute a pivot_motion.PivotMotion on part ``instance_id``."""
     start = cell.time
-    cell.open_gripper(min(motion.opening, 0.14), wait=False)
+    cell.open_gripper(min(motion.opening, cell.gripper.max_opening), wait=False)
     cell.move_tool(*motion.approach_point, motion.jaw_yaw, speed_scale)
     cell.move_tool(*motion.grasp_point, motion.jaw_yaw, speed_scale)
     held = cell.close_gripper(motion.squeeze, bearing_damping=motion.bearing_damping) == \
         instance_id
     if not held:
-        cell.open_gripper(0.14)
+        cell.open_gripper(cell.gripper.max_opening)
         position, rotation, _, _ = cell.part_state(instance_id)
         return CycleResult(False, False, 0.0, cell.time - start, position, rotation)
     grasped_position, grasped_rotation, _, _ = cell.part_state(instance_id)
@@ -49,7 +49,7 @@ def run_pivot_cycle(cell, instance_id, motion, speed_scale: float = 1.0,
     if not dropped:
         cell.move_tool_turning(*motion.place_point, 0.0, speed_scale)
     release_time = cell.time
-    cell.open_gripper(min(motion.opening, 0.14))
+    cell.open_gripper(min(motion.opening, cell.gripper.max_opening))
     if retreat:
         cell.move_tool_turning(*motion.retreat_point, 0.0, speed_scale)
     cell.step(int(RELEASE_SETTLE / cell.config.time_step))

@@ -5,17 +5,22 @@ freed on the passive pad bearings (with a little bearing damping so the swing se
 gear constraint keeping the fingers centred, a constant squeeze by a force-limited velocity
 motor. Whether a grasp holds comes from the contacts: pads and part meet with Bullet
 friction, the product of the two bodies' coefficients, so the part's coefficient is given to
-the part and 1.0 to the pads.
+the part and 1.0 to the pads. The gripper (fingers, pads, stroke, squeeze limit, bearings) is
+built from its description, pivot_planner.core.gripper, with the pads mounted for the run.
 """
 
 from dataclasses import dataclass
 import math
 import os
+import tempfile
 from typing import Dict, Optional, Tuple
 
 import numpy as np
 import pybullet
 
+from pivot_planner.core.gripper import GripperModel, cell_gripper
+
+from .gripper_urdf import gripper_urdf
 from .kinematics import (ScaraGeometry, UnreachableError, inverse_kinematics, jaw_yaw_choice,
                          plan_joint_motion)
 from .belt import SAT_FEATURES, Belt, BeltConfig
@@ -53,10 +58,7 @@ class WorkcellConfig:
 
     time_step: float = 1.0 / 240.0        # [s]
     solver_iterations: int = 100
-    grip_force: float = 15.0              # squeeze force limit of the jaws [N]
     pad_friction: float = 1.0             # pad coefficient; the contact uses pad x part
-    pad_bearing_damping: float = 5e-4     # viscous damper on each pad bearing unless a close
-                                          # sets it for the grasp [N m s/rad]
     contact_force_threshold: float = 0.5  # both pads above this: the part is held [N]
     table_friction: float = 0.6
     geometry: ScaraGeometry = ScaraGeometry()
@@ -74,8 +76,11 @@ class Workcell:
     """
 
     def __init__(self, config: WorkcellConfig = WorkcellConfig(), gui: bool = False,
-                 urdf: Optional[str] = None):
+                 urdf: Optional[str] = None, gripper: Optional[GripperModel] = None):
+        """``urdf``: the template (default_urdf) whose gripper is built as ``gripper``
+        describes it (None: the cell's, with its mounted pads)."""
         self.config = config
+        self.gripper = gripper or cell_gripper()
         self.client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
         self.time = 0.0
         self._call(pybullet.setPhysicsEngineParameter, fixedTimeStep=config.time_step,
@@ -103,8 +108,15 @@ class Workcell:
                    lateralFriction=config.table_friction, collisionMargin=1e-4)
         self.belt = Belt(self.client, config.belt) if config.belt is not None else None
         self.base = np.array([config.base_position[0], config.base_position[1], 0.0])
-        self.robot = self._call(pybullet.loadURDF, urdf or default_urdf(), self.base.tolist(),
-                                useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        with open(urdf or default_urdf(), encoding='utf-8') as stream:
+            text = gripper_urdf(stream.read(), self.gripper)
+        with tempfile.TemporaryDirectory(prefix='workcell_urdf_') as folder:
+            path = os.path.join(folder, 'scara_pivot_gripper.urdf')
+            with open(path, 'w', encoding='utf-8') as stream:
+                stream.write(text)
+            self.robot = self._call(pybullet.loadURDF, path, self.base.tolist(),
+                                    useFixedBase=True,
+                                    flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
         self.joints: Dict[str, int] = {}
         for index in range(self._call(pybullet.getNumJoints, self.robot)):
             info = self._call(pybullet.getJointInfo, self.robot, index)
@@ -127,9 +139,9 @@ class Workcell:
         self._motion = None          # (trajectory, start time) of the running arm motion
         self._closing = None         # (deadline, settle-until time) while the jaws close
         self.gripper_result = None   # instance id held after the last close, or None
-        self.bearing_damping = config.pad_bearing_damping   # [N m s/rad] set by each close
+        self.bearing_damping = self.gripper.bearing_damping   # [N m s/rad] set by each close
         self._hold_arm(np.zeros(4))
-        self.open_gripper(0.07, wait=False)
+        self.open_gripper(self.gripper.max_opening / 2, wait=False)
 
     def _call(self, function, *args, **kwargs):
         return function(*args, physicsClientId=self.client, **kwargs)
@@ -299,10 +311,10 @@ class Workcell:
 
     # -- gripper -----------------------------------------------------------------------------
     def open_gripper(self, opening: float, wait: bool = True, timeout: float = 0.5):
-        """Open the jaws to ``opening`` [m] (at most 0.14); with ``wait``, step until the
-        fingers are there (or ``timeout`` [s] has passed)."""
+        """Open the jaws to ``opening`` [m] (at most the gripper's max_opening); with
+        ``wait``, step until the fingers are there (or ``timeout`` [s] has passed)."""
         self._closing = None
-        half = min(max(opening / 2.0, 0.0), 0.07)
+        half = min(max(opening / 2.0, 0.0), self.gripper.max_opening / 2)
         self._opening_target = 2.0 * half
         for finger in self.fingers:
             self._call(pybullet.setJointMotorControl2, self.robot, finger,
@@ -334,15 +346,15 @@ class Workcell:
     def command_close(self, force: Optional[float] = None, timeout: float = 1.0,
                       bearing_damping: Optional[float] = None):
         """Start squeezing with ``force`` [N] (limited by the gripper), the pad bearings
-        damped at ``bearing_damping`` [N m s/rad] (None: the configured damping);
+        damped at ``bearing_damping`` [N m s/rad] (None: the gripper's own damping);
         gripper_result is the part both pads press on once the grasp has settled, None if the
         jaws met nothing."""
         if bearing_damping is not None and not 0.0 <= bearing_damping < math.inf:
             raise ValueError(f'bearing_damping must be finite and >= 0 N m s/rad, got '
                              f'{bearing_damping}')
-        self.bearing_damping = self.config.pad_bearing_damping if bearing_damping is None \
+        self.bearing_damping = self.gripper.bearing_damping if bearing_damping is None \
             else float(bearing_damping)
-        force = min(force or self.config.grip_force, self.config.grip_force)
+        force = min(force or self.gripper.max_squeeze, self.gripper.max_squeeze)
         for finger in self.fingers:
             self._call(pybullet.setJointMotorControl2, self.robot, finger,
                        pybullet.VELOCITY_CONTROL, targetVelocity=-CLOSING_SPEED, force=force)

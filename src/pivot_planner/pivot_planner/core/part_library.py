@@ -1,7 +1,8 @@
 """Part definitions: one YAML file per part type in a parts library directory.
 
 A definition names its mesh (relative to the YAML), the mesh units in metres, an optional
-COG override, the friction coefficient, the density and the default target pose. Meshes are
+COG override, the friction coefficient, the density, the default target pose and, optionally,
+the gripper pads to mount for it (``pads: 9mm``; else the cell picks them, core.pad_choice). Meshes are
 read only from inside the library directory: a name that resolves outside it (``..``, an
 absolute path, a symlink out) is refused.
 """
@@ -42,6 +43,7 @@ class PartDefinition:
     default_target_pose: int
     default_target_yaw: float       # [rad]
     min_margin: float               # drop stable poses with a smaller margin [mesh units]
+    pads: Optional[str] = None      # the gripper's pads to mount for it (None: the cell picks)
 
 
 def _inside(path: str, directory: str) -> bool:
@@ -96,6 +98,10 @@ def read_definition(definition_file: str, library_dir: str) -> PartDefinition:
             com = tuple(float(c) for c in com)
         except (TypeError, ValueError):
             raise PartFileError(f'{definition_file}: "com" must be numbers, got {com!r}') from None
+    pads = data.get('pads')
+    if pads is not None and (not isinstance(pads, str) or not pads):
+        raise PartFileError(f'{definition_file}: "pads" must name pads of the gripper\'s set '
+                            f'(e.g. 9mm), got {pads!r}')
     target = data.get('default_target_pose', 0)
     if isinstance(target, bool) or not isinstance(target, int) or target < 0:
         raise PartFileError(f'{definition_file}: "default_target_pose" must be a pose id >= 0, '
@@ -106,7 +112,7 @@ def read_definition(definition_file: str, library_dir: str) -> PartDefinition:
         units=number('units', 1.0, positive=True), com=com,
         mu=number('mu', 0.5, low=0.0), density=number('density', 1000.0, positive=True),
         default_target_pose=target, default_target_yaw=number('default_target_yaw', 0.0),
-        min_margin=number('min_margin', 0.0, low=0.0))
+        min_margin=number('min_margin', 0.0, low=0.0), pads=pads)
 
 
 def list_definitions(library_dir: str) -> Tuple[str, ...]:

@@ -1,0 +1,90 @@
+"""Which fingertip pads of the gripper's set feed a part type best (a tool change per type).
+
+By the planner's prediction: a dropped part is fed when the target pose is reachable from the
+stable pose it lands on within the plan length, so a pad set's score is the drop-probability
+mass of those start poses. Ties go to the pads with fewer expected grasps (over the parts it
+feeds), then to the larger pads (a larger face seats more firmly). A part definition that
+names its pads (``pads: 9mm``) gets those.
+"""
+
+from dataclasses import dataclass
+from typing import Callable, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .gripper import GripperModel
+from .transition_graph import UNREACHABLE
+
+__all__ = ['PadScore', 'PadChoice', 'score_pads', 'choose_pads', 'TIE']
+
+TIE = 1e-9   # scores closer than this are equal (they are sums of the same probabilities)
+
+
+@dataclass(frozen=True)
+class PadScore:
+    """One pad set's prediction for a part type."""
+
+    pad: str
+    fed_probability: float    # drop-probability mass of the start poses that reach the target
+    expected_grasps: float    # mean plan length over those start poses (nan: none)
+
+
+@dataclass(frozen=True)
+class PadChoice:
+    """The pads mounted for a part type, and why."""
+
+    pad: str
+    named_by: Optional[str]           # who named them ('part definition', ...); None: picked
+    scores: Tuple[PadScore, ...]      # every pad of the set, in the set's order; () if named
+
+    def describe(self) -> str:
+        """One line for logs and reports, e.g. 'pads 9mm (picked: 100.0 % of drops fed,
+        1.03 grasps; 6mm 100.0 %, 1.03; 12mm 100.0 %, 1.17)'."""
+        if self.named_by is not None:
+            return f'pads {self.pad} (named by the {self.named_by})'
+        def text(score):
+            return f'{100.0 * score.fed_probability:.1f} %, {score.expected_grasps:.2f}'
+        chosen = next(s for s in self.scores if s.pad == self.pad)
+        others = '; '.join(f'{s.pad} {text(s)}' for s in self.scores if s.pad != self.pad)
+        return (f'pads {self.pad} (picked: {100.0 * chosen.fed_probability:.1f} % of drops '
+                f'fed, {chosen.expected_grasps:.2f} grasps expected'
+                f'{"; " + others if others else ""})')
+
+
+def score_pads(pad: str, probabilities: Sequence[float], lengths: Sequence[int],
+               max_steps: int) -> PadScore:
+    """The score of ``pad`` from the drop probabilities of the m stable poses and the fewest
+    grasps ``lengths`` (m,) from each to the target (UNREACHABLE: none)."""
+    p = np.asarray(probabilities, dtype=np.float64)
+    lengths = np.asarray(lengths)
+    fed = (lengths != UNREACHABLE) & (lengths <= max_steps)
+    mass = float(p[fed].sum())
+    expected = float((p[fed] * lengths[fed]).sum() / mass) if mass > 0.0 else float('nan')
+    return PadScore(pad, mass, expected)
+
+
+def choose_pads(gripper: GripperModel, probabilities: Sequence[float],
+                lengths_for: Optional[Callable[[GripperModel], Sequence[int]]], max_steps: int,
+                named: Optional[str] = None, named_by: str = 'part definition') -> PadChoice:
+    """The pads of ``gripper``'s set to mount for a part: ``named`` if given (it must be one
+    of the set), else the best by score_pads; ``lengths_for(gripper with those pads)`` gives
+    the fewest grasps from each stable pose to the target."""
+    if named is not None:
+        gripper.pad(named)
+        return PadChoice(named, named_by, ())
+    scores = tuple(score_pads(pad.name, probabilities, lengths_for(gripper.with_pads(pad.name)),
+                              max_steps) for pad in gripper.pads)
+    sizes = {pad.name: pad.size for pad in gripper.pads}
+
+    def better(a, b):
+        if abs(a.fed_probability - b.fed_probability) > TIE:
+            return a.fed_probability > b.fed_probability
+        if a.fed_probability > 0.0 and abs(a.expected_grasps - b.expected_grasps) > TIE:
+            return a.expected_grasps < b.expected_grasps
+        return sizes[a.pad] > sizes[b.pad]
+
+    best = scores[0]
+    for score in scores[1:]:
+        if better(score, best):
+            best = score
+    return PadChoice(best.pad, None, scores)

@@ -1,0 +1,225 @@
+"""The one gripper description (core.gripper) and the pad choice (core.pad_choice): the cell's
+YAML read against hand-written values, round trips, refused descriptions naming the field,
+the planner's limits derived from it, and the pads picked for a thin plate."""
+
+import copy
+import math
+import os
+
+import numpy as np
+import pytest
+import trimesh
+import yaml
+
+from pivot_planner.core import gauss_map, load_library_part, read_definition
+from pivot_planner.core.gripper import (FingerGeometry, GripperFileError, GripperModel, Pad,
+                                        cell_gripper, default_gripper_file, gripper_from_dict,
+                                        gripper_limits, gripper_to_dict, read_gripper)
+from pivot_planner.core.pad_choice import PadScore, choose_pads, score_pads
+from pivot_planner.core.transition_graph import UNREACHABLE
+from pivot_planner.planning_service import PartsLibrary, PlannerSettings
+
+SOURCE_YAML = os.path.join(os.path.dirname(__file__), '..', 'config', 'gripper.yaml')
+
+# config/gripper.yaml written out by hand.
+CELL = GripperModel(
+    name='scara_pivot_gripper', max_opening=0.14, opening_clearance=0.012, min_squeeze=5.0,
+    max_squeeze=15.0, finger=FingerGeometry(width=0.012, thickness=0.004, length=0.06,
+                                            lowest=0.015),
+    pad_inertia=1e-5, bearing_damping=5e-4, min_hang_distance=0.004, min_start_lever=0.002,
+    pad_thickness=0.004, pad_mass=0.005, table_clearance=0.003, contact_edge_margin=0.0,
+    pads=(Pad('6mm', 'square', 0.006), Pad('9mm', 'square', 0.009),
+          Pad('12mm', 'square', 0.012)), mounted='12mm')
+
+
+def _cell_dict():
+    with open(SOURCE_YAML, encoding='utf-8') as stream:
+        return yaml.safe_load(stream)
+
+
+def test_the_cell_gripper_is_the_hand_written_one():
+    assert read_gripper(SOURCE_YAML) == CELL
+    assert cell_gripper() == CELL            # the installed copy
+    assert os.path.exists(default_gripper_file())
+
+
+def test_round_trip_through_the_dict_and_yaml(tmp_path):
+    document = gripper_to_dict(CELL)
+    assert document == _cell_dict()
+    path = tmp_path / 'g.yaml'
+    path.write_text(yaml.safe_dump(document))
+    assert read_gripper(str(path)) == CELL
+    round_pads = CELL.with_pads('9mm')
+    assert gripper_from_dict(gripper_to_dict(round_pads)) == round_pads
+
+
+def _set(document, dotted, value):
+    keys = dotted.split('.')
+    for key in keys[:-1]:
+        document = document[key]
+    if value is KeyError:
+        del document[keys[-1]]
+    else:
+        document[keys[-1]] = value
+
+
+@pytest.mark.parametrize('dotted, value, message', [
+    ('colour', 'red', r'unknown key\(s\) colour in the description'),
+    ('jaws.max_openning', 0.14, r'unknown key\(s\) max_openning in jaws'),
+    ('pads.set.9mm.colour', 'red', r'unknown key\(s\) colour in pads.set.9mm'),
+    ('jaws.max_opening', KeyError, 'jaws misses max_opening'),
+    ('fingers.lowest', KeyError, 'fingers misses lowest'),
+    ('jaws.max_squeeze', 'strong', 'jaws.max_squeeze must be a number'),
+    ('jaws.max_squeeze', True, 'jaws.max_squeeze must be a number'),
+    ('jaws.min_squeeze', 20.0, 'jaws.min_squeeze 20.0 N exceeds jaws.max_squeeze'),
+    ('bearing.inertia', -1e-5, 'bearing.inertia must be a positive'),
+    ('bearing.damping', float('nan'), 'bearing.damping must be a non-negative finite'),
+    ('jaws.opening_clearance', 0.08, 'leaves no room for jaws.opening_clearance'),
+    ('pads.set.9mm.shape', 'hexagon', 'pads.set.9mm.shape must be one of square, round'),
+    ('pads.set.9mm.size', 0.0, 'pads.set.9mm.size must be a positive'),
+    ('pads.set', {}, 'pads.set must map pad names'),
+    ('pads.mounted', '10mm', "no pads '10mm' in the set .* offers 6mm, 9mm, 12mm"),
+    # A 12 mm square pad turned 45 deg reaches 2.5 mm below its rest height.
+    ('pads.table_clearance', 0.002, "less than pad '12mm' reaches .* when it turns"),
+    ('pads.set.12mm.size', 0.022, "pad '12mm' .* would strike its finger"),
+    ('name', '', 'name must be a non-empty string'),
+])
+def test_bad_descriptions_are_refused_naming_the_field(tmp_path, dotted, value, message):
+    document = copy.deepcopy(_cell_dict())
+    _set(document, dotted, value)
+    with pytest.raises(GripperFileError, match=message):
+        gripper_from_dict(document, 'g.yaml')
+    path = tmp_path / 'g.yaml'
+    path.write_text(yaml.safe_dump(document))
+    with pytest.raises(GripperFileError, match=f'{path}: '):
+        read_gripper(str(path))
+
+
+def test_unreadable_files_are_refused():
+    with pytest.raises(GripperFileError, match='cannot read gripper description'):
+        read_gripper('/no/such/gripper.yaml')
+    with pytest.raises(GripperFileError, match='must be a mapping'):
+        gripper_from_dict([1, 2], 'g.yaml')
+
+
+def test_round_pads_reach_no_further_when_turned():
+    document = _cell_dict()
+    document['pads']['table_clearance'] = 0.0005
+    for pad in document['pads']['set'].values():
+        pad['shape'] = 'round'
+    model = gripper_from_dict(document)
+    assert model.mounted_pad.reach == model.mounted_pad.half_height == 0.006
+    document['pads']['set']['12mm']['shape'] = 'square'
+    with pytest.raises(GripperFileError, match="pad '12mm'"):
+        gripper_from_dict(document)
+
+
+@pytest.mark.parametrize('pads, unit, expected', [
+    # max_opening: 0.14 - 2 x 0.012; min_axis_height: half the pad + 3 mm.
+    ('12mm', 1.0, (0.116, None, 0.009, 0.004, 0.002)),
+    ('9mm', 1.0, (0.116, None, 0.0075, 0.004, 0.002)),
+    ('6mm', 1.0, (0.116, None, 0.006, 0.004, 0.002)),
+    ('6mm', 0.001, (116.0, None, 6.0, 4.0, 2.0)),       # a part planned in mm
+])
+def test_the_planner_limits_derive_from_the_mounted_pads(pads, unit, expected):
+    limits = gripper_limits(CELL.with_pads(pads), unit)
+    got = (limits.max_opening, limits.fingertip_radius, limits.min_axis_height,
+           limits.min_hang_distance, limits.min_start_lever)
+    for value, want in zip(got, expected):
+        assert value == pytest.approx(want, rel=1e-12) if want is not None else value is None
+    margin = gripper_limits(gripper_from_dict({**_cell_dict(), 'pads': {
+        **_cell_dict()['pads'], 'contact_edge_margin': 0.002}}), 0.001)
+    assert margin.fingertip_radius == pytest.approx(2.0)
+    with pytest.raises(GripperFileError, match='length unit'):
+        gripper_limits(CELL, 0.0)
+
+
+# -- the pad choice ---------------------------------------------------------------------------
+def test_score_counts_the_start_poses_that_reach_the_target_within_the_plan_length():
+    p = [0.4, 0.3, 0.2, 0.1]
+    score = score_pads('x', p, [0, 1, UNREACHABLE, 5], max_steps=4)
+    assert score.fed_probability == pytest.approx(0.7)
+    assert score.expected_grasps == pytest.approx(0.3 / 0.7)
+    assert math.isnan(score_pads('x', p, [UNREACHABLE] * 4, 4).expected_grasps)
+
+
+def test_ties_go_to_fewer_grasps_then_to_the_larger_pads():
+    p = [0.5, 0.3, 0.2]
+    by_pad = {'6mm': [0, 1, 1], '9mm': [0, 1, 2], '12mm': [0, 1, UNREACHABLE]}
+    choice = choose_pads(CELL, p, lambda g: by_pad[g.mounted], 4)
+    assert choice.pad == '6mm'          # 12mm feeds less; 6mm needs fewer grasps than 9mm
+    assert choice.scores[2] == PadScore('12mm', pytest.approx(0.8), pytest.approx(0.375))
+    same = choose_pads(CELL, p, lambda g: [0, 1, 1], 4)
+    assert same.pad == '12mm' and same.named_by is None
+    assert 'pads 12mm (picked: 100.0 % of drops fed' in same.describe()
+    named = choose_pads(CELL, p, None, 4, named='9mm')
+    assert named.pad == '9mm' and named.describe() == 'pads 9mm (named by the part definition)'
+    with pytest.raises(GripperFileError, match="no pads '7mm'"):
+        choose_pads(CELL, p, None, 4, named='7mm')
+
+
+def _plate_library(root, thickness, extra=''):
+    """A parts library with a 60 x 40 x ``thickness`` mm plate resting on a flat face (its
+    target pose 0, found below)."""
+    os.makedirs(root, exist_ok=True)
+    trimesh.creation.box([60.0, 40.0, thickness]).export(os.path.join(root, 'plate.stl'))
+    with open(os.path.join(root, 'plate.yaml'), 'w', encoding='utf-8') as stream:
+        stream.write(f'mesh: plate.stl\nunits: 0.001\nmu: 0.5\ndensity: 2700.0\n'
+                     f'default_target_pose: 0\n{extra}')
+    return root
+
+
+def test_a_thin_plate_gets_the_small_pads(tmp_path):
+    """A 14 mm plate lying flat has its COG 7 mm up, and a pivot to a side face keeps the
+    axis at the COG height (the side faces are square to the flat ones). 12 mm pads need the
+    axis 6 + 3 = 9 mm up, 9 mm pads 7.5 mm: neither grasps it lying flat, so the flat pose
+    opposite the target (pose 0, flat) cannot be fed; 6 mm pads need 6 mm and feed all."""
+    library_dir = _plate_library(str(tmp_path / 'parts'), 14.0)
+    library = PartsLibrary(PlannerSettings(parts_dir=library_dir, gripper=CELL))
+    part = library.part('plate')
+    flat = [i for i, pose in enumerate(part.poses) if abs(pose.com_height - 0.007) < 1e-9]
+    assert 0 in flat and len(flat) == 2
+    opposite = flat[1]
+    probabilities = gauss_map(part.model, part.poses).probabilities()
+    choice = library.pad_choice('plate')
+    assert choice.pad == '6mm' and choice.named_by is None
+    scores = {score.pad: score for score in choice.scores}
+    assert scores['6mm'].fed_probability == pytest.approx(1.0)
+    for pads in ('9mm', '12mm'):
+        assert scores[pads].fed_probability == pytest.approx(1.0 - probabilities[opposite])
+    assert library.limits('plate').min_axis_height == pytest.approx(0.006)
+    matrix = library.matrix('plate', 0.0)
+    sides = [i for i in range(len(part.poses)) if i not in flat]
+    assert all(matrix.transitions[opposite][side].accessible for side in sides)
+    # Named by the part definition, or by the planner for the run, it gets those pads.
+    named_dir = _plate_library(str(tmp_path / 'named'), 14.0, 'pads: 12mm\n')
+    named = PartsLibrary(PlannerSettings(parts_dir=named_dir, gripper=CELL))
+    assert named.pad_choice('plate').named_by == 'part definition'
+    assert not any(named.matrix('plate', 0.0).transitions[opposite][side].accessible
+                   for side in sides)
+    forced = PartsLibrary(PlannerSettings(parts_dir=library_dir, gripper=CELL, pads='9mm'))
+    assert forced.pad_choice('plate').describe() == 'pads 9mm (named by the planner parameter)'
+
+
+def test_pads_not_in_the_set_are_a_load_error(tmp_path):
+    library_dir = _plate_library(str(tmp_path / 'parts'), 14.0, 'pads: 10mm\n')
+    library = PartsLibrary(PlannerSettings(parts_dir=library_dir, gripper=CELL))
+    status = library.status('plate')
+    assert status.loaded is None
+    assert 'plate.yaml: "pads": no pads \'10mm\'' in str(status.error)
+    assert 'offers 6mm, 9mm, 12mm' in str(status.error)
+    definition = read_definition(os.path.join(library_dir, 'plate.yaml'), library_dir)
+    assert definition.pads == '10mm'
+    with open(os.path.join(library_dir, 'plate.yaml'), 'a', encoding='utf-8') as stream:
+        stream.write('pads: [9]\n')
+    with pytest.raises(Exception, match='"pads" must name pads'):
+        load_library_part(read_definition(os.path.join(library_dir, 'plate.yaml'),
+                                          library_dir))
+
+
+def test_without_a_gripper_the_paper_s_ideal_fingers_plan(tmp_path):
+    library_dir = _plate_library(str(tmp_path / 'parts'), 14.0)
+    library = PartsLibrary(PlannerSettings(parts_dir=library_dir))
+    assert library.pad_choice('plate') is None and library.gripper('plate') is None
+    assert library.limits('plate') == PlannerSettings(parts_dir=library_dir).limits
+    assert np.isfinite(library.matrix('plate', 0.0).required_mu()).sum() == 24
