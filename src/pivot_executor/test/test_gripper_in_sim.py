@@ -57,7 +57,7 @@ def test_the_pads_are_the_models(cell):
         low, high = (np.array(v) for v in pybullet.getAABB(cell.robot, link,
                                                              physicsClientId=cell.client))
         margin = 0.5 * ((high - low)[1] - gripper.pad_thickness)
-        assert 0.0 <= margin < 1e-3
+        assert 0.0 <= margin <= 1e-3 + 1e-6   # Bullet: 0 for a box, 1 mm for a cylinder
         np.testing.assert_allclose(high - low - 2 * margin,
                                    [pad.size, gripper.pad_thickness, pad.size], atol=1e-6)
         centre = 0.5 * (low + high)

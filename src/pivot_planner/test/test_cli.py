@@ -102,3 +102,104 @@ def test_capture_json_figure_and_capturing_path(tmp_path):
     assert '1 grasps (1 capturing)' in result.stdout, result.stdout
     plan = json.loads(path_json.read_text())
     assert plan['capturing_steps'] == 1 and plan['steps'][0]['uses_capture']
+
+
+# -- the gripper ---------------------------------------------------------------------------
+def _plate(directory, thickness, target=0):
+    """A 60 x 40 x ``thickness`` mm plate's part definition (mm), its target pose ``target``."""
+    import trimesh
+    trimesh.creation.box([60.0, 40.0, thickness]).export(str(directory / 'plate.stl'))
+    (directory / 'plate.yaml').write_text(f'mesh: plate.stl\nunits: 0.001\nmu: 0.5\n'
+                                          f'density: 2700.0\ndefault_target_pose: {target}\n')
+    return str(directory / 'plate.yaml')
+
+
+def _round_pad_gripper(path):
+    """The cell's gripper with round pads and 1 mm of table clearance (a round pad reaches
+    no further below the axis when it turns)."""
+    import yaml
+    from pivot_planner.core.gripper import default_gripper_file
+    with open(default_gripper_file(), encoding='utf-8') as stream:
+        document = yaml.safe_load(stream)
+    document['pads']['table_clearance'] = 0.001
+    for pad in document['pads']['set'].values():
+        pad['shape'] = 'round'
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return str(path)
+
+
+def _matrix(tmp_path, *args):
+    out = tmp_path / 'm.json'
+    result = run('matrix', *args, '--mu', '0.5', '--json', str(out))
+    assert result.returncode == 0, result.stderr
+    return result.stdout, json.loads(out.read_text())
+
+
+def _accessible(document):
+    return {(t['from'], t['to']) for t in document['transitions']
+            if t['required_mu'] is not None}
+
+
+def test_the_gripper_changes_the_matrix_of_a_thin_plate(tmp_path):
+    """A 10 mm plate lying flat has its COG 5 mm up; pivoting it onto a side face (square
+    to the flat ones) keeps the axis at the COG height. With round pads and 1 mm clearance,
+    12 mm pads need the axis 6 + 1 = 7 mm up: no grasp from the flat poses; 6 mm pads need
+    3 + 1 = 4 mm: a grasp onto each of the four side faces (the opposite flat face has no
+    single pivot axis). From a side pose every pose but the opposite side is one grasp."""
+    plate = _plate(tmp_path, 10.0)
+    gripper = _round_pad_gripper(tmp_path / 'round.yaml')
+    big_out, big = _matrix(tmp_path, plate, '--gripper', gripper, '--pads', '12mm')
+    small_out, small = _matrix(tmp_path, plate, '--gripper', gripper, '--pads', '6mm')
+    heights = [p['com_height'] for p in small['stable_poses']]
+    flat = [i for i, h in enumerate(heights) if h == pytest.approx(5.0)]
+    sides = [i for i in range(6) if i not in flat]
+    assert len(flat) == 2 and len(sides) == 4
+    opposite = {i: next(j for j in range(6) if j != i and heights[j] == pytest.approx(heights[i])
+                        and (i in flat) == (j in flat)) for i in range(6)}
+    everything = {(i, j) for i in range(6) for j in range(6) if j not in (i, opposite[i])}
+    from_sides = {(i, j) for i, j in everything if i in sides}
+    assert _accessible(big) == from_sides
+    assert _accessible(small) == everything
+    assert 'pads 12mm (named by the command line)' in big_out
+    assert 'min_axis_height 7' in big_out and 'min_axis_height 4' in small_out
+    assert big['gripper']['pads'] == '12mm' and small['gripper']['pads'] == '6mm'
+    assert small['gripper']['limits_part_units']['max_opening'] == pytest.approx(116.0)
+    # Without --pads the cell's pick: the 6 mm pads feed the flat pose opposite the target.
+    picked_out, picked = _matrix(tmp_path, plate, '--gripper', gripper)
+    assert 'pads 6mm (picked: 100.0 % of drops fed' in picked_out
+    assert _accessible(picked) == everything
+    # Ideal point fingers, as asked or for a mesh file without a length unit.
+    _, ideal = _matrix(tmp_path, plate, '--gripper', 'none')
+    assert _accessible(ideal) == everything
+    mesh_out, _ = _matrix(tmp_path, str(tmp_path / 'plate.stl'))
+    assert 'gripper: none, ideal point fingers (a mesh file has no length unit' in mesh_out
+    _, in_metres = _matrix(tmp_path, str(tmp_path / 'plate.stl'), '--units', '0.001',
+                           '--length-unit', '1', '--gripper', gripper, '--pads', '12mm')
+    assert _accessible(in_metres) == from_sides
+
+
+def test_the_cell_gripper_is_the_default_and_flags_override_it(tmp_path):
+    """The cell's square pads with 3 mm of clearance: a 14 mm plate (COG 7 mm up lying flat)
+    is grasped flat with its 6 mm pads (6 mm axis height) only, which the cell picks."""
+    plate = _plate(tmp_path, 14.0)
+    out, picked = _matrix(tmp_path, plate)
+    assert 'gripper scara_pivot_gripper' in out and 'pads 6mm (picked' in out
+    _, big = _matrix(tmp_path, plate, '--pads', '12mm')
+    flat = [i for i, p in enumerate(big['stable_poses']) if p['com_height'] == pytest.approx(7.0)]
+    assert not {i for i, _ in _accessible(big)} & set(flat)
+    assert {i for i, _ in _accessible(picked)} >= set(flat)
+    # The limit flags override the gripper's: 7.5 mm least axis height, and the flat poses have no grasp again.
+    _, overridden = _matrix(tmp_path, plate, '--min-axis-height', '7.5')
+    assert not {i for i, _ in _accessible(overridden)} & set(flat)
+
+
+@pytest.mark.parametrize('extra, message', [
+    (['--pads', '7mm'], "no pads '7mm' in the set of gripper"),
+    (['--gripper', '/no/such/gripper.yaml'], 'cannot read gripper description'),
+    (['--length-unit', '0.001'], '--length-unit is for a mesh file'),
+])
+def test_bad_gripper_input_is_one_line(tmp_path, extra, message):
+    result = run('matrix', _plate(tmp_path, 14.0), '--mu', '0.5', *extra)
+    assert result.returncode == 2
+    errors = [line for line in result.stderr.splitlines() if 'error' in line]
+    assert len(errors) == 1 and message in errors[0] and 'Traceback' not in result.stderr

@@ -47,10 +47,10 @@ def test_round_trip_through_the_dict_and_yaml(tmp_path):
     document = gripper_to_dict(CELL)
     assert document == _cell_dict()
     path = tmp_path / 'g.yaml'
-    path.write_text(yaml.safe_dump(document))
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
     assert read_gripper(str(path)) == CELL
-    round_pads = CELL.with_pads('9mm')
-    assert gripper_from_dict(gripper_to_dict(round_pads)) == round_pads
+    nine = CELL.with_pads('9mm')
+    assert gripper_from_dict(gripper_to_dict(nine)) == nine != CELL
 
 
 def _set(document, dotted, value):
@@ -81,7 +81,8 @@ def _set(document, dotted, value):
     ('pads.mounted', '10mm', "no pads '10mm' in the set .* offers 6mm, 9mm, 12mm"),
     # A 12 mm square pad turned 45 deg reaches 2.5 mm below its rest height.
     ('pads.table_clearance', 0.002, "less than pad '12mm' reaches .* when it turns"),
-    ('pads.set.12mm.size', 0.022, "pad '12mm' .* would strike its finger"),
+    ('pads.set.12mm', {'shape': 'round', 'size': 0.032}, "pad '12mm' .* would strike its "
+                                                         "finger"),
     ('name', '', 'name must be a non-empty string'),
 ])
 def test_bad_descriptions_are_refused_naming_the_field(tmp_path, dotted, value, message):
@@ -90,7 +91,7 @@ def test_bad_descriptions_are_refused_naming_the_field(tmp_path, dotted, value, 
     with pytest.raises(GripperFileError, match=message):
         gripper_from_dict(document, 'g.yaml')
     path = tmp_path / 'g.yaml'
-    path.write_text(yaml.safe_dump(document))
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
     with pytest.raises(GripperFileError, match=f'{path}: '):
         read_gripper(str(path))
 

@@ -116,7 +116,8 @@ class Workcell:
                 stream.write(text)
             self.robot = self._call(pybullet.loadURDF, path, self.base.tolist(),
                                     useFixedBase=True,
-                                    flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+                                    flags=pybullet.URDF_USE_INERTIA_FROM_FILE |
+                                    pybullet.URDF_USE_IMPLICIT_CYLINDER)
         self.joints: Dict[str, int] = {}
         for index in range(self._call(pybullet.getNumJoints, self.robot)):
             info = self._call(pybullet.getJointInfo, self.robot, index)
