@@ -16,7 +16,7 @@ import numpy as np
 from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
                    InvalidArgumentError, LibraryPart, PartDefinition, PartFileError,
                    PivotPlannerError,
-                   TransitionMatrix, UnknownPartError, UnreachableGoalError, augmented_matrix,
+                   TransitionMatrix, TumblingError, UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
 from .core.gripper import GripperModel, gripper_limits
@@ -228,7 +228,11 @@ class PartsLibrary:
             raise InvalidArgumentError(
                 f'{part_id!r}: default_target_pose {target} is not one of its stable poses '
                 f'0..{len(part.poses) - 1}: the pads cannot be picked for it')
-        probabilities = self.tumbling(part_id).probabilities
+        try:
+            probabilities = self.tumbling(part_id).probabilities
+        except TumblingError as error:   # no drop prediction to pick by
+            return choose_pads(gripper, (), None, 0, named=gripper.mounted, named_by=(
+                f'gripper description: no drop prediction ({error})'))
         matrices = {}
 
         def lengths_for(mounted):

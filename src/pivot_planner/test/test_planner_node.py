@@ -26,7 +26,8 @@ from pivot_planner.core import (augmented_matrix, capture_regions, capturing_gra
                                 transition_matrix, tumble)
 from pivot_planner.core.orientation import DOWN, quaternion_to_matrix, yaw_about_vertical
 from pivot_planner.planner_node import PlannerNode
-from pivot_planner.planning_service import NODE_LIMITS
+from pivot_planner.core.gripper import cell_gripper
+from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 from planner_library import make_library
 
 TIMEOUT = 60.0
@@ -66,6 +67,13 @@ class Graph:
             self.planner.destroy_node()
         self.client.destroy_node()
         rclpy.shutdown(context=self.context)
+
+
+def _node_limits(library, part_id):
+    """The limits the node plans the part with by default: the cell gripper's, with the pads
+    it mounts for the part (metres)."""
+    return PartsLibrary(PlannerSettings(parts_dir=library, gripper=cell_gripper())).limits(
+        part_id)
 
 
 @pytest.fixture(scope='module')
@@ -143,7 +151,8 @@ def test_transition_matrix_equals_the_core(graph, library):
     matrix = response.matrix
     assert matrix.mu == 0.5 and matrix.m == 6 and len(matrix.entries) == 36
     part = load_part(os.path.join(library, 'notched_block.stl'), scale=0.001)
-    core = transition_matrix(part, stable_poses(part), 0.5).required_mu()
+    core = transition_matrix(part, stable_poses(part), 0.5,
+                             limits=_node_limits(library, 'notched_block')).required_mu()
     for entry in matrix.entries:
         expected = core[entry.from_pose_id, entry.to_pose_id]
         if np.isfinite(expected):
@@ -167,7 +176,8 @@ def test_plan_from_a_pose_id_equals_the_core_and_ends_in_the_goal_orientation(gr
     assert response.status.code == Status.SUCCESS, response.status.message
     part = load_part(os.path.join(library, 'notched_block.stl'), scale=0.001)
     poses = stable_poses(part)
-    core = shortest_plan(transition_matrix(part, poses, 0.5), 4, 0)
+    core = shortest_plan(transition_matrix(part, poses, 0.5,
+                                           limits=_node_limits(library, 'notched_block')), 4, 0)
     steps = response.plan.steps
     assert [s.pose_before for s in steps] + [steps[-1].pose_after] == list(core.poses)
     last = steps[-1].orientation_after
@@ -220,8 +230,9 @@ def test_capturing_grasps_shorten_plans_between_opposite_faces(graph, library):
                 if poses[i].normal @ poses[j].normal < -0.999]
     assert opposite
     regions = capture_regions(gauss_map(part, poses))
-    augmented = augmented_matrix(transition_matrix(part, poses, 0.5),
-                                 capturing_grasps(part, poses, regions))
+    limits = _node_limits(library, 'notched_block')
+    augmented = augmented_matrix(transition_matrix(part, poses, 0.5, limits=limits),
+                                 capturing_grasps(part, poses, regions, limits=limits))
     for start, goal in opposite:
         pivots_only = _plan(graph, start_pose_id=start, goal_pose_id=goal)
         assert pivots_only.status.code == Status.SUCCESS
@@ -291,6 +302,20 @@ def test_parameters_are_validated(graph):
     assert not result[0].successful
 
 
+def test_the_pads_are_reported_and_the_gripper_parameters_checked(graph):
+    """The chamfered block's plans need fewer grasps with pads under 12 mm (9 mm pads tie
+    with 6 mm ones and are larger): the node reports its pick."""
+    response = graph.call(LoadPart, 'load_part', part_id='chamfered_block', reload=False)
+    assert response.status.code == Status.SUCCESS
+    assert 'pads 9mm (picked: 100.0 % of drops fed' in response.status.message
+    assert 'chamfered_block 9mm' in graph.call(ListParts, 'list_parts').status.message
+    for name, value, reason in (('pads', '7mm', "no pads '7mm' in the set"),
+                                ('gripper_file', '/no/such.yaml',
+                                 'cannot read gripper description')):
+        result = graph.planner.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and reason in result.reason
+
+
 def test_cached_plan_is_answered_while_a_large_part_computes(graph):
     assert _plan(graph).status.code == Status.SUCCESS   # warm the cache
     client = graph.client.create_client(GetTransitionMatrix, 'get_transition_matrix')
@@ -335,7 +360,10 @@ def test_node_runs_as_its_own_process(library):
 
 def test_reload_drops_cached_results(tmp_path):
     library = make_library(str(tmp_path))
-    graph = Graph([Parameter('parts_dir', value=library)], namespace='/reload_test')
+    # Ideal point fingers: no pads of the cell's gripper pivot the pyramid off its base (its
+    # COG 7.5 mm up, the axis sinking as the COG hangs below it), at any friction.
+    graph = Graph([Parameter('parts_dir', value=library), Parameter('gripper_file', value='')],
+                  namespace='/reload_test')
     try:
         first = graph.call(GetTransitionMatrix, 'get_transition_matrix', part_id='pyramid', mu=0.0)
         assert first.matrix.mu == pytest.approx(0.3)
@@ -391,7 +419,7 @@ def test_plans_avoid_poses_in_shallow_wells(graph, library):
     depths = capture_regions(gauss_map(part, poses)).well_depths()
     shallow = set(np.flatnonzero(depths < 0.001).tolist())
     assert shallow, 'the chamfered block has shallow poses'
-    matrix = transition_matrix(part, poses, 0.6, limits=NODE_LIMITS)
+    matrix = transition_matrix(part, poses, 0.6, limits=_node_limits(library, 'chamfered_block'))
     lengths = plan_lengths(matrix, avoid=shallow)
     crossed = 0
     for start in range(len(poses)):
