@@ -94,9 +94,9 @@ class ExecutorNode(Node):
             description="the pads of the gripper's set mounted for this run; '' = the "
                         "description's mounted pads"))
         try:
-            self._gripper = read_gripper(self.get_parameter('gripper_file').value)
-            if self.get_parameter('pads').value:
-                self._gripper = self._gripper.with_pads(self.get_parameter('pads').value)
+            gripper = read_gripper(self.get_parameter('gripper_file').value)
+            pads = self.get_parameter('pads').value
+            self._gripper_model = gripper.with_pads(pads) if pads else gripper
         except PivotPlannerError as error:   # no jaws to drive
             self.get_logger().fatal(str(error))
             raise SystemExit(2) from None
@@ -563,7 +563,7 @@ class ExecutorNode(Node):
         steps = job.plan.steps
         if job.step >= len(steps):
             contacts = transfer_grasp(info.model, info.poses[target].normal,
-                                      self._gripper.max_contact_distance)
+                                      self._gripper_model.max_contact_distance)
             if contacts is None:
                 self._finish(RECIRCULATED, 'in the target pose, but no transfer grasp fits')
                 return
@@ -584,21 +584,22 @@ class ExecutorNode(Node):
             tumble = quaternion_to_matrix([turn.x, turn.y, turn.z, turn.w]) \
                 if message.capturing else None
             final = job.step == len(steps) - 1
+        gripper = self._gripper_model
         place = (self.get_parameter('place_x').value, self.get_parameter('place_y').value) \
             if final else (self.get_parameter('regrasp_x').value,
                            self.get_parameter('regrasp_y').value)
         motion = plan_pivot_motion(position, rotation, grasp, info.model, goal_pose,
                                    yaw if final else None, place, tumble,
-                                   squeeze_force(info.mass, info.definition.mu, self._gripper),
+                                   squeeze_force(info.mass, info.definition.mu, gripper),
                                    bearing_damping(self._inertias[job.part_type], info.mass,
-                                                   grasp, self._gripper), self._gripper)
+                                                   grasp, gripper), gripper)
         speed = self.get_parameter('speed_scale').value
         # Parallel jaws: psi and psi + pi grasp alike; take the one nearer the wrist's yaw.
         jaw_yaw = motion.jaw_yaw
         if abs(math.remainder(jaw_yaw - self._jaw_yaw, 2 * math.pi)) > math.pi / 2:
             jaw_yaw += math.pi
         carried_yaw = jaw_yaw + motion.wrist_turn
-        opening = min(motion.opening, self._gripper.max_opening)
+        opening = min(motion.opening, self._gripper_model.max_opening)
         blocker = self._part_in_the_jaws_way(job.instance_id, motion.grasp_point, jaw_yaw,
                                              opening)
         if blocker is not None:
@@ -641,7 +642,7 @@ class ExecutorNode(Node):
                 continue
             position, rotation = self._pose(detection)
             if fingers_meet(info.model.vertices @ rotation.T + position, grasp_point, jaw_yaw,
-                            opening, self._gripper):
+                            opening, self._gripper_model):
                 return other
         return None
 
@@ -699,7 +700,7 @@ class ExecutorNode(Node):
         job.record.attempts += 1
         self.get_logger().warning(f'part {job.instance_id}: {reason} '
                                   f'(attempt {job.record.attempts})')
-        self._queue = [('open', self._gripper.max_opening, ExecutorState.RELEASE)] \
+        self._queue = [('open', self._gripper_model.max_opening, ExecutorState.RELEASE)] \
             if self._queue else []
         if self._queue:
             self._queue.append(('arm', self._safe_point(), 0.0,

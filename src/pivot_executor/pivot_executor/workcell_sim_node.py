@@ -78,14 +78,15 @@ class WorkcellSimNode(Node):
         self._frame_index = 0
         self._cell = None
         try:
-            self._gripper = read_gripper(self.get_parameter('gripper_file').value)
+            self._gripper_model = read_gripper(self.get_parameter('gripper_file').value)
             pads = self.get_parameter('pads').value
             if pads:
-                self._gripper = self._gripper.with_pads(pads)
+                self._gripper_model = self._gripper_model.with_pads(pads)
         except PivotPlannerError as error:   # no jaws to build: nothing to simulate
             self.get_logger().fatal(str(error))
             raise SystemExit(2) from None
-        self.get_logger().info(f'gripper {self._gripper.name}: pads {self._gripper.mounted}')
+        self.get_logger().info(f'gripper {self._gripper_model.name}: pads '
+                               f'{self._gripper_model.mounted}')
         self._build_world()
         self._clock = self.create_publisher(Clock, '/clock', 10)
         self._joints = self.create_publisher(JointState, 'joint_states', 10)
@@ -108,7 +109,7 @@ class WorkcellSimNode(Node):
         if self._cell is not None:
             self._cell.close()
         self._cell = Workcell(WorkcellConfig(belt=BeltConfig()),
-                              gui=self.get_parameter('gui').value, gripper=self._gripper)
+                              gui=self.get_parameter('gui').value, gripper=self._gripper_model)
         self._cell.belt.speed = self.get_parameter('belt_speed').value
         self._rng = np.random.default_rng(self.get_parameter('seed').value if seed is None
                                           else seed)

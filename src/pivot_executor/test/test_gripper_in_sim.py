@@ -88,3 +88,34 @@ def test_the_fingers_and_the_stroke_are_the_models(cell):
         assert low[2] + margin - axis == pytest.approx(finger.lowest, abs=1e-6)
     cell.open_gripper(1.0)   # asks for more than the stroke: opens to the stroke
     assert cell.gripper_opening == pytest.approx(gripper.max_opening, abs=1e-3)
+
+
+@pytest.mark.parametrize('node_name', ['workcell_sim', 'executor'])
+def test_the_nodes_mount_the_runs_pads_and_refuse_unknown_ones(node_name):
+    """The `pads` parameter builds the sim's jaws (and the executor's model of them) with
+    those pads for the run; pads not in the set stop the node with one clear line."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    if node_name == 'workcell_sim':
+        from pivot_executor.workcell_sim_node import WorkcellSimNode as NodeClass
+    else:
+        from pivot_executor.executor_node import ExecutorNode as NodeClass
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = NodeClass(context=context, namespace='/gripper_test',
+                         parameter_overrides=[Parameter('pads', value='6mm')])
+        try:
+            assert node._gripper_model == CELL.with_pads('6mm')
+            if node_name == 'workcell_sim':
+                shape = pybullet.getCollisionShapeData(node._cell.robot,
+                                                       _link(node._cell, 'pad_l'),
+                                                       physicsClientId=node._cell.client)[0]
+                np.testing.assert_allclose(shape[3], [0.006, CELL.pad_thickness, 0.006])
+        finally:
+            node.destroy_node()
+        with pytest.raises(SystemExit):
+            NodeClass(context=context, namespace='/gripper_test',
+                      parameter_overrides=[Parameter('pads', value='7mm')])
+    finally:
+        rclpy.shutdown(context=context)

@@ -15,8 +15,8 @@ import numpy as np
 
 from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
                    InvalidArgumentError, LibraryPart, PartDefinition, PartFileError,
-                   PivotPlannerError,
-                   TransitionMatrix, TumblingError, UnknownPartError, UnreachableGoalError, augmented_matrix,
+                   PivotPlannerError, TransitionMatrix, TumblingError, UnknownPartError,
+                   UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
 from .core.gripper import GripperModel, gripper_limits

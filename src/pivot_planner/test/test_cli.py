@@ -188,7 +188,8 @@ def test_the_cell_gripper_is_the_default_and_flags_override_it(tmp_path):
     flat = [i for i, p in enumerate(big['stable_poses']) if p['com_height'] == pytest.approx(7.0)]
     assert not {i for i, _ in _accessible(big)} & set(flat)
     assert {i for i, _ in _accessible(picked)} >= set(flat)
-    # The limit flags override the gripper's: 7.5 mm least axis height, and the flat poses have no grasp again.
+    # The limit flags override the gripper's: at a least axis height of 7.5 mm the flat
+    # poses have no grasp again.
     _, overridden = _matrix(tmp_path, plate, '--min-axis-height', '7.5')
     assert not {i for i, _ in _accessible(overridden)} & set(flat)
 

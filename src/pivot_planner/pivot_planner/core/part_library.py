@@ -2,8 +2,8 @@
 
 A definition names its mesh (relative to the YAML), the mesh units in metres, an optional
 COG override, the friction coefficient, the density, the default target pose and, optionally,
-the gripper pads to mount for it (``pads: 9mm``; else the cell picks them, core.pad_choice). Meshes are
-read only from inside the library directory: a name that resolves outside it (``..``, an
+the gripper pads to mount for it (``pads: 9mm``; else the cell picks them, core.pad_choice).
+Meshes are read only from inside the library directory: a name that resolves outside it (``..``, an
 absolute path, a symlink out) is refused.
 """
 
