@@ -19,3 +19,4 @@ executor:
     max_attempts: 3          # failed grasps before recirculation
     max_steps: 4             # most pivot grasps in a plan
     allow_capturing: true    # also capturing pivot grasps (tumble onto the goal after the set-down)
+    pads: ""                 # pads of the gripper's set for the run; '' = its mounted ones

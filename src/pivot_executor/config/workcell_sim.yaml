@@ -11,3 +11,4 @@ workcell_sim:
     drop_height: 0.06        # spawned parts start this high above the belt [m]
     record_dir: ""           # PNG frames of the run go here ('' = none)
     record_period: 0.2       # sim time between frames [s]
+    pads: ""                 # pads of the gripper's set for the run; '' = its mounted ones

@@ -4,9 +4,11 @@
      the fingertip pads turn freely on continuous joints about that same axis (the passive
      pivot). With j3 = 0 the jaw centre is 0.2 m above the table plane z = 0.
      Joint values: j1, j2, j4 [rad]; j3 [m] down; jf_l, jf_r [m] pad travel from the centre.
-     The pads' inertia about the bearing (1e-5 kg m^2) stands for the bearing's rotor. (Its
-     damper is implicit, a velocity motor in the workcell, so it is stable at any damping;
-     pads a tenth as heavy let the light motor cover tumble off its grasp in the carry.) -->
+     The fingers' and pads' shapes, the pads' mass and inertia and the fingers' stroke below
+     are those of the cell's 12 mm pads: the workcell sets them at load from the gripper
+     description (pivot_planner config/gripper.yaml, sim/gripper_urdf.py) with the pads
+     mounted for the run. (The bearing damper is implicit, a velocity motor in the workcell,
+     so it is stable at any damping.) -->
 <robot name="scara_pivot_gripper">
   <link name="base">
     <inertial><origin xyz="0 0 0.2"/><mass value="20"/>
