@@ -103,17 +103,20 @@ def main():
     parser.add_argument('--seed', type=int, default=6)
     parser.add_argument('--part-types', default='notched_block,chamfered_block,motor_cover')
     parser.add_argument('--out', default=None)
+    parser.add_argument('--pads', default=None,
+                        help="mount these pads of the gripper's set (default: picked per part)")
     args = parser.parse_args()
     library = PartsLibrary(PlannerSettings(
-        parts_dir=default_parts_dir(), gripper=cell_gripper()))
-    lines = ['| part | right / starts | per start pose (right / starts) | time per grasp [s] |',
-             '|---|---:|---|---:|']
+        parts_dir=default_parts_dir(), gripper=cell_gripper(), pads=args.pads))
+    lines = ['| part | pads | right / starts | per start pose (right / starts) | time per '
+             'grasp [s] |', '|---|---|---:|---|---:|']
     for part_type in args.part_types.split(','):
         counts, grasp_time = replay(library, part_type, args.trials, args.seed)
         right = sum(c[0] for c in counts.values())
         tried = sum(c[1] for c in counts.values())
         poses = ', '.join(f'{s}: {c[0]}/{c[1]}' for s, c in counts.items())
-        lines.append(f'| {part_type} | {right} / {tried} | {poses} | {grasp_time:.2f} |')
+        lines.append(f'| {part_type} | {library.pad_choice(part_type).pad} | {right} / {tried} '
+                     f'| {poses} | {grasp_time:.2f} |')
     text = '\n'.join(lines)
     print(text)
     if args.out:

@@ -303,12 +303,16 @@ def test_parameters_are_validated(graph):
 
 
 def test_the_pads_are_reported_and_the_gripper_parameters_checked(graph):
-    """The chamfered block's plans need fewer grasps with pads under 12 mm (9 mm pads tie
-    with 6 mm ones and are larger): the node reports its pick."""
-    response = graph.call(LoadPart, 'load_part', part_id='chamfered_block', reload=False)
+    """Every pad feeds the notched block in as many grasps: the largest is picked. The
+    chamfered block's definition names its pads."""
+    response = graph.call(LoadPart, 'load_part', part_id='notched_block', reload=False)
     assert response.status.code == Status.SUCCESS
-    assert 'pads 9mm (picked: 100.0 % of drops fed' in response.status.message
-    assert 'chamfered_block 9mm' in graph.call(ListParts, 'list_parts').status.message
+    assert 'pads 12mm (picked: 100.0 % of drops fed, 1.16 grasps expected; 6mm 100.0 %, ' \
+        '1.16; 9mm 100.0 %, 1.16)' in response.status.message
+    response = graph.call(LoadPart, 'load_part', part_id='chamfered_block', reload=False)
+    assert 'pads 12mm (named by the part definition)' in response.status.message
+    listed = graph.call(ListParts, 'list_parts').status.message
+    assert 'chamfered_block 12mm' in listed and 'notched_block 12mm' in listed
     for name, value, reason in (('pads', '7mm', "no pads '7mm' in the set"),
                                 ('gripper_file', '/no/such.yaml',
                                  'cannot read gripper description')):
