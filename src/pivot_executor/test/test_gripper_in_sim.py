@@ -119,3 +119,74 @@ def test_the_nodes_mount_the_runs_pads_and_refuse_unknown_ones(node_name):
                       parameter_overrides=[Parameter('pads', value='7mm')])
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_a_flat_plate_is_pivoted_on_small_pads_where_large_ones_strike_the_table():
+    """A 10 mm plate lying flat: a pivot onto a side face has its axis at the COG, 5 mm up.
+    Lowered there, the 6 mm pads (3 mm below the axis) clear the table and the 12 mm pads
+    (6 mm below it) press on it. On the 6 mm pads the plate is held, lifted and turned off
+    its face: set down on the 10 mm side face (a 5 mm margin) it stays there or tips on over
+    onto the opposite flat face."""
+    import math
+    import trimesh
+    from pivot_executor.pivot_motion import (bearing_damping, part_inertia,
+                                             plan_pivot_motion, squeeze_force)
+    from pivot_executor.sim.kinematics import UnreachableError
+    from pivot_executor.sim.pivot_cycle import run_pivot_cycle
+    from pivot_executor.sim.workcell import MotionError
+    from pivot_planner.core import GripperLimits, part_from_arrays, stable_poses, \
+        transition_matrix
+    from pivot_planner.core.orientation import DOWN, rest_rotation
+
+    box = trimesh.creation.box([0.06, 0.04, 0.01])
+    plate = part_from_arrays(box.vertices, box.faces)
+    poses = stable_poses(plate)
+    flat = next(p.id for p in poses if abs(p.com_height - 0.005) < 1e-9)
+    other_flat = next(p.id for p in poses if abs(p.com_height - 0.005) < 1e-9 and p.id != flat)
+    side = next(p.id for p in poses if abs(p.com_height - 0.02) < 1e-9)   # on a 60 mm edge
+    grasp = transition_matrix(plate, poses, 0.8, limits=GripperLimits(
+        min_hang_distance=CELL.min_hang_distance)).transitions[flat][side].grasp
+    density, mu = 2700.0, 0.8
+    mass = plate.volume * density
+
+    def cell_with_plate(pads):
+        cell = Workcell(gripper=CELL.with_pads(pads))
+        rotation = rest_rotation(poses[flat].normal, 0.3)
+        position = np.array([0.82, -0.40, poses[flat].com_height + 5e-4])
+        cell.add_part(1, 'plate', plate, density, mu, position, rotation)
+        cell.step(120)
+        position, rotation, _, _ = cell.part_state(1)
+        motion = plan_pivot_motion(position, rotation, grasp, plate, poses[side], None,
+                                   (0.78, -0.57), None, squeeze_force(mass, mu, cell.gripper),
+                                   bearing_damping(part_inertia(plate, density), mass, grasp,
+                                                   cell.gripper), cell.gripper)
+        assert motion.grasp_point[2] == pytest.approx(0.005, abs=1e-3)
+        return cell, motion
+
+    touching = {}
+    for pads in ('6mm', '12mm'):
+        cell, motion = cell_with_plate(pads)
+        try:
+            cell.open_gripper(motion.opening)
+            cell.move_tool(*motion.approach_point, motion.jaw_yaw)
+            try:
+                cell.move_tool(*motion.grasp_point, motion.jaw_yaw, speed_scale=0.3)
+            except (MotionError, UnreachableError):   # stopped by the table: the contacts tell
+                pass
+            touching[pads] = any(
+                pybullet.getContactPoints(cell.robot, cell.table, _link(cell, name),
+                                          physicsClientId=cell.client)
+                for name in ('pad_l', 'pad_r'))
+        finally:
+            cell.close()
+    assert touching == {'6mm': False, '12mm': True}
+    cell, motion = cell_with_plate('6mm')
+    try:
+        result = run_pivot_cycle(cell, 1, motion)
+    finally:
+        cell.close()
+    assert result.held and not result.dropped
+    down = result.rotation.T @ DOWN
+    angles = {pose: math.degrees(math.acos(np.clip(down @ poses[pose].normal, -1, 1)))
+              for pose in (side, other_flat)}
+    assert min(angles.values()) < 2.0, angles
