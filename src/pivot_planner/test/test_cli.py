@@ -184,6 +184,14 @@ def test_the_cell_gripper_is_the_default_and_flags_override_it(tmp_path):
     plate = _plate(tmp_path, 14.0)
     out, picked = _matrix(tmp_path, plate)
     assert 'gripper scara_pivot_gripper' in out and 'pads 6mm (picked' in out
+    # The cell's planner (in metres) picks the same pads and has the same grasps.
+    from pivot_planner.core.gripper import cell_gripper
+    from pivot_planner.planning_service import PartsLibrary, PlannerSettings
+    library = PartsLibrary(PlannerSettings(parts_dir=str(tmp_path), gripper=cell_gripper()))
+    assert library.pad_choice('plate').describe() in out
+    planner = library.matrix('plate', 0.5)
+    assert _accessible(picked) == {(t.from_id, t.to_id) for row in planner.transitions
+                                   for t in row if t is not None and t.accessible}
     _, big = _matrix(tmp_path, plate, '--pads', '12mm')
     flat = [i for i, p in enumerate(big['stable_poses']) if p['com_height'] == pytest.approx(7.0)]
     assert not {i for i, _ in _accessible(big)} & set(flat)
