@@ -224,10 +224,10 @@ class PartsLibrary:
         if part.definition.pads is not None:
             return choose_pads(gripper, (), None, 0, named=part.definition.pads)
         target = part.definition.default_target_pose
-        if not 0 <= target < len(part.poses):
-            raise InvalidArgumentError(
-                f'{part_id!r}: default_target_pose {target} is not one of its stable poses '
-                f'0..{len(part.poses) - 1}: the pads cannot be picked for it')
+        if not 0 <= target < len(part.poses):   # nothing to pick for; plans to others work
+            return choose_pads(gripper, (), None, 0, named=gripper.mounted, named_by=(
+                f'gripper description: default_target_pose {target} is not one of the '
+                f'stable poses 0..{len(part.poses) - 1}'))
         try:
             probabilities = self.tumbling(part_id).probabilities
         except TumblingError as error:   # no drop prediction to pick by

@@ -224,3 +224,18 @@ def test_without_a_gripper_the_paper_s_ideal_fingers_plan(tmp_path):
     assert library.pad_choice('plate') is None and library.gripper('plate') is None
     assert library.limits('plate') == PlannerSettings(parts_dir=library_dir).limits
     assert np.isfinite(library.matrix('plate', 0.0).required_mu()).sum() == 24
+
+
+def test_without_a_target_to_pick_for_the_mounted_pads_are_kept(tmp_path):
+    library_dir = str(tmp_path / 'parts')
+    _plate_library(library_dir, 14.0)
+    path = os.path.join(library_dir, 'plate.yaml')
+    with open(path, encoding='utf-8') as stream:
+        text = stream.read().replace('default_target_pose: 0', 'default_target_pose: 9')
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write(text)
+    library = PartsLibrary(PlannerSettings(parts_dir=library_dir, gripper=CELL))
+    choice = library.pad_choice('plate')
+    assert choice.pad == '12mm'
+    assert 'default_target_pose 9 is not one of the stable poses 0..5' in choice.describe()
+    assert library.matrix('plate', 0.0).mu == 0.5
