@@ -31,9 +31,9 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from pivot_planner.core import (GripperLimits, NoTransferGraspError, PivotPlannerError,
-                                list_definitions, load_library_part, read_definition,
-                                transfer_grasp)
+from pivot_planner.core import (NoTransferGraspError, PivotPlannerError, list_definitions,
+                                load_library_part, read_definition, transfer_grasp)
+from pivot_planner.core.gripper import default_gripper_file, gripper_limits, read_gripper
 from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_vertical
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
@@ -83,8 +83,6 @@ class ExecutorNode(Node):
                         'part set down in the target pose but off the target yaw, before that '
                         'counts as a failed attempt',
             integer_range=[IntegerRange(from_value=0, to_value=20, step=1)]))
-        number('min_axis_height', 0.0, 0.0, 2.0, 'least grasp axis height above the table '
-               'of a transfer grasp (the pads\' reach) [m]; 0: no limit')
         self.declare_parameter('max_steps', 4, ParameterDescriptor(
             description='most pivot grasps in a plan',
             integer_range=[IntegerRange(from_value=1, to_value=10, step=1)]))
@@ -95,6 +93,18 @@ class ExecutorNode(Node):
             description="the planner's parts library (geometry for the tool clearances)"))
         self.declare_parameter('feeding', False, ParameterDescriptor(
             description='start feeding at once (else wait for feeder_control START)'))
+        self.declare_parameter('gripper_file', default_gripper_file(), ParameterDescriptor(
+            description='the gripper description YAML (jaws, pads, squeeze limits, bearings)'))
+        self.declare_parameter('pads', '', ParameterDescriptor(
+            description="the pads of the gripper's set mounted for this run; '' = the "
+                        "description's mounted pads"))
+        try:
+            gripper = read_gripper(self.get_parameter('gripper_file').value)
+            pads = self.get_parameter('pads').value
+            self._gripper_model = gripper.with_pads(pads) if pads else gripper
+        except PivotPlannerError as error:   # no jaws to drive
+            self.get_logger().fatal(str(error))
+            raise SystemExit(2) from None
 
         self._lock = threading.RLock()
         self._parts = self._load_parts()
@@ -596,21 +606,22 @@ class ExecutorNode(Node):
             tumble = quaternion_to_matrix([turn.x, turn.y, turn.z, turn.w]) \
                 if message.capturing else None
             final = job.step == len(steps) - 1
+        gripper = self._gripper_model
         place = (self.get_parameter('place_x').value, self.get_parameter('place_y').value) \
             if final else (self.get_parameter('regrasp_x').value,
                            self.get_parameter('regrasp_y').value)
         motion = plan_pivot_motion(position, rotation, grasp, info.model, goal_pose,
                                    yaw if final else None, place, tumble,
-                                   squeeze_force(info.mass, info.definition.mu),
+                                   squeeze_force(info.mass, info.definition.mu, gripper),
                                    bearing_damping(self._inertias[job.part_type], info.mass,
-                                                   grasp))
+                                                   grasp, gripper), gripper)
         speed = self.get_parameter('speed_scale').value
         # Parallel jaws: psi and psi + pi grasp alike; take the one nearer the wrist's yaw.
         jaw_yaw = motion.jaw_yaw
         if abs(math.remainder(jaw_yaw - self._jaw_yaw, 2 * math.pi)) > math.pi / 2:
             jaw_yaw += math.pi
         carried_yaw = jaw_yaw + motion.wrist_turn
-        opening = min(motion.opening, 0.14)
+        opening = min(motion.opening, self._gripper_model.max_opening)
         blocker = self._part_in_the_jaws_way(job.instance_id, motion.grasp_point, jaw_yaw,
                                              opening)
         if blocker is not None:
@@ -645,10 +656,10 @@ class ExecutorNode(Node):
         ``part_type`` in pose ``pose_id``, or the reason there is none (str); computed once."""
         info = self._parts[part_type]
         mu = self.get_parameter('mu').value or info.definition.mu
-        height = self.get_parameter('min_axis_height').value
-        key = (part_type, pose_id, mu, height)
+        key = (part_type, pose_id, mu)
         if key not in self._transfers:
-            limits = transfer_limits(GripperLimits(min_axis_height=height or None))
+            # The mounted pads' reach: the same limits as the planner's pivot grasps.
+            limits = transfer_limits(gripper_limits(self._gripper_model), self._gripper_model)
             try:
                 self._transfers[key] = transfer_grasp(info.model, info.poses[pose_id], mu,
                                                       limits)
@@ -669,7 +680,7 @@ class ExecutorNode(Node):
                 continue
             position, rotation = self._pose(detection)
             if fingers_meet(info.model.vertices @ rotation.T + position, grasp_point, jaw_yaw,
-                            opening):
+                            opening, self._gripper_model):
                 return other
         return None
 
@@ -727,7 +738,8 @@ class ExecutorNode(Node):
         job.record.attempts += 1
         self.get_logger().warning(f'part {job.instance_id}: {reason} '
                                   f'(attempt {job.record.attempts})')
-        self._queue = [('open', 0.14, ExecutorState.RELEASE)] if self._queue else []
+        self._queue = [('open', self._gripper_model.max_opening, ExecutorState.RELEASE)] \
+            if self._queue else []
         if self._queue:
             self._queue.append(('arm', self._safe_point(), 0.0,
                                 self.get_parameter('speed_scale').value,

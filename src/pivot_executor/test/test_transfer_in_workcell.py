@@ -10,18 +10,19 @@ import numpy as np
 import pytest
 import trimesh
 
-from pivot_executor.cell_launcher import MIN_AXIS_HEIGHT
-from pivot_executor.pivot_motion import (JAW_CLEARANCE, MAX_JAW_OPENING, bearing_damping,
-                                         part_inertia, plan_pivot_motion, squeeze_force,
-                                         transfer_limits)
+from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
+                                         squeeze_force, transfer_limits)
 from pivot_executor.sim.pivot_cycle import run_pivot_cycle
 from pivot_executor.sim.workcell import Workcell
-from pivot_planner.core import (GripperLimits, NoTransferGraspError, part_from_arrays,
-                                stable_poses, transfer_grasp)
+from pivot_planner.core import NoTransferGraspError, part_from_arrays, stable_poses, \
+    transfer_grasp
+from pivot_planner.core.gripper import cell_gripper, gripper_limits
 from pivot_planner.core.orientation import DOWN, rest_rotation, yaw_about_vertical
 
 DENSITY = 1100.0   # [kg/m^3] a plastic plate
 MU = 0.6
+GRIPPER = cell_gripper()                  # the mounted 12 mm pads
+MIN_AXIS_HEIGHT = GRIPPER.min_axis_height  # 9 mm: half the pad and the table clearance
 
 
 def _plate(thickness):
@@ -31,7 +32,7 @@ def _plate(thickness):
 
 
 def _cell_limits():
-    return transfer_limits(GripperLimits(min_axis_height=MIN_AXIS_HEIGHT))
+    return transfer_limits(gripper_limits(GRIPPER), GRIPPER)
 
 
 def test_cell_transfer_limits_keep_the_pads_off_the_table_and_within_the_jaws():
@@ -40,7 +41,7 @@ def test_cell_transfer_limits_keep_the_pads_off_the_table_and_within_the_jaws():
     grasp = transfer_grasp(part, pose, MU, _cell_limits())
     assert pose.com_height + grasp.hang_distance >= MIN_AXIS_HEIGHT
     opening = np.linalg.norm(grasp.contact_positive - grasp.contact_negative)
-    assert opening + 2 * JAW_CLEARANCE <= MAX_JAW_OPENING
+    assert opening + 2 * GRIPPER.opening_clearance <= GRIPPER.max_opening
     with pytest.raises(NoTransferGraspError, match='least axis height'):
         thin = _plate(0.006)
         transfer_grasp(thin, min(stable_poses(thin), key=lambda p: p.com_height), MU,
