@@ -1,8 +1,13 @@
 from glob import glob
+import os
 
 from setuptools import find_packages, setup
 
 package_name = 'pivot_planner'
+# Mirrors pivot_planner.core.part_model.SUPPORTED_FORMATS (setup.py cannot import the package:
+# test_setup_installs_every_mesh_format checks the two agree).
+MESH_FORMATS = ('stl', 'obj', 'ply', 'off')
+PART_FILES = ('.yaml', '.yml') + tuple('.' + extension for extension in MESH_FORMATS)
 
 setup(
     name=package_name,
@@ -12,7 +17,11 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'README.md']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
-        ('share/' + package_name + '/parts', glob('parts/*.yaml') + glob('parts/*.stl')),
+        # Every part definition and every mesh format the loader reads
+        # (pivot_planner.core.part_model.SUPPORTED_FORMATS), in either case.
+        ('share/' + package_name + '/parts', sorted(
+            path for path in glob('parts/*') if os.path.isfile(path)
+            and os.path.splitext(path)[1].lower() in PART_FILES)),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -27,13 +27,15 @@ class Cell:
     """planner, pose_sensor, workcell_sim and executor (or some of them) in one namespace.
 
     ``remap`` maps names for every node, e.g. {'plan_reorientation':
-    '/shared/plan_reorientation'} for cells sharing one planner.
+    '/shared/plan_reorientation'} for cells sharing one planner. ``parts_dir`` (default: the
+    installed library) is every node's parts library.
     """
 
     def __init__(self, namespace, log_dir, sim=(), sensor=(), executor=(), planner=(),
-                 roles=ROLES, remap=None):
+                 roles=ROLES, remap=None, parts_dir=None):
         self.namespace = namespace
         self.remap = dict(remap or {})
+        self.parts_dir = parts_dir
         self.log_dir = log_dir
         self.processes = {}
         os.makedirs(log_dir, exist_ok=True)
@@ -51,6 +53,8 @@ class Cell:
     def start(self, role, package, name, parameters):
         if role == 'planner':
             parameters = PLANNER_GRIPPER + list(parameters)
+        if self.parts_dir is not None:
+            parameters = [f'parts_dir:={os.path.abspath(self.parts_dir)}', *parameters]
         arguments = [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}']
         for source, target in self.remap.items():
             arguments += ['-r', f'{source}:={target}']

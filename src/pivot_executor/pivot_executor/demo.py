@@ -23,7 +23,8 @@ from rosgraph_msgs.msg import Clock
 from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import FeederControl, GetStatistics, ListParts, SetTargetPose, SpawnPart
 
-from pivot_planner.core import load_library_part, read_definition
+from pivot_planner.core import (PivotPlannerError, check_library_dir, load_library_part,
+                                read_definition)
 from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.ros_support import default_parts_dir
 
@@ -61,7 +62,11 @@ OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
 def _parser():
     parser = argparse.ArgumentParser(prog='pivot-feeder-demo', description=__doc__.split('\n')[0])
     parser.add_argument('--parts', type=int, default=20, help='parts to feed')
-    parser.add_argument('--part-type', default='notched_block')
+    parser.add_argument('--part-type', default='notched_block',
+                        help='part type: a definition (PART.yaml) of the parts library')
+    parser.add_argument('--parts-dir', default=None,
+                        help='parts library of every node: part definition YAMLs and their '
+                             'meshes (default: the installed samples)')
     parser.add_argument('--target', type=int, default=None,
                         help='target stable pose (default: the part definition\'s)')
     parser.add_argument('--seed', type=int, default=1)
@@ -99,12 +104,22 @@ def fed_pose_errors(parts_dir, events, truth):
     return errors
 
 
+def load_demo_part(parts_dir, part_type):
+    """The LibraryPart the demo feeds; raises PivotPlannerError naming an unknown part type
+    (and the library's types) or the part's load error."""
+    part_types = check_library_dir(parts_dir)
+    if part_type not in part_types:
+        raise PivotPlannerError(f'unknown part type {part_type!r}; the parts library '
+                                f'{parts_dir!r} has {", ".join(part_types)}')
+    return load_library_part(read_definition(os.path.join(parts_dir, f'{part_type}.yaml'),
+                                             parts_dir))
+
+
 class DemoRun:
-    def __init__(self, args):
+    def __init__(self, args, part=None):
         self.args = args
-        parts_dir = default_parts_dir()
-        self.part = load_library_part(read_definition(
-            os.path.join(parts_dir, f'{args.part_type}.yaml'), parts_dir))
+        self.parts_dir = parts_dir_of(args)
+        self.part = part if part is not None else load_demo_part(self.parts_dir, args.part_type)
         self.pitch = supply_pitch(self.part)
         os.makedirs(args.out, exist_ok=True)
         sim = [f'seed:={args.seed}']
@@ -120,7 +135,7 @@ class DemoRun:
             sim += [f'record_dir:={os.path.abspath(os.path.join(args.out, "demo_frames"))}',
                     'record_period:=0.25']
         self.cell = Cell(args.namespace, os.path.join(args.out, 'demo_logs'), sim=sim,
-                         sensor=sensor)
+                         sensor=sensor, parts_dir=self.parts_dir)
         rclpy.init()
         self.node = rclpy.create_node('pivot_feeder_demo', namespace=args.namespace)
         self.lock = threading.Lock()
@@ -240,7 +255,7 @@ class DemoRun:
             lines.append(f'  not fed ({count}): {reason}')
         with self.lock:
             truth = dict(self.truth)
-        errors = fed_pose_errors(default_parts_dir(), [e for _, e in events.values()], truth)
+        errors = fed_pose_errors(self.parts_dir, [e for _, e in events.values()], truth)
         if errors:
             lines.append(f'ground truth: {sum(a < 3.0 for a in errors.values())} of '
                          f'{len(errors)} fed parts rest on the target pose within 3 deg '
@@ -296,10 +311,25 @@ class DemoRun:
         self.cell.close()
 
 
+def parts_dir_of(args):
+    """The demo's parts library: --parts-dir, else the installed samples."""
+    return os.path.abspath(args.parts_dir) if getattr(args, 'parts_dir', None) \
+        else default_parts_dir()
+
+
 def main(argv=None):
+    """Console entry point: a bad part type or parts library is one line and exit code 2."""
     args = _parser().parse_args(argv)
+    try:
+        part = load_demo_part(parts_dir_of(args), args.part_type)
+        if args.target is not None and not 0 <= args.target < len(part.poses):
+            raise PivotPlannerError(f'--target {args.target}: {args.part_type!r} has '
+                                    f'{len(part.poses)} stable poses (0..{len(part.poses) - 1})')
+    except PivotPlannerError as error:
+        print(f'pivot-feeder-demo: error: {error}', file=sys.stderr)
+        return 2
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    demo = DemoRun(args)
+    demo = DemoRun(args, part)
     try:
         statistics, wall = demo.run()
         code = demo.report(statistics, wall)

@@ -11,6 +11,8 @@ uint16 UNREACHABLE_GOAL = 103      # no plan within max_steps at this friction
 uint16 PART_LOAD_FAILED = 104      # the part's mesh or definition failed validation
 uint16 PATH_OUTSIDE_LIBRARY = 105  # a mesh path resolves outside parts_dir: refused, not read
 uint16 NOT_AT_REST = 106           # observed orientation is not a stable pose (see message)
+uint16 PLANNER_BUSY = 107          # still computing after request_timeout, or too many
+                                   # computations under way: ask again later
 uint16 PLANNER_INTERNAL_ERROR = 199
 
 # workcell sim

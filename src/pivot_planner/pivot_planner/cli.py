@@ -12,7 +12,8 @@ import time
 
 import numpy as np
 
-from .core import (GripperLimits, PivotPlannerError, augmented_matrix, capture_regions,
+from .core import (GripperLimits, InvalidArgumentError, PivotPlannerError, augmented_matrix,
+                   capture_regions,
                    capturing_grasps, gauss_map, load_part, plan_lengths, shortest_plan,
                    stable_poses, transition_matrix)
 from .core.capturing_grasps import DEFAULT_RESOLUTION
@@ -110,6 +111,18 @@ def _limits(args):
                          min_start_lever=args.min_start_lever)
 
 
+def _check_figure(path):
+    """Refuse, before any work, a figure file of a format matplotlib cannot write."""
+    if path is None:
+        return
+    extension = os.path.splitext(path)[1].lower().lstrip('.')
+    from matplotlib.backend_bases import FigureCanvasBase
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if extension and extension not in formats:
+        raise InvalidArgumentError(f'--figure {path!r}: unsupported image format '
+                                   f'{extension!r}; expected one of {", ".join(sorted(formats))}')
+
+
 def _write(path, document):
     with open(path, 'w', encoding='utf-8') as stream:
         json.dump(document, stream, indent=1)
@@ -117,6 +130,7 @@ def _write(path, document):
 
 def run(argv=None):
     args = _parser().parse_args(argv)
+    _check_figure(getattr(args, 'figure', None))
     begin = time.perf_counter()
     part, poses = _load(args)
     print(f'{part.source}: {part.n_vertices} vertices, {part.n_faces} faces '

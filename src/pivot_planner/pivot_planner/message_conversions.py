@@ -9,9 +9,11 @@ from pivot_msgs.msg import (LambdaInterval, PartInfo, PivotGrasp, Plan, PlanStep
 from .core import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, NotAtRestError,
                    PartFileError, PathOutsideLibraryError, UnknownPartError, UnknownPoseError,
                    UnreachableGoalError)
+from .computations import PlannerBusyError, StillComputingError
 from .core.orientation import matrix_to_quaternion
 
 ERROR_CODES = (
+    ((StillComputingError, PlannerBusyError), Status.PLANNER_BUSY),
     (PathOutsideLibraryError, Status.PATH_OUTSIDE_LIBRARY),
     (UnknownPartError, Status.UNKNOWN_PART),
     (NotAtRestError, Status.NOT_AT_REST),

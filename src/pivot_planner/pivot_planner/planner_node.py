@@ -4,8 +4,8 @@ A thin layer over planning_service: it declares and validates parameters, transl
 messages, maps the core's exceptions to status codes, and publishes RViz markers.
 """
 
-import os
 import threading
+import time
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
@@ -21,9 +21,15 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from . import message_conversions as convert
-from .core import GripperLimits, PivotPlannerError
+from .core import GripperLimits, PivotPlannerError, check_library_dir
 from .core.orientation import rest_rotation
 from .core.transition_graph import plan_lengths
+from .marker_mesh import decimate
+
+# Stable pose markers: the first (most stable) poses, and the triangles of all of them
+# together (decimated, see marker_mesh).
+MAX_POSE_MARKERS = 64
+MAX_MARKER_TRIANGLES = 40000
 from .planning_service import NODE_LIMITS, PartsLibrary, PlannerSettings
 from .ros_support import default_parts_dir, latched_qos, run_node
 
@@ -37,6 +43,8 @@ class PlannerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('pivot_planner', **kwargs)
         self._declare_parameters()
+        # Refused at start-up (run_node: one line, exit 1): a node serving no parts.
+        check_library_dir(self.get_parameter('parts_dir').value)
         self._library_lock = threading.Lock()
         self._library = PartsLibrary(self._settings())
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -58,7 +66,7 @@ class PlannerNode(Node):
 
     def _warm_up(self, library):
         """Prepare every library part in the background (a capturing plan's first request
-        would otherwise take seconds)."""
+        would otherwise take seconds); the warm-up waits as long as that takes."""
         try:
             ids = library.part_ids()
         except PivotPlannerError:
@@ -80,7 +88,9 @@ class PlannerNode(Node):
                 FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0)])
 
         self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
-            description='directory of part definition YAMLs and their meshes'))
+            description='directory of part definition YAMLs and their meshes; read-only: '
+                        'set at start-up only (a peer must not point the node at other files)',
+            read_only=True))
         self.declare_parameter('default_mu', 0.5, ParameterDescriptor(
             description='friction when neither request nor part definition gives one [1]',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)]))
@@ -100,6 +110,14 @@ class PlannerNode(Node):
         self.declare_parameter('cache_size', 64, ParameterDescriptor(
             description='transition matrices kept (least recently used dropped)',
             integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)]))
+        self.declare_parameter('request_timeout', 30.0, ParameterDescriptor(
+            description='longest a request waits for a result being computed; then it is '
+                        'answered PLANNER_BUSY and the computation goes on [s]',
+            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=3600.0,
+                                                     step=0.0)]))
+        self.declare_parameter('max_computations', 8, ParameterDescriptor(
+            description='computations requests may start at once (more: PLANNER_BUSY)',
+            integer_range=[IntegerRange(from_value=1, to_value=64, step=1)]))
         self.declare_parameter('classification_tolerance', 0.087, ParameterDescriptor(
             description='largest angle between the observed down direction and a stable '
                         'pose normal for the part to count as resting on it [rad]',
@@ -116,7 +134,7 @@ class PlannerNode(Node):
         values = {name: self.get_parameter(name).value for name in (
             'parts_dir', 'default_mu', 'max_jaw_opening', 'fingertip_radius', 'min_axis_height',
             'min_hang_distance', 'min_start_lever', 'cache_size', 'classification_tolerance',
-            'min_well_depth')}
+            'min_well_depth', 'request_timeout', 'max_computations')}
         values.update(overrides or {})
 
         def limit(name):
@@ -129,16 +147,14 @@ class PlannerNode(Node):
                                  min_axis_height=limit('min_axis_height'),
                                  min_hang_distance=limit('min_hang_distance'),
                                  min_start_lever=limit('min_start_lever')),
-            cache_size=values['cache_size'],
+            cache_size=values['cache_size'], request_timeout=values['request_timeout'],
+            max_computations=values['max_computations'],
             classification_tolerance=values['classification_tolerance'],
             min_well_depth=values['min_well_depth'])
 
     def _on_set_parameters(self, parameters):
         """Validate a parameter change; a new library (empty caches) on success."""
         overrides = {p.name: p.value for p in parameters}
-        if 'parts_dir' in overrides and not os.path.isdir(str(overrides['parts_dir'])):
-            return SetParametersResult(successful=False, reason=(
-                f'parts_dir {overrides["parts_dir"]!r} is not a directory'))
         try:
             settings = self._settings(overrides)
         except PivotPlannerError as error:
@@ -185,9 +201,14 @@ class PlannerNode(Node):
         """All part types of the library with their load status."""
         def work(response):
             library = self.library
-            response.parts = [convert.part_info_message(library.status(part_id),
-                                                        library.prepared(part_id))
-                              for part_id in library.part_ids()]
+            # One deadline for the whole list: a part still loading then is reported
+            # PLANNER_BUSY, and the others are served.
+            deadline = time.monotonic() + library.settings.request_timeout
+            response.parts = [
+                convert.part_info_message(
+                    library.status(part_id, timeout=max(0.0, deadline - time.monotonic())),
+                    library.prepared(part_id))
+                for part_id in library.part_ids()]
             response.status = convert.status(message=f'{len(response.parts)} parts')
         return self._answer(response, work)
 
@@ -258,16 +279,21 @@ class PlannerNode(Node):
         return marker
 
     def _publish_pose_markers(self, part_id, part):
-        """The part mesh resting in each stable pose, in a row along x."""
+        """The part mesh resting in each stable pose, in a row along x: a decimated mesh and
+        at most MAX_POSE_MARKERS poses (the most stable), so that the message stays small
+        whatever the part."""
         markers = MarkerArray()
         spacing = 1.5 * part.model.size
-        corners = part.model.vertices[part.model.triangles] - part.model.com
-        for pose in part.poses:
+        shown = part.poses[:MAX_POSE_MARKERS]
+        vertices, triangles = decimate(part.model.vertices, part.model.triangles,
+                                       max(100, MAX_MARKER_TRIANGLES // max(1, len(shown))))
+        corners = (vertices[triangles] - part.model.com).reshape(-1, 3)
+        for pose in shown:
             marker = self._marker(f'{part_id}/stable_poses', pose.id, Marker.TRIANGLE_LIST)
             rotation = rest_rotation(pose.normal, 0.0)
             offset = [pose.id * spacing, 0.0, pose.com_height]
             marker.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in
-                             (corners.reshape(-1, 3) @ rotation.T + offset)]
+                             (corners @ rotation.T + offset)]
             marker.scale.x = marker.scale.y = marker.scale.z = 1.0
             marker.color = ColorRGBA(r=0.6, g=0.65, b=0.75, a=1.0)
             markers.markers.append(marker)

@@ -13,17 +13,19 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
+from .computations import MISSING, Computations, PlannerBusyError, StillComputingError
 from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
-                   InvalidArgumentError, LibraryPart, PartDefinition, PivotPlannerError,
+                   InvalidArgumentError, LibraryPart, PartDefinition, PartFileError,
+                   PivotPlannerError,
                    TransitionMatrix, UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
-from .core.orientation import (DOWN, classify_orientation, pivot_rotation,
+from .core.orientation import (DOWN, check_yaw, classify_orientation, pivot_rotation,
                                quaternion_to_matrix, rest_rotation, yaw_about_vertical)
 from .core.transition_graph import UNREACHABLE, Plan, check_mu, plan_lengths
 
 __all__ = ['PlannerSettings', 'LoadedPart', 'PlanResult', 'PartsLibrary', 'PartStatus',
-           'NODE_LIMITS', 'Tumbling']
+           'NODE_LIMITS', 'Tumbling', 'StillComputingError', 'PlannerBusyError']
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,10 @@ class PlannerSettings:
     default_mu: float = 0.5
     limits: GripperLimits = field(default_factory=GripperLimits)
     cache_size: int = 64
+    # [s] the longest a request waits for a result being computed (None: no limit); after
+    # it the request gets StillComputingError and the computation goes on in the background.
+    request_timeout: Optional[float] = 30.0
+    max_computations: int = 8                 # computations started by requests at once
     classification_tolerance: float = 0.087   # [rad] ~5 degrees
     # A part set down on a pose in a shallower well than this rolls on too easily (the
     # chamfered block's 0.4 mm chamfer pose, say): plans avoid passing through such poses.
@@ -92,8 +98,11 @@ class PlanResult:
 class PartsLibrary:
     """Part definitions of one directory, loaded on demand, with an LRU cache of matrices.
 
-    Thread-safe: a matrix is computed once even when requested by several threads at once,
-    and requests for cached results never wait for a computation of another part.
+    Thread-safe: a result is computed once (in the background, see computations) even when
+    requested by several threads at once, requests for cached results never wait for a
+    computation of another part, and no request waits longer than settings.request_timeout.
+    Bounded: matrices (cache_size) and plans (64 cache_size) are LRU caches; the per-part
+    results (part, Gauss map, capturing grasps) are kept for the library's parts only.
     """
 
     def __init__(self, settings: PlannerSettings):
@@ -104,7 +113,13 @@ class PartsLibrary:
         self._plans: 'OrderedDict[tuple, Optional[Plan]]' = OrderedDict()
         self._tumbling: Dict[str, Tumbling] = {}
         self._captures: Dict[str, Dict[Tuple[int, int], Optional[CaptureGrasp]]] = {}
-        self._key_locks: Dict[object, threading.Lock] = {}
+        self._computations = Computations(self._lock, settings.request_timeout,
+                                          settings.max_computations)
+
+    @property
+    def computations(self) -> Computations:
+        """The computations under way (``unbounded()`` lifts the request timeout)."""
+        return self._computations
 
     # -- parts -----------------------------------------------------------------------------
     def part_ids(self) -> Tuple[str, ...]:
@@ -120,30 +135,42 @@ class PartsLibrary:
                 return path
         raise UnknownPartError(f'unknown part {part_id!r}')
 
-    def status(self, part_id: str) -> PartStatus:
-        """Load the part if needed; a failure is kept and reported, not raised."""
-        with self._lock:
-            known = self._parts.get(part_id)
+    def status(self, part_id: str, timeout=MISSING) -> PartStatus:
+        """Load the part if needed; a failure is kept and reported, not raised, and so is a
+        load still under way after ``timeout`` [s] (default: settings.request_timeout), or
+        one not started as the planner is busy (neither is kept)."""
+        known = self._known_status(part_id)
         if known is not None:
             return known
-        with self._key_lock(('part', part_id)):
-            with self._lock:
-                known = self._parts.get(part_id)
-            if known is not None:
-                return known
-            status = self._load(part_id)
+        path = self._definition_file(part_id)
+
+        def load():
+            status = self._load(part_id, path)
             with self._lock:
                 self._parts[part_id] = status
             return status
 
-    def _load(self, part_id):
-        path = self._definition_file(part_id)
+        try:
+            return self._computations.result(
+                ('part', part_id), lambda: self._parts.get(part_id, MISSING), load,
+                f'the part {part_id!r}', timeout)
+        except (StillComputingError, PlannerBusyError) as error:
+            return PartStatus(part_id, None, None, error)
+
+    def _known_status(self, part_id):
+        with self._lock:
+            return self._parts.get(part_id)
+
+    def _load(self, part_id, path):
         definition = None
         try:
             definition = read_definition(path, self.settings.parts_dir)
             return PartStatus(part_id, definition, load_library_part(definition), None)
         except PivotPlannerError as error:
             return PartStatus(part_id, definition, None, error)
+        except Exception as error:  # one part's surprise must not fail the whole library
+            return PartStatus(part_id, definition, None, PartFileError(
+                f'{part_id}: loading failed unexpectedly: {type(error).__name__}: {error}'))
 
     def part(self, part_id: str) -> LoadedPart:
         """The loaded part; raises UnknownPartError or the load error."""
@@ -168,7 +195,8 @@ class PartsLibrary:
     def tumbling(self, part_id: str) -> Tumbling:
         """The part's Gauss map and capture regions, computed once."""
         part = self.part(part_id)
-        return self._once(self._tumbling, part_id, part, lambda: self._make_tumbling(part))
+        return self._once(self._tumbling, part_id, part, lambda: self._make_tumbling(part),
+                          'the Gauss map and capture regions')
 
     @staticmethod
     def _make_tumbling(part):
@@ -177,10 +205,11 @@ class PartsLibrary:
 
     def warm_up(self, part_id: str):
         """Compute what a first plan of the part needs (part, Gauss map and capture regions,
-        capturing grasps, the matrix at the part's friction), so that it is answered at once.
-        Raises the part's load error."""
-        self.tumbling(part_id)
-        self.planning_matrix(part_id, 0.0, allow_capturing=True)
+        capturing grasps, the matrix at the part's friction), so that it is answered at once;
+        waits as long as that takes. Raises the part's load error."""
+        with self._computations.unbounded():
+            self.tumbling(part_id)
+            self.planning_matrix(part_id, 0.0, allow_capturing=True)
 
     def prepared(self, part_id: str) -> bool:
         """Whether warm_up's results are all cached (no load is started)."""
@@ -192,21 +221,20 @@ class PartsLibrary:
         part = self.part(part_id)
         regions = self.tumbling(part_id).regions
         return self._once(self._captures, part_id, part, lambda: capturing_grasps(
-            part.model, part.poses, regions, limits=self.settings.limits))
+            part.model, part.poses, regions, limits=self.settings.limits),
+            'the capturing grasps')
 
-    def _once(self, store, part_id, part, make):
-        with self._lock:
-            if part_id in store:
-                return store[part_id]
-        with self._key_lock((id(store), part_id)):
-            with self._lock:
-                if part_id in store:
-                    return store[part_id]
+    def _once(self, store, part_id, part, make, describe):
+        def compute():
             value = make()
             with self._lock:
                 if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:
                     store[part_id] = value
             return value
+
+        return self._computations.result((id(store), part_id),
+                                         lambda: store.get(part_id, MISSING), compute,
+                                         f'{describe} of {part_id!r}')
 
     # -- results ---------------------------------------------------------------------------
     @staticmethod
@@ -224,14 +252,14 @@ class PartsLibrary:
         part = self.part(part_id)
         mu = self.resolve_mu(part, mu, negative_means_default)
         key = (part_id, mu)
-        with self._lock:
-            if key in self._matrices:
-                self._matrices.move_to_end(key)
-                return self._matrices[key]
-        with self._key_lock(('matrix',) + key):
-            with self._lock:
-                if key in self._matrices:
-                    return self._matrices[key]
+
+        def find():
+            if key not in self._matrices:
+                return MISSING
+            self._matrices.move_to_end(key)
+            return self._matrices[key]
+
+        def compute():
             result = transition_matrix(part.model, part.poses, mu, limits=self.settings.limits)
             with self._lock:
                 if self._parts.get(part_id) is not None and \
@@ -240,6 +268,9 @@ class PartsLibrary:
                     while len(self._matrices) > self.settings.cache_size:
                         self._matrices.popitem(last=False)
             return result
+
+        return self._computations.result(('matrix',) + key, find, compute,
+                                         f'the transition matrix of {part_id!r} at mu = {mu:g}')
 
     def plan(self, part_id: str, goal_pose: int, goal_yaw: float = 0.0, mu: float = 0.0,
              start_pose: Optional[int] = None, start_orientation=None,
@@ -255,8 +286,7 @@ class PartsLibrary:
         """
         part = self.part(part_id)
         m = len(part.poses)
-        if not math.isfinite(goal_yaw):
-            raise InvalidArgumentError(f'goal yaw must be finite, got {goal_yaw!r}')
+        goal_yaw = check_yaw(goal_yaw, 'goal yaw')
         for name, value in (('goal pose', goal_pose), ('start pose', start_pose)):
             if value is not None and not 0 <= value < m:
                 raise InvalidArgumentError(f'{name} id {value} is out of range 0..{m - 1} of '
@@ -361,10 +391,3 @@ class PartsLibrary:
                 while len(self._plans) > 64 * self.settings.cache_size:
                     self._plans.popitem(last=False)
         return plan
-
-    def _key_lock(self, key) -> threading.Lock:
-        with self._lock:
-            lock = self._key_locks.get(key)
-            if lock is None:
-                lock = self._key_locks[key] = threading.Lock()
-            return lock

@@ -3,12 +3,15 @@ bounded floating-point parameter, the latched QoS, and running a node with the J
 idiom."""
 
 import os
+import sys
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from .core import PivotPlannerError
 
 __all__ = ['default_parts_dir', 'declare_bounded', 'latched_qos', 'run_node']
 
@@ -41,9 +44,17 @@ def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=No
 
     ``make_executor`` is called after rclpy.init (an executor needs the context);
     ``spin(node, executor)`` replaces ``executor.spin()`` for a node that drives its own loop.
+    A node whose start-up refuses its parameters (a PivotPlannerError: a missing parts_dir,
+    say) logs the one-line reason and the process exits with code 1.
     """
     rclpy.init(args=args)
-    node = make_node()
+    try:
+        node = make_node()
+    except PivotPlannerError as error:
+        name = getattr(make_node, '__name__', 'node')
+        rclpy.logging.get_logger(name).fatal(f'refusing to start: {error}')
+        rclpy.try_shutdown()
+        sys.exit(1)
     executor = make_executor()
     executor.add_node(node)
     try:

@@ -15,8 +15,8 @@ from pivot_msgs.msg import PartDetection, PartDetectionArray, PartStateArray
 from rclpy.node import Node
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 
-from pivot_planner.core import (PivotPlannerError, list_definitions, load_library_part,
-                                read_definition)
+from pivot_planner.core import (PivotPlannerError, check_library_dir, list_definitions,
+                                load_library_part, read_definition)
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, run_node
 
@@ -58,10 +58,13 @@ class PoseSensorNode(Node):
             description='seed of the noise and faults',
             integer_range=[IntegerRange(from_value=0, to_value=2 ** 31 - 1, step=1)]))
         self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
-            description="the planner's parts library, for the stable poses"))
+            description="the planner's parts library, for the stable poses; read-only: set "
+                        "at start-up only", read_only=True))
         self.declare_parameter('frame_id', 'world', ParameterDescriptor(
             description='frame of the published poses'))
         self._camera = self._camera_model({})
+        # Refused at start-up (run_node: one line, exit 1): a camera that knows no parts.
+        check_library_dir(self.get_parameter('parts_dir').value)
         self._normals = self._load_stable_poses(self.get_parameter('parts_dir').value)
         self._latest = None
         self._last_exposure = None
@@ -108,8 +111,6 @@ class PoseSensorNode(Node):
             self._timer.cancel()
             self.destroy_timer(self._timer)
             self._timer = self.create_timer(1.0 / overrides['rate'], self._on_frame)
-        if 'parts_dir' in overrides:
-            self._normals = self._load_stable_poses(overrides['parts_dir'])
         return SetParametersResult(successful=True)
 
     def _on_part_states(self, message):

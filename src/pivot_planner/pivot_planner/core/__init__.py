@@ -5,14 +5,14 @@ Imports neither rclpy nor any message package.
 """
 
 from .errors import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, NotAtRestError,
-                     PartFileError, PivotPlannerError, UnknownPartError, UnknownPoseError,
-                     TumblingError, UnreachableGoalError)
+                     PartFileError, PartScaleError, PartTooLargeError, PivotPlannerError,
+                     UnknownPartError, UnknownPoseError, TumblingError, UnreachableGoalError)
 from .capture_regions import BoundaryArc, CaptureRegions, capture_regions
 from .capturing_grasps import CaptureGrasp, capturing_grasp, capturing_grasps
 from .grasp_plane import Grasp, GraspFamily, GraspInterval, GripperLimits, grasp_family
 from .part_library import (LibraryPart, PartDefinition, PathOutsideLibraryError,
-                           list_definitions, load_definition_part, load_library_part,
-                           read_definition)
+                           check_library_dir, list_definitions, load_definition_part,
+                           load_library_part, read_definition)
 from .part_model import PartModel, load_part, part_from_arrays
 from .stable_poses import StablePose, convex_hull, stable_poses
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
@@ -25,10 +25,11 @@ from .tumbling import (GaussMap, Saddle, TumblePath, gauss_map,
 __all__ = [
     'PivotPlannerError', 'PartFileError', 'InvalidMeshError', 'NoStablePoseError',
     'InvalidArgumentError', 'UnknownPoseError', 'PathOutsideLibraryError', 'UnknownPartError',
-    'UnreachableGoalError', 'NotAtRestError',
+    'UnreachableGoalError', 'NotAtRestError', 'PartScaleError', 'PartTooLargeError',
     'Tolerances', 'DEFAULT_TOLERANCES',
     'PartModel', 'load_part', 'part_from_arrays',
-    'PartDefinition', 'read_definition', 'list_definitions', 'load_definition_part',
+    'PartDefinition', 'read_definition', 'list_definitions', 'check_library_dir',
+    'load_definition_part',
     'LibraryPart', 'load_library_part',
     'StablePose', 'convex_hull', 'stable_poses',
     'GripperLimits', 'GraspInterval', 'GraspFamily', 'Grasp', 'grasp_family',

@@ -3,6 +3,8 @@
 __all__ = [
     'PivotPlannerError',
     'PartFileError',
+    'PartScaleError',
+    'PartTooLargeError',
     'InvalidMeshError',
     'NoStablePoseError',
     'InvalidArgumentError',
@@ -20,6 +22,18 @@ class PivotPlannerError(Exception):
 
 class PartFileError(PivotPlannerError):
     """The part's mesh file is missing, unreadable, of an unknown format or empty."""
+
+
+class PartScaleError(PartFileError):
+    """The part's size at its scale (units) is outside the supported range."""
+
+    def __init__(self, message, size):
+        super().__init__(message)
+        self.size = size
+
+
+class PartTooLargeError(PartFileError):
+    """The mesh has more triangles, or its file more bytes, than the planner accepts."""
 
 
 class InvalidMeshError(PivotPlannerError):

@@ -14,9 +14,13 @@ from .stable_poses import StablePose
 
 __all__ = ['DOWN', 'rest_rotation', 'yaw_about_vertical', 'rotation_about', 'down_in_part',
            'classify_orientation', 'pivot_rotation', 'quaternion_to_matrix',
-           'matrix_to_quaternion']
+           'matrix_to_quaternion', 'MAX_YAW', 'check_yaw']
 
 DOWN = np.array([0.0, 0.0, -1.0])
+# The largest |yaw| [rad] a request may give: a yaw is an angle, and beyond a thousand
+# radians (160 turns) a value is a unit mix-up or garbage, not a goal (at 1e300 a double
+# does not even resolve a turn).
+MAX_YAW = 1e3
 
 
 def rotation_about(axis, angle) -> np.ndarray:
@@ -75,14 +79,33 @@ def pivot_rotation(rotation, axis_in_part, goal_normal) -> np.ndarray:
     return rotation_about(k, angle) @ rotation
 
 
+def check_yaw(yaw, name: str = 'yaw') -> float:
+    """``yaw`` as a float; raises InvalidArgumentError unless finite and |yaw| <= MAX_YAW."""
+    try:
+        value = float(yaw)
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(f'{name} must be a number [rad], got {yaw!r}') from None
+    if not np.isfinite(value) or abs(value) > MAX_YAW:
+        raise InvalidArgumentError(f'{name} must be finite and within +-{MAX_YAW:g} rad, '
+                                   f'got {value!r}')
+    return value
+
+
 def quaternion_to_matrix(quaternion) -> np.ndarray:
-    """(x, y, z, w) unit quaternion -> rotation matrix; raises on zero or non-finite input."""
+    """(x, y, z, w) quaternion (any non-zero length) -> rotation matrix; raises on zero or
+    non-finite input."""
     q = np.asarray(quaternion, dtype=np.float64).reshape(-1)
-    norm = float(np.linalg.norm(q)) if q.shape == (4,) else 0.0
-    if q.shape != (4,) or not np.isfinite(q).all() or norm < 1e-9:
+    if q.shape != (4,) or not np.isfinite(q).all():
         raise InvalidArgumentError(f'orientation must be a finite non-zero quaternion '
                                    f'(x, y, z, w), got {np.asarray(quaternion).tolist()}')
-    x, y, z, w = q / norm
+    # Scale by the largest component first: the norm of (1e300, 1e300, 0, 0) overflows to
+    # inf, and dividing by it gives the zero quaternion, which reads as the identity.
+    largest = float(np.abs(q).max())
+    scaled = q / largest if largest > 0.0 else q
+    if largest * float(np.linalg.norm(scaled)) < 1e-9:
+        raise InvalidArgumentError(f'orientation must be a finite non-zero quaternion '
+                                   f'(x, y, z, w), got {np.asarray(quaternion).tolist()}')
+    x, y, z, w = scaled / np.linalg.norm(scaled)
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],

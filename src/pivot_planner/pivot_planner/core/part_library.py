@@ -7,6 +7,7 @@ absolute path, a symlink out) is refused.
 """
 
 from dataclasses import dataclass
+import difflib
 import math
 import os
 from typing import Optional, Tuple
@@ -14,13 +15,24 @@ from typing import Optional, Tuple
 import numpy as np
 import yaml
 
-from .errors import PartFileError
+from .errors import InvalidArgumentError, PartFileError, PartScaleError
+from .orientation import check_yaw
 from .part_model import SUPPORTED_FORMATS, PartModel, load_part
 from .stable_poses import StablePose, stable_poses
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ['PartDefinition', 'PathOutsideLibraryError', 'read_definition', 'list_definitions',
-           'load_definition_part', 'LibraryPart', 'load_library_part']
+           'check_library_dir',
+           'load_definition_part', 'LibraryPart', 'load_library_part', 'DEFINITION_KEYS',
+           'METRE_SIZE_RANGE']
+
+# Every key a part definition may have; any other key is refused (a misspelled ``unit:``
+# would otherwise leave the default units of 1 m per mesh unit: a 60 m part).
+DEFINITION_KEYS = ('mesh', 'units', 'com', 'mu', 'density', 'default_target_pose',
+                   'default_target_yaw', 'min_margin')
+# [m] the sizes (bounding-box diagonal) of the parts a cell feeds: 0.1 mm to 10 m. A part
+# outside is a units mistake (a mesh in mm read as metres is 1000 times too large).
+METRE_SIZE_RANGE = (1e-4, 10.0)
 
 
 class PathOutsideLibraryError(PartFileError):
@@ -62,6 +74,12 @@ def read_definition(definition_file: str, library_dir: str) -> PartDefinition:
     if not isinstance(data, dict):
         raise PartFileError(f'part definition {definition_file!r} is not a YAML mapping')
     part_id = os.path.splitext(os.path.basename(definition_file))[0]
+    for key in data:
+        if key not in DEFINITION_KEYS:
+            close = difflib.get_close_matches(str(key), DEFINITION_KEYS, n=1)
+            hint = f'did you mean {close[0]!r}? ' if close else ''
+            raise PartFileError(f'{definition_file}: unknown key {key!r}; {hint}'
+                                f'the keys are {", ".join(DEFINITION_KEYS)}')
     mesh_name = data.get('mesh')
     if not isinstance(mesh_name, str) or not mesh_name:
         raise PartFileError(f'{definition_file}: "mesh" must name a mesh file, got {mesh_name!r}')
@@ -96,6 +114,10 @@ def read_definition(definition_file: str, library_dir: str) -> PartDefinition:
             com = tuple(float(c) for c in com)
         except (TypeError, ValueError):
             raise PartFileError(f'{definition_file}: "com" must be numbers, got {com!r}') from None
+    try:
+        yaw = check_yaw(data.get('default_target_yaw', 0.0), '"default_target_yaw"')
+    except InvalidArgumentError as error:
+        raise PartFileError(f'{definition_file}: {error}') from None
     target = data.get('default_target_pose', 0)
     if isinstance(target, bool) or not isinstance(target, int) or target < 0:
         raise PartFileError(f'{definition_file}: "default_target_pose" must be a pose id >= 0, '
@@ -105,7 +127,7 @@ def read_definition(definition_file: str, library_dir: str) -> PartDefinition:
         mesh_file=os.path.realpath(mesh_file), mesh_name=mesh_name,
         units=number('units', 1.0, positive=True), com=com,
         mu=number('mu', 0.5, low=0.0), density=number('density', 1000.0, positive=True),
-        default_target_pose=target, default_target_yaw=number('default_target_yaw', 0.0),
+        default_target_pose=target, default_target_yaw=yaw,
         min_margin=number('min_margin', 0.0, low=0.0))
 
 
@@ -117,12 +139,33 @@ def list_definitions(library_dir: str) -> Tuple[str, ...]:
                  if name.endswith(('.yaml', '.yml')))
 
 
+def check_library_dir(library_dir) -> Tuple[str, ...]:
+    """The part ids of a parts library directory; raises PartFileError unless it is a
+    directory holding at least one part definition (what a node refuses at start-up)."""
+    if not isinstance(library_dir, str) or not library_dir:
+        raise PartFileError(f'parts_dir must name a directory, got {library_dir!r}')
+    if not os.path.isdir(library_dir):
+        raise PartFileError(f'parts_dir {library_dir!r} is not a directory')
+    try:
+        files = list_definitions(library_dir)
+    except OSError as error:
+        raise PartFileError(f'parts_dir {library_dir!r} cannot be read: {error}') from None
+    if not files:
+        raise PartFileError(f'parts_dir {library_dir!r} holds no part definitions '
+                            f'(*.yaml, one per part type)')
+    return tuple(os.path.splitext(os.path.basename(f))[0] for f in files)
+
+
 def load_definition_part(definition: PartDefinition, to_metres: bool = False,
-                         tolerances: Tolerances = DEFAULT_TOLERANCES) -> PartModel:
-    """The part model of a definition, in mesh units or (``to_metres``) in metres."""
+                         tolerances: Tolerances = DEFAULT_TOLERANCES,
+                         size_range=None) -> PartModel:
+    """The part model of a definition, in mesh units or (``to_metres``) in metres;
+    ``size_range`` as load_part's."""
     scale = definition.units if to_metres else 1.0
     com = None if definition.com is None else tuple(c * scale for c in definition.com)
-    return load_part(definition.mesh_file, scale=scale, com=com, tolerances=tolerances)
+    extra = {} if size_range is None else {'size_range': size_range}
+    return load_part(definition.mesh_file, scale=scale, com=com, tolerances=tolerances,
+                     **extra)
 
 
 @dataclass(frozen=True)
@@ -149,7 +192,20 @@ def load_library_part(definition: PartDefinition,
                       tolerances: Tolerances = DEFAULT_TOLERANCES) -> LibraryPart:
     """The part of a definition in metres and its stable poses (the definition's min_margin,
     given in mesh units, scaled alike); what every node of the cell works with."""
-    model = load_definition_part(definition, to_metres=True, tolerances=tolerances)
+    try:
+        model = load_definition_part(definition, to_metres=True, tolerances=tolerances,
+                                     size_range=METRE_SIZE_RANGE)
+    except PartScaleError as error:
+        raise PartScaleError(
+            f'{definition.definition_file}: "units: {definition.units:g}" (metres per mesh '
+            f'unit) makes the part {error.size:.3g} m across, outside the '
+            f'{METRE_SIZE_RANGE[0]:g}..{METRE_SIZE_RANGE[1]:g} m a cell feeds; a mesh in mm '
+            f'has "units: 0.001"', error.size) from None
     poses = stable_poses(model, min_margin=definition.min_margin * definition.units,
                          tolerances=tolerances)
+    if definition.default_target_pose >= len(poses):
+        raise PartFileError(
+            f'{definition.definition_file}: "default_target_pose: '
+            f'{definition.default_target_pose}" does not exist: the part has {len(poses)} '
+            f'stable poses (ids 0..{len(poses) - 1})')
     return LibraryPart(definition, model, poses)

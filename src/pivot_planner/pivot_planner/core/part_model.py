@@ -16,12 +16,25 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from .envelope_sweep import edge_triangles
-from .errors import InvalidArgumentError, InvalidMeshError, PartFileError
+from .errors import (InvalidArgumentError, InvalidMeshError, PartFileError, PartScaleError,
+                     PartTooLargeError)
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
-__all__ = ['PartModel', 'load_part', 'part_from_arrays', 'winding_number', 'SUPPORTED_FORMATS']
+__all__ = ['PartModel', 'load_part', 'part_from_arrays', 'winding_number', 'SUPPORTED_FORMATS',
+           'SIZE_RANGE', 'MAX_TRIANGLES', 'MAX_FILE_BYTES']
 
 SUPPORTED_FORMATS = ('stl', 'obj', 'ply', 'off')
+# The sizes (bounding-box diagonal, in the scaled units) the core computes with: 1e-6 to 1e6
+# units, a micrometre to a kilometre part in mm or in metres. Beyond, the vertex merging and
+# the hull work in absolute floating-point steps (a part 1e12 across lost vertices, one 1e200
+# across overflowed Qhull), and volumes overflow.
+SIZE_RANGE = (1e-6, 1e6)
+# The largest mesh accepted: 200,000 triangles load in a few seconds and some 0.5 GB (a
+# 2.1M-triangle mesh took 250 s and 7.6 GB); a mesh file of more bytes is not read at all.
+MAX_TRIANGLES = 200_000
+MAX_FILE_BYTES = 256 * 1024 * 1024
+_BINARY_STL_HEADER = 84      # 80 bytes of header, the uint32 triangle count
+_BINARY_STL_TRIANGLE = 50    # bytes per triangle record
 
 
 def _frozen(array, dtype):
@@ -80,11 +93,14 @@ class PartModel:
 
 
 def load_part(path: str, scale: float = 1.0, com: Optional[Sequence[float]] = None,
-              tolerances: Tolerances = DEFAULT_TOLERANCES) -> PartModel:
+              tolerances: Tolerances = DEFAULT_TOLERANCES,
+              size_range: Tuple[float, float] = SIZE_RANGE,
+              max_triangles: int = MAX_TRIANGLES) -> PartModel:
     """Load and validate a part from an STL, OBJ, PLY or OFF file.
 
-    ``scale`` multiplies every coordinate (and ``com`` is given in the scaled units).
-    Raises PartFileError or InvalidMeshError naming the problem.
+    ``scale`` multiplies every coordinate (and ``com`` is given in the scaled units); the
+    part's size at that scale must lie in ``size_range`` and the mesh have at most
+    ``max_triangles`` triangles. Raises PartFileError or InvalidMeshError naming the problem.
     """
     path = os.fspath(path)
     if not os.path.exists(path):
@@ -95,10 +111,19 @@ def load_part(path: str, scale: float = 1.0, com: Optional[Sequence[float]] = No
     if extension not in SUPPORTED_FORMATS:
         raise PartFileError(f'unsupported mesh format {extension!r} of {path!r}; '
                             f'expected one of {", ".join(SUPPORTED_FORMATS)}')
-    if os.path.getsize(path) == 0:
+    size = os.path.getsize(path)
+    if size == 0:
         raise PartFileError(f'mesh file is empty: {path!r}')
+    if size > MAX_FILE_BYTES:
+        raise PartTooLargeError(f'mesh file {path!r} has {size} bytes, more than the '
+                                f'{MAX_FILE_BYTES} the planner reads')
+    _check_file_format(path, extension, size, max_triangles)
     try:
         loaded = trimesh.load(path, file_type=extension, force='mesh', process=False)
+    except ImportError:
+        # trimesh guesses the text encoding of undecodable bytes with an optional module.
+        raise PartFileError(f'cannot read mesh file {path!r}: it is neither a binary nor a '
+                            f'UTF-8 text {extension.upper()} file') from None
     except Exception as error:  # trimesh raises many types for a corrupt file
         raise PartFileError(f'cannot read mesh file {path!r}: {error}') from error
     vertices = np.asarray(getattr(loaded, 'vertices', np.zeros((0, 3))), dtype=np.float64)
@@ -106,16 +131,55 @@ def load_part(path: str, scale: float = 1.0, com: Optional[Sequence[float]] = No
     if len(triangles) == 0 or len(vertices) == 0:
         raise PartFileError(f'mesh file has no triangles: {path!r}')
     return part_from_arrays(vertices, triangles, scale=scale, com=com, source=path,
-                            tolerances=tolerances)
+                            tolerances=tolerances, size_range=size_range,
+                            max_triangles=max_triangles)
+
+
+def _check_file_format(path, extension, size, max_triangles):
+    """Refuse, before trimesh reads it, a file that is not of its extension's format (or,
+    for a binary STL, whose header counts too many triangles)."""
+    with open(path, 'rb') as stream:
+        head = stream.read(65536)
+    if extension == 'stl' and size >= _BINARY_STL_HEADER:
+        count = int(np.frombuffer(head[80:84], dtype='<u4')[0])
+        if size == _BINARY_STL_HEADER + _BINARY_STL_TRIANGLE * count:
+            if count > max_triangles:
+                raise PartTooLargeError(f'mesh file {path!r} has {count} triangles, more than '
+                                        f'the {max_triangles} the planner accepts')
+            return
+    if extension == 'ply':
+        if not head.startswith(b'ply'):
+            raise PartFileError(f'cannot read mesh file {path!r}: not a PLY file (it does not '
+                                f'start with "ply")')
+        return
+    # ASCII STL, OBJ and OFF are text.
+    text = b'\x00' not in head
+    if text:
+        try:
+            head.decode('utf-8')
+        except UnicodeDecodeError as error:
+            text = error.start > len(head) - 4   # a character cut by the 64 kB read
+    if not text:
+        kind = 'a binary STL (its size does not match the triangle count of its header) ' \
+            'nor a text' if extension == 'stl' else 'a UTF-8 text'
+        raise PartFileError(f'cannot read mesh file {path!r}: it is neither {kind} '
+                            f'{extension.upper()} file')
+    if extension == 'stl' and not head.lstrip().lower().startswith(b'solid'):
+        raise PartFileError(f'cannot read mesh file {path!r}: not an STL file (neither binary '
+                            f'nor text starting with "solid")')
 
 
 def part_from_arrays(vertices, triangles, scale: float = 1.0,
                      com: Optional[Sequence[float]] = None, source: str = '<arrays>',
-                     tolerances: Tolerances = DEFAULT_TOLERANCES) -> PartModel:
+                     tolerances: Tolerances = DEFAULT_TOLERANCES,
+                     size_range: Tuple[float, float] = SIZE_RANGE,
+                     max_triangles: int = MAX_TRIANGLES) -> PartModel:
     """Validate a triangle mesh given as arrays and build its part model.
 
     vertices : (n, 3) float
     triangles : (k, 3) int
+    The part's size (bounding-box diagonal) at ``scale`` must lie within ``size_range``
+    (PartScaleError), and it must have at most ``max_triangles`` (PartTooLargeError).
     """
     warnings = []
     scale = float(scale)
@@ -134,16 +198,30 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
         index = int(np.flatnonzero(bad)[0])
         raise InvalidMeshError(f'{source}: {int(bad.sum())} vertices have NaN or infinite '
                                f'coordinates (first: vertex {index} = {vertices[index].tolist()})')
+    if len(triangles) > max_triangles:
+        raise PartTooLargeError(f'{source}: {len(triangles)} triangles, more than the '
+                                f'{max_triangles} the planner accepts')
     triangles = triangles.astype(np.int64)
     if triangles.min() < 0 or triangles.max() >= len(vertices):
         raise InvalidMeshError(f'{source}: triangle indices outside 0..{len(vertices) - 1}')
-    vertices = vertices * scale
+    with np.errstate(over='ignore', invalid='ignore'):
+        extent = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)) * scale)
+        vertices = vertices * scale
+    if extent == 0.0:
+        raise InvalidMeshError(f'{source}: all vertices coincide (zero volume)')
+    low, high = size_range
+    if not (low <= extent <= high and np.isfinite(vertices).all()):
+        raise PartScaleError(f'{source}: at scale {scale:g} the part is {extent:.3g} units '
+                             f'across (bounding-box diagonal), outside the {low:g}..{high:g} '
+                             f'the planner computes with', extent)
+    # Work on coordinates of magnitude about 1 (a power of two: scaling back is exact), as
+    # trimesh merges vertices at an absolute 1e-8.
+    unit = 2.0 ** np.ceil(np.log2(np.abs(vertices).max()))
+    vertices = vertices / unit
 
     mesh = trimesh.Trimesh(vertices, triangles, process=False)
     mesh.merge_vertices()
     size = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-    if size <= 0.0:
-        raise InvalidMeshError(f'{source}: all vertices coincide (zero volume)')
     repeated = ((mesh.faces[:, 0] == mesh.faces[:, 1]) | (mesh.faces[:, 1] == mesh.faces[:, 2])
                 | (mesh.faces[:, 0] == mesh.faces[:, 2]))
     if repeated.all():
@@ -173,9 +251,10 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
         mesh.remove_unreferenced_vertices()
     volume = _signed_volume(mesh.vertices, mesh.faces)
     if abs(volume) <= tolerances.degenerate_area * size ** 3:
-        raise InvalidMeshError(f'{source}: zero volume ({volume:.3g})')
+        raise InvalidMeshError(f'{source}: zero volume ({volume * unit ** 3:.3g})')
     if volume < 0.0:
-        warnings.append(f'inverted triangle winding repaired (signed volume was {volume:.6g})')
+        warnings.append(f'inverted triangle winding repaired (signed volume was '
+                        f'{volume * unit ** 3:.6g})')
         mesh.invert()
         volume = -volume
 
@@ -188,23 +267,24 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
         com_point = np.asanyarray(com, dtype=np.float64).reshape(-1)
         if com_point.shape != (3,) or not np.isfinite(com_point).all():
             raise InvalidArgumentError(f'com must be three finite numbers, got {com!r}')
+        com_point = com_point / unit
     inside = abs(winding_number(vertices, triangles, com_point)) > 0.5
     if not inside:
-        warnings.append(f'centre of gravity {com_point.tolist()} lies outside the part itself; '
+        warnings.append(f'centre of gravity {(com_point * unit).tolist()} lies outside the part itself; '
                         f'an accessible grasp is then not guaranteed (paper Sec. VII)')
     triangle_face, face_normals = _planar_faces(mesh, normals, tolerances)
     offsets = np.einsum('ij,ij->i', normals, vertices[triangles[:, 0]] - com_point)
     star_shaped = bool((offsets >= -tolerances.coplanar_distance * size).all())
     return PartModel(
         source=source,
-        vertices=_frozen(vertices, np.float64),
+        vertices=_frozen(vertices * unit, np.float64),
         triangles=_frozen(triangles, np.int64),
         triangle_normals=_frozen(normals, np.float64),
         triangle_face=_frozen(triangle_face, np.int64),
         face_normals=_frozen(face_normals, np.float64),
-        com=_frozen(com_point, np.float64),
-        volume=float(volume),
-        size=size,
+        com=_frozen(com_point * unit, np.float64),
+        volume=float(volume * unit ** 3),
+        size=size * unit,
         com_inside_part=bool(inside),
         star_shaped=star_shaped,
         triangle_neighbours=_frozen(edge_triangles(triangles), np.int64),

@@ -1,0 +1,116 @@
+"""Computations of the planner's service layer, each run once, with a bound on the wait.
+
+A result that is not cached is computed in a background thread of its own; every request for
+it waits for that one computation, at most ``timeout`` seconds. A request that waits longer
+gets StillComputingError (the computation goes on and its result is cached for the next
+request), so every request is answered within its timeout whatever the part. At most
+``max_running`` computations are started by requests (those a computation starts itself, a
+part load for its matrix say, are not limited); one more is refused with PlannerBusyError.
+Only computations under way are tracked: none leaves a lock or an entry behind (a per-key
+lock of each distinct request once grew the node by 13 MB in 3,000 requests).
+
+ROS-free.
+"""
+
+from concurrent.futures import Future, TimeoutError as FutureTimeout
+from contextlib import contextmanager
+import threading
+import time
+from typing import Callable, Dict, Hashable, Optional
+
+from .core import PivotPlannerError
+
+__all__ = ['Computations', 'StillComputingError', 'PlannerBusyError', 'MISSING']
+
+MISSING = object()   # what a cache lookup returns when the value is not there
+
+
+class StillComputingError(PivotPlannerError):
+    """The result is still being computed after the request's timeout: ask again later."""
+
+
+class PlannerBusyError(PivotPlannerError):
+    """Too many computations are under way to start another one."""
+
+
+class Computations:
+    """Runs each keyed computation once, in the background; waits are bounded."""
+
+    def __init__(self, lock: threading.Lock, timeout: Optional[float], max_running: int):
+        self._lock = lock          # the cache owner's lock: lookups and starts are atomic
+        self._timeout = timeout    # [s] None: wait as long as it takes
+        self._max_running = max_running
+        self._running: Dict[Hashable, Future] = {}
+        self._started: Dict[Hashable, float] = {}
+        self._local = threading.local()
+
+    @property
+    def running(self) -> int:
+        """Computations under way."""
+        with self._lock:
+            return len(self._running)
+
+    @contextmanager
+    def unbounded(self):
+        """Within this block, this thread waits as long as a computation takes (a
+        background warm-up, say)."""
+        previous = getattr(self._local, 'unbounded', False)
+        self._local.unbounded = True
+        try:
+            yield
+        finally:
+            self._local.unbounded = previous
+
+    def result(self, key: Hashable, find: Callable[[], object], make: Callable[[], object],
+               describe: str, timeout: Optional[float] = MISSING):
+        """The value ``find()`` returns (called under the lock; MISSING when not cached), or
+        else ``make()``'s (which caches it), computed once for all concurrent requests.
+
+        ``timeout`` overrides the default wait [s]. Raises StillComputingError after the
+        wait, PlannerBusyError when too many computations run, or make()'s error.
+        """
+        bounded = not getattr(self._local, 'unbounded', False)
+        with self._lock:
+            value = find()
+            if value is not MISSING:
+                return value
+            future = self._running.get(key)
+            start = future is None
+            if start:
+                if bounded and len(self._running) >= self._max_running:
+                    raise PlannerBusyError(
+                        f'{len(self._running)} computations are under way (the most the '
+                        f'planner runs at once); not starting {describe}: ask again later')
+                future = self._running[key] = Future()
+                self._started[key] = time.monotonic()
+        if start:
+            threading.Thread(target=self._run, args=(key, future, make), daemon=True,
+                             name=f'planner: {describe}'[:60]).start()
+        wait = (self._timeout if timeout is MISSING else timeout) if bounded else None
+        try:
+            return future.result(timeout=wait)
+        except FutureTimeout:
+            with self._lock:
+                began = self._started.get(key, time.monotonic())
+            raise StillComputingError(
+                f'{describe} is still being computed ({time.monotonic() - began:.1f} s so '
+                f'far, longer than the {wait:g} s a request waits); it goes on in the '
+                f'background: ask again later') from None
+
+    def _run(self, key, future, make):
+        # The computation's own waits (the part it needs, say) are not bounded: only the
+        # requests are.
+        self._local.unbounded = True
+        try:
+            value = make()
+        except BaseException as error:  # handed to every waiting request
+            self._finish(key)
+            future.set_exception(error)
+        else:
+            self._finish(key)
+            future.set_result(value)
+
+    def _finish(self, key):
+        with self._lock:
+            self._running.pop(key, None)
+            self._started.pop(key, None)
