@@ -118,6 +118,9 @@ class PlannerNode(Node):
         self.declare_parameter('max_computations', 8, ParameterDescriptor(
             description='computations requests may start at once (more: PLANNER_BUSY)',
             integer_range=[IntegerRange(from_value=1, to_value=64, step=1)]))
+        self.declare_parameter('max_stable_poses', 500, ParameterDescriptor(
+            description='a part with more stable poses is refused (PART_LOAD_FAILED)',
+            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
         self.declare_parameter('classification_tolerance', 0.087, ParameterDescriptor(
             description='largest angle between the observed down direction and a stable '
                         'pose normal for the part to count as resting on it [rad]',
@@ -134,7 +137,7 @@ class PlannerNode(Node):
         values = {name: self.get_parameter(name).value for name in (
             'parts_dir', 'default_mu', 'max_jaw_opening', 'fingertip_radius', 'min_axis_height',
             'min_hang_distance', 'min_start_lever', 'cache_size', 'classification_tolerance',
-            'min_well_depth', 'request_timeout', 'max_computations')}
+            'min_well_depth', 'request_timeout', 'max_computations', 'max_stable_poses')}
         values.update(overrides or {})
 
         def limit(name):
@@ -149,6 +152,7 @@ class PlannerNode(Node):
                                  min_start_lever=limit('min_start_lever')),
             cache_size=values['cache_size'], request_timeout=values['request_timeout'],
             max_computations=values['max_computations'],
+            max_stable_poses=values['max_stable_poses'],
             classification_tolerance=values['classification_tolerance'],
             min_well_depth=values['min_well_depth'])
 

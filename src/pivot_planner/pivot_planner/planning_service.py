@@ -16,6 +16,7 @@ import numpy as np
 from .computations import MISSING, Computations, PlannerBusyError, StillComputingError
 from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
                    InvalidArgumentError, LibraryPart, PartDefinition, PartFileError,
+                   PartTooLargeError,
                    PivotPlannerError,
                    TransitionMatrix, UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
@@ -40,6 +41,9 @@ class PlannerSettings:
     # it the request gets StillComputingError and the computation goes on in the background.
     request_timeout: Optional[float] = 30.0
     max_computations: int = 8                 # computations started by requests at once
+    # A part with more stable poses is refused: its m x m matrix would take hours (the
+    # 112-pose pinion's takes 16 s; a tessellated sphere has a pose per triangle).
+    max_stable_poses: int = 500
     classification_tolerance: float = 0.087   # [rad] ~5 degrees
     # A part set down on a pose in a shallower well than this rolls on too easily (the
     # chamfered block's 0.4 mm chamfer pose, say): plans avoid passing through such poses.
@@ -165,7 +169,14 @@ class PartsLibrary:
         definition = None
         try:
             definition = read_definition(path, self.settings.parts_dir)
-            return PartStatus(part_id, definition, load_library_part(definition), None)
+            part = load_library_part(definition)
+            if len(part.poses) > self.settings.max_stable_poses:
+                raise PartTooLargeError(
+                    f'{part_id}: {len(part.poses)} stable poses, more than the '
+                    f'{self.settings.max_stable_poses} the planner plans with '
+                    f'(max_stable_poses); a tessellated round part: raise its min_margin to '
+                    f'drop marginal facets')
+            return PartStatus(part_id, definition, part, None)
         except PivotPlannerError as error:
             return PartStatus(part_id, definition, None, error)
         except Exception as error:  # one part's surprise must not fail the whole library

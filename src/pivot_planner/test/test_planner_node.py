@@ -284,9 +284,13 @@ def test_markers_are_latched(graph):
     assert len(received['stable_pose_markers'].markers) >= 6
 
 
-def test_parameters_are_validated(graph):
+def test_parameters_are_validated(graph, library):
+    """parts_dir is read-only after start-up: a peer cannot point the node at other files."""
     result = graph.planner.set_parameters([Parameter('parts_dir', value='/no/such/dir')])
-    assert not result[0].successful and 'not a directory' in result[0].reason
+    assert not result[0].successful and 'read-only' in result[0].reason
+    result = graph.planner.set_parameters([Parameter('parts_dir', value='/tmp')])
+    assert not result[0].successful and 'read-only' in result[0].reason
+    assert graph.planner.get_parameter('parts_dir').value == library
     result = graph.planner.set_parameters([Parameter('default_mu', value=-1.0)])
     assert not result[0].successful
 

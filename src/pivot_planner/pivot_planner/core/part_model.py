@@ -160,9 +160,9 @@ def _check_file_format(path, extension, size, max_triangles):
         except UnicodeDecodeError as error:
             text = error.start > len(head) - 4   # a character cut by the 64 kB read
     if not text:
-        kind = 'a binary STL (its size does not match the triangle count of its header) ' \
-            'nor a text' if extension == 'stl' else 'a UTF-8 text'
-        raise PartFileError(f'cannot read mesh file {path!r}: it is neither {kind} '
+        kind = 'neither a binary STL (its size does not match the triangle count of its ' \
+            'header) nor a text' if extension == 'stl' else 'not a UTF-8 text'
+        raise PartFileError(f'cannot read mesh file {path!r}: it is {kind} '
                             f'{extension.upper()} file')
     if extension == 'stl' and not head.lstrip().lower().startswith(b'solid'):
         raise PartFileError(f'cannot read mesh file {path!r}: not an STL file (neither binary '
@@ -213,7 +213,8 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
     if not (low <= extent <= high and np.isfinite(vertices).all()):
         raise PartScaleError(f'{source}: at scale {scale:g} the part is {extent:.3g} units '
                              f'across (bounding-box diagonal), outside the {low:g}..{high:g} '
-                             f'the planner computes with', extent)
+                             f'the planner computes with (scale the mesh: --units, or a '
+                             f'part definition\'s units)', extent)
     # Work on coordinates of magnitude about 1 (a power of two: scaling back is exact), as
     # trimesh merges vertices at an absolute 1e-8.
     unit = 2.0 ** np.ceil(np.log2(np.abs(vertices).max()))
@@ -270,8 +271,9 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
         com_point = com_point / unit
     inside = abs(winding_number(vertices, triangles, com_point)) > 0.5
     if not inside:
-        warnings.append(f'centre of gravity {(com_point * unit).tolist()} lies outside the part itself; '
-                        f'an accessible grasp is then not guaranteed (paper Sec. VII)')
+        warnings.append(f'centre of gravity {(com_point * unit).tolist()} lies outside the '
+                        f'part itself; an accessible grasp is then not guaranteed '
+                        f'(paper Sec. VII)')
     triangle_face, face_normals = _planar_faces(mesh, normals, tolerances)
     offsets = np.einsum('ij,ij->i', normals, vertices[triangles[:, 0]] - com_point)
     star_shaped = bool((offsets >= -tolerances.coplanar_distance * size).all())
