@@ -75,7 +75,10 @@ def library(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def graph(library):
-    graph = Graph([Parameter('parts_dir', value=library)])
+    # The large part's matrix may take longer than the default request timeout on a busy
+    # machine: these tests wait for results, test_planner_node_robustness for the timeout.
+    graph = Graph([Parameter('parts_dir', value=library),
+                   Parameter('request_timeout', value=300.0)])
     yield graph
     graph.close()
 
