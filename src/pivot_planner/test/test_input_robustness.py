@@ -154,6 +154,18 @@ def test_a_default_target_pose_that_does_not_exist_is_refused(tmp_path):
         read_definition(path, library_dir)
 
 
+@pytest.mark.parametrize('line, message', [
+    ('com: [.nan, 0, 0]', '"com" must be finite'), ('units: -1', "'units' out of range"),
+    ('mu: .inf', "'mu' out of range"), ('default_target_pose: -2', 'a pose id >= 0'),
+    ('mesh: part.xyz', 'is not one of stl, obj, ply, off')])
+def test_bad_definition_values_are_refused_naming_the_key(tmp_path, line, message):
+    library_dir = _sample_library(tmp_path, ('notched_block',))
+    text = f'mesh: notched_block.stl\n{line}\n' if not line.startswith('mesh') else line
+    path = _write(os.path.join(library_dir, 'bad.yaml'), text)
+    with pytest.raises(PartFileError, match=message):
+        read_definition(path, library_dir)
+
+
 def test_a_missing_or_empty_library_is_refused(tmp_path):
     with pytest.raises(PartFileError, match='is not a directory'):
         check_library_dir(str(tmp_path / 'nowhere'))

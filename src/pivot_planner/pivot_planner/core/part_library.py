@@ -114,6 +114,8 @@ def read_definition(definition_file: str, library_dir: str) -> PartDefinition:
             com = tuple(float(c) for c in com)
         except (TypeError, ValueError):
             raise PartFileError(f'{definition_file}: "com" must be numbers, got {com!r}') from None
+        if not all(math.isfinite(c) for c in com):
+            raise PartFileError(f'{definition_file}: "com" must be finite, got {list(com)}')
     try:
         yaw = check_yaw(data.get('default_target_yaw', 0.0), '"default_target_yaw"')
     except InvalidArgumentError as error:
