@@ -16,9 +16,7 @@ import numpy as np
 from .computations import MISSING, Computations, PlannerBusyError, StillComputingError
 from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
                    InvalidArgumentError, LibraryPart, PartDefinition, PartFileError,
-                   PartTooLargeError,
-                   PivotPlannerError,
-                   TransitionMatrix, UnknownPartError, UnreachableGoalError, augmented_matrix,
+                   PartTooLargeError, PivotPlannerError, TransitionMatrix, UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
 from .core.orientation import (DOWN, check_yaw, classify_orientation, pivot_rotation,

@@ -88,6 +88,23 @@ def test_a_cached_matrix_equals_a_fresh_one_after_lru_eviction(tmp_path):
                 assert a.required_mu == pytest.approx(b.required_mu)
 
 
+def test_an_unexpected_error_of_one_part_is_that_part_s_status(tmp_path, monkeypatch):
+    """A Qhull error of one part escaped and failed list_parts for the whole library."""
+    import pivot_planner.planning_service as service
+    real = service.load_library_part
+
+    def flaky(definition):
+        if definition.part_id == 'chamfered_block':
+            raise RuntimeError('QH6214 qhull input error')
+        return real(definition)
+
+    monkeypatch.setattr(service, 'load_library_part', flaky)
+    library = PartsLibrary(PlannerSettings(_library_dir(tmp_path)))
+    broken = library.status('chamfered_block')
+    assert 'RuntimeError: QH6214' in str(broken.error) and broken.loaded is None
+    assert library.status('notched_block').loaded is not None
+
+
 def test_a_slow_part_is_answered_within_the_request_timeout_and_then_refused(tmp_path):
     """A 1.3M-triangle sphere ran 5 minutes without an answer. A request now waits at most
     request_timeout; the load goes on in the background, and its result (here: too many
