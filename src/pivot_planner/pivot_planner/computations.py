@@ -6,8 +6,8 @@ gets StillComputingError (the computation goes on and its result is cached for t
 request), so every request is answered within its timeout whatever the part. At most
 ``max_running`` computations are started by requests (those a computation starts itself, a
 part load for its matrix say, are not limited); one more is refused with PlannerBusyError.
-Only computations under way are tracked: none leaves a lock or an entry behind (a per-key
-lock of each distinct request once grew the node by 13 MB in 3,000 requests).
+Only computations under way are tracked: none leaves a lock or an entry behind (a lock per
+distinct request, never removed, once grew the node from 257 to 270 MB over 3,000 requests).
 
 ROS-free.
 """
