@@ -112,14 +112,16 @@ def test_a_slow_part_is_answered_within_the_request_timeout_and_then_refused(tmp
     settings = PlannerSettings(_library_dir(tmp_path, sphere_subdivisions=4),
                                request_timeout=0.05, max_stable_poses=1000)
     library = PartsLibrary(settings)
+    cached = library.status('notched_block', timeout=60.0)
+    assert cached.loaded is not None
     begin = time.monotonic()
     status = library.status('sphere')
     waited = time.monotonic() - begin
     assert isinstance(status.error, StillComputingError), status
     assert 'still being computed' in str(status.error) and "'sphere'" in str(status.error)
     assert waited < 1.0
-    # Cached parts are answered meanwhile.
-    assert library.status('notched_block').loaded is not None
+    # A cached part is answered meanwhile, whatever the timeout.
+    assert library.status('notched_block', timeout=0.0) is cached
     with library.computations.unbounded():
         final = library.status('sphere')
     assert isinstance(final.error, PartTooLargeError), final
@@ -139,7 +141,8 @@ def test_too_many_computations_at_once_are_refused(tmp_path):
     deadline = time.monotonic() + 120.0
     while library.computations.running and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert library.status('notched_block').loaded is not None
+    # Once the sphere is done, the part loads (waiting longer than the 10 ms default).
+    assert library.status('notched_block', timeout=60.0).loaded is not None
 
 
 def test_concurrent_requests_share_one_computation():
