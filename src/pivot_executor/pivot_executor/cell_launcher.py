@@ -46,7 +46,7 @@ class Cell:
     ``remap`` maps names for every node, e.g. {'plan_reorientation':
     '/shared/plan_reorientation'} for cells sharing one planner. ``pads``: the gripper's pads
     mounted for the run (None: the cell gripper's mounted pads; cell_pads picks them for a
-    part type).
+    part type). ``parts_dir`` (default: the installed library) is every node's parts library.
 
     Each cell has its own sim time: the sim publishes the absolute '/clock' (where every
     use_sim_time node's time source listens), and every node of the cell has '/clock' remapped
@@ -55,13 +55,14 @@ class Cell:
     """
 
     def __init__(self, namespace, log_dir, sim=(), sensor=(), executor=(), planner=(),
-                 roles=ROLES, remap=None, pads=None):
+                 roles=ROLES, remap=None, pads=None, parts_dir=None):
         self.namespace = namespace
         self.clock_topic = cell_clock_topic(namespace)
         self.pads = pads or cell_gripper().mounted
         self.remap = dict(remap or {})
         if self.clock_topic != '/clock':
             self.remap.setdefault('/clock', self.clock_topic)
+        self.parts_dir = parts_dir
         self.log_dir = log_dir
         self.processes = {}
         os.makedirs(log_dir, exist_ok=True)
@@ -79,6 +80,8 @@ class Cell:
     def start(self, role, package, name, parameters):
         if role in GRIPPER_ROLES:
             parameters = [f'pads:={self.pads}'] + list(parameters)
+        if self.parts_dir is not None:
+            parameters = [f'parts_dir:={os.path.abspath(self.parts_dir)}', *parameters]
         arguments = [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}']
         for source, target in self.remap.items():
             arguments += ['-r', f'{source}:={target}']

@@ -14,11 +14,10 @@ import time
 
 import numpy as np
 
-from .core import (GripperLimits, PivotPlannerError, augmented_matrix, capture_regions,
-                   capturing_grasps, gauss_map, load_part, plan_lengths, shortest_plan,
-                   stable_poses, transition_matrix)
+from .core import (GripperLimits, InvalidArgumentError, PivotPlannerError, augmented_matrix,
+                   capture_regions, capturing_grasps, gauss_map, load_part, plan_lengths,
+                   shortest_plan, stable_poses, transition_matrix)
 from .core.capturing_grasps import DEFAULT_RESOLUTION
-from .core.errors import InvalidArgumentError
 from .core.gripper import default_gripper_file, gripper_limits, read_gripper
 from .core.pad_choice import choose_pads
 from .core.part_library import load_definition_part, read_definition
@@ -186,6 +185,18 @@ def _pad_prediction(part, poses, mu, unit, target, limits_of):
     return gauss.probabilities(), lengths_for, PlannerSettings.pad_choice_steps
 
 
+def _check_figure(path):
+    """Refuse, before any work, a figure file of a format matplotlib cannot write."""
+    if path is None:
+        return
+    extension = os.path.splitext(path)[1].lower().lstrip('.')
+    from matplotlib.backend_bases import FigureCanvasBase
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if extension and extension not in formats:
+        raise InvalidArgumentError(f'--figure {path!r}: unsupported image format '
+                                   f'{extension!r}; expected one of {", ".join(sorted(formats))}')
+
+
 def _write(path, document, gripper=None):
     if gripper is not None:
         document['gripper'] = gripper
@@ -195,6 +206,7 @@ def _write(path, document, gripper=None):
 
 def run(argv=None):
     args = _parser().parse_args(argv)
+    _check_figure(getattr(args, 'figure', None))
     begin = time.perf_counter()
     part, poses = _load(args)
     print(f'{part.source}: {part.n_vertices} vertices, {part.n_faces} faces '

@@ -13,20 +13,21 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
+from .computations import MISSING, Computations, PlannerBusyError, StillComputingError
 from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
                    InvalidArgumentError, LibraryPart, PartDefinition, PartFileError,
-                   PivotPlannerError, TransitionMatrix, TumblingError, UnknownPartError,
-                   UnreachableGoalError, augmented_matrix,
+                   PartTooLargeError, PivotPlannerError, TransitionMatrix, TumblingError,
+                   UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
 from .core.gripper import GripperModel, gripper_limits
 from .core.pad_choice import PadChoice, choose_pads
-from .core.orientation import (DOWN, classify_orientation, pivot_rotation,
+from .core.orientation import (DOWN, check_yaw, classify_orientation, pivot_rotation,
                                quaternion_to_matrix, rest_rotation, yaw_about_vertical)
 from .core.transition_graph import UNREACHABLE, Plan, check_mu, plan_lengths
 
 __all__ = ['PlannerSettings', 'LoadedPart', 'PlanResult', 'PartsLibrary', 'PartStatus',
-           'Tumbling']
+           'Tumbling', 'StillComputingError', 'PlannerBusyError']
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,13 @@ class PlannerSettings:
                                               # type, its definition's or the best (pad_choice)
     pad_choice_steps: int = 4                 # plan length the pad choice counts as fed
     cache_size: int = 64
+    # [s] the longest a request waits for a result being computed (None: no limit); after
+    # it the request gets StillComputingError and the computation goes on in the background.
+    request_timeout: Optional[float] = 30.0
+    max_computations: int = 8                 # computations started by requests at once
+    # A part with more stable poses is refused: its m x m matrix would take hours (the
+    # 112-pose pinion's takes 16 s; a tessellated sphere has a pose per triangle).
+    max_stable_poses: int = 500
     classification_tolerance: float = 0.087   # [rad] ~5 degrees
     # A part set down on a pose in a shallower well than this rolls on too easily (the
     # chamfered block's 0.4 mm chamfer pose, say): plans avoid passing through such poses.
@@ -94,8 +102,11 @@ class PlanResult:
 class PartsLibrary:
     """Part definitions of one directory, loaded on demand, with an LRU cache of matrices.
 
-    Thread-safe: a matrix is computed once even when requested by several threads at once,
-    and requests for cached results never wait for a computation of another part.
+    Thread-safe: a result is computed once (in the background, see computations) even when
+    requested by several threads at once, requests for cached results never wait for a
+    computation of another part, and no request waits longer than settings.request_timeout.
+    Bounded: matrices (cache_size) and plans (64 cache_size) are LRU caches; the per-part
+    results (part, Gauss map, capturing grasps) are kept for the library's parts only.
     """
 
     def __init__(self, settings: PlannerSettings):
@@ -107,7 +118,13 @@ class PartsLibrary:
         self._tumbling: Dict[str, Tumbling] = {}
         self._captures: Dict[str, Dict[Tuple[int, int], Optional[CaptureGrasp]]] = {}
         self._pad_choices: Dict[str, PadChoice] = {}
-        self._key_locks: Dict[object, threading.Lock] = {}
+        self._computations = Computations(self._lock, settings.request_timeout,
+                                          settings.max_computations)
+
+    @property
+    def computations(self) -> Computations:
+        """The computations under way (``unbounded()`` lifts the request timeout)."""
+        return self._computations
 
     # -- parts -----------------------------------------------------------------------------
     def part_ids(self) -> Tuple[str, ...]:
@@ -123,24 +140,33 @@ class PartsLibrary:
                 return path
         raise UnknownPartError(f'unknown part {part_id!r}')
 
-    def status(self, part_id: str) -> PartStatus:
-        """Load the part if needed; a failure is kept and reported, not raised."""
-        with self._lock:
-            known = self._parts.get(part_id)
+    def status(self, part_id: str, timeout=MISSING) -> PartStatus:
+        """Load the part if needed; a failure is kept and reported, not raised, and so is a
+        load still under way after ``timeout`` [s] (default: settings.request_timeout), or
+        one not started as the planner is busy (neither is kept)."""
+        known = self._known_status(part_id)
         if known is not None:
             return known
-        with self._key_lock(('part', part_id)):
-            with self._lock:
-                known = self._parts.get(part_id)
-            if known is not None:
-                return known
-            status = self._load(part_id)
+        path = self._definition_file(part_id)
+
+        def load():
+            status = self._load(part_id, path)
             with self._lock:
                 self._parts[part_id] = status
             return status
 
-    def _load(self, part_id):
-        path = self._definition_file(part_id)
+        try:
+            return self._computations.result(
+                ('part', part_id), lambda: self._parts.get(part_id, MISSING), load,
+                f'the part {part_id!r}', timeout)
+        except (StillComputingError, PlannerBusyError) as error:
+            return PartStatus(part_id, None, None, error)
+
+    def _known_status(self, part_id):
+        with self._lock:
+            return self._parts.get(part_id)
+
+    def _load(self, part_id, path):
         definition = None
         try:
             definition = read_definition(path, self.settings.parts_dir)
@@ -150,9 +176,19 @@ class PartsLibrary:
                 except PivotPlannerError as error:
                     raise PartFileError(f'{definition.definition_file}: "pads": {error}') \
                         from None
-            return PartStatus(part_id, definition, load_library_part(definition), None)
+            part = load_library_part(definition)
+            if len(part.poses) > self.settings.max_stable_poses:
+                raise PartTooLargeError(
+                    f'{part_id}: {len(part.poses)} stable poses, more than the '
+                    f'{self.settings.max_stable_poses} the planner plans with '
+                    f'(max_stable_poses); a tessellated round part: raise its min_margin to '
+                    f'drop marginal facets')
+            return PartStatus(part_id, definition, part, None)
         except PivotPlannerError as error:
             return PartStatus(part_id, definition, None, error)
+        except Exception as error:  # one part's surprise must not fail the whole library
+            return PartStatus(part_id, definition, None, PartFileError(
+                f'{part_id}: loading failed unexpectedly: {type(error).__name__}: {error}'))
 
     def part(self, part_id: str) -> LoadedPart:
         """The loaded part; raises UnknownPartError or the load error."""
@@ -178,7 +214,8 @@ class PartsLibrary:
     def tumbling(self, part_id: str) -> Tumbling:
         """The part's Gauss map and capture regions, computed once."""
         part = self.part(part_id)
-        return self._once(self._tumbling, part_id, part, lambda: self._make_tumbling(part))
+        return self._once(self._tumbling, part_id, part, lambda: self._make_tumbling(part),
+                          'the Gauss map and capture regions')
 
     @staticmethod
     def _make_tumbling(part):
@@ -187,10 +224,11 @@ class PartsLibrary:
 
     def warm_up(self, part_id: str):
         """Compute what a first plan of the part needs (part, Gauss map and capture regions,
-        capturing grasps, the matrix at the part's friction), so that it is answered at once.
-        Raises the part's load error."""
-        self.tumbling(part_id)
-        self.planning_matrix(part_id, 0.0, allow_capturing=True)
+        capturing grasps, the matrix at the part's friction), so that it is answered at once;
+        waits as long as that takes. Raises the part's load error."""
+        with self._computations.unbounded():
+            self.tumbling(part_id)
+            self.planning_matrix(part_id, 0.0, allow_capturing=True)
 
     def prepared(self, part_id: str) -> bool:
         """Whether warm_up's results are all cached (no load is started)."""
@@ -203,7 +241,7 @@ class PartsLibrary:
         regions = self.tumbling(part_id).regions
         limits = self.limits(part_id)
         return self._once(self._captures, part_id, part, lambda: capturing_grasps(
-            part.model, part.poses, regions, limits=limits))
+            part.model, part.poses, regions, limits=limits), 'the capturing grasps')
 
     # -- the gripper -------------------------------------------------------------------------
     def pad_choice(self, part_id: str) -> Optional[PadChoice]:
@@ -215,7 +253,8 @@ class PartsLibrary:
             return None
         part = self.part(part_id)
         return self._once(self._pad_choices, part_id, part,
-                          lambda: self._choose_pads(part_id, part, gripper))
+                          lambda: self._choose_pads(part_id, part, gripper),
+                          'the pad choice')
 
     def _choose_pads(self, part_id, part, gripper):
         if self.settings.pads is not None:
@@ -271,19 +310,17 @@ class PartsLibrary:
                  if getattr(overrides, f.name) is not None}
         return replace(gripper_limits(mounted), **given)
 
-    def _once(self, store, part_id, part, make):
-        with self._lock:
-            if part_id in store:
-                return store[part_id]
-        with self._key_lock((id(store), part_id)):
-            with self._lock:
-                if part_id in store:
-                    return store[part_id]
+    def _once(self, store, part_id, part, make, describe):
+        def compute():
             value = make()
             with self._lock:
                 if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:
                     store[part_id] = value
             return value
+
+        return self._computations.result((id(store), part_id),
+                                         lambda: store.get(part_id, MISSING), compute,
+                                         f'{describe} of {part_id!r}')
 
     # -- results ---------------------------------------------------------------------------
     @staticmethod
@@ -301,14 +338,14 @@ class PartsLibrary:
         part = self.part(part_id)
         mu = self.resolve_mu(part, mu, negative_means_default)
         key = (part_id, mu)
-        with self._lock:
-            if key in self._matrices:
-                self._matrices.move_to_end(key)
-                return self._matrices[key]
-        with self._key_lock(('matrix',) + key):
-            with self._lock:
-                if key in self._matrices:
-                    return self._matrices[key]
+
+        def find():
+            if key not in self._matrices:
+                return MISSING
+            self._matrices.move_to_end(key)
+            return self._matrices[key]
+
+        def compute():
             result = transition_matrix(part.model, part.poses, mu, limits=self.limits(part_id))
             with self._lock:
                 if self._parts.get(part_id) is not None and \
@@ -317,6 +354,9 @@ class PartsLibrary:
                     while len(self._matrices) > self.settings.cache_size:
                         self._matrices.popitem(last=False)
             return result
+
+        return self._computations.result(('matrix',) + key, find, compute,
+                                         f'the transition matrix of {part_id!r} at mu = {mu:g}')
 
     def plan(self, part_id: str, goal_pose: int, goal_yaw: float = 0.0, mu: float = 0.0,
              start_pose: Optional[int] = None, start_orientation=None,
@@ -332,8 +372,7 @@ class PartsLibrary:
         """
         part = self.part(part_id)
         m = len(part.poses)
-        if not math.isfinite(goal_yaw):
-            raise InvalidArgumentError(f'goal yaw must be finite, got {goal_yaw!r}')
+        goal_yaw = check_yaw(goal_yaw, 'goal yaw')
         for name, value in (('goal pose', goal_pose), ('start pose', start_pose)):
             if value is not None and not 0 <= value < m:
                 raise InvalidArgumentError(f'{name} id {value} is out of range 0..{m - 1} of '
@@ -438,10 +477,3 @@ class PartsLibrary:
                 while len(self._plans) > 64 * self.settings.cache_size:
                     self._plans.popitem(last=False)
         return plan
-
-    def _key_lock(self, key) -> threading.Lock:
-        with self._lock:
-            lock = self._key_locks.get(key)
-            if lock is None:
-                lock = self._key_locks[key] = threading.Lock()
-            return lock
