@@ -10,6 +10,7 @@ part ends with exactly one feeder event.
 """
 
 from collections import OrderedDict
+import functools
 import math
 import os
 import threading
@@ -24,7 +25,7 @@ from pivot_msgs.msg import (ArmCommand, ExecutorState, FeederEvent, FeederStatis
                             Status)
 from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, RemovePart,
                             SetTargetPose)
-from rclpy.action import ActionServer, CancelResponse
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
 from rclpy.task import Future
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
@@ -40,12 +41,49 @@ from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedge
 from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE,
                            bearing_damping, fingers_meet, part_inertia, plan_pivot_motion,
                            squeeze_force, transfer_grasp)
+from .validation import detection_problem, detections_problem, target_problem
 
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 # A service request can be lost (a response writer not yet matched right after discovery);
 # one unanswered this long [s of wall time: planning is computation] is asked again.
 PLAN_TIMEOUT = 10.0
 PLAN_CACHE_SIZE = 256   # plans kept (least recently used dropped)
+# Sim time never goes back in one world: a jump back by more than this [s] is a new world
+# (the sim restarted, or reset_world).
+WORLD_RESET_JUMP = 0.5
+VANISHED_AFTER = 3.0    # [s of camera watch] a part not handled and not seen has left the cell
+
+
+def _callback(method):
+    """A subscription, timer or future callback: under the lock, after the check for a new
+    world; an exception it lets out ends the parts in hand as failed (_internal_error)
+    instead of the node."""
+    @functools.wraps(method)
+    def guarded(self, *args):
+        with self._lock:
+            try:
+                self._check_world()
+                return method(self, *args)
+            except Exception as error:  # a callback must not raise
+                self._internal_error(error)
+    return guarded
+
+
+def _service(method):
+    """A service callback: as _callback, but an exception is answered with
+    FEEDER_INTERNAL_ERROR (a client must never wait for an answer that does not come)."""
+    @functools.wraps(method)
+    def guarded(self, request, response):
+        with self._lock:
+            try:
+                self._check_world()
+                return method(self, request, response)
+            except Exception as error:  # a service must answer
+                self.get_logger().error(f'{method.__name__}: {type(error).__name__}: {error}')
+                response.status = Status(code=Status.FEEDER_INTERNAL_ERROR,
+                                         message=f'{type(error).__name__}: {error}')
+                return response
+    return guarded
 
 
 class ExecutorNode(Node):
@@ -85,6 +123,9 @@ class ExecutorNode(Node):
                         'capture region, the part tumbles onto it): fewer grasps per part'))
         self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
             description="the planner's parts library (geometry for the tool clearances)"))
+        number('camera_timeout', 1.0, 0.1, 60.0, 'no detections for this long [s of sim time]: '
+               'the camera is down, the belt holds (and waits for sightings pause) until '
+               'detections return')
         self.declare_parameter('feeding', False, ParameterDescriptor(
             description='start feeding at once (else wait for feeder_control START)'))
 
@@ -95,6 +136,8 @@ class ExecutorNode(Node):
         self._targets = {part_type: (info.definition.default_target_pose,
                                      info.definition.default_target_yaw)
                          for part_type, info in self._parts.items()}
+        self._pose_counts = {part_type: len(info.poses)
+                             for part_type, info in self._parts.items()}
         self.ledger = FeedingLedger()
         self._detections = {}          # instance id -> (sim time seen, PartDetection)
         self._feeding = bool(self.get_parameter('feeding').value)
@@ -109,6 +152,13 @@ class ExecutorNode(Node):
         self._actions_goals = {}       # instance id -> (Future, goal handle, sim time given)
         self._wall_start = None
         self._sim_start = None
+        # Times are sim time plus the sim time of the worlds before the last reset, so that
+        # they never go back (see _check_world).
+        self._time_offset = 0.0
+        self._last_sim_time = None
+        self._camera_heard_at = None   # last accepted detection frame
+        self._camera_back_at = -math.inf   # when detections last came back after a silence
+        self._camera_lost_at = None    # since when the camera is silent, while it is
 
         self._arm = self.create_publisher(ArmCommand, 'arm_command', 10)
         self._gripper = self.create_publisher(GripperCommand, 'gripper_command', 10)
@@ -132,6 +182,7 @@ class ExecutorNode(Node):
         self.create_service(FeederControl, 'feeder_control', self._feeder_control)
         self.create_service(GetStatistics, 'get_statistics', self._get_statistics)
         self._action = ActionServer(self, FeedPart, 'feed_part', self._feed_part,
+                                    goal_callback=self._check_goal,
                                     cancel_callback=lambda _: CancelResponse.ACCEPT)
         self.create_timer(0.05, self._tick)
 
@@ -153,14 +204,94 @@ class ExecutorNode(Node):
         return parts
 
     def _now(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.get_clock().now().nanoseconds * 1e-9 + self._time_offset
+
+    def _check_world(self):
+        """Notice a new world (sim time jumped back: the sim restarted, or reset_world) before
+        a callback acts: the parts of the old world are gone, their open jobs end with that
+        reason, and the new world's parts (new ids) are taken as they come."""
+        sim_time = self.get_clock().now().nanoseconds * 1e-9
+        last, self._last_sim_time = self._last_sim_time, sim_time
+        if last is None or sim_time >= last - WORLD_RESET_JUMP:
+            return
+        self._time_offset += last - sim_time
+        reason = (f'world reset (sim time went back from {last:.1f} s to {sim_time:.1f} s: '
+                  f'the sim restarted or reset_world): the part is gone')
+        self.get_logger().warning(reason)
+        for job in (self._job, self._verifying):
+            if job is not None:
+                self._finish(RECIRCULATED, reason, code=Status.NO_DETECTION,
+                             job=job if job is self._verifying else None)
+        now = self._now()
+        for record in self.ledger.open_parts():
+            self._close_unhandled(record, reason, now)
+        self._detections.clear()
+        self._phase = ExecutorState.IDLE if not self._feeding else \
+            ExecutorState.WAITING_FOR_PART
+
+    def _close_unhandled(self, record, reason, now):
+        """Recirculate a part that no job holds, with its event."""
+        if self.ledger.finish(record.instance_id, RECIRCULATED, reason, now):
+            event = FeederEvent(instance_id=record.instance_id, part_type=record.part_type,
+                                outcome=FeederEvent.RECIRCULATED,
+                                reason=Status(code=Status.NO_DETECTION, message=reason),
+                                final_pose_id=PartDetection.NOT_AT_REST,
+                                grasps=record.grasps, duration=now - record.arrived)
+            event.header.stamp = self.get_clock().now().to_msg()
+            self._events.publish(event)
+        self._detections.pop(record.instance_id, None)
+
+    # -- the camera's health -----------------------------------------------------------------
+    def _camera_live(self, now):
+        return self._camera_heard_at is not None and \
+            now - self._camera_heard_at <= self.get_parameter('camera_timeout').value
+
+    def _watched(self, now, since):
+        """How long the camera has watched since ``since`` [s]: a wait for a sighting does not
+        run out while the camera is silent, and starts again when it is back."""
+        if not self._camera_live(now):
+            return 0.0
+        return now - max(since, self._camera_back_at)
+
+    def _camera_heard(self, now):
+        if self._camera_lost_at is not None:
+            self.get_logger().info(f'detections back after {now - self._camera_lost_at:.1f} s: '
+                                   f'the belt resumes')
+            self._camera_lost_at = None
+        if not self._camera_live(now):
+            self._camera_back_at = now
+        self._camera_heard_at = now
+
+    def _watch_camera(self, now):
+        """Hold the belt (_set_belt) while the camera is silent: parts it carried unseen
+        would pass the pick zone and the belt's end."""
+        if self._camera_heard_at is not None and self._camera_lost_at is None and \
+                not self._camera_live(now):
+            self._camera_lost_at = self._camera_heard_at
+            self.get_logger().warning(f'no detections for {now - self._camera_heard_at:.1f} s '
+                                      f'(the pose sensor is down?): the belt holds')
 
     # -- inputs ------------------------------------------------------------------------------
+    @_callback
     def _on_detections(self, message):
-        """Remember the newest detection of every part; new parts are recorded as arrived."""
+        """Remember the newest detection of every part; new parts are recorded as arrived.
+        Malformed detections are dropped with a warning before they touch any state."""
         with self._lock:
             now = self._now()
+            problem = detections_problem(message.detections)
+            if problem is not None:
+                self.get_logger().warning(f'detection frame dropped: {problem}',
+                                          throttle_duration_sec=2.0)
+                return
+            self._camera_heard(now)
             for detection in message.detections:
+                problem, quaternion = detection_problem(detection, self._pose_counts)
+                if problem is not None:
+                    self.get_logger().warning(f'detection dropped: {problem}',
+                                              throttle_duration_sec=2.0)
+                    continue
+                orientation = detection.pose.orientation
+                orientation.x, orientation.y, orientation.z, orientation.w = quaternion
                 self._detections[detection.instance_id] = (now, detection)
                 if detection.instance_id not in self.ledger.records and \
                         self._in_pick_zone(detection):
@@ -172,6 +303,7 @@ class ExecutorNode(Node):
                     (self._waiting is None and not self._queue)):
                 self._drive_safely(now)
 
+    @_callback
     def _on_removed(self, event):
         """The cell sent a part to recirculation by itself (off the belt's end, or onto the
         floor): it gets its one outcome here, even if the camera never saw it."""
@@ -190,6 +322,7 @@ class ExecutorNode(Node):
                 self._events.publish(event)
             self._detections.pop(event.instance_id, None)
 
+    @_callback
     def _on_joint_states(self, message):
         """Track the jaw yaw j1 + j2 + j4 + pi/2 (closing direction about the vertical)."""
         values = dict(zip(message.name, message.position))
@@ -202,13 +335,15 @@ class ExecutorNode(Node):
             if 'jp_l' in speeds and 'jp_r' in speeds and \
                     abs(speeds['jp_l'] - speeds['jp_r']) / 2 > self._settled_speed:
                 stamp = message.header.stamp
-                self._swinging_at = max(self._swinging_at, stamp.sec + stamp.nanosec * 1e-9)
+                self._swinging_at = max(self._swinging_at, stamp.sec + stamp.nanosec * 1e-9 +
+                                        self._time_offset)
             if self._job is not None and self._waiting is not None and \
                     self._waiting[0] == 'settle':
                 # At the encoders' rate rather than the tick's: the set-down starts as soon
                 # as the swing has settled.
                 self._end_settle(self._now())
 
+    @_callback
     def _on_motion_status(self, status):
         """Advance the grasp sequence when the awaited command reports."""
         with self._lock:
@@ -235,19 +370,17 @@ class ExecutorNode(Node):
                 self._next_action(self._now())
 
     # -- the state machine -------------------------------------------------------------------
+    @_callback
     def _tick(self):
         """Drive the feeding state machine (20 Hz of sim time)."""
-        with self._lock:
-            try:
-                now = self._now()
-                if self._sim_start is None and now > 0:
-                    self._sim_start, self._wall_start = now, time.monotonic()
-                self._account_vanished(now)
-                self._drive(now)
-                self._publish_state()
-                self._serve_action_goals(now)
-            except Exception as error:  # never let the feeding loop die
-                self._internal_error(error)
+        now = self._now()
+        if self._sim_start is None and now > 0:
+            self._sim_start, self._wall_start = now, time.monotonic()
+        self._watch_camera(now)
+        self._account_vanished(now)
+        self._drive(now)
+        self._publish_state()
+        self._serve_action_goals(now)
 
     def _drive_safely(self, now):
         try:
@@ -258,10 +391,15 @@ class ExecutorNode(Node):
     def _internal_error(self, error):
         """The parts in hand end as failed with the error; the loop goes on."""
         self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
-        if self._job is not None:
-            self._finish(FAILED, f'internal error: {error}')
-        if self._verifying is not None:
-            self._finish(FAILED, f'internal error: {error}', job=self._verifying)
+        try:
+            if self._job is not None:
+                self._finish(FAILED, f'internal error: {error}')
+            if self._verifying is not None:
+                self._finish(FAILED, f'internal error: {error}', job=self._verifying)
+        except Exception as second:  # the book-keeping itself failed: drop the parts in hand
+            self.get_logger().error(f'internal error ending the parts in hand: '
+                                    f'{type(second).__name__}: {second}')
+            self._job, self._verifying, self._queue, self._waiting = None, None, [], None
 
     def _drive(self, now):
         """Confirm the last set-down, and take a part on, start its (cached) plan and send
@@ -382,7 +520,7 @@ class ExecutorNode(Node):
         seen = self._detections.get(job.instance_id)
         fresh = seen is not None and seen[0] >= job.since
         if not fresh or seen[1].stable_pose_id == PartDetection.NOT_AT_REST:
-            if now - job.since > self.get_parameter('rest_timeout').value:
+            if self._watched(now, job.since) > self.get_parameter('rest_timeout').value:
                 if job.expected_pose is not None and seen is None:
                     self._finish(RECIRCULATED, 'part lost: not seen after the grasp')
                 else:
@@ -438,7 +576,7 @@ class ExecutorNode(Node):
         seen = self._detections.get(job.instance_id)
         if seen is None or seen[0] < job.since or \
                 seen[1].stable_pose_id == PartDetection.NOT_AT_REST:
-            if now - job.since > self.get_parameter('rest_timeout').value:
+            if self._watched(now, job.since) > self.get_parameter('rest_timeout').value:
                 self._finish(RECIRCULATED, 'part lost: not seen after the grasp' if seen is None
                              else 'part not seen at rest in time', job=job)
             return
@@ -501,12 +639,9 @@ class ExecutorNode(Node):
         future.add_done_callback(
             lambda f, d=detection, r=request: self._on_plan_safely(f, d, r))
 
+    @_callback
     def _on_plan_safely(self, future, detection, request):
-        with self._lock:
-            try:
-                self._on_plan(future, detection, request)
-            except Exception as error:  # a callback must not raise
-                self._internal_error(error)
+        self._on_plan(future, detection, request)
 
     def _on_plan(self, future, detection, request):
         with self._lock:
@@ -744,24 +879,20 @@ class ExecutorNode(Node):
         self._waiting = None
 
     def _account_vanished(self, now):
-        """A part not handled that has not been seen for 3 s left the cell on the belt."""
+        """A part not handled that the camera has not seen for VANISHED_AFTER s of its watch
+        left the cell on the belt."""
         handled = {job.instance_id for job in (self._job, self._verifying) if job is not None}
         for record in self.ledger.open_parts():
             if record.instance_id in handled:
                 continue
             seen = self._detections.get(record.instance_id)
-            if seen is None or now - seen[0] > 3.0:
-                self.ledger.finish(record.instance_id, RECIRCULATED,
-                                   'passed the pick zone unfed', now)
-                event = FeederEvent(instance_id=record.instance_id,
-                                    part_type=record.part_type,
-                                    outcome=FeederEvent.RECIRCULATED,
-                                    reason=Status(code=Status.NO_DETECTION,
-                                                  message='passed the pick zone unfed'),
-                                    final_pose_id=PartDetection.NOT_AT_REST)
-                self._events.publish(event)
+            if seen is None or self._watched(now, seen[0]) > VANISHED_AFTER:
+                self._close_unhandled(record, 'passed the pick zone unfed', now)
 
     def _set_belt(self, speed):
+        """Command the belt; it holds while the camera is silent (_watch_camera)."""
+        if not self._camera_live(self._now()):
+            speed = 0.0
         self._belt.publish(Float64(data=float(speed)))
 
     def _publish_state(self):
@@ -774,23 +905,22 @@ class ExecutorNode(Node):
         self._state.publish(state)
 
     # -- line supervisor -------------------------------------------------------------------------
+    @_service
     def _set_target_pose(self, request, response):
         """The stable pose and yaw parts of a type are fed into."""
         with self._lock:
-            info = self._parts.get(request.part_type)
-            if info is None:
-                response.status = Status(code=Status.UNKNOWN_PART,
-                                         message=f'unknown part type {request.part_type!r}')
-            elif not 0 <= request.target_pose_id < len(info.poses) or \
-                    not math.isfinite(request.target_yaw):
-                response.status = Status(code=Status.INVALID_REQUEST, message=(
-                    f'target pose {request.target_pose_id} must be in 0..'
-                    f'{len(info.poses) - 1} and the yaw finite'))
+            problem = target_problem(request.part_type, request.target_pose_id,
+                                     request.target_yaw, self._pose_counts)
+            if request.part_type not in self._parts:
+                response.status = Status(code=Status.UNKNOWN_PART, message=problem)
+            elif problem is not None:
+                response.status = Status(code=Status.INVALID_REQUEST, message=problem)
             else:
                 self._targets[request.part_type] = (request.target_pose_id, request.target_yaw)
                 response.status = Status(code=Status.SUCCESS, message='target set')
         return response
 
+    @_service
     def _feeder_control(self, request, response):
         """Start or stop feeding, or reset the statistics."""
         with self._lock:
@@ -810,6 +940,7 @@ class ExecutorNode(Node):
             response.feeding = self._feeding
         return response
 
+    @_service
     def _get_statistics(self, request, response):
         """Counts, grasps, parts per minute of sim time, real-time factor."""
         with self._lock:
@@ -828,6 +959,18 @@ class ExecutorNode(Node):
             response.status = Status(code=Status.SUCCESS, message='ok')
         return response
 
+    def _check_goal(self, goal):
+        """Accept a feed_part goal only with a target the part type has (a bad one would
+        stay the type's target for later parts)."""
+        with self._lock:
+            problem = target_problem(goal.part_type, goal.target_pose_id, goal.target_yaw,
+                                     self._pose_counts)
+        if problem is not None:
+            self.get_logger().warning(f'feed_part goal for part {goal.instance_id} rejected: '
+                                      f'{problem}')
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
     async def _feed_part(self, goal_handle):
         """Action: feed one detected part into the given target; result when it has ended.
 
@@ -838,8 +981,7 @@ class ExecutorNode(Node):
                                f'pose {goal.target_pose_id}')
         done = Future()
         with self._lock:
-            if goal.part_type in self._parts:
-                self._targets[goal.part_type] = (goal.target_pose_id, goal.target_yaw)
+            self._targets[goal.part_type] = (goal.target_pose_id, goal.target_yaw)
             self._actions_goals[goal.instance_id] = (done, goal_handle, self._now())
         await done
         with self._lock:

@@ -26,12 +26,16 @@ from std_msgs.msg import Float64
 
 from pivot_planner.core import PivotPlannerError, load_definition_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
-from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
+from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos, run_node,
+                                       spin_once_guarded)
 
 from .feeding import REMOVED_PARTS_KEPT
 from .sim.belt import BeltConfig
+from .sim.instance_ids import InstanceIds
 from .sim.kinematics import UnreachableError
 from .sim.workcell import Workcell, WorkcellConfig
+from .validation import (InvalidInput, arm_command_problem, gripper_command_problem,
+                         spawn_problem)
 
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
 ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]
@@ -71,8 +75,10 @@ class WorkcellSimNode(Node):
         self._next_frame = 0.0
         self._frame_index = 0
         self._cell = None
+        self._ids = None
         self._build_world()
-        self._clock = self.create_publisher(Clock, '/clock', 10)
+        # Not self._clock: that is rclpy's Node clock (set_parameters reads it).
+        self._clock_publisher = self.create_publisher(Clock, '/clock', 10)
         self._joints = self.create_publisher(JointState, 'joint_states', 10)
         self._states = self.create_publisher(PartStateArray, 'part_states', 10)
         self._status = self.create_publisher(MotionStatus, 'motion_status', 10)
@@ -97,7 +103,8 @@ class WorkcellSimNode(Node):
         self._cell.belt.speed = self.get_parameter('belt_speed').value
         self._rng = np.random.default_rng(self.get_parameter('seed').value if seed is None
                                           else seed)
-        self._next_id = 1
+        # Ids of the new world never repeat an earlier world's (sim restarts included).
+        self._ids = InstanceIds(previous_run=self._ids.run if self._ids else None)
         self._definitions = {}
         self._arm_command = None       # (command_id, target joints, deadline)
         self._gripper_command = None   # (command_id, action, done time)
@@ -163,7 +170,7 @@ class WorkcellSimNode(Node):
         if self._steps_since_clock * cell.config.time_step >= \
                 1.0 / self.get_parameter('clock_rate').value - 1e-9:
             self._steps_since_clock = 0
-            self._clock.publish(Clock(clock=self._now()))
+            self._clock_publisher.publish(Clock(clock=self._now()))
         record_dir = self.get_parameter('record_dir').value
         if record_dir and now >= self._next_frame:
             self._record(record_dir)
@@ -231,11 +238,12 @@ class WorkcellSimNode(Node):
     def _on_arm_command(self, command):
         """Start a motion; the result comes on motion_status."""
         cell = self._cell
+        problem = arm_command_problem(command)
+        if problem is not None:
+            self._report(MotionStatus.ARM, command.command_id, Status.INVALID_REQUEST, problem)
+            return
         try:
             if command.mode == ArmCommand.JOINTS:
-                if len(command.joint_targets) != 4:
-                    raise UnreachableError(f'joint_targets needs 4 values, got '
-                                           f'{len(command.joint_targets)}')
                 target = np.array(command.joint_targets, dtype=np.float64)
                 geometry = cell.config.geometry
                 if (target < np.array(geometry.lower)).any() or \
@@ -256,14 +264,25 @@ class WorkcellSimNode(Node):
         except UnreachableError as error:
             self._report(MotionStatus.ARM, command.command_id, Status.UNREACHABLE_POSE,
                          str(error))
+        except InvalidInput as error:
+            self._report(MotionStatus.ARM, command.command_id, Status.INVALID_REQUEST,
+                         str(error))
         except Exception as error:
             self._report(MotionStatus.ARM, command.command_id, Status.SIM_INTERNAL_ERROR,
                          f'{type(error).__name__}: {error}')
 
     def _on_gripper_command(self, command):
         """Open or close the jaws; the result comes on motion_status."""
+        problem = gripper_command_problem(command)
+        if problem is not None:
+            self._report(MotionStatus.GRIPPER, command.command_id, Status.INVALID_REQUEST,
+                         problem)
+            return
         try:
             self._gripper(command)
+        except InvalidInput as error:
+            self._report(MotionStatus.GRIPPER, command.command_id, Status.INVALID_REQUEST,
+                         str(error))
         except Exception as error:
             self._report(MotionStatus.GRIPPER, command.command_id, Status.SIM_INTERNAL_ERROR,
                          f'{type(error).__name__}: {error}')
@@ -271,12 +290,6 @@ class WorkcellSimNode(Node):
     def _gripper(self, command):
         cell = self._cell
         if command.action == GripperCommand.CLOSE:
-            for field in ('squeeze_force', 'bearing_damping'):
-                if not math.isfinite(getattr(command, field)):
-                    self._report(MotionStatus.GRIPPER, command.command_id,
-                                 Status.INVALID_REQUEST,
-                                 f'{field} must be finite, got {getattr(command, field)}')
-                    return
             self._closes += 1
             slips = self.get_parameter_or('slip_grasps', Parameter('slip_grasps', value=[]))
             if self._closes in (slips.value or ()):
@@ -293,9 +306,6 @@ class WorkcellSimNode(Node):
             cell.open_gripper(command.opening, wait=False)
             self._gripper_command = (command.command_id, command.action,
                                     cell.time + OPEN_TIMEOUT)
-        else:
-            self._report(MotionStatus.GRIPPER, command.command_id, Status.SIM_INTERNAL_ERROR,
-                         f'unknown gripper action {command.action}')
 
     def _on_belt_speed(self, message):
         """Set the belt speed [m/s] (0 stops it)."""
@@ -307,6 +317,10 @@ class WorkcellSimNode(Node):
     # -- services ----------------------------------------------------------------------------
     def _spawn_part(self, request, response):
         """Drop a part of a library type onto the belt."""
+        problem = spawn_problem(request)
+        if problem is not None:
+            response.status = Status(code=Status.INVALID_REQUEST, message=problem)
+            return response
         try:
             definition, part = self._definition(request.part_type)
             if request.random_orientation:
@@ -320,12 +334,13 @@ class WorkcellSimNode(Node):
             low = float(np.min((part.vertices - part.com) @ rotation.T[:, 2]))
             centre = np.array([request.pose.position.x, request.pose.position.y,
                                self.get_parameter('drop_height').value - low])
-            instance_id = self._next_id
-            self._next_id += 1
+            instance_id = self._ids.next()
             self._cell.add_part(instance_id, request.part_type, part, definition.density,
                                 definition.mu, centre - rotation @ part.com, rotation)
             response.instance_id = instance_id
             response.status = Status(code=Status.SUCCESS, message=f'part {instance_id}')
+        except InvalidInput as error:
+            response.status = Status(code=Status.INVALID_REQUEST, message=str(error))
         except PivotPlannerError as error:
             response.status = Status(code=Status.SPAWN_FAILED, message=str(error))
         except Exception as error:
@@ -347,7 +362,8 @@ class WorkcellSimNode(Node):
         """Rebuild the world: no parts, arm home, sim time 0, reseeded."""
         try:
             self._build_world(seed=request.seed)
-            # Instance ids start again at 1: the latched history of the old world must go.
+            # The latched history is of the old world's parts: a new subscriber must not
+            # take it for this one's.
             self.destroy_publisher(self._removed)
             self._removed = self.create_publisher(FeederEvent, 'removed_parts',
                                                   latched_qos(REMOVED_PARTS_KEPT))
@@ -362,7 +378,7 @@ class WorkcellSimNode(Node):
         factor = self.get_parameter('real_time_factor').value
         begin_wall, begin_sim = time.monotonic(), self._cell.time
         while rclpy.ok(context=executor.context):
-            executor.spin_once(timeout_sec=0.0)
+            spin_once_guarded(self, executor, timeout_sec=0.0)
             try:
                 self.step()
             except Exception:

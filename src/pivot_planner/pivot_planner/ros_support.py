@@ -3,6 +3,7 @@ bounded floating-point parameter, the latched QoS, and running a node with the J
 idiom."""
 
 import os
+import traceback
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
@@ -10,7 +11,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ['default_parts_dir', 'declare_bounded', 'latched_qos', 'run_node']
+__all__ = ['default_parts_dir', 'declare_bounded', 'latched_qos', 'run_node',
+           'spin_once_guarded']
 
 
 def default_parts_dir() -> str:
@@ -40,7 +42,9 @@ def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=No
     """Init rclpy, build the node, spin it until Ctrl-C or an external shutdown, clean up.
 
     ``make_executor`` is called after rclpy.init (an executor needs the context);
-    ``spin(node, executor)`` replaces ``executor.spin()`` for a node that drives its own loop.
+    ``spin(node, executor)`` replaces ``executor.spin()`` for a node that drives its own loop
+    (with spin_once_guarded). An exception that a callback lets out is logged and the node
+    goes on.
     """
     rclpy.init(args=args)
     node = make_node()
@@ -48,7 +52,8 @@ def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=No
     executor.add_node(node)
     try:
         if spin is None:
-            executor.spin()
+            while rclpy.ok(context=executor.context):
+                spin_once_guarded(node, executor)
         else:
             spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -56,3 +61,19 @@ def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=No
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def spin_once_guarded(node, executor, timeout_sec=None):
+    """One ``executor.spin_once``; an exception a callback lets out is logged with its
+    traceback instead of ending the node: one bad message, request or parameter must not
+    stop a cell. Callbacks still validate their input and answer with a status; this is the
+    net below them."""
+    try:
+        executor.spin_once(timeout_sec=timeout_sec)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        raise
+    except Exception as error:  # noqa: BLE001 - the node outlives any one callback
+        if not rclpy.ok(context=executor.context):
+            raise
+        node.get_logger().error(f'a callback failed, the node goes on: '
+                                f'{type(error).__name__}: {error}\n{traceback.format_exc()}')

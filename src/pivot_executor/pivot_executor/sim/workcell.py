@@ -19,6 +19,7 @@ import pybullet
 from .kinematics import (ScaraGeometry, UnreachableError, inverse_kinematics, jaw_yaw_choice,
                          plan_joint_motion)
 from .belt import SAT_FEATURES, Belt, BeltConfig
+from ..validation import WORLD_EXTENT, InvalidInput, finite
 from .part_body import PartBody, create_part_body, hull_shape, part_pose, part_velocity
 
 __all__ = ['WorkcellConfig', 'Workcell', 'MotionError', 'default_urdf']
@@ -183,6 +184,15 @@ class Workcell:
         return self._closing is not None
 
     def add_part(self, instance_id, part_type, part, density, mu, position, rotation):
+        """Add a part body; raises InvalidInput for a position outside the cell or a rotation
+        that is not one (a NaN or a far-away body would wreck the physics)."""
+        for axis, value in zip('xyz', np.asarray(position, dtype=np.float64).reshape(3)):
+            finite(f'position.{axis}', value, -WORLD_EXTENT, WORLD_EXTENT)
+        rotation = np.asarray(rotation, dtype=np.float64)
+        if rotation.shape != (3, 3) or not np.isfinite(rotation).all() or \
+                not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6):
+            raise InvalidInput('rotation', f'rotation must be a finite rotation matrix, got '
+                                           f'{rotation.round(4).tolist()}')
         body = create_part_body(self.client, part, density, lateral_friction=mu,
                                 position=position, rotation=rotation, flags=SAT_FEATURES)
         self.parts[instance_id] = (part_type, body)
@@ -215,7 +225,14 @@ class Workcell:
                    forces=list(ARM_FORCES), positionGains=[0.3] * 4, velocityGains=[1.0] * 4)
 
     def command_joints(self, target, speed_scale: float = 1.0) -> float:
-        """Start a synchronised trapezoidal motion to ``target``; returns its duration [s]."""
+        """Start a synchronised trapezoidal motion to ``target``; returns its duration [s].
+        Raises InvalidInput for a target that is not 4 finite joint values (the arm would be
+        driven to NaN and never report), ValueError for a speed_scale outside (0, 1]."""
+        target = np.asarray(target, dtype=np.float64).reshape(-1)
+        if target.shape != (4,) or not np.isfinite(target).all():
+            raise InvalidInput('joint_targets', f'joint targets must be 4 finite values, got '
+                                                f'{target.tolist()}')
+        finite('speed_scale', speed_scale, 0.0, 1.0)
         motion = plan_joint_motion(self.config.geometry, self._arm_target, target, speed_scale)
         self._motion = (motion, self.time)
         return motion.duration
@@ -252,6 +269,7 @@ class Workcell:
     def exact_yaw_joints(self, x, y, z, jaw_yaw, elbow_left: bool = True) -> np.ndarray:
         """Joint values with the jaws closing along exactly ``jaw_yaw`` (no pi symmetry: a
         held part turns with the wrist), the wrist turn of least travel."""
+        finite('wrist_yaw', jaw_yaw)
         palm_yaw = jaw_yaw - math.pi / 2
         current = float(np.sum(self._arm_target[[0, 1, 3]]))
         turn = math.atan2(math.sin(palm_yaw - current), math.cos(palm_yaw - current))
@@ -260,6 +278,8 @@ class Workcell:
     def turning_joints(self, x, y, z, wrist_turn, elbow_left: bool = True) -> np.ndarray:
         """Joint values putting the jaw centre at (x, y, z) with the held part turned by
         exactly ``wrist_turn`` [rad] about the vertical (no jaw symmetry once held)."""
+        for field, value in (('x', x), ('y', y), ('z', z), ('wrist_turn', wrist_turn)):
+            finite(field, value)
         palm_yaw = float(np.sum(self._arm_target[[0, 1, 3]])) + wrist_turn
         joints = inverse_kinematics(self.config.geometry, x - self.base[0], y - self.base[1],
                                     z, palm_yaw, elbow_left)
@@ -300,7 +320,9 @@ class Workcell:
     # -- gripper -----------------------------------------------------------------------------
     def open_gripper(self, opening: float, wait: bool = True, timeout: float = 0.5):
         """Open the jaws to ``opening`` [m] (at most 0.14); with ``wait``, step until the
-        fingers are there (or ``timeout`` [s] has passed)."""
+        fingers are there (or ``timeout`` [s] has passed). Raises InvalidInput for a
+        non-finite opening (a NaN finger target turns every joint of the arm NaN)."""
+        finite('opening', opening)
         self._closing = None
         half = min(max(opening / 2.0, 0.0), 0.07)
         self._opening_target = 2.0 * half
@@ -337,6 +359,8 @@ class Workcell:
         damped at ``bearing_damping`` [N m s/rad] (None: the configured damping);
         gripper_result is the part both pads press on once the grasp has settled, None if the
         jaws met nothing."""
+        if force is not None:
+            finite('squeeze_force', force)
         if bearing_damping is not None and not 0.0 <= bearing_damping < math.inf:
             raise ValueError(f'bearing_damping must be finite and >= 0 N m s/rad, got '
                              f'{bearing_damping}')
