@@ -230,7 +230,7 @@ class Workcell:
         driven to NaN and never report), ValueError for a speed_scale outside (0, 1]."""
         target = np.asarray(target, dtype=np.float64).reshape(-1)
         if target.shape != (4,) or not np.isfinite(target).all():
-            raise InvalidInput('joint_targets', f'joint targets must be 4 finite values, got '
+            raise InvalidInput('joint_targets', f'joint_targets must be 4 finite values, got '
                                                 f'{target.tolist()}')
         finite('speed_scale', speed_scale, 0.0, 1.0)
         motion = plan_joint_motion(self.config.geometry, self._arm_target, target, speed_scale)

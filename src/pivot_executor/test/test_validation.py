@@ -1,0 +1,142 @@
+"""The input checks of pivot_executor.validation: each malformed field is named, every
+well-formed input passes unchanged (table-driven, no ROS graph)."""
+
+import math
+
+from geometry_msgs.msg import Point, Pose, Quaternion
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from pivot_executor.validation import (MAX_DETECTIONS, arm_command_problem, detection_problem,
+                                       detections_problem, gripper_command_problem,
+                                       spawn_problem, target_problem, unit_quaternion)
+from pivot_msgs.msg import ArmCommand, GripperCommand, PartDetection
+from pivot_msgs.srv import SpawnPart
+
+POSES = {'notched_block': 6, 'chamfered_block': 7}
+NAN, INF = math.nan, math.inf
+
+
+def detection(**fields):
+    values = dict(instance_id=5, part_type='notched_block', stable_pose_id=2,
+                  position=(0.5, 0.0, 0.02), orientation=(0.0, 0.0, 0.0, 1.0), confidence=1.0)
+    values.update(fields)
+    x, y, z = values.pop('position')
+    qx, qy, qz, qw = values.pop('orientation')
+    return PartDetection(pose=Pose(position=Point(x=x, y=y, z=z),
+                                   orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)), **values)
+
+
+@pytest.mark.parametrize('fields, named', [
+    ({'orientation': (0.0, 0.0, 0.0, 0.0)}, 'non-zero quaternion'),
+    ({'orientation': (NAN, 0.0, 0.0, 1.0)}, 'pose.orientation.x must be finite'),
+    ({'orientation': (0.0, 0.0, INF, 1.0)}, 'pose.orientation.z must be finite'),
+    ({'position': (NAN, 0.0, 0.0)}, 'pose.position.x must be finite'),
+    ({'position': (0.5, -INF, 0.0)}, 'pose.position.y must be finite'),
+    ({'position': (0.5, 0.0, 1e30)}, 'pose.position.z must be in'),
+    ({'part_type': 'no_such_part'}, "unknown part_type 'no_such_part'"),
+    ({'part_type': 'x' * 100000}, 'at most 256 characters'),
+    ({'stable_pose_id': 99}, 'stable_pose_id 99 is not a pose of notched_block (0..5'),
+    ({'stable_pose_id': 6}, 'stable_pose_id 6'),
+    ({'instance_id': 0}, 'instance_id 0'),
+    ({'confidence': NAN}, 'confidence must be finite'),
+])
+def test_a_bad_detection_is_refused_naming_the_field(fields, named):
+    problem, quaternion = detection_problem(detection(**fields), POSES)
+    assert problem is not None and named in problem, problem
+    assert problem.startswith('part ')
+    assert quaternion is None
+    assert len(problem) < 400      # a 100 kB name is not echoed whole
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_a_good_detection_passes_with_its_quaternion_normalised(seed):
+    rng = np.random.default_rng(seed)
+    rotation = Rotation.random(random_state=seed)
+    scale = 10.0 ** rng.uniform(-6, 6)
+    raw = rotation.as_quat() * scale
+    problem, quaternion = detection_problem(detection(orientation=tuple(raw),
+                                                      stable_pose_id=PartDetection.NOT_AT_REST),
+                                            POSES)
+    assert problem is None
+    assert np.linalg.norm(quaternion) == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(Rotation.from_quat(quaternion).as_matrix(), rotation.as_matrix(),
+                               atol=1e-9)
+
+
+def test_huge_quaternion_components_do_not_overflow_to_a_wrong_rotation():
+    # (1e300, 1e300, 0, 0): the norm overflows to inf; scaled first it is the rotation by pi
+    # about (1, 1, 0) / sqrt 2, not the identity.
+    quaternion = unit_quaternion('q', Quaternion(x=1e300, y=1e300, z=0.0, w=0.0))
+    np.testing.assert_allclose(quaternion, [math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0])
+
+
+def test_a_frame_of_too_many_or_repeated_detections_is_refused():
+    many = [detection(instance_id=i + 1) for i in range(MAX_DETECTIONS + 1)]
+    assert f'{MAX_DETECTIONS + 1} detections' in detections_problem(many)
+    assert detections_problem(many[:MAX_DETECTIONS]) is None
+    assert '[3]' in detections_problem([detection(instance_id=3), detection(instance_id=3)])
+
+
+@pytest.mark.parametrize('fields, named', [
+    ({'mode': 7}, 'mode must be CARTESIAN (0) or JOINTS (1), got 7'),
+    ({'wrist_yaw': INF}, 'wrist_yaw must be finite'),
+    ({'wrist_yaw': 1e300}, 'wrist_yaw must be in'),
+    ({'tool_position': Point(x=NAN, y=0.0, z=0.1)}, 'tool_position.x must be finite'),
+    ({'speed_scale': NAN}, 'speed_scale must be finite'),
+    ({'mode': 1, 'joint_targets': [0.0, NAN, 0.1, 0.0]}, 'joint_targets[1] must be finite'),
+    ({'mode': 1, 'joint_targets': [0.0, 0.1]}, 'joint_targets needs 4 values, got 2'),
+])
+def test_a_bad_arm_command_is_refused_naming_the_field(fields, named):
+    values = dict(command_id=1, tool_position=Point(x=0.5, y=-0.2, z=0.1))
+    values.update(fields)
+    problem = arm_command_problem(ArmCommand(**values))
+    assert problem is not None and named in problem, problem
+
+
+def test_good_arm_commands_pass():
+    assert arm_command_problem(ArmCommand(tool_position=Point(x=0.5, y=-0.2, z=0.1),
+                                          wrist_yaw=-3.0)) is None
+    assert arm_command_problem(ArmCommand(mode=ArmCommand.JOINTS,
+                                          joint_targets=[0.1, -0.2, 0.05, 1.0])) is None
+
+
+@pytest.mark.parametrize('fields, named', [
+    ({'action': GripperCommand.OPEN, 'opening': NAN}, 'opening must be finite'),
+    ({'action': GripperCommand.CLOSE, 'squeeze_force': -INF}, 'squeeze_force must be finite'),
+    ({'action': GripperCommand.CLOSE, 'bearing_damping': NAN}, 'bearing_damping'),
+    ({'action': 5}, 'action must be OPEN (0) or CLOSE (1), got 5'),
+])
+def test_a_bad_gripper_command_is_refused_naming_the_field(fields, named):
+    problem = gripper_command_problem(GripperCommand(**fields))
+    assert problem is not None and named in problem, problem
+    assert gripper_command_problem(GripperCommand(action=GripperCommand.OPEN,
+                                                  opening=0.1)) is None
+
+
+@pytest.mark.parametrize('x, named', [(NAN, 'must be finite'), (INF, 'must be finite'),
+                                      (-1e30, 'must be in -10..10')])
+def test_a_spawn_outside_the_cell_is_refused_naming_the_field(x, named):
+    request = SpawnPart.Request(part_type='notched_block', random_orientation=True,
+                                pose=Pose(position=Point(x=x, y=0.0)))
+    problem = spawn_problem(request)
+    assert problem is not None and 'pose.position.x' in problem and named in problem
+    request.pose.position.x = 0.1
+    assert spawn_problem(request) is None
+    request.random_orientation = False
+    request.pose.orientation = Quaternion(x=0.0, y=0.0, z=0.0, w=0.0)
+    assert 'pose.orientation' in spawn_problem(request)
+
+
+@pytest.mark.parametrize('part_type, pose_id, yaw, named', [
+    ('notched_block', 99, 0.0, 'target_pose_id must be in 0..5'),
+    ('notched_block', 6, 0.0, 'got 6'),
+    ('notched_block', 0, NAN, 'target_yaw must be finite'),
+    ('notched_block', 0, 1e300, 'target_yaw must be in'),
+    ('gear', 0, 0.0, "unknown part_type 'gear'"),
+])
+def test_a_bad_target_is_refused_naming_the_field(part_type, pose_id, yaw, named):
+    problem = target_problem(part_type, pose_id, yaw, POSES)
+    assert problem is not None and named in problem, problem
+    assert target_problem('chamfered_block', 6, -1.0, POSES) is None
