@@ -18,6 +18,8 @@ from std_msgs.msg import Float64
 
 from pivot_msgs.msg import ArmCommand, GripperCommand, MotionStatus, PartStateArray, Status
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 
 TIMEOUT = 60.0
 
@@ -182,3 +184,64 @@ def test_frames_of_a_run_are_recorded(tmp_path):
         process.wait(timeout=20)
     pngs = sorted(frames.glob('frame_*.png'))
     assert len(pngs) >= 3 and pngs[0].stat().st_size > 5000
+
+
+def test_set_parameters_keeps_the_sim_running(sim):
+    # The sim's /clock publisher once shadowed rclpy's Node._clock: any parameter set,
+    # even of state_rate to its own default, killed the process.
+    before = sim.sim_time()
+    for rate in (50.0, 25.0, 50.0):
+        response = sim.call(SetParameters, 'workcell_sim/set_parameters', parameters=[
+            Parameter(name='state_rate', value=ParameterValue(
+                type=ParameterType.PARAMETER_DOUBLE, double_value=rate))])
+        assert response is not None and response.results[0].successful
+    sim.wait_sim(0.5)
+    assert sim.process.poll() is None, 'the sim died'
+    assert sim.sim_time() > before
+
+
+def test_malformed_commands_are_refused_naming_the_field(sim):
+    before = list(sim.latest['joint_states'].position)
+    refused = [
+        (sim.gripper, GripperCommand(command_id=21, action=GripperCommand.OPEN,
+                                     opening=math.nan), MotionStatus.GRIPPER, 'opening'),
+        (sim.gripper, GripperCommand(command_id=22, action=9), MotionStatus.GRIPPER,
+         'action'),
+        (sim.arm, ArmCommand(command_id=23, mode=ArmCommand.JOINTS,
+                             joint_targets=[0.0, math.nan, 0.05, 0.0]), MotionStatus.ARM,
+         'joint_targets[1]'),
+        (sim.arm, ArmCommand(command_id=24, mode=7, tool_position=Point(x=0.6, y=-0.3, z=0.1)),
+         MotionStatus.ARM, 'mode'),
+        (sim.arm, ArmCommand(command_id=25, tool_position=Point(x=0.6, y=-0.3, z=0.1),
+                             wrist_yaw=math.inf), MotionStatus.ARM, 'wrist_yaw'),
+    ]
+    for publisher, command, source, field in refused:
+        publisher.publish(command)
+        status = sim.wait_status(command.command_id, source)
+        assert status.status.code == Status.INVALID_REQUEST, status.status.message
+        assert field in status.status.message
+    sim.wait_sim(0.3)
+    after = list(sim.latest['joint_states'].position)
+    assert all(math.isfinite(value) for value in after), after
+    np.testing.assert_allclose(after[:4], before[:4], atol=0.01)
+    # Still obeys, and reports where the jaws are.
+    sim.gripper.publish(GripperCommand(command_id=26, action=GripperCommand.OPEN, opening=0.08))
+    status = sim.wait_status(26, MotionStatus.GRIPPER)
+    assert status.status.code == Status.SUCCESS and 'nan' not in status.status.message
+    for x in (math.nan, math.inf, -1e30):
+        response = sim.call(SpawnPart, 'spawn_part', part_type='notched_block',
+                            pose=Pose(position=Point(x=x, y=0.0)), random_orientation=True)
+        assert response.status.code == Status.INVALID_REQUEST
+        assert 'pose.position.x' in response.status.message
+
+
+def test_instance_ids_are_not_reused_after_a_reset(sim):
+    def spawn():
+        response = sim.call(SpawnPart, 'spawn_part', part_type='notched_block',
+                            pose=Pose(position=Point(x=0.0, y=0.0)), random_orientation=True)
+        assert response.status.code == Status.SUCCESS
+        return response.instance_id
+    before = {spawn(), spawn()}
+    assert sim.call(ResetWorld, 'reset_world', seed=4).status.code == Status.SUCCESS
+    after = {spawn(), spawn()}
+    assert not before & after, (before, after)
