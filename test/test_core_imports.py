@@ -24,7 +24,8 @@ print('ok', module.__name__)
 
 @pytest.mark.parametrize('module', ['pivot_planner.core', 'pivot_planner.cli',
                                     'pivot_planner.report', 'pivot_planner.viz',
-                                    'pivot_executor.sim', 'pose_sensor_sim.camera'])
+                                    'pivot_executor.sim', 'pivot_executor.validation',
+                                    'pose_sensor_sim.camera'])
 def test_core_imports_without_ros(module):
     result = subprocess.run([sys.executable, '-c', BLOCKER, module], capture_output=True,
                             text=True, timeout=120)

@@ -123,6 +123,10 @@ class PoseSensorNode(Node):
             if truth is not None:
                 exposure = truth.header.stamp.sec * 10 ** 9 + truth.header.stamp.nanosec
                 if exposure != self._last_exposure:
+                    if self._last_exposure is not None and exposure < self._last_exposure:
+                        # The world went back (the sim restarted, or reset_world): frames due
+                        # at the old world's times would wait that long for its clock.
+                        self._pending.clear()
                     self._last_exposure = exposure
                     due = exposure + int(self.get_parameter('latency').value * 1e9)
                     self._pending.append((due, self._detections(truth, exposure)))
