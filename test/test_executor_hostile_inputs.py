@@ -3,7 +3,6 @@ infinite quaternions, NaN positions, unknown types, pose ids out of range, huge 
 frames) neither kill it nor create parts; feed_part goals with a bad target are rejected."""
 
 import math
-import os
 import subprocess
 import threading
 import time
@@ -100,7 +99,8 @@ def test_garbage_detections_neither_kill_the_executor_nor_make_parts(peer):
 
 
 @pytest.mark.parametrize('goal, named', [
-    (FeedPart.Goal(instance_id=50, part_type='notched_block', target_pose_id=99), 'target_pose_id'),
+    (FeedPart.Goal(instance_id=50, part_type='notched_block', target_pose_id=99),
+     'target_pose_id'),
     (FeedPart.Goal(instance_id=50, part_type='notched_block', target_yaw=math.nan),
      'target_yaw'),
     (FeedPart.Goal(instance_id=50, part_type='no_such_part'), 'unknown part_type'),
@@ -116,6 +116,6 @@ def test_feed_part_goal_with_a_bad_target_is_rejected(peer, goal, named):
     assert future.done() and not future.result().accepted
     assert process.poll() is None
     time.sleep(0.3)
-    assert f'feed_part goal for part 50 rejected: ' in log.read_text()
+    assert 'feed_part goal for part 50 rejected: ' in log.read_text()
     assert named in log.read_text()
     client.destroy()
