@@ -103,7 +103,7 @@ def test_garbage_detections_neither_kill_the_executor_nor_make_parts(peer):
      'target_pose_id'),
     (FeedPart.Goal(instance_id=50, part_type='notched_block', target_yaw=math.nan),
      'target_yaw'),
-    (FeedPart.Goal(instance_id=50, part_type='no_such_part'), 'unknown part_type'),
+    (FeedPart.Goal(instance_id=50, part_type='no_such_part'), 'part_type: unknown part type'),
 ])
 def test_feed_part_goal_with_a_bad_target_is_rejected(peer, goal, named):
     process, node, _, log = peer

@@ -78,7 +78,7 @@ def _name(field: str, value, known: Optional[Mapping] = None) -> str:
         raise InvalidInput(field, f'{field} must be a name of at most {MAX_NAME_LENGTH} '
                                   f'characters, got {_short(value)}')
     if known is not None and value not in known:
-        raise InvalidInput(field, f'unknown {field} {_short(value)}; known: '
+        raise InvalidInput(field, f'{field}: unknown part type {_short(value)}; known: '
                                   f'{", ".join(sorted(known)) or "none"}')
     return value
 

@@ -35,7 +35,7 @@ def detection(**fields):
     ({'position': (NAN, 0.0, 0.0)}, 'pose.position.x must be finite'),
     ({'position': (0.5, -INF, 0.0)}, 'pose.position.y must be finite'),
     ({'position': (0.5, 0.0, 1e30)}, 'pose.position.z must be in'),
-    ({'part_type': 'no_such_part'}, "unknown part_type 'no_such_part'"),
+    ({'part_type': 'no_such_part'}, "part_type: unknown part type 'no_such_part'"),
     ({'part_type': 'x' * 100000}, 'at most 256 characters'),
     ({'stable_pose_id': 99}, 'stable_pose_id 99 is not a pose of notched_block (0..5'),
     ({'stable_pose_id': 6}, 'stable_pose_id 6'),
@@ -134,7 +134,7 @@ def test_a_spawn_outside_the_cell_is_refused_naming_the_field(x, named):
     ('notched_block', 6, 0.0, 'got 6'),
     ('notched_block', 0, NAN, 'target_yaw must be finite'),
     ('notched_block', 0, 1e300, 'target_yaw must be in'),
-    ('gear', 0, 0.0, "unknown part_type 'gear'"),
+    ('gear', 0, 0.0, "part_type: unknown part type 'gear'"),
 ])
 def test_a_bad_target_is_refused_naming_the_field(part_type, pose_id, yaw, named):
     problem = target_problem(part_type, pose_id, yaw, POSES)
