@@ -38,6 +38,7 @@ from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_verti
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
 from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
+from .ledger_store import LedgerStoreError, open_ledger
 from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE,
                            bearing_damping, fingers_meet, part_inertia, plan_pivot_motion,
                            squeeze_force, transfer_grasp)
@@ -126,6 +127,10 @@ class ExecutorNode(Node):
         number('camera_timeout', 1.0, 0.1, 60.0, 'no detections for this long [s of sim time]: '
                'the camera is down, the belt holds (and waits for sightings pause) until '
                'detections return')
+        self.declare_parameter('ledger_file', '', ParameterDescriptor(
+            description="SQLite file of the ledger (every part's outcome, the statistics), "
+                        "read at start-up so that they survive a restart; '' = memory only",
+            read_only=True))
         self.declare_parameter('feeding', False, ParameterDescriptor(
             description='start feeding at once (else wait for feeder_control START)'))
 
@@ -138,7 +143,7 @@ class ExecutorNode(Node):
                          for part_type, info in self._parts.items()}
         self._pose_counts = {part_type: len(info.poses)
                              for part_type, info in self._parts.items()}
-        self.ledger = FeedingLedger()
+        self.ledger = self._open_ledger()
         self._detections = {}          # instance id -> (sim time seen, PartDetection)
         self._feeding = bool(self.get_parameter('feeding').value)
         self._phase = ExecutorState.IDLE
@@ -202,6 +207,19 @@ class ExecutorNode(Node):
             except PivotPlannerError as error:
                 self.get_logger().warning(f'{os.path.basename(path)} skipped: {error}')
         return parts
+
+    def _open_ledger(self):
+        path = self.get_parameter('ledger_file').value
+        if not path:
+            return FeedingLedger()
+        try:
+            ledger = open_ledger(path)
+        except LedgerStoreError as error:
+            self.get_logger().error(f'{error}; the ledger is kept in memory only')
+            return FeedingLedger()
+        self.get_logger().info(f'ledger {path}: {len(ledger.records)} parts, '
+                               f'{len(ledger.open_parts())} of them open')
+        return ledger
 
     def _now(self):
         return self.get_clock().now().nanoseconds * 1e-9 + self._time_offset
@@ -886,7 +904,7 @@ class ExecutorNode(Node):
             if record.instance_id in handled:
                 continue
             seen = self._detections.get(record.instance_id)
-            if seen is None or self._watched(now, seen[0]) > VANISHED_AFTER:
+            if self._watched(now, seen[0] if seen else -math.inf) > VANISHED_AFTER:
                 self._close_unhandled(record, 'passed the pick zone unfed', now)
 
     def _set_belt(self, speed):
@@ -929,8 +947,7 @@ class ExecutorNode(Node):
             elif request.command == FeederControl.Request.STOP:
                 self._feeding = False
             elif request.command == FeederControl.Request.RESET_STATISTICS:
-                self.ledger = FeedingLedger(
-                    records={k: v for k, v in self.ledger.records.items() if v.outcome is None})
+                self.ledger.reset_statistics()
             else:
                 response.status = Status(code=Status.INVALID_REQUEST,
                                          message=f'unknown command {request.command}')

@@ -1,9 +1,10 @@
 """Book-keeping of the feeding cell, ROS-free: every part that enters ends fed, recirculated
-with a reason, or failed, exactly once; and the cell's statistics."""
+with a reason, or failed, exactly once; and the cell's statistics. A ledger with a store
+(ledger_store.LedgerStore) writes each arrival and outcome through to it."""
 
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Dict, Optional
+from typing import Any, Dict, Optional
 
 __all__ = ['PartRecord', 'FeedingLedger', 'FED', 'RECIRCULATED', 'FAILED', 'REMOVED_PARTS_KEPT']
 
@@ -33,12 +34,17 @@ class FeedingLedger:
 
     records: Dict[int, PartRecord] = field(default_factory=dict)
     started: Optional[float] = None
+    store: Any = field(default=None, repr=False, compare=False)   # a LedgerStore, or None
 
     def arrive(self, instance_id, part_type, now) -> PartRecord:
         if self.started is None:
             self.started = now
+            if self.store is not None:
+                self.store.save_started(now)
         if instance_id not in self.records:
             self.records[instance_id] = PartRecord(instance_id, part_type, now)
+            if self.store is not None:
+                self.store.save(self.records[instance_id])
         return self.records[instance_id]
 
     def finish(self, instance_id, outcome, reason, now) -> bool:
@@ -47,7 +53,17 @@ class FeedingLedger:
         if record.outcome is not None:
             return False
         record.outcome, record.reason, record.finished = outcome, reason, now
+        if self.store is not None:
+            self.store.save(record)
         return True
+
+    def reset_statistics(self):
+        """Forget the parts that have their outcome; the open ones stay."""
+        self.records = {k: r for k, r in self.records.items() if r.outcome is None}
+        self.started = None
+        if self.store is not None:
+            self.store.drop_finished()
+            self.store.save_started(None)
 
     def open_parts(self):
         return [r for r in self.records.values() if r.outcome is None]

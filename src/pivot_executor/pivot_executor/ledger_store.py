@@ -1,0 +1,83 @@
+"""The feeding ledger in an embedded SQLite file, ROS-free: the statistics and every part's
+outcome (the event history) survive a restart of the executor.
+
+Each record is written when it changes (a part arrives, gets its outcome); a restarted
+executor reads them back, so that a part closed before the restart is not closed twice (the
+sim's latched removed_parts repeats its history to a new subscriber) and the parts still open
+are accounted for by the usual rules.
+"""
+
+import sqlite3
+from typing import Optional
+
+from .feeding import FeedingLedger, PartRecord
+
+__all__ = ['LedgerStoreError', 'LedgerStore', 'open_ledger']
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS parts (
+    instance_id INTEGER PRIMARY KEY,
+    part_type TEXT NOT NULL,
+    arrived REAL NOT NULL,      -- [s] the executor's time of the first detection
+    grasps INTEGER NOT NULL,
+    attempts INTEGER NOT NULL,
+    outcome TEXT,               -- fed, recirculated, failed; NULL while open
+    reason TEXT NOT NULL,
+    finished REAL
+);
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value REAL);
+"""
+FIELDS = ('instance_id', 'part_type', 'arrived', 'grasps', 'attempts', 'outcome', 'reason',
+          'finished')
+
+
+class LedgerStoreError(RuntimeError):
+    """The ledger file cannot be opened, read or written; the message names the file."""
+
+
+class LedgerStore:
+    """One SQLite file holding a FeedingLedger's records and start time."""
+
+    def __init__(self, path: str):
+        self.path = path
+        try:
+            self._db = sqlite3.connect(path, isolation_level=None)
+            self._db.executescript(SCHEMA)
+        except sqlite3.Error as error:
+            raise LedgerStoreError(f'ledger file {path!r}: {error}') from None
+
+    def _run(self, statement, values=()):
+        try:
+            return self._db.execute(statement, values)
+        except sqlite3.Error as error:
+            raise LedgerStoreError(f'ledger file {self.path!r}: {error}') from None
+
+    def load(self) -> FeedingLedger:
+        rows = self._run(f'SELECT {", ".join(FIELDS)} FROM parts').fetchall()
+        records = {row[0]: PartRecord(*row) for row in rows}
+        started = self._run("SELECT value FROM meta WHERE key = 'started'").fetchone()
+        return FeedingLedger(records=records, started=started[0] if started else None,
+                             store=self)
+
+    def save(self, record: PartRecord):
+        self._run(f'INSERT OR REPLACE INTO parts ({", ".join(FIELDS)}) VALUES '
+                  f'({", ".join("?" * len(FIELDS))})',
+                  tuple(getattr(record, name) for name in FIELDS))
+
+    def save_started(self, started: Optional[float]):
+        if started is None:
+            self._run("DELETE FROM meta WHERE key = 'started'")
+        else:
+            self._run("INSERT OR REPLACE INTO meta (key, value) VALUES ('started', ?)",
+                      (started,))
+
+    def drop_finished(self):
+        self._run('DELETE FROM parts WHERE outcome IS NOT NULL')
+
+    def close(self):
+        self._db.close()
+
+
+def open_ledger(path: str) -> FeedingLedger:
+    """The ledger kept in ``path`` (created if missing); raises LedgerStoreError."""
+    return LedgerStore(path).load()

@@ -1,0 +1,62 @@
+"""The feeding ledger in SQLite: what a run recorded is what a restarted executor reads back
+(records, outcomes, statistics), an outcome is still taken once, and a bad file is named."""
+
+import pytest
+
+from pivot_executor.feeding import FAILED, FED, RECIRCULATED, FeedingLedger
+from pivot_executor.ledger_store import LedgerStoreError, open_ledger
+
+
+def _run(ledger):
+    """A short run: five parts, three with their outcome, one grasped twice."""
+    for index, part_type in enumerate(['notched_block', 'motor_cover', 'notched_block',
+                                       'chamfered_block', 'notched_block']):
+        ledger.arrive(index + 1, part_type, 10.0 + index)
+    ledger.records[1].grasps = 2
+    ledger.finish(1, FED, '', 20.0)
+    ledger.finish(2, RECIRCULATED, 'passed the pick zone unfed', 21.0)
+    ledger.finish(3, FAILED, 'internal error: x', 22.0)
+
+
+def test_a_restarted_ledger_has_the_runs_records_and_statistics(tmp_path):
+    path = str(tmp_path / 'ledger.sqlite')
+    memory = FeedingLedger()
+    _run(memory)
+    stored = open_ledger(path)
+    _run(stored)
+    stored.store.close()
+    again = open_ledger(path)
+    assert again.records == memory.records
+    assert again.started == memory.started == 10.0
+    assert again.count(FED) == 1 and again.grasps() == 2
+    assert again.reasons() == memory.reasons()
+    assert again.parts_per_minute(30.0) == pytest.approx(memory.parts_per_minute(30.0))
+    assert [r.instance_id for r in again.open_parts()] == [4, 5]
+    # An outcome is taken once, also after the restart (the sim's latched removed_parts
+    # repeats its history to the new executor).
+    assert not again.finish(2, RECIRCULATED, 'passed the belt end', 40.0)
+    assert again.finish(4, FED, '', 41.0)
+    again.store.close()
+    assert open_ledger(path).records[4].outcome == FED
+
+
+def test_reset_statistics_is_kept_in_the_file(tmp_path):
+    path = str(tmp_path / 'ledger.sqlite')
+    ledger = open_ledger(path)
+    _run(ledger)
+    ledger.reset_statistics()
+    assert sorted(ledger.records) == [4, 5] and ledger.started is None
+    ledger.store.close()
+    again = open_ledger(path)
+    assert sorted(again.records) == [4, 5] and again.started is None
+    again.arrive(9, 'notched_block', 50.0)
+    assert again.started == 50.0
+
+
+def test_a_file_that_is_not_a_ledger_is_named(tmp_path):
+    bad = tmp_path / 'not_a_database.sqlite'
+    bad.write_bytes(b'this is not sqlite' * 100)
+    with pytest.raises(LedgerStoreError, match='not_a_database.sqlite'):
+        open_ledger(str(bad))
+    with pytest.raises(LedgerStoreError, match='no_such_dir'):
+        open_ledger(str(tmp_path / 'no_such_dir' / 'ledger.sqlite'))
