@@ -162,10 +162,13 @@ def test_two_cells_share_one_planner(tmp_path, ros):
     cells = []
     try:
         for name in ('cell_a', 'cell_b'):
-            # Each cell's executor reaches the shared planner by remapping its plan service.
+            # Each cell's executor reaches the shared planner by remapping its plan service;
+            # each cell has its own clock (on one /clock both sims' times would interleave,
+            # and the executors take a clock going back for a new world).
             cells.append(Cell(f'/{name}', str(tmp_path / name),
                               roles=('sim', 'sensor', 'executor'),
-                              remap={'plan_reorientation': '/shared/plan_reorientation'}))
+                              remap={'plan_reorientation': '/shared/plan_reorientation',
+                                     '/clock': f'/{name}/clock'}))
         feeders = [Feeder(context, '/cell_a', 'notched_block', 3),
                    Feeder(context, '/cell_b', 'chamfered_block', 3)]
         for feeder in feeders:
