@@ -42,7 +42,8 @@ from .ledger_store import LedgerStoreError, open_ledger
 from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE,
                            bearing_damping, fingers_meet, part_inertia, plan_pivot_motion,
                            squeeze_force, transfer_grasp)
-from .validation import detection_problem, detections_problem, target_problem
+from .validation import (detection_problem, detections_problem, removed_problem,
+                         target_problem)
 
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 # A service request can be lost (a response writer not yet matched right after discovery);
@@ -327,6 +328,11 @@ class ExecutorNode(Node):
         floor): it gets its one outcome here, even if the camera never saw it."""
         with self._lock:
             now = self._now()
+            problem = removed_problem(event)
+            if problem is not None:
+                self.get_logger().warning(f'removed_parts event dropped: {problem}',
+                                          throttle_duration_sec=2.0)
+                return
             self.ledger.arrive(event.instance_id, event.part_type, now)
             if self._job is not None and self._job.instance_id == event.instance_id:
                 self._finish(RECIRCULATED, event.reason.message, code=event.reason.code)
@@ -346,7 +352,8 @@ class ExecutorNode(Node):
         values = dict(zip(message.name, message.position))
         speeds = dict(zip(message.name, message.velocity))
         with self._lock:
-            if all(name in values for name in ('j1', 'j2', 'j4')):
+            if all(name in values and math.isfinite(values[name])
+                   for name in ('j1', 'j2', 'j4')):
                 self._jaw_yaw = values['j1'] + values['j2'] + values['j4'] + math.pi / 2
             # The pads turn about mirrored axes; their mean is the part's turn in the jaws
             # (each pad alone chatters as it sticks and slips).

@@ -14,7 +14,7 @@ import numpy as np
 __all__ = ['InvalidInput', 'MAX_DETECTIONS', 'MAX_NAME_LENGTH', 'WORLD_EXTENT', 'ANGLE_LIMIT',
            'finite', 'unit_quaternion', 'detection_problem', 'detections_problem',
            'arm_command_problem', 'gripper_command_problem', 'spawn_problem',
-           'target_problem']
+           'target_problem', 'removed_problem']
 
 # A camera frame of this cell holds a few parts; far more is a broken or hostile sender.
 MAX_DETECTIONS = 1000
@@ -189,4 +189,16 @@ def target_problem(part_type, target_pose_id, target_yaw,
         finite('target_yaw', target_yaw, -ANGLE_LIMIT, ANGLE_LIMIT)
     except InvalidInput as error:
         return str(error)
+    return None
+
+
+def removed_problem(event) -> Optional[str]:
+    """Why a removed_parts FeederEvent is refused (it would open and close a record), or
+    None."""
+    try:
+        if event.instance_id == 0:
+            raise InvalidInput('instance_id', 'instance_id 0 names no part')
+        _name('part_type', event.part_type)
+    except InvalidInput as error:
+        return f'part {event.instance_id}: {error}'
     return None

@@ -10,8 +10,9 @@ from scipy.spatial.transform import Rotation
 
 from pivot_executor.validation import (MAX_DETECTIONS, arm_command_problem, detection_problem,
                                        detections_problem, gripper_command_problem,
-                                       spawn_problem, target_problem, unit_quaternion)
-from pivot_msgs.msg import ArmCommand, GripperCommand, PartDetection
+                                       removed_problem, spawn_problem, target_problem,
+                                       unit_quaternion)
+from pivot_msgs.msg import ArmCommand, FeederEvent, GripperCommand, PartDetection
 from pivot_msgs.srv import SpawnPart
 
 POSES = {'notched_block': 6, 'chamfered_block': 7}
@@ -140,3 +141,9 @@ def test_a_bad_target_is_refused_naming_the_field(part_type, pose_id, yaw, named
     problem = target_problem(part_type, pose_id, yaw, POSES)
     assert problem is not None and named in problem, problem
     assert target_problem('chamfered_block', 6, -1.0, POSES) is None
+
+
+def test_a_bad_removed_parts_event_is_refused():
+    assert 'instance_id 0' in removed_problem(FeederEvent(instance_id=0, part_type='x'))
+    assert 'at most 256' in removed_problem(FeederEvent(instance_id=4, part_type='x' * 300))
+    assert removed_problem(FeederEvent(instance_id=4, part_type='notched_block')) is None
