@@ -245,3 +245,16 @@ def test_instance_ids_are_not_reused_after_a_reset(sim):
     assert sim.call(ResetWorld, 'reset_world', seed=4).status.code == Status.SUCCESS
     after = {spawn(), spawn()}
     assert not before & after, (before, after)
+
+
+def test_a_preempted_command_still_gets_its_status(sim):
+    # A slow motion away from where the arm is (the last one went to x 0.75, y -0.35).
+    sim.arm.publish(ArmCommand(command_id=31, tool_position=Point(x=0.45, y=-0.1, z=0.15),
+                               speed_scale=0.05))
+    time.sleep(0.2)
+    sim.arm.publish(ArmCommand(command_id=32, tool_position=Point(x=0.6, y=-0.3, z=0.1),
+                               speed_scale=1.0))
+    first = sim.wait_status(31, MotionStatus.ARM)
+    assert first.status.code == Status.MOTION_FAILED and 'preempted by command 32' in \
+        first.status.message
+    assert sim.wait_status(32, MotionStatus.ARM).status.code == Status.SUCCESS

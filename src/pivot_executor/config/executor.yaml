@@ -13,6 +13,7 @@ executor:
     regrasp_y: -0.22
     rest_timeout: 6.0        # longest wait to see a part at rest [s]
     camera_timeout: 1.0      # no detections this long [s]: the camera is down, the belt holds
+    ledger_file: ''          # SQLite file of the ledger, survives a restart; '': memory only
     yaw_tolerance: 0.15      # largest final yaw error of a fed part [rad]
     mu: 0.0                  # planning friction; 0: the part definition's
     plan_cache_time: 120.0   # reuse a plan for parts in the same stable pose this long [s]; 0: never

@@ -259,6 +259,7 @@ class WorkcellSimNode(Node):
                                                command.elbow_left)
             scale = command.speed_scale if 0.0 < command.speed_scale <= 1.0 else 1.0
             duration = cell.command_joints(target, scale)
+            self._preempt(MotionStatus.ARM, self._arm_command, command.command_id)
             self._arm_command = (command.command_id, target,
                                  cell.time + duration + ARRIVAL_TOLERANCE)
         except UnreachableError as error:
@@ -300,12 +301,21 @@ class WorkcellSimNode(Node):
             cell.command_close(command.squeeze_force if command.squeeze_force > 0 else None,
                                bearing_damping=command.bearing_damping
                                if command.bearing_damping > 0 else None)
+            self._preempt(MotionStatus.GRIPPER, self._gripper_command, command.command_id)
             self._gripper_command = (command.command_id, command.action, None)
         elif command.action == GripperCommand.OPEN:
             cell.set_pad_friction(None)
             cell.open_gripper(command.opening, wait=False)
+            self._preempt(MotionStatus.GRIPPER, self._gripper_command, command.command_id)
             self._gripper_command = (command.command_id, command.action,
                                     cell.time + OPEN_TIMEOUT)
+
+    def _preempt(self, source, pending, command_id):
+        """A command still running when the next one starts gets its status now: every
+        command gets one."""
+        if pending is not None:
+            self._report(source, pending[0], Status.MOTION_FAILED,
+                         f'preempted by command {command_id} before it was done')
 
     def _on_belt_speed(self, message):
         """Set the belt speed [m/s] (0 stops it)."""

@@ -101,7 +101,7 @@ class PoseSensorNode(Node):
         overrides = {p.name: p.value for p in parameters}
         try:
             camera = self._camera_model(overrides)
-        except ValueError as error:
+        except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         self._camera = camera
         if 'rate' in overrides:
