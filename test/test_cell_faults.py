@@ -210,7 +210,9 @@ def test_two_cells_share_one_planner_each_on_its_own_clock(tmp_path, ros):
     cells = []
     try:
         for name in ('cell_a', 'cell_b'):
-            # Each cell's executor reaches the shared planner by remapping its plan service.
+            # Each cell's executor reaches the shared planner by remapping its plan service;
+            # each cell has its own clock (on one /clock both sims' times would interleave,
+            # and the executors take a clock going back for a new world).
             cells.append(Cell(f'/{name}', str(tmp_path / name),
                               roles=('sim', 'sensor', 'executor'),
                               remap={'plan_reorientation': '/shared/plan_reorientation'}))
