@@ -34,6 +34,14 @@ class Tolerances:
     # the required friction of a face parallel to the axis, enough to make a zero-length
     # interval look better than a long one.
     friction_tie: float = 1e-6
+    # A rotation about the COG is a symmetry of the part when it moves every surface point to
+    # within this distance of the surface (core/symmetry.py).
+    symmetry_distance: float = 1e-3
+    # [rad] Stable-pose normals and rotation axes closer than this are the same under symmetry.
+    symmetry_angle: float = 5e-3
+    # An n-fold axis is continuous (axisymmetric, yaw free) when n is at least this and every
+    # rotation about it passes the symmetry test (core/symmetry.py).
+    axisymmetric_fold: int = 16
 
 
 DEFAULT_TOLERANCES = Tolerances()
