@@ -1,5 +1,5 @@
-"""ROS-free planning core of pivot_planner: part model -> stable poses -> tumbling and capture
-regions -> transition graph.
+"""ROS-free planning core of pivot_planner: part model -> stable poses and their symmetry
+classes -> tumbling and capture regions -> transition graph.
 
 Imports neither rclpy nor any message package.
 """
@@ -15,6 +15,8 @@ from .part_library import (LibraryPart, PartDefinition, PathOutsideLibraryError,
                            read_definition)
 from .part_model import PartModel, load_part, part_from_arrays
 from .stable_poses import StablePose, convex_hull, stable_poses
+from .symmetry import (PoseClasses, PoseMatch, SymmetryAxis, SymmetryGroup, match_pose,
+                       part_symmetry, pose_classes)
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 from .transition_graph import (UNREACHABLE, Plan, Transition, TransitionMatrix,
                                augmented_matrix, plan_lengths, plans_to_goal, shortest_plan,
@@ -31,6 +33,8 @@ __all__ = [
     'PartDefinition', 'read_definition', 'list_definitions', 'load_definition_part',
     'LibraryPart', 'load_library_part',
     'StablePose', 'convex_hull', 'stable_poses',
+    'SymmetryAxis', 'SymmetryGroup', 'PoseClasses', 'PoseMatch', 'part_symmetry',
+    'pose_classes', 'match_pose',
     'GripperLimits', 'GraspInterval', 'GraspFamily', 'Grasp', 'grasp_family',
     'Transition', 'TransitionMatrix', 'Plan', 'UNREACHABLE', 'transition', 'transition_matrix',
     'plan_lengths', 'shortest_plan', 'plans_to_goal', 'augmented_matrix',

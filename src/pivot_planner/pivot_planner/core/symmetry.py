@@ -34,18 +34,22 @@ every symmetry, so:
 - three equal (cube, tetrahedron, icosahedron, ...): any of those directions unprojected.
 Eigenvalues are equal within ``20 * symmetry_distance`` of their sum (a symmetry that holds
 within the tolerance moves them by a few tolerances). Candidate folds about an axis come from
-the part's corners (vertices where three independent planar faces meet: corners are intrinsic,
-a symmetry maps them onto corners): the corner farthest from the axis must be carried onto
-corners at its own radius and height, at angles 2 pi / n; the folds 2 to 6 are tried as well
-for meshes whose tessellation is not symmetric. Each candidate rotation (and its inverse) is
-verified by the distance test: the corners, the triangle centroids and seeded area-weighted
-samples are moved, and their distance to the surface is the exact point-to-triangle distance
-to the triangles of their nearest dense surface samples (cKDTree), which can overestimate the
-distance but never underestimates it, so a false symmetry is never accepted. An accepted
-rotation is added to the generators and the group closed by composition; every new element is
-checked on the corners (up to 128 of them), and a generator whose closure does not close
-(near-symmetries can generate an infinite group) or fails is dropped. The highest passing fold
-per axis is kept, and candidates already in the group are skipped, so a D64 needs two tests.
+the part's corners (vertices where three planar faces with independent normals meet: corners
+are intrinsic, a symmetry carries them onto corners): in each of the 6 outermost shells of
+corners (radius and height about the axis) the farthest corner must be carried onto corners of
+its shell at angles 2 pi / n; the folds 2 to 12 are tried as well, for a pattern that is
+symmetric only within the tolerance (bolt holes whose circles' sides it does not divide).
+Each candidate rotation and its inverse pass the distance test (core/surface_distance.py):
+the corners and 2000 seeded area-weighted samples are moved, and each must lie within the
+tolerance of a triangle, decided exactly (no false symmetry is accepted, none is missed for
+want of samples). An accepted rotation joins the generators and the group is closed by
+composition; every new element must carry 128 corners onto the surface, and a generator whose
+closure does not close (near-symmetries can generate an infinite group) is dropped. Axes the
+corners vouch for are tried first, the highest fold first; a candidate that the group carries
+onto a tested axis is skipped (its result is the same), and the search stops when no
+candidate can add to the group (O and I are maximal; with a unique axis tried first, one
+2-fold axis across it completes D_n). Typical cost: 10-50 ms for the sample parts, 0.3-0.5 s
+for a tessellated coupling of 3000 triangles (CPU).
 
 **Axisymmetric (continuous) axes.** A mesh has no truly continuous axis: a tessellated
 cylinder with n sides has an n-fold axis. An axis is ``continuous`` when its fold is at least
@@ -63,22 +67,17 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
-from trimesh.triangles import closest_point
 
 from .errors import InvalidArgumentError, UnknownPoseError
 from .orientation import DOWN, rest_rotation, rotation_about
 from .part_model import PartModel
 from .stable_poses import StablePose
+from .surface_distance import SurfaceDistanceTest
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ['SymmetryAxis', 'SymmetryGroup', 'PoseClasses', 'PoseMatch', 'part_symmetry',
            'pose_classes', 'match_pose', 'wrap_yaw']
 
-# About this many samples cover the surface (each triangle within the spacing) for the
-# exact distance test.
-_COVERING_SAMPLES = 20000
-# Nearest samples whose triangles bound a moved point's distance before the exact test.
-_NEIGHBOURS = 4
 # Moved points of the full test besides the corners: seeded area-weighted random samples.
 _QUERY_SAMPLES = 2000
 # Corners moved by each element of the closed group; the first few of them are also moved
@@ -224,6 +223,7 @@ def part_symmetry(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES
                 break
             if not (surface.maps_onto_itself(rotation) and surface.maps_onto_itself(rotation.T)):
                 continue
+            rotation = surface.refined(rotation)
             closed = _closure(generators + [rotation], merge, surface.max_order)
             if closed is None or not surface.elements_map_corners(
                     [e for e in closed if not _contains(group, e, merge)]):
@@ -325,18 +325,14 @@ def wrap_yaw(angle: float) -> float:
 
 
 class _Surface:
-    """The part's surface about its COG, ready for the distance test.
-
-    Every triangle is covered by samples of its own, none of its points farther than
-    ``spacing`` from one of them, so the triangles within the tolerance d of a point are
-    among those of the samples within d + spacing: the test is exact.
-    """
+    """The part's surface about its COG: the distance test, its corners, the moved points."""
 
     def __init__(self, part: PartModel, distance: float):
         self.distance = distance
         self.size = part.size
         points = part.relative_vertices
-        self.triangles = points[part.triangles]                     # (k, 3, 3)
+        triangles = points[part.triangles]                          # (k, 3, 3)
+        self.test = SurfaceDistanceTest(triangles, distance)
         rng = np.random.default_rng(_SEED)
         # Corners: three planar faces with independent normals meet there.
         normals = part.face_normals[part.triangle_face]
@@ -346,147 +342,50 @@ class _Surface:
         corner = np.linalg.eigvalsh(spread)[:, 0] > 1e-10 * np.maximum(
             np.trace(spread, axis1=1, axis2=2), 1.0)
         self.corners = points[corner]
-        areas = 0.5 * np.linalg.norm(np.cross(self.triangles[:, 1] - self.triangles[:, 0],
-                                              self.triangles[:, 2] - self.triangles[:, 0]),
-                                     axis=1)
-        self.spacing = _covering_spacing(self.triangles, areas)
-        samples, self.sample_triangle = _covering_samples(self.triangles, self.spacing)
-        self.tree = cKDTree(samples)
-        # Per triangle: its edges from the first corner, its unit normal and the inverse Gram
-        # matrix of the edges (packed 00, 01, 11), for barycentric projections. A needle
-        # triangle gets NaN: nothing projects into it (the exact test still measures it).
-        self.edge1 = self.triangles[:, 1] - self.triangles[:, 0]
-        self.edge2 = self.triangles[:, 2] - self.triangles[:, 0]
-        self.normals = np.asarray(part.triangle_normals)
-        d11 = np.einsum('ki,ki->k', self.edge1, self.edge1)
-        d12 = np.einsum('ki,ki->k', self.edge1, self.edge2)
-        d22 = np.einsum('ki,ki->k', self.edge2, self.edge2)
-        determinant = d11 * d22 - d12 * d12
-        with np.errstate(divide='ignore', invalid='ignore'):
-            self.gram = np.column_stack([d22, -d12, d11]) / np.where(
-                determinant > 1e-12 * np.maximum(d11, d22) ** 2, determinant, np.nan)[:, None]
+        self.corner_tree = cKDTree(self.corners)
+        self.corner_spacing = self.corner_tree.query(self.corners, k=2)[0][:, -1] \
+            if len(self.corners) > 1 else np.zeros(len(self.corners))
+        areas = 0.5 * np.linalg.norm(np.cross(triangles[:, 1] - triangles[:, 0],
+                                              triangles[:, 2] - triangles[:, 0]), axis=1)
         chosen = rng.choice(len(areas), size=_QUERY_SAMPLES, p=areas / areas.sum())
         weights = rng.dirichlet(np.ones(3), size=_QUERY_SAMPLES)
-        self.query = np.einsum('mv,mvi->mi', weights, self.triangles[chosen])
+        self.query = np.einsum('mv,mvi->mi', weights, triangles[chosen])
         pick = rng.permutation(len(self.corners))[:_ELEMENT_CHECK_POINTS]
         self.element_points = self.corners[pick]
         self.edge_midpoints = _corner_edge_midpoints(part, corner)
         self.face_normals = np.asarray(part.face_normals)
         self.max_order = max(120, 4 * len(self.corners))
 
-    def within(self, moved) -> bool:
-        """Every point of ``moved`` (m, 3) lies within the tolerance of the surface. Most
-        points are settled by an upper bound of their distance; the others are measured
-        exactly, worst first, so that a false symmetry is refused after a few points."""
-        gap = self._bounds(moved)
-        suspects = np.flatnonzero(gap > self.distance)
-        suspects = suspects[np.argsort(-gap[suspects])]
-        start, batch = 0, 16
-        while start < len(suspects):
-            if not self._near(moved[suspects[start:start + batch]]).all():
-                return False
-            start, batch = start + batch, 8 * batch
-        return True
-
-    def _bounds(self, points):
-        """(m,) upper bounds of the distances of ``points`` (m, 3) to the surface: the nearest
-        sample's distance, or the distance to the plane of one of the nearest samples'
-        triangles that the point projects into."""
-        gap, nearest = self.tree.query(points, k=_NEIGHBOURS)
-        bound = gap[:, 0].copy()
-        rows = np.flatnonzero(bound > self.distance)
-        if len(rows) == 0:
-            return bound
-        triangle = self.sample_triangle[nearest[rows]]                # (m, k)
-        offset = points[rows, None, :] - self.triangles[triangle, 0]  # (m, k, 3)
-        along1 = np.einsum('mki,mki->mk', offset, self.edge1[triangle])
-        along2 = np.einsum('mki,mki->mk', offset, self.edge2[triangle])
-        gram = self.gram[triangle]                                    # (m, k, 3): inverse
-        u = gram[..., 0] * along1 + gram[..., 1] * along2
-        v = gram[..., 1] * along1 + gram[..., 2] * along2
-        inside = (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0)
-        height = np.abs(np.einsum('mki,mki->mk', offset, self.normals[triangle]))
-        bound[rows] = np.minimum(bound[rows], np.where(inside, height, np.inf).min(axis=1))
-        return bound
-
-    def _near(self, points) -> np.ndarray:
-        """(m,) bool, exact: a triangle lies within the tolerance of each of ``points``."""
-        found = self.tree.query_ball_point(points, self.distance + self.spacing)
-        owner = np.repeat(np.arange(len(points)), [len(f) for f in found])
-        if len(owner) == 0:
-            return np.zeros(len(points), dtype=bool)
-        triangle = self.sample_triangle[np.concatenate(found).astype(np.int64)]
-        pairs = np.unique(owner * len(self.triangles) + triangle)
-        owner, triangle = np.divmod(pairs, len(self.triangles))
-        gap = np.linalg.norm(closest_point(self.triangles[triangle], points[owner])
-                             - points[owner], axis=1)
-        result = np.zeros(len(points), dtype=bool)
-        result[owner[gap <= self.distance]] = True
-        return result
-
     def maps_onto_itself(self, rotation) -> bool:
         """The distance test of ``rotation``: a few corners first, then all of them (they fail
         most candidates), then a few samples (a corner moved onto a flat face passes), then
         the rest."""
-        return all(self.within(points @ rotation.T) for points in
+        return all(self.test.within(points @ rotation.T) for points in
                    (self.element_points[:_FIRST_CORNERS], self.corners,
                     self.query[:_FIRST_SAMPLES], self.query[_FIRST_SAMPLES:]) if len(points))
+
+    def refined(self, rotation):
+        """A symmetry ``rotation`` fitted (Kabsch) to the corners it carries near corners (a
+        quarter of their spacing, so unambiguously): the test accepts an axis off by as much
+        as the tolerance allows (for a tessellated round part, where a corner may slide along
+        the rim, a lot), and the group closed from such generators would be as far off.
+        Unchanged when the fit does not pass."""
+        moved = self.corners @ rotation.T
+        gap, match = self.corner_tree.query(moved)
+        paired = gap <= np.maximum(self.distance, 0.25 * self.corner_spacing[match])
+        if paired.sum() < 3:
+            return rotation
+        u, _, vt = np.linalg.svd(self.corners[paired].T @ self.corners[match[paired]])
+        turn = np.diag([1.0, 1.0, np.sign(np.linalg.det(vt.T @ u.T))])
+        fitted = vt.T @ turn @ u.T
+        return fitted if self.maps_onto_itself(fitted) else rotation
 
     def elements_map_corners(self, rotations) -> bool:
         """Every rotation of ``rotations`` (g, 3, 3) moves the check corners onto the surface."""
         if len(rotations) == 0:
             return True
         moved = np.einsum('gij,pj->gpi', np.asarray(rotations), self.element_points)
-        return self.within(moved.reshape(-1, 3))
-
-
-def _covering_spacing(triangles, areas):
-    """A sample spacing giving about _COVERING_SAMPLES samples in all (fewer for slivers)."""
-    spacing = np.sqrt(areas.sum() / _COVERING_SAMPLES)
-    for _ in range(3):
-        count = _covering_count(triangles, spacing)
-        spacing *= np.sqrt(count / _COVERING_SAMPLES) if count > _COVERING_SAMPLES else 1.0
-    return float(spacing)
-
-
-def _rows(triangles, spacing):
-    """Per triangle, its apex (the corner opposite the shortest edge), the two long edges
-    from it, and the number of rows parallel to the short edge, ceil(longest / spacing)."""
-    edges = np.stack([triangles[:, 2] - triangles[:, 1], triangles[:, 0] - triangles[:, 2],
-                      triangles[:, 1] - triangles[:, 0]], axis=1)     # opposite each corner
-    lengths = np.linalg.norm(edges, axis=2)
-    apex = np.argmin(lengths, axis=1)
-    index = np.arange(len(triangles))
-    a = triangles[index, apex]
-    b = triangles[index, (apex + 1) % 3]
-    c = triangles[index, (apex + 2) % 3]
-    rows = np.maximum(1, np.ceil(lengths.max(axis=1) / spacing)).astype(np.int64)
-    return a, b - a, c - a, rows, lengths[index, apex]
-
-
-def _covering_count(triangles, spacing):
-    _, _, _, rows, short = _rows(triangles, spacing)
-    return int((rows + 1 + (rows + 1) * np.ceil(short / spacing)).sum())
-
-
-def _covering_samples(triangles, spacing):
-    """Samples covering every triangle within ``spacing``, and the triangle of each.
-
-    Row i of n (t = i / n) runs from a + t (b - a) to a + t (c - a) with ceil(t |bc| / s) + 1
-    evenly spaced samples. A point a + t (b - a) + t u (c - b) is within |t - t_i| max(|ab|,
-    |ac|) <= longest / (2 n) <= s / 2 of the point of its nearest row at the same u, which is
-    within s / 2 of a sample of that row.
-    """
-    a, ab, ac, rows, short = _rows(triangles, spacing)
-    owner = np.repeat(np.arange(len(triangles)), rows + 1)
-    t = np.concatenate([np.arange(n + 1) / n for n in rows])
-    across = np.ceil(t * short[owner] / spacing).astype(np.int64)
-    row_owner = np.repeat(np.arange(len(owner)), across + 1)
-    u = np.concatenate([np.arange(m + 1) / max(m, 1) for m in across])
-    triangle = owner[row_owner]
-    tt = t[row_owner][:, None]
-    points = a[triangle] + tt * ab[triangle] + tt * u[:, None] * (ac[triangle] - ab[triangle])
-    return points, triangle
+        return self.test.within(moved.reshape(-1, 3))
 
 
 def _corner_edge_midpoints(part, corner):
