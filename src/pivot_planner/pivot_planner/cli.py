@@ -17,6 +17,7 @@ from .core import (GripperLimits, PivotPlannerError, augmented_matrix, capture_r
                    stable_poses, transition_matrix)
 from .core.capturing_grasps import DEFAULT_RESOLUTION
 from .core.part_library import load_definition_part, read_definition
+from .core.symmetry import part_symmetry, pose_classes
 from .core.transition_graph import check_mu
 from . import report
 
@@ -125,11 +126,16 @@ def run(argv=None):
     print(f'{len(poses)} stable poses'
           f'{"; star-shaped about the COG" if part.star_shaped else ""}')
     if args.command == 'poses':
-        print(report.poses_table(poses))
+        group = part_symmetry(part)
+        classes = pose_classes(group, poses)
+        print(report.poses_table(poses, classes))
+        print(report.symmetry_text(group, classes))
         if args.json:
             _write(args.json, {'schema': 'pivot_planner/poses/1', 'units': 'mesh file units',
                                'part': report.part_json(part),
-                               'stable_poses': report.poses_json(part, poses),
+                               'stable_poses': report.poses_json(part, poses, classes=classes),
+                               'symmetry': report.symmetry_json(group),
+                               'pose_classes': [list(c) for c in classes.classes],
                                'timing_s': time.perf_counter() - begin})
         if args.figure:
             from .viz import draw_poses

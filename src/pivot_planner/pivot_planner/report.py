@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 __all__ = ['part_json', 'poses_json', 'matrix_json', 'plan_json', 'matrix_table', 'poses_table',
-           'capture_table']
+           'capture_table', 'symmetry_json', 'symmetry_text']
 
 
 def _vector(values):
@@ -19,11 +19,16 @@ def part_json(part):
             'warnings': list(part.warnings)}
 
 
-def poses_json(part, poses, regions=None):
-    """Stable poses; with capture ``regions`` also each pose's drop probability and barrier."""
+def poses_json(part, poses, regions=None, classes=None):
+    """Stable poses; with capture ``regions`` also each pose's drop probability and barrier,
+    with symmetry ``classes`` (PoseClasses) its class, yaw fold and whether its yaw is free."""
     document = [{'id': pose.id, 'normal': _vector(pose.normal), 'com_height': pose.com_height,
                  'margin': pose.margin, 'polygon': [_vector(p) for p in pose.polygon]}
                 for pose in poses]
+    if classes is not None:
+        for entry, class_id in zip(document, classes.class_of):
+            entry.update({'class': class_id, 'yaw_fold': classes.yaw_folds[class_id],
+                          'yaw_free': classes.yaw_free[class_id]})
     if regions is not None:
         probability = regions.gauss.probabilities()
         for entry, p, barrier in zip(document, probability, regions.barriers):
@@ -91,12 +96,48 @@ def plan_json(part, plan, mu, start, goal, with_capture=False):
     }
 
 
-def poses_table(poses):
-    lines = [f'{"id":>3}  {"normal":>26}  {"com_height":>11}  {"margin":>9}  vertices']
-    for pose in poses:
+def poses_table(poses, classes=None):
+    """One line per stable pose; with symmetry ``classes`` also its class."""
+    lines = [f'{"id":>3}  {"normal":>26}  {"com_height":>11}  {"margin":>9}  vertices'
+             + ('  class' if classes is not None else '')]
+    for index, pose in enumerate(poses):
         normal = ' '.join(f'{v:8.4f}' for v in pose.normal)
+        vertices = f'{len(pose.polygon)}' if classes is None else \
+            f'{len(pose.polygon):>8}  {classes.class_of[index]:>5}'
         lines.append(f'{pose.id:>3}  {normal:>26}  {pose.com_height:11.4f}  {pose.margin:9.4f}'
-                     f'  {len(pose.polygon)}')
+                     f'  {vertices}')
+    return '\n'.join(lines)
+
+
+def symmetry_json(group):
+    """The symmetry group (core.symmetry.SymmetryGroup): name, order, axes, its rotations as
+    (x, y, z, w) quaternions about the COG."""
+    document = {'name': group.name, 'order': group.order,
+                'axes': [{'axis': _vector(a.axis), 'fold': a.fold, 'continuous': a.continuous}
+                         for a in group.axes],
+                'distance_tolerance': group.distance_tolerance,
+                'rotations': [_vector(q) for q in group.rotation.as_quat()]}
+    return document
+
+
+def symmetry_text(group, classes):
+    """The group, its axes by fold (at most four directions each) and the pose classes."""
+    by_fold = {}
+    for axis in group.axes:
+        by_fold.setdefault((axis.fold, axis.continuous), []).append(axis.axis)
+    parts = []
+    for (fold, continuous), axes in by_fold.items():
+        shown = ', '.join(str([round(float(v), 4) + 0.0 for v in a]) for a in axes[:4])
+        parts.append(f'{len(axes)} x {fold}-fold{" (continuous)" if continuous else ""} '
+                     f'{shown}{", ..." if len(axes) > 4 else ""}')
+    lines = [f'symmetry {group.name} (order {group.order})'
+             + (': ' + '; '.join(parts) if parts else ': none')]
+    lines.append(f'{len(classes.classes)} pose classes (poses a symmetry maps onto each other '
+                 f'are one physical pose)')
+    for index, members in enumerate(classes.classes):
+        yaw = 'yaw free' if classes.yaw_free[index] else \
+            f'yaw period {360.0 / classes.yaw_folds[index]:g} deg'
+        lines.append(f'  class {index}: poses {" ".join(str(i) for i in members)}; {yaw}')
     return '\n'.join(lines)
 
 

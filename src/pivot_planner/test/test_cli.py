@@ -59,6 +59,25 @@ def test_poses_and_path(tmp_path):
     assert len(document['steps']) == 2
 
 
+def test_poses_report_symmetry_and_pose_classes(tmp_path):
+    # The notched block's outline is mirror-symmetric about x = 30 and its extrusion about
+    # z = 15: a half turn about y through the COG; its two end faces (poses 0, 1) and its two
+    # sides (4, 5) are one physical pose each.
+    out = tmp_path / 'p.json'
+    result = run('poses', os.path.join(PARTS_DIR, 'notched_block.yaml'), '--json', str(out))
+    assert result.returncode == 0, result.stderr
+    assert 'symmetry C2 (order 2): 1 x 2-fold [0.0, 1.0, 0.0]' in result.stdout
+    assert 'class 1: poses 2; yaw period 180 deg' in result.stdout
+    document = json.loads(out.read_text())
+    symmetry = document['symmetry']
+    assert (symmetry['name'], symmetry['order']) == ('C2', 2)
+    assert symmetry['axes'] == [{'axis': [0.0, 1.0, 0.0], 'fold': 2, 'continuous': False}]
+    assert len(symmetry['rotations']) == 2
+    assert document['pose_classes'] == [[0, 1], [2], [3], [4, 5]]
+    assert [p['class'] for p in document['stable_poses']] == [0, 0, 1, 2, 3, 3]
+    assert [p['yaw_fold'] for p in document['stable_poses']] == [1, 1, 2, 2, 1, 1]
+
+
 @pytest.mark.parametrize('args, message', [
     (['poses', '/no/such/part.stl'], 'mesh file not found'),
     (['matrix', os.path.join(PARTS_DIR, 'notched_block.stl'), '--mu', '-1'], 'friction'),
