@@ -133,12 +133,21 @@ def test_tessellated_cylinder_axis_is_continuous_only_when_fine():
     assert not hexagon.axes[0].continuous
 
 
-@pytest.mark.parametrize('name', ['cube', 'square_prism', 'hexagonal_prism', 'box',
-                                  'cylinder32', 'cross_plate', 'tetrahedron', 'notched',
-                                  'random_extrusion'])
+def _sample_mesh(name):
+    mesh = trimesh.load(os.path.join(PARTS_DIR, f'{name}.stl'), process=False)
+    return trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+
+
+MOVED = {**{name: SHAPES[name] for name in sorted(SHAPES) if name != 'coupling'},
+         'chamfered_block': (lambda: _sample_mesh('chamfered_block'), 'C1', 1, None),
+         'motor_cover': (lambda: _sample_mesh('motor_cover'), 'C2', 2, None),
+         'notched_block': (lambda: _sample_mesh('notched_block'), 'C2', 2, [1, 1, 2, 2])}
+
+
+@pytest.mark.parametrize('name', sorted(MOVED))
 @pytest.mark.parametrize('seed', [1, 2])
 def test_random_rigid_motion_gives_the_same_group_with_turned_axes(name, seed):
-    build, expected_name, order, class_sizes = SHAPES[name]
+    build, expected_name, order, class_sizes = MOVED[name]
     mesh = build()
     rotation = Rotation.random(random_state=seed).as_matrix()
     shift = np.random.default_rng(seed).uniform(-50, 50, 3)

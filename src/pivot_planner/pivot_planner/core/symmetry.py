@@ -84,6 +84,8 @@ _QUERY_SAMPLES = 2000
 # first by every candidate, and fail most false ones.
 _ELEMENT_CHECK_POINTS = 128
 _FIRST_CORNERS = 16
+# Corners that rank the 2-fold candidates.
+_SCORE_CORNERS = 64
 _FIRST_SAMPLES = 200
 # Nearest samples whose triangles are searched for the closest point.
 # Folds tried about every axis besides those the corners suggest: a feature pattern (bolt
@@ -207,8 +209,13 @@ def part_symmetry(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES
     candidates = [(axis, *_folds(surface, axis, folds)) for axis, folds in proposed]
     # Axes the corners vouch for first: the group is found early, and then every candidate
     # that a symmetry carries onto a tested axis is settled (the rotations about g a are
-    # g R(a, t) g^T, symmetries exactly when R(a, t) is one).
-    candidates.sort(key=lambda item: -item[2])
+    # g R(a, t) g^T, symmetries exactly when R(a, t) is one). Axes of any fold (the unique
+    # axis first) by their highest suggested fold, then the 2-fold candidates by the share
+    # of corners their half turn carries onto corners.
+    shares = surface.half_turn_shares(np.array([axis for axis, _, _ in candidates]))
+    order = sorted(range(len(candidates)), key=lambda i: (
+        (0, -candidates[i][2]) if candidates[i][1] != [2] else (1, -shares[i])))
+    candidates = [candidates[i] for i in order]
     tested = np.zeros((len(candidates), 3))
     n_tested = 0
     for axis, folds, _ in candidates:
@@ -223,7 +230,7 @@ def part_symmetry(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES
                 break
             if not (surface.maps_onto_itself(rotation) and surface.maps_onto_itself(rotation.T)):
                 continue
-            rotation = surface.refined(rotation)
+            rotation = surface.refined(axis, 2.0 * np.pi / fold)
             closed = _closure(generators + [rotation], merge, surface.max_order)
             if closed is None or not surface.elements_map_corners(
                     [e for e in closed if not _contains(group, e, merge)]):
@@ -279,13 +286,15 @@ def pose_classes(group: SymmetryGroup, poses: Sequence[StablePose]) -> PoseClass
 def match_pose(group: SymmetryGroup, poses: Sequence[StablePose], rotation, target_pose: int,
                target_yaw: float = 0.0, tilt_tolerance: float = np.radians(5.0),
                yaw_tolerance: float = np.radians(5.0)) -> PoseMatch:
-    """Whether the measured orientation ``rotation`` (3, 3), world <- part, is the target
+    """Whether the measured orientation ``rotation`` ((3, 3) matrix or scipy Rotation, world
+    <- part) is the target
     stable pose ``target_pose`` at yaw ``target_yaw`` [rad] up to the part's symmetry.
 
     The yaw error is that of the error rotation R (T g)^T about the vertical (its swing-twist
     twist), minimised over the symmetry, so it lies within half the class's yaw period.
     """
-    measured = np.asarray(rotation, dtype=np.float64)
+    measured = rotation.as_matrix() if isinstance(rotation, Rotation) else \
+        np.asarray(rotation, dtype=np.float64)
     if measured.shape != (3, 3) or not np.isfinite(measured).all() or \
             not np.allclose(measured @ measured.T, np.eye(3), atol=1e-6) or \
             np.linalg.det(measured) <= 0.0:
@@ -309,7 +318,7 @@ def match_pose(group: SymmetryGroup, poses: Sequence[StablePose], rotation, targ
     yaw = wrap_yaw(2.0 * np.arctan2(quaternion[2], quaternion[3]))
     facet = group.rotations[best].T @ by_id[target_pose].normal
     down = measured.T @ DOWN
-    tilt = float(np.arccos(np.clip(down @ facet, -1.0, 1.0)))
+    tilt = float(np.arctan2(np.linalg.norm(np.cross(down, facet)), down @ facet))
     normals = np.array([pose.normal for pose in poses])
     pose_id = poses[int(np.argmax(normals @ facet))].id
     free = group.yaw_free(facet)
@@ -364,21 +373,38 @@ class _Surface:
                    (self.element_points[:_FIRST_CORNERS], self.corners,
                     self.query[:_FIRST_SAMPLES], self.query[_FIRST_SAMPLES:]) if len(points))
 
-    def refined(self, rotation):
-        """A symmetry ``rotation`` fitted (Kabsch) to the corners it carries near corners (a
-        quarter of their spacing, so unambiguously): the test accepts an axis off by as much
-        as the tolerance allows (for a tessellated round part, where a corner may slide along
-        the rim, a lot), and the group closed from such generators would be as far off.
-        Unchanged when the fit does not pass."""
-        moved = self.corners @ rotation.T
-        gap, match = self.corner_tree.query(moved)
-        paired = gap <= np.maximum(self.distance, 0.25 * self.corner_spacing[match])
+    def refined(self, axis, angle):
+        """The rotation by ``angle`` about ``axis``, the axis refitted to the corners the
+        rotation carries near corners (nearer than half their spacing, so the nearest is the
+        one; Kabsch): the test accepts an axis as far off as the tolerance allows (about a
+        round axis, where corners slide along the rim, a lot), and the group closed from such
+        generators would be as far off. The angle stays 2 pi / n. The plain rotation when the
+        refitted one does not pass."""
+        rotation = rotation_about(axis, angle)
+        gap, match = self.corner_tree.query(self.corners @ rotation.T)
+        paired = gap <= np.maximum(self.distance, 0.5 * self.corner_spacing[match])
         if paired.sum() < 3:
             return rotation
         u, _, vt = np.linalg.svd(self.corners[paired].T @ self.corners[match[paired]])
-        turn = np.diag([1.0, 1.0, np.sign(np.linalg.det(vt.T @ u.T))])
-        fitted = vt.T @ turn @ u.T
-        return fitted if self.maps_onto_itself(fitted) else rotation
+        fitted = vt.T @ np.diag([1.0, 1.0, np.sign(np.linalg.det(vt.T @ u.T))]) @ u.T
+        rotvec = Rotation.from_matrix(fitted).as_rotvec()
+        if np.linalg.norm(rotvec) < 1e-9:
+            return rotation
+        refit = rotation_about(_line(rotvec) * np.sign(_line(rotvec) @ axis), angle)
+        if np.abs(refit - rotation).max() < 1e-12:
+            return rotation
+        return refit if self.maps_onto_itself(refit) else rotation
+
+    def half_turn_shares(self, axes) -> np.ndarray:
+        """(c,) for unit ``axes`` (c, 3): the share of the check corners that the half turn
+        about each carries to within the tolerance of a corner."""
+        if len(axes) == 0 or len(self.element_points) == 0:
+            return np.zeros(len(axes))
+        points = self.element_points[:_SCORE_CORNERS]
+        along = points @ axes.T                                          # (p, c)
+        moved = 2.0 * along.T[:, :, None] * axes[:, None, :] - points[None]  # (c, p, 3)
+        gap, _ = self.corner_tree.query(moved.reshape(-1, 3))
+        return (gap.reshape(len(axes), -1) <= self.distance).mean(axis=1)
 
     def elements_map_corners(self, rotations) -> bool:
         """Every rotation of ``rotations`` (g, 3, 3) moves the check corners onto the surface."""
@@ -437,8 +463,10 @@ def _candidates(surface, moments, relative_gap, angle_tolerance):
         unique = _line(vectors[:, 2] if low else vectors[:, 0])
         candidates.append((unique, None))
         in_plane = pool - np.outer(pool @ unique, unique)
-        candidates += [(_line(v), (2,)) for v in vectors.T if abs(v @ unique) < 0.5]
+        # The corners' directions first: about a round axis every in-plane axis may pass
+        # within the tolerance, and those are the tessellation's own.
         candidates += [(d, (2,)) for d in _directions(in_plane, surface.distance)]
+        candidates += [(_line(v), (2,)) for v in vectors.T if abs(v @ unique) < 0.5]
     else:
         candidates += [(_line(v), (2,)) for v in vectors.T]
     kept = np.zeros((len(candidates), 3))
