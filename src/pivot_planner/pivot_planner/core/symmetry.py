@@ -62,7 +62,7 @@ The group itself stays the finite group of the mesh.
 """
 
 from dataclasses import dataclass
-from typing import Optional, Sequence, Tuple
+from typing import Sequence, Tuple
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -78,21 +78,20 @@ from .tolerances import DEFAULT_TOLERANCES, Tolerances
 __all__ = ['SymmetryAxis', 'SymmetryGroup', 'PoseClasses', 'PoseMatch', 'part_symmetry',
            'pose_classes', 'match_pose', 'wrap_yaw']
 
-# Moved points of the full test besides the corners: seeded area-weighted random samples.
+# Moved points of the full test besides the corners: seeded area-weighted random samples,
+# the first few of them tested before the rest.
 _QUERY_SAMPLES = 2000
+_FIRST_SAMPLES = 200
 # Corners moved by each element of the closed group; the first few of them are also moved
 # first by every candidate, and fail most false ones.
 _ELEMENT_CHECK_POINTS = 128
 _FIRST_CORNERS = 16
 # Corners that rank the 2-fold candidates.
 _SCORE_CORNERS = 64
-_FIRST_SAMPLES = 200
-# Nearest samples whose triangles are searched for the closest point.
 # Folds tried about every axis besides those the corners suggest: a feature pattern (bolt
 # holes) that is symmetric only within the tolerance, its circles tessellated with a number
 # of sides it does not divide, leaves no exactly matching corners.
 _SMALL_FOLDS = tuple(range(2, 13))
-
 # Shells of corners (radius and height about a candidate axis) that suggest folds.
 _SHELLS = 6
 # Largest fold looked for (a finer tessellation is far beyond any feeder's yaw resolution).
@@ -287,8 +286,9 @@ def match_pose(group: SymmetryGroup, poses: Sequence[StablePose], rotation, targ
                target_yaw: float = 0.0, tilt_tolerance: float = np.radians(5.0),
                yaw_tolerance: float = np.radians(5.0)) -> PoseMatch:
     """Whether the measured orientation ``rotation`` ((3, 3) matrix or scipy Rotation, world
-    <- part) is the target
-    stable pose ``target_pose`` at yaw ``target_yaw`` [rad] up to the part's symmetry.
+    <- part) is the stable pose ``target_pose`` at yaw ``target_yaw`` [rad] (as in
+    orientation.rest_rotation) up to the part's symmetry, within ``tilt_tolerance`` and
+    ``yaw_tolerance`` [rad].
 
     The yaw error is that of the error rotation R (T g)^T about the vertical (its swing-twist
     twist), minimised over the symmetry, so it lies within half the class's yaw period.
@@ -300,11 +300,13 @@ def match_pose(group: SymmetryGroup, poses: Sequence[StablePose], rotation, targ
             np.linalg.det(measured) <= 0.0:
         raise InvalidArgumentError(f'rotation must be a proper 3x3 rotation matrix, got '
                                    f'{np.asarray(rotation).tolist()}')
-    for name, value in (('target_yaw', target_yaw), ('tilt_tolerance', tilt_tolerance),
-                        ('yaw_tolerance', yaw_tolerance)):
-        if not np.isfinite(value) or (name != 'target_yaw' and value < 0.0):
-            raise InvalidArgumentError(f'{name} must be a finite{"" if name == "target_yaw" else " non-negative"} '
-                                       f'angle [rad], got {value!r}')
+    if not np.isfinite(target_yaw):
+        raise InvalidArgumentError(f'target_yaw must be a finite angle [rad], got '
+                                   f'{target_yaw!r}')
+    for name, value in (('tilt_tolerance', tilt_tolerance), ('yaw_tolerance', yaw_tolerance)):
+        if not np.isfinite(value) or value < 0.0:
+            raise InvalidArgumentError(f'{name} must be a finite non-negative angle [rad], '
+                                       f'got {value!r}')
     by_id = {pose.id: pose for pose in poses}
     if target_pose not in by_id:
         raise UnknownPoseError(f'no stable pose with id {target_pose!r}; the poses are '
@@ -322,8 +324,9 @@ def match_pose(group: SymmetryGroup, poses: Sequence[StablePose], rotation, targ
     normals = np.array([pose.normal for pose in poses])
     pose_id = poses[int(np.argmax(normals @ facet))].id
     free = group.yaw_free(facet)
-    return PoseMatch(equivalent=bool(tilt <= tilt_tolerance and (free or abs(yaw) <= yaw_tolerance)),
-                     pose_id=pose_id, tilt=tilt, yaw_error=float(yaw), yaw_free=free,
+    equivalent = tilt <= tilt_tolerance and (free or abs(yaw) <= yaw_tolerance)
+    return PoseMatch(equivalent=bool(equivalent), pose_id=pose_id, tilt=tilt,
+                     yaw_error=float(yaw), yaw_free=free,
                      symmetry=np.array(group.rotations[best]))
 
 
