@@ -88,6 +88,14 @@ _ELEMENT_CHECK_POINTS = 128
 _FIRST_CORNERS = 16
 # Corners that rank the 2-fold candidates.
 _SCORE_CORNERS = 64
+# With three equal eigenvalues (any direction may be an axis) at most this many (axis,
+# fold) pairs are tested, best ranked first: a part near a sphere has thousands of
+# directions, and the groups possible then (T, O, I, or one accidentally as round) are
+# found among the first few.
+_ROUND_TESTS = 64
+# ... out of the candidate pairs of this many axes, those whose turns of 2 to 5 fold keep the
+# most corners.
+_ROUND_AXES = 256
 # Folds tried about every axis besides those the corners suggest: a feature pattern (bolt
 # holes) that is symmetric only within the tolerance, its circles tessellated with a number
 # of sides it does not divide, leaves no exactly matching corners.
@@ -205,24 +213,37 @@ def part_symmetry(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES
     group = np.eye(3)[None]
     unique, proposed = _candidates(surface, _second_moments(part), 20.0 * tolerance,
                                    angle_tolerance)
-    candidates = [(axis, *_folds(surface, axis, folds)) for axis, folds in proposed]
-    # Axes the corners vouch for first: the group is found early, and then every candidate
-    # that a symmetry carries onto a tested axis is settled (the rotations about g a are
-    # g R(a, t) g^T, symmetries exactly when R(a, t) is one). Axes of any fold (the unique
-    # axis first) by their highest suggested fold, then the 2-fold candidates by the share
-    # of corners their half turn carries onto corners.
-    shares = surface.half_turn_shares(np.array([axis for axis, _, _ in candidates]))
-    order = sorted(range(len(candidates)), key=lambda i: (
-        (0, -candidates[i][2]) if candidates[i][1] != [2] else (1, -shares[i])))
-    candidates = [candidates[i] for i in order]
+    if unique is None and len(proposed) > _ROUND_AXES:
+        proposed = _likely_axes(surface, proposed)
+    suggested = _suggested_folds(surface, np.array([axis for axis, _ in proposed]))
+    # Folds highest first: the given ones, else the suggested and the small ones; and the
+    # highest suggested (0: none).
+    candidates = [(axis, list(folds), 0) if folds is not None else
+                  (axis, sorted(more | set(_SMALL_FOLDS), reverse=True), max(more, default=0))
+                  for (axis, folds), more in zip(proposed, suggested)]
+    if unique is None and len(candidates) > 3:
+        candidates = _ranked_turns(surface, candidates)
+    else:
+        # Axes the corners vouch for first: the group is found early, and then every
+        # candidate that a symmetry carries onto a tested axis is settled. Axes of any fold
+        # (the unique axis first) by their highest suggested fold, then the 2-fold
+        # candidates by the share of corners their half turn carries onto corners.
+        shares = surface.shares(_turns(np.array([a for a, _, _ in candidates]),
+                                       np.full(len(candidates), np.pi)))
+        order = sorted(range(len(candidates)), key=lambda i: (
+            (0, -candidates[i][2]) if candidates[i][1] != [2] else (1, -shares[i])))
+        candidates = [candidates[i] for i in order]
+    # A candidate that the group carries onto a tested axis with the same folds is settled:
+    # the rotations about g a are g R(a, t) g^T, symmetries exactly when R(a, t) is one.
     tested = np.zeros((len(candidates), 3))
-    n_tested = 0
+    tested_folds = []
     for axis, folds, _ in candidates:
         images = group @ axis
-        if (np.abs(images @ tested[:n_tested].T) >= np.cos(angle_tolerance)).any():
+        seen = np.abs(images @ tested[:len(tested_folds)].T) >= np.cos(angle_tolerance)
+        if any(seen[:, k].any() and tested_folds[k] == folds for k in range(len(tested_folds))):
             continue
-        tested[n_tested] = axis
-        n_tested += 1
+        tested[len(tested_folds)] = axis
+        tested_folds.append(folds)
         for fold in folds:
             rotation = rotation_about(axis, 2.0 * np.pi / fold)
             if _contains(group, rotation, merge):
@@ -398,16 +419,15 @@ class _Surface:
             return rotation
         return refit if self.maps_onto_itself(refit) else rotation
 
-    def half_turn_shares(self, axes) -> np.ndarray:
-        """(c,) for unit ``axes`` (c, 3): the share of the check corners that the half turn
-        about each carries to within the tolerance of a corner."""
-        if len(axes) == 0 or len(self.element_points) == 0:
-            return np.zeros(len(axes))
-        points = self.element_points[:_SCORE_CORNERS]
-        along = points @ axes.T                                          # (p, c)
-        moved = 2.0 * along.T[:, :, None] * axes[:, None, :] - points[None]  # (c, p, 3)
+    def shares(self, rotations, corners: int = _SCORE_CORNERS) -> np.ndarray:
+        """(r,) for ``rotations`` (r, 3, 3): the share of the first ``corners`` check corners
+        that each carries to within the tolerance of a corner."""
+        points = self.element_points[:corners]
+        if len(rotations) == 0 or len(points) == 0:
+            return np.zeros(len(rotations))
+        moved = np.einsum('rij,pj->rpi', rotations, points)
         gap, _ = self.corner_tree.query(moved.reshape(-1, 3))
-        return (gap.reshape(len(axes), -1) <= self.distance).mean(axis=1)
+        return (gap.reshape(len(rotations), -1) <= self.distance).mean(axis=1)
 
     def elements_map_corners(self, rotations) -> bool:
         """Every rotation of ``rotations`` (g, 3, 3) moves the check corners onto the surface."""
@@ -481,36 +501,78 @@ def _candidates(surface, moments, relative_gap, angle_tolerance):
     return unique, unique_axes
 
 
-def _folds(surface, axis, folds):
-    """Folds to try about ``axis``, highest first, and the highest the corners suggest (0:
-    none). ``folds`` if given; else those that carry a corner onto corners at its radius and
-    height at angles 2 pi / n, from the farthest corner of each of the _SHELLS outermost
-    shells of corners (radius and height about the axis; a feature whose tessellation is
-    not symmetric within the tolerance still has symmetric corners in another shell), and
-    the small folds."""
-    if folds is not None:
-        return list(folds), 0
-    height = surface.corners @ axis
-    radial = surface.corners - np.outer(height, axis)
-    radius = np.linalg.norm(radial, axis=1)
-    suggested = set()
-    unassigned = radius > surface.distance
-    for _ in range(_SHELLS):
-        if not unassigned.any():
-            break
-        reference = int(np.flatnonzero(unassigned)[np.argmax(radius[unassigned])])
-        same = (np.abs(radius - radius[reference]) <= surface.distance) & \
-            (np.abs(height - height[reference]) <= surface.distance)
-        unassigned &= ~same
-        u = radial[reference] / radius[reference]
-        v = np.cross(axis, u)
-        angles = np.mod(np.arctan2(radial[same] @ v, radial[same] @ u), 2.0 * np.pi)
-        angles = angles[angles * radius[reference] > surface.distance]
-        nearest = np.round(2.0 * np.pi / angles)
-        exact = np.abs(angles - 2.0 * np.pi / np.maximum(nearest, 1.0)) * radius[reference] \
-            <= surface.distance
-        suggested |= {int(n) for n in nearest[exact] if 2 <= n <= _MAX_FOLD}
-    return sorted(suggested | set(_SMALL_FOLDS), reverse=True), max(suggested, default=0)
+def _suggested_folds(surface, axes):
+    """Per unit axis of ``axes`` (c, 3): the folds n that carry a corner onto corners at its
+    radius and height at angles 2 pi / n, from the farthest corner of each of the _SHELLS
+    outermost shells of corners about the axis (a feature whose tessellation is not symmetric
+    within the tolerance still has symmetric corners in another shell). Vectorised over the
+    axes: a round part has thousands of candidates."""
+    corners, distance = surface.corners, surface.distance
+    suggested = [set() for _ in range(len(axes))]
+    if len(corners) == 0:
+        return suggested
+    squared = np.einsum('pi,pi->p', corners, corners)
+    for start in range(0, len(axes), 256):
+        chunk = axes[start:start + 256]
+        columns = np.arange(len(chunk))
+        height = corners @ chunk.T                                          # (p, c)
+        radius = np.sqrt(np.maximum(squared[:, None] - height ** 2, 0.0))
+        open_ = radius > distance
+        for _ in range(_SHELLS):
+            live = open_.any(axis=0)
+            if not live.any():
+                break
+            reference = np.argmax(np.where(open_, radius, -np.inf), axis=0)   # (c,)
+            ref_radius, ref_height = radius[reference, columns], height[reference, columns]
+            same = open_ & (np.abs(radius - ref_radius) <= distance) & \
+                (np.abs(height - ref_height) <= distance) & live
+            open_ &= ~same
+            u = corners[reference] - ref_height[:, None] * chunk
+            u /= np.maximum(np.linalg.norm(u, axis=1), 1e-300)[:, None]
+            v = np.cross(chunk, u)
+            angles = np.mod(np.arctan2(corners @ v.T, corners @ u.T), 2.0 * np.pi)
+            same &= angles * ref_radius > distance
+            rows, cols = np.nonzero(same)
+            angle = angles[rows, cols]
+            nearest = np.round(2.0 * np.pi / angle)
+            exact = (np.abs(angle - 2.0 * np.pi / np.maximum(nearest, 1.0)) * ref_radius[cols]
+                     <= distance) & (nearest >= 2) & (nearest <= _MAX_FOLD)
+            for col, n in set(zip(cols[exact].tolist(), nearest[exact].astype(int).tolist())):
+                suggested[start + col].add(n)
+    return suggested
+
+
+def _turns(axes, angles):
+    """(c, 3, 3) rotations by ``angles`` (c,) about unit ``axes`` (c, 3) (Rodrigues)."""
+    cross = np.zeros((len(axes), 3, 3))
+    cross[:, 0, 1], cross[:, 0, 2], cross[:, 1, 2] = -axes[:, 2], axes[:, 1], -axes[:, 0]
+    cross -= cross.transpose(0, 2, 1)
+    sine, cosine = np.sin(angles)[:, None, None], np.cos(angles)[:, None, None]
+    return np.eye(3) + sine * cross + (1.0 - cosine) * (cross @ cross)
+
+
+def _likely_axes(surface, proposed):
+    """The _ROUND_AXES candidate lines whose best turn of 2 pi / n, n = 2 to 5 (the folds of
+    T, O and I), carries the most check corners onto corners, in their order."""
+    axes = np.array([axis for axis, _ in proposed])
+    folds = np.arange(2, 6)
+    shares = surface.shares(_turns(np.repeat(axes, len(folds), axis=0),
+                                   np.tile(2.0 * np.pi / folds, len(axes))), _FIRST_CORNERS)
+    best = shares.reshape(len(axes), len(folds)).max(axis=1)
+    keep = np.sort(np.argsort(-best, kind='stable')[:_ROUND_AXES])
+    return [proposed[i] for i in keep]
+
+
+def _ranked_turns(surface, candidates):
+    """With three equal eigenvalues any direction may be an axis of any fold: the candidate
+    (axis, fold) pairs ranked by the share of check corners the turn carries onto corners
+    (then the higher fold), at most _ROUND_TESTS of them, each as (axis, [fold], 0)."""
+    pairs = [(axis, fold) for axis, folds, _ in candidates for fold in folds]
+    axes = np.array([axis for axis, _ in pairs])
+    folds = np.array([fold for _, fold in pairs])
+    shares = surface.shares(_turns(axes, 2.0 * np.pi / folds), _FIRST_CORNERS)
+    order = sorted(range(len(pairs)), key=lambda i: (-shares[i], -folds[i]))[:_ROUND_TESTS]
+    return [(pairs[i][0], [int(pairs[i][1])], 0) for i in order]
 
 
 def _complete(group, unique):
