@@ -41,6 +41,22 @@ def coupling(sides=256, holes=12, hole_sides=32):
     return trimesh.creation.extrude_polygon(shape, 12.0)
 
 
+def rounded_cube():
+    """The hull of small spheres at a cube's corners: 428 triangles, most of them corners,
+    with three equal moments (every direction is a candidate axis)."""
+    corners = np.array(list(itertools.product([-1.0, 1.0], repeat=3)))
+    ball = trimesh.creation.icosphere(subdivisions=2, radius=0.2).vertices
+    return trimesh.convex.convex_hull((corners[:, None] + ball[None]).reshape(-1, 3))
+
+
+def noisy_sphere():
+    """An icosphere with its vertices moved radially at random: no symmetry, but three
+    nearly equal moments, so thousands of candidate directions."""
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    scale = 1.0 + 0.01 * np.random.default_rng(0).standard_normal((len(sphere.vertices), 1))
+    return trimesh.Trimesh(sphere.vertices * scale, sphere.faces)
+
+
 # name: (mesh builder, group name, order, sorted pose-class sizes or None)
 SHAPES = {
     'cube': (lambda: trimesh.creation.box([2, 2, 2]), 'O', 24, [6]),
@@ -60,6 +76,8 @@ SHAPES = {
     'random_hull': (lambda: trimesh.convex.convex_hull(
         np.random.default_rng(5).normal(size=(30, 3))), 'C1', 1, None),
     'coupling': (coupling, 'D12', 24, None),
+    'rounded_cube': (rounded_cube, 'O', 24, [6, 8]),   # faces and corner facets
+    'noisy_sphere': (noisy_sphere, 'C1', 1, None),
 }
 
 
@@ -138,7 +156,8 @@ def _sample_mesh(name):
     return trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
 
 
-MOVED = {**{name: SHAPES[name] for name in sorted(SHAPES) if name != 'coupling'},
+MOVED = {**{name: SHAPES[name] for name in sorted(SHAPES)
+            if name not in ('coupling', 'noisy_sphere')},
          'chamfered_block': (lambda: _sample_mesh('chamfered_block'), 'C1', 1, None),
          'motor_cover': (lambda: _sample_mesh('motor_cover'), 'C2', 2, None),
          'notched_block': (lambda: _sample_mesh('notched_block'), 'C2', 2, [1, 1, 2, 2])}
