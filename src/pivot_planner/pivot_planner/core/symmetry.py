@@ -31,7 +31,11 @@ every symmetry, so:
   2-fold axes lie in the plane of the equal pair, where the candidates are the directions to
   the corners, to the midpoints of edges between corners and the face normals, projected into
   it;
-- three equal (cube, tetrahedron, icosahedron, ...): any of those directions unprojected.
+- three equal (cube, tetrahedron, icosahedron, ...): any of those directions unprojected, of
+  any fold. A part near a sphere has thousands: the 256 whose turns of 2 to 5 fold (those of
+  T, O and I) carry the most of 16 check corners onto corners are kept, and of their (axis,
+  fold) pairs the 64 that carry the most, tried in that order (an exactly symmetric mesh
+  carries all of them; a group of an only nearly symmetric tessellation may be missed).
 Eigenvalues are equal within ``20 * symmetry_distance`` of their sum (a symmetry that holds
 within the tolerance moves them by a few tolerances). Candidate folds about an axis come from
 the part's corners (vertices where three planar faces with independent normals meet: corners
@@ -42,14 +46,15 @@ symmetric only within the tolerance (bolt holes whose circles' sides it does not
 Each candidate rotation and its inverse pass the distance test (core/surface_distance.py):
 the corners and 2000 seeded area-weighted samples are moved, and each must lie within the
 tolerance of a triangle, decided exactly (no false symmetry is accepted, none is missed for
-want of samples). An accepted rotation joins the generators and the group is closed by
-composition; every new element must carry 128 corners onto the surface, and a generator whose
+want of samples). An accepted rotation's axis is refitted (Kabsch) to the corners it carries
+near corners, since the test accepts an axis as far off as the tolerance allows; it then joins
+the generators and the group is closed by composition; every new element must carry 128 corners onto the surface, and a generator whose
 closure does not close (near-symmetries can generate an infinite group) is dropped. Axes the
 corners vouch for are tried first, the highest fold first; a candidate that the group carries
 onto a tested axis is skipped (its result is the same), and the search stops when no
 candidate can add to the group (O and I are maximal; with a unique axis tried first, one
-2-fold axis across it completes D_n). Typical cost: 10-50 ms for the sample parts, 0.3-0.5 s
-for a tessellated coupling of 3000 triangles (CPU).
+2-fold axis across it completes D_n). Typical cost (CPU): 5-50 ms for the sample parts,
+0.3-0.6 s for a flange of 3000 triangles with 12 bolt holes, 1 s for a 5000-triangle sphere.
 
 **Axisymmetric (continuous) axes.** A mesh has no truly continuous axis: a tessellated
 cylinder with n sides has an n-fold axis. An axis is ``continuous`` when its fold is at least
