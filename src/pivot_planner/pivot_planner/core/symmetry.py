@@ -48,8 +48,9 @@ the corners and 2000 seeded area-weighted samples are moved, and each must lie w
 tolerance of a triangle, decided exactly (no false symmetry is accepted, none is missed for
 want of samples). An accepted rotation's axis is refitted (Kabsch) to the corners it carries
 near corners, since the test accepts an axis as far off as the tolerance allows; it then joins
-the generators and the group is closed by composition; every new element must carry 128 corners onto the surface, and a generator whose
-closure does not close (near-symmetries can generate an infinite group) is dropped. Axes the
+the generators and the group is closed by composition; every new element must carry 128
+corners onto the surface, and a generator whose closure does not close (near-symmetries can
+generate an infinite group) is dropped. Axes the
 corners vouch for are tried first, the highest fold first; a candidate that the group carries
 onto a tested axis is skipped (its result is the same), and the search stops when no
 candidate can add to the group (O and I are maximal; with a unique axis tried first, one
