@@ -8,7 +8,7 @@ normal's components (x, then y, then z, rounded to 1e-9), so ids are determinist
 """
 
 from dataclasses import dataclass
-from typing import Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 from scipy.spatial import ConvexHull
@@ -110,13 +110,15 @@ def convex_hull(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES) ->
 
 
 def stable_poses(part: PartModel, min_margin: float = 0.0,
-                 tolerances: Tolerances = DEFAULT_TOLERANCES) -> Tuple[StablePose, ...]:
+                 tolerances: Tolerances = DEFAULT_TOLERANCES,
+                 hull: Optional[ConvexHullModel] = None) -> Tuple[StablePose, ...]:
     """The stable poses of a part, in id order (see module docstring).
 
     ``min_margin`` drops poses whose stability margin (in the part's units) is below it.
+    ``hull`` is convex_hull(part, tolerances) when already computed.
     Raises NoStablePoseError when the COG lies outside the convex hull.
     """
-    hull = convex_hull(part, tolerances)
+    hull = convex_hull(part, tolerances) if hull is None else hull
     com = part.com
     candidates = []
     for facet in hull.facets:

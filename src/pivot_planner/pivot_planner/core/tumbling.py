@@ -26,6 +26,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 from numba import njit
 import numpy as np
 
+from .energy_wells import EnergyWell, merge_wells, well_records
 from .errors import InvalidArgumentError, TumblingError
 from .orientation import rotation_about
 from .part_model import PartModel
@@ -99,8 +100,10 @@ class GaussMap:
 
     vertices : (h, 3) float      hull corners relative to the COG, part units
     facet_normals : (F, 3) float outward unit normals of the hull facets
-    facet_pose : (F,) int        stable pose id of each facet, -1 when unstable
+    facet_pose : (F,) int        stable pose id of each facet, -1 when not a pose
     facet_final : (F,) int       pose a part put down on the facet ends on
+    facet_well : (F,) int        the energy well (index into ``wells``) of each facet, -1 when
+                                 the COG does not project inside it
     region_corners[v] : (k,) int facets around vertex v, counter-clockwise about p_v
     region_neighbours[v] : (k,) int  the vertex across the arc from corner k to corner k + 1
     """
@@ -122,10 +125,40 @@ class GaussMap:
     poses: Tuple[StablePose, ...]
     size: float
     saddles: Tuple[Saddle, ...]
+    facet_well: np.ndarray = None
+    wells: Tuple[EnergyWell, ...] = ()      # every local minimum of h, poses or not
+    transient_depth: float = 0.0            # the threshold, a fraction of bounding_radius
 
     @property
     def m(self) -> int:
         return len(self.poses)
+
+    @property
+    def bounding_radius(self) -> float:
+        """The largest distance of a hull vertex from the COG (part units)."""
+        return float(np.linalg.norm(self.vertices, axis=1).max())
+
+    @cached_property
+    def pose_wells(self) -> Tuple[EnergyWell, ...]:
+        """(m,) the energy well of each stable pose, in pose id order."""
+        by_pose = {well.pose_id: well for well in self.wells if well.pose_id >= 0}
+        return tuple(by_pose[pose.id] for pose in self.poses)
+
+    @property
+    def rolls_into(self) -> np.ndarray:
+        """(m,) int: the pose a part resting on each pose ends on (itself unless transient)."""
+        return np.array([well.rolls_into for well in self.pose_wells], dtype=int)
+
+    @property
+    def transient(self) -> Tuple[int, ...]:
+        """Ids of the transient poses: wells shallower than transient_depth times the
+        bounding radius, whose parts roll on (their probability is given to rolls_into)."""
+        return tuple(well.pose_id for well in self.pose_wells if well.transient)
+
+    @property
+    def well_depths(self) -> np.ndarray:
+        """(m,) float: the depth of the well each pose heads (energy_wells), part units."""
+        return np.array([well.depth for well in self.pose_wells])
 
     @cached_property
     def edge_facets(self) -> Dict[Tuple[int, int], Tuple[int, ...]]:
@@ -228,16 +261,25 @@ def spherical_triangle_area(a, b, c) -> np.ndarray:
 
 def gauss_map(part: PartModel, poses: Optional[Sequence[StablePose]] = None,
               hull: Optional[ConvexHullModel] = None,
-              tolerances: Tolerances = DEFAULT_TOLERANCES) -> GaussMap:
+              tolerances: Tolerances = DEFAULT_TOLERANCES,
+              transient_depth: float = 0.0) -> GaussMap:
     """Build the Gauss map of ``part``'s hull and its exact basins.
 
     ``poses`` and ``hull`` default to stable_poses(part) and convex_hull(part); pass them
-    when already computed (the hull is then not rebuilt).
+    when already computed (the hull is then not rebuilt). The flow is built on every local
+    minimum of h; a minimum that is not one of ``poses`` (dropped by min_margin, say), and a
+    pose whose well is shallower than ``transient_depth`` times the bounding radius
+    (transient), is left over the lowest pass out of its well (energy_wells): its basin
+    counts for the pose the part rolls on to.
     """
     poses = tuple(stable_poses(part, tolerances=tolerances)) if poses is None else tuple(poses)
+    if isinstance(transient_depth, bool) or not isinstance(transient_depth, (int, float)) or \
+            not math.isfinite(transient_depth) or transient_depth < 0.0:
+        raise InvalidArgumentError(f'transient_depth must be a finite number >= 0 (a fraction '
+                                   f'of the bounding radius), got {transient_depth!r}')
     hull = convex_hull(part, tolerances) if hull is None else hull
     builder = _Builder(part, hull, poses, tolerances)
-    return builder.build()
+    return builder.build(float(transient_depth))
 
 
 def settled_pose(gauss: GaussMap, configurations) -> np.ndarray:
@@ -285,8 +327,18 @@ def tumble(gauss: GaussMap, configuration, max_events: int = 100000) -> TumblePa
         features.append(ContactFeature(kind, tuple(int(i) for i in index), q.copy()))
         if kind == 'facet':
             facet = index[0]
-            if gauss.facet_pose[facet] >= 0:
+            well = gauss.wells[gauss.facet_well[facet]] if gauss.facet_well[facet] >= 0 \
+                else None
+            if well is None and gauss.facet_pose[facet] >= 0 or well is not None and well.stays:
                 return TumblePath(start, int(gauss.facet_pose[facet]), tuple(features))
+            if well is not None:
+                # A well that is not a pose, or a transient one: the part leaves it over the
+                # lowest pass out (the only place a path climbs), to the facet beyond.
+                features.append(ContactFeature('edge', well.exit_edge,
+                                               well.exit_configuration.copy()))
+                q = gauss.facet_normals[well.exit_facet].copy()
+                motion = ('facet', (well.exit_facet,))
+                continue
             q = gauss.facet_normals[facet].copy()
             motion = _facet_exit(gauss, facet)
             continue
@@ -490,9 +542,24 @@ class _Builder:
         self._creases = None            # _crease_geometry(), computed once
         self._arc_chart_cache = None    # _arc_charts(), computed once
         self.facet_vertices = self._facet_polygons(hull)
-        self.facet_pose = np.full(len(hull.facets), -1, dtype=int)
+        # The flow is built on every well (local minimum of h), not only on the poses: a
+        # minimum left out would be a state the flow cannot leave (a part there tips back).
+        self.pose_of_facet = np.full(len(hull.facets), -1, dtype=int)
         for pose in poses:
-            self.facet_pose[int(np.argmax(self.normals @ pose.normal))] = pose.id
+            self.pose_of_facet[int(np.argmax(self.normals @ pose.normal))] = pose.id
+        minima = stable_poses(part, 0.0, tolerances, hull=hull)
+        facets = [int(np.argmax(self.normals @ pose.normal)) for pose in minima]
+        heights = [pose.com_height for pose in minima]
+        for pose in poses:
+            facet = int(np.argmax(self.normals @ pose.normal))
+            if facet not in facets:
+                facets.append(facet)
+                heights.append(pose.com_height)
+        self.well_facets = np.array(facets, dtype=int)
+        self.well_heights = np.array(heights, dtype=np.float64)
+        self.well_poses = self.pose_of_facet[self.well_facets]
+        self.facet_pose = np.full(len(hull.facets), -1, dtype=int)   # the well of each facet
+        self.facet_pose[self.well_facets] = np.arange(len(facets))
         self.facet_final = np.full(len(hull.facets), -1, dtype=int)
         self.arcs: Dict[Tuple[int, int], Tuple[List[float], List[int]]] = {}
         self.sectors: Dict[int, '_RegionSectors'] = {}
@@ -555,7 +622,9 @@ class _Builder:
         angle = np.arctan2(xy[..., 1], xy[..., 0]) - self.references[v]
         return np.mod(angle + np.pi, 2.0 * np.pi) - np.pi
 
-    def build(self) -> GaussMap:
+    def build(self, transient_depth: float) -> GaussMap:
+        """The flow to the wells, then each well's label replaced by the pose its part ends
+        on (merge_wells)."""
         self._propagate_uniform_labels()
         limit = sys.getrecursionlimit()
         sys.setrecursionlimit(max(limit, 20 * len(self.verts) + 1000))
@@ -565,16 +634,34 @@ class _Builder:
             sectors = tuple(self.region_sectors(v) for v in range(len(self.verts)))
         finally:
             sys.setrecursionlimit(limit)
+        saddles, saddle_facets = self._saddles()
+        passes = [k for k, saddle in enumerate(saddles) if saddle.poses[0] != saddle.poses[1]]
+        pass_wells = np.array([saddles[k].poses for k in passes], dtype=int).reshape(-1, 2)
+        radius = float(np.linalg.norm(self.verts, axis=1).max())
+        merge = merge_wells(self.well_heights, self.well_poses >= 0, pass_wells,
+                            [saddles[k].height for k in passes], transient_depth * radius)
+        wells = well_records(self.well_facets, self.normals[self.well_facets],
+                             self.well_heights, self.well_poses, merge, pass_wells,
+                             [saddles[k].configuration for k in passes],
+                             [saddle_facets[k] for k in passes],
+                             [saddles[k].edge for k in passes])
+        label = self.well_poses[merge.target]          # the pose each well's part ends on
+        sectors = tuple(_RegionSectors.merged(region.lows, label[region.labels], region.areas)
+                        for region in sectors)
+        saddles = tuple(Saddle(saddle.height, saddle.configuration, saddle.edge,
+                               (int(label[saddle.poses[0]]), int(label[saddle.poses[1]])))
+                        for saddle in saddles)
         return GaussMap(vertices=self.verts, facet_normals=self.normals,
-                        facet_vertices=self.facet_vertices, facet_pose=self.facet_pose,
-                        facet_final=self.facet_final,
+                        facet_vertices=self.facet_vertices, facet_pose=self.pose_of_facet,
+                        facet_final=label[self.facet_final],
                         region_corners=tuple(self.region_corners),
                         region_neighbours=tuple(self.region_neighbours),
                         region_frames=self.frames, region_references=self.references,
                         arc_owner=self.owner, arc_vertex=self.arc_vertex,
                         arc_from=self.arc_from, arc_to=self.arc_to,
                         sectors=sectors, poses=self.poses, size=self.size,
-                        saddles=self._saddles())
+                        saddles=saddles, facet_well=self.facet_pose, wells=wells,
+                        transient_depth=transient_depth)
 
     def _crease_geometry(self):
         """Per arc: crease (both sides slide into the edge), balance point inside the arc,
@@ -733,7 +820,8 @@ class _Builder:
         self.facet_final[known] = final[known]
 
     def _saddles(self):
-        """Every edge balance point inside its arc, with the poses on its two sides."""
+        """Every edge balance point inside its arc, with the wells on its two sides, and the
+        facets at its arc's two ends."""
         crease, inside, balance, _ = self._crease_geometry()
         chosen = np.flatnonzero(crease & inside)
         heights = np.einsum('ij,ij->i', self.verts[self.owner[chosen]], balance[chosen])
@@ -745,11 +833,12 @@ class _Builder:
             if edge in seen:
                 continue
             seen.add(edge)
-            out.append(Saddle(height, balance[k], edge,
-                              (int(self.facet_final[self.arc_from[k]]),
-                               int(self.facet_final[self.arc_to[k]]))))
-        out.sort(key=lambda saddle: (saddle.height, saddle.edge))
-        return tuple(out)
+            ends = (int(self.arc_from[k]), int(self.arc_to[k]))
+            out.append((Saddle(height, balance[k], edge,
+                               (int(self.facet_final[ends[0]]), int(self.facet_final[ends[1]]))),
+                        ends))
+        out.sort(key=lambda item: (item[0].height, item[0].edge))
+        return tuple(item[0] for item in out), tuple(item[1] for item in out)
 
     def _enter(self, key):
         if key in self.in_progress:
