@@ -12,7 +12,8 @@ import time
 
 import numpy as np
 
-from .core import (GripperLimits, PivotPlannerError, augmented_matrix, capture_regions,
+from .core import (DEFAULT_TRANSIENT_DEPTH, GripperLimits, PivotPlannerError,
+                   augmented_matrix, capture_regions,
                    capturing_grasps, gauss_map, load_part, plan_lengths, shortest_plan,
                    stable_poses, transition_matrix)
 from .core.capturing_grasps import DEFAULT_RESOLUTION
@@ -42,6 +43,10 @@ def _parser():
                          help='scale applied to the mesh coordinates (default 1)')
         sub.add_argument('--min-margin', type=float, default=None,
                          help='drop stable poses with a smaller stability margin')
+        sub.add_argument('--transient-depth', type=float, default=DEFAULT_TRANSIENT_DEPTH,
+                         help='poses whose energy well is shallower than this fraction of '
+                              'the bounding radius are transient: they roll on (default '
+                              f'{DEFAULT_TRANSIENT_DEPTH:g}; 0: none)')
         sub.add_argument('--json', metavar='FILE', help='write the result as JSON')
 
     def gripper(sub):
@@ -126,10 +131,13 @@ def run(argv=None):
           f'{"; star-shaped about the COG" if part.star_shaped else ""}')
     if args.command == 'poses':
         print(report.poses_table(poses))
+        regions = capture_regions(gauss_map(part, poses, transient_depth=args.transient_depth))
+        print(report.transient_line(regions.gauss))
         if args.json:
             _write(args.json, {'schema': 'pivot_planner/poses/1', 'units': 'mesh file units',
                                'part': report.part_json(part),
-                               'stable_poses': report.poses_json(part, poses),
+                               'stable_poses': report.poses_json(part, poses, regions),
+                               'transient_depth': args.transient_depth,
                                'timing_s': time.perf_counter() - begin})
         if args.figure:
             from .viz import draw_poses
@@ -140,7 +148,7 @@ def run(argv=None):
     regions = None
     if args.command == 'capture' or args.capture:
         started = time.perf_counter()
-        gauss = gauss_map(part, poses)
+        gauss = gauss_map(part, poses, transient_depth=args.transient_depth)
         regions = capture_regions(gauss)
         print(f'pose probabilities and capture regions in '
               f'{(time.perf_counter() - started) * 1000:.1f} ms')

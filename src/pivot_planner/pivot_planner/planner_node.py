@@ -21,7 +21,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from . import message_conversions as convert
-from .core import GripperLimits, PivotPlannerError
+from .core import DEFAULT_TRANSIENT_DEPTH, GripperLimits, PivotPlannerError
 from .core.orientation import rest_rotation
 from .core.transition_graph import plan_lengths
 from .planning_service import NODE_LIMITS, PartsLibrary, PlannerSettings
@@ -107,6 +107,11 @@ class PlannerNode(Node):
         self.declare_parameter('min_well_depth', 0.001, length(
             'plans pass only through poses whose energy well is at least this deep (the COG '
             'rise to roll on), when such a plan exists [m]; 0: any pose'))
+        self.declare_parameter('transient_depth', DEFAULT_TRANSIENT_DEPTH, ParameterDescriptor(
+            description='poses whose energy well is shallower than this fraction of the '
+                        'part\'s bounding radius are transient: their parts roll on, so they '
+                        'are never a goal nor passed through [1]; 0: none',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0, step=0.0)]))
         self.declare_parameter('warm_up', True, ParameterDescriptor(
             description='prepare every library part at start-up, in the background'))
         self.declare_parameter('marker_frame', 'world', ParameterDescriptor(
@@ -116,7 +121,7 @@ class PlannerNode(Node):
         values = {name: self.get_parameter(name).value for name in (
             'parts_dir', 'default_mu', 'max_jaw_opening', 'fingertip_radius', 'min_axis_height',
             'min_hang_distance', 'min_start_lever', 'cache_size', 'classification_tolerance',
-            'min_well_depth')}
+            'min_well_depth', 'transient_depth')}
         values.update(overrides or {})
 
         def limit(name):
@@ -131,7 +136,8 @@ class PlannerNode(Node):
                                  min_start_lever=limit('min_start_lever')),
             cache_size=values['cache_size'],
             classification_tolerance=values['classification_tolerance'],
-            min_well_depth=values['min_well_depth'])
+            min_well_depth=values['min_well_depth'],
+            transient_depth=values['transient_depth'])
 
     def _on_set_parameters(self, parameters):
         """Validate a parameter change; a new library (empty caches) on success."""

@@ -13,7 +13,8 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from .core import (CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
+from .core import (DEFAULT_TRANSIENT_DEPTH, CaptureGrasp, CaptureRegions, GaussMap,
+                   GripperLimits,
                    InvalidArgumentError, LibraryPart, PartDefinition, PivotPlannerError,
                    TransitionMatrix, UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
@@ -38,6 +39,9 @@ class PlannerSettings:
     # A part set down on a pose in a shallower well than this rolls on too easily (the
     # chamfered block's 0.4 mm chamfer pose, say): plans avoid passing through such poses.
     min_well_depth: float = 0.001             # [m]
+    # Poses in a well shallower than this fraction of the bounding radius are transient (the
+    # rim facets of a round part): their parts roll on; never a goal nor passed through.
+    transient_depth: float = DEFAULT_TRANSIENT_DEPTH
 
 
 LoadedPart = LibraryPart   # a validated library part, in metres, with its stable poses
@@ -168,11 +172,12 @@ class PartsLibrary:
     def tumbling(self, part_id: str) -> Tumbling:
         """The part's Gauss map and capture regions, computed once."""
         part = self.part(part_id)
-        return self._once(self._tumbling, part_id, part, lambda: self._make_tumbling(part))
+        return self._once(self._tumbling, part_id, part, lambda: self._make_tumbling(
+            part, self.settings.transient_depth))
 
     @staticmethod
-    def _make_tumbling(part):
-        gauss = gauss_map(part.model, part.poses)
+    def _make_tumbling(part, transient_depth=0.0):
+        gauss = gauss_map(part.model, part.poses, transient_depth=transient_depth)
         return Tumbling(gauss, capture_regions(gauss))
 
     def warm_up(self, part_id: str):
@@ -277,15 +282,23 @@ class PartsLibrary:
             raise InvalidArgumentError('give a start pose id or a start orientation')
         else:
             rotation = rest_rotation(part.poses[start_pose].normal, 0.0)
+        transient = self.transient_poses(part_id)
+        if goal_pose in transient:
+            gauss = self.tumbling(part_id).gauss
+            raise UnreachableGoalError(
+                f'pose {goal_pose} of {part_id!r} is transient (its energy well is '
+                f'{gauss.well_depths[goal_pose]:.3g} m deep, under {gauss.transient_depth:g} x '
+                f'the bounding radius): a part set down on it rolls on to pose '
+                f'{int(gauss.rolls_into[goal_pose])}')
         matrix = self.planning_matrix(part_id, mu, allow_capturing,
                                       negative_means_default=False)
         shallow = self.shallow_poses(part_id)
         plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps,
-                                 allow_capturing, shallow)
+                                 allow_capturing, shallow | transient)
         through_shallow = ()
-        if plan is None and shallow:
+        if plan is None and shallow - transient:
             plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps,
-                                     allow_capturing, frozenset())
+                                     allow_capturing, transient)
             through_shallow = [p for p in plan.poses[1:-1] if p in shallow] if plan else ()
         if plan is None:
             fewest = plan_lengths(matrix)[start_pose, goal_pose]
@@ -339,11 +352,22 @@ class PartsLibrary:
         depths = self.tumbling(part_id).regions.well_depths()
         return frozenset(int(i) for i in np.flatnonzero(depths < self.settings.min_well_depth))
 
+    def transient_poses(self, part_id: str) -> frozenset:
+        """Poses in a well shallower than settings.transient_depth x the bounding radius."""
+        if self.settings.transient_depth <= 0.0:
+            return frozenset()
+        return frozenset(self.tumbling(part_id).gauss.transient)
+
     def plan_lengths(self, part_id: str, matrix) -> np.ndarray:
         """(m, m) fewest grasps as plan() plans them: avoiding the shallow poses where that
-        still reaches the goal, through them where nothing else does (UNREACHABLE: none)."""
-        avoiding = plan_lengths(matrix, avoid=self.shallow_poses(part_id))
-        return np.where(avoiding != UNREACHABLE, avoiding, plan_lengths(matrix))
+        still reaches the goal, through them where nothing else does, never through or to a
+        transient pose (UNREACHABLE: none)."""
+        transient = self.transient_poses(part_id)
+        avoiding = plan_lengths(matrix, avoid=self.shallow_poses(part_id) | transient)
+        lengths = np.where(avoiding != UNREACHABLE, avoiding,
+                           plan_lengths(matrix, avoid=transient))
+        lengths[:, sorted(transient)] = UNREACHABLE
+        return lengths
 
     def _cached_plan(self, part_id, matrix, start, goal, max_steps, allow_capturing, avoid):
         key = (part_id, matrix.mu, start, goal, max_steps, allow_capturing, avoid)

@@ -25,11 +25,36 @@ def poses_json(part, poses, regions=None):
                  'margin': pose.margin, 'polygon': [_vector(p) for p in pose.polygon]}
                 for pose in poses]
     if regions is not None:
-        probability = regions.gauss.probabilities()
-        for entry, p, barrier in zip(document, probability, regions.barriers):
+        gauss = regions.gauss
+        probability = gauss.probabilities()
+        transient = set(gauss.transient)
+        for entry, p, barrier, depth, onto in zip(document, probability, regions.barriers,
+                                                  regions.well_depths(), gauss.rolls_into):
             entry['probability'] = float(p)
             entry['barrier'] = _finite(float(barrier))
+            # A transient pose: a well shallower than transient_depth x bounding radius;
+            # its probability is 0, given to rolls_into, and it is never planned into.
+            entry['well_depth'] = _finite(float(depth))
+            entry['transient'] = entry['id'] in transient
+            entry['rolls_into'] = int(onto)
     return document
+
+
+def transient_line(gauss):
+    """One line: which poses are transient and where they roll."""
+    transient = gauss.transient
+    if not transient:
+        return (f'no transient pose (none in a well shallower than {gauss.transient_depth:g} '
+                f'x the bounding radius {gauss.bounding_radius:.4g})')
+    onto = sorted(set(int(gauss.rolls_into[p]) for p in transient))
+    return (f'{len(transient)} transient poses (wells shallower than {gauss.transient_depth:g} '
+            f'x the bounding radius {gauss.bounding_radius:.4g}), rolling into pose(s) '
+            f'{", ".join(map(str, onto))}: {_ids(transient)}')
+
+
+def _ids(ids, shown=12):
+    text = ', '.join(map(str, ids[:shown]))
+    return text + (f', ... ({len(ids)})' if len(ids) > shown else '')
 
 
 def _finite(value):

@@ -8,6 +8,7 @@ from .errors import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, 
                      PartFileError, PivotPlannerError, UnknownPartError, UnknownPoseError,
                      TumblingError, UnreachableGoalError)
 from .capture_regions import BoundaryArc, CaptureRegions, capture_regions
+from .energy_wells import DEFAULT_TRANSIENT_DEPTH, EnergyWell
 from .capturing_grasps import CaptureGrasp, capturing_grasp, capturing_grasps
 from .grasp_plane import Grasp, GraspFamily, GraspInterval, GripperLimits, grasp_family
 from .part_library import (LibraryPart, PartDefinition, PathOutsideLibraryError,
@@ -37,5 +38,6 @@ __all__ = [
     'GaussMap', 'Saddle', 'TumblePath', 'TumblingError', 'gauss_map', 'pose_probabilities',
     'settled_pose', 'tumble',
     'CaptureRegions', 'BoundaryArc', 'capture_regions',
+    'EnergyWell', 'DEFAULT_TRANSIENT_DEPTH',
     'CaptureGrasp', 'capturing_grasp', 'capturing_grasps',
 ]

@@ -124,13 +124,17 @@ class CaptureRegions:
 
 
 def capture_regions(gauss: GaussMap) -> CaptureRegions:
-    """Energy barriers of every stable pose from the Gauss map's saddles."""
+    """Energy barriers of every stable pose from the Gauss map's saddles. A transient pose
+    keeps the level of its own pass (so well_depths reports its depth) but its capture
+    region is empty: its basin counts for the pose it rolls into."""
     barriers = np.full(gauss.m, np.inf)
     for saddle in gauss.saddles:
         a, b = saddle.poses
         if a != b:
             barriers[a] = min(barriers[a], saddle.height)
             barriers[b] = min(barriers[b], saddle.height)
+    for pose_id in gauss.transient:
+        barriers[pose_id] = gauss.poses[pose_id].com_height + gauss.well_depths[pose_id]
     return CaptureRegions(gauss, barriers)
 
 

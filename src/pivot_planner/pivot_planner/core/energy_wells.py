@@ -118,13 +118,17 @@ def merge_wells(heights, kept, pass_wells, pass_heights, transient_depth: float)
             x = parent[x]
         return x
 
+    # Equal heights (the rim facets of a round part, up to rounding) rank by index, as the
+    # pose ids do, so that the lowest id heads a group of equal wells.
+    rank = np.round(heights / max(float(np.abs(heights).max()), 1e-300), 9)
+
     def younger(a, b):
         """The root of the two that dies where they meet."""
         ha, hb = head[a], head[b]
         if (ha < 0) != (hb < 0):
             return a if ha < 0 else b
-        key_a = (heights[ha], ha) if ha >= 0 else (lowest[a], a)
-        key_b = (heights[hb], hb) if hb >= 0 else (lowest[b], b)
+        key_a = (rank[ha], ha) if ha >= 0 else (lowest[a], a)
+        key_b = (rank[hb], hb) if hb >= 0 else (lowest[b], b)
         return a if key_a > key_b else b
 
     for s in np.argsort(pass_heights, kind='stable').tolist():
