@@ -9,7 +9,7 @@ pivot_planner:
     min_hang_distance: 0.004         # least distance of the COG below the grasp axis [m]
     min_start_lever: 0.002           # turns over 90 deg: least lambda sin(turn) at the start [m]
     min_well_depth: 0.001            # plans avoid passing poses in shallower wells [m]
-    transient_depth: 0.01            # wells shallower than this x bounding radius: transient
+    transient_depth: 0.02            # wells shallower than this x bounding radius: transient
     cache_size: 64                   # transition matrices kept
     classification_tolerance: 0.087  # resting when within this angle of a pose normal [rad]
     warm_up: true                    # prepare every library part at start-up

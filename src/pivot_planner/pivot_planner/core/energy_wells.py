@@ -34,7 +34,7 @@ __all__ = ['EnergyWell', 'WellMerge', 'merge_wells', 'well_records', 'DEFAULT_TR
 
 # A pose whose well is shallower than this fraction of the part's bounding radius is
 # transient (chosen from the PyBullet drop study, docs/transient_poses.md).
-DEFAULT_TRANSIENT_DEPTH = 0.01
+DEFAULT_TRANSIENT_DEPTH = 0.02
 
 
 @dataclass(frozen=True)
