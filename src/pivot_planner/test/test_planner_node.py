@@ -405,3 +405,34 @@ def test_plans_avoid_poses_in_shallow_wells(graph, library):
             assert not set(path[1:-1]) & shallow, (start, path)
             assert len(steps) == lengths[start, 0]
     assert crossed, 'some fewest-grasp plan would cross a shallow pose'
+
+
+def test_transient_depth_parameter(graph, library):
+    """The node's transient_depth: the chamfered block's shallow poses get probability 0 and
+    are refused as goals at the default; at 0 the probabilities are the plain basins; a value
+    out of range is refused. (Last in this module: it leaves the default set again.)"""
+    from pivot_planner.core import DEFAULT_TRANSIENT_DEPTH, load_library_part, read_definition
+    part = load_library_part(read_definition(os.path.join(library, 'chamfered_block.yaml'),
+                                             library))
+    expected = gauss_map(part.model, part.poses, transient_depth=DEFAULT_TRANSIENT_DEPTH)
+    assert expected.transient, 'the chamfered block has transient poses'
+    message = graph.call(GetStablePoses, 'get_stable_poses', part_id='chamfered_block')
+    probability = [p.probability for p in message.stable_poses]
+    np.testing.assert_allclose(probability, expected.probabilities(), atol=1e-12)
+    assert all(probability[k] == 0.0 for k in expected.transient)
+    response = _plan(graph, part_id='chamfered_block', start_pose_id=0,
+                     goal_pose_id=expected.transient[0])
+    assert response.status.code == Status.UNREACHABLE_GOAL
+    assert 'transient' in response.status.message
+    assert not graph.planner.set_parameters([Parameter('transient_depth', value=-0.5)])[0] \
+        .successful
+    try:
+        assert graph.planner.set_parameters([Parameter('transient_depth', value=0.0)])[0] \
+            .successful
+        message = graph.call(GetStablePoses, 'get_stable_poses', part_id='chamfered_block')
+        np.testing.assert_allclose([p.probability for p in message.stable_poses],
+                                   gauss_map(part.model, part.poses).probabilities(),
+                                   atol=1e-12)
+    finally:
+        graph.planner.set_parameters([Parameter('transient_depth',
+                                                value=DEFAULT_TRANSIENT_DEPTH)])
