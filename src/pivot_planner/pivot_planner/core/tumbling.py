@@ -15,11 +15,17 @@ table (unit vector, part frame). The COG height is h(q) = max over hull vertices
 In the gnomonic chart centred on p_v the vertex region of v is a convex polygon and its flow
 lines are rays from the origin, so every region splits into angular sectors with one final pose
 each. Basins (and so drop probabilities) are exact sums of spherical triangles.
+
+The flow is built on every local minimum of h (every facet with the COG inside it), whether or
+not it is one of the poses asked for; a minimum left out (min_margin) or too shallow to keep the
+part (transient) is left over the lowest pass out of its well (energy_wells), and its basin
+counts for the pose the part rolls on to.
 """
 
 from dataclasses import dataclass
 from functools import cached_property
 import math
+import numbers
 import sys
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -273,7 +279,7 @@ def gauss_map(part: PartModel, poses: Optional[Sequence[StablePose]] = None,
     counts for the pose the part rolls on to.
     """
     poses = tuple(stable_poses(part, tolerances=tolerances)) if poses is None else tuple(poses)
-    if isinstance(transient_depth, bool) or not isinstance(transient_depth, (int, float)) or \
+    if isinstance(transient_depth, bool) or not isinstance(transient_depth, numbers.Real) or \
             not math.isfinite(transient_depth) or transient_depth < 0.0:
         raise InvalidArgumentError(f'transient_depth must be a finite number >= 0 (a fraction '
                                    f'of the bounding radius), got {transient_depth!r}')
@@ -313,6 +319,8 @@ def tumble(gauss: GaussMap, configuration, max_events: int = 100000) -> TumblePa
 
     Exact: each step follows a great circle to the next contact event. A configuration exactly
     on a balance point (vertex or edge equilibrium) leaves it towards the region's first corner.
+    A well that is not a pose, or a transient one, is left over its exit pass
+    (EnergyWell.exit_configuration) to the facet beyond: the one place a path climbs.
     """
     q = _unit_rows(configuration)[0]
     start = q.copy()
@@ -558,8 +566,8 @@ class _Builder:
         self.well_facets = np.array(facets, dtype=int)
         self.well_heights = np.array(heights, dtype=np.float64)
         self.well_poses = self.pose_of_facet[self.well_facets]
-        self.facet_pose = np.full(len(hull.facets), -1, dtype=int)   # the well of each facet
-        self.facet_pose[self.well_facets] = np.arange(len(facets))
+        self.facet_well = np.full(len(hull.facets), -1, dtype=int)
+        self.facet_well[self.well_facets] = np.arange(len(facets))
         self.facet_final = np.full(len(hull.facets), -1, dtype=int)
         self.arcs: Dict[Tuple[int, int], Tuple[List[float], List[int]]] = {}
         self.sectors: Dict[int, '_RegionSectors'] = {}
@@ -660,7 +668,7 @@ class _Builder:
                         arc_owner=self.owner, arc_vertex=self.arc_vertex,
                         arc_from=self.arc_from, arc_to=self.arc_to,
                         sectors=sectors, poses=self.poses, size=self.size,
-                        saddles=saddles, facet_well=self.facet_pose, wells=wells,
+                        saddles=saddles, facet_well=self.facet_well, wells=wells,
                         transient_depth=transient_depth)
 
     def _crease_geometry(self):
@@ -715,7 +723,7 @@ class _Builder:
         sector computation."""
         verts, normals = self.verts, self.normals
         n_facets, h = len(normals), len(verts)
-        final = self.facet_pose.copy()
+        final = self.facet_well.copy()
         # Where each unstable facet tips: across an edge (to a facet) or about a vertex.
         tip_facet = np.full(n_facets, -1)
         tip_vertex = np.full(n_facets, -1)
@@ -848,9 +856,9 @@ class _Builder:
     def final_of_facet(self, facet) -> int:
         if self.facet_final[facet] >= 0:
             return int(self.facet_final[facet])
-        if self.facet_pose[facet] >= 0:
-            self.facet_final[facet] = self.facet_pose[facet]
-            return int(self.facet_pose[facet])
+        if self.facet_well[facet] >= 0:
+            self.facet_final[facet] = self.facet_well[facet]
+            return int(self.facet_well[facet])
         self._enter(('facet', facet))
         kind, index = _nearest_boundary_feature(self.verts, self.facet_vertices[facet],
                                                 self.normals[facet])
