@@ -186,3 +186,9 @@ def test_cli_poses_reports_transient_poses(cylinder_library, tmp_path, capsys):
     assert cli.main(['poses', str(cylinder_library / 'roller.stl'), '--transient-depth', '0',
                      '--json', str(out)]) == 0
     assert not any(entry['transient'] for entry in json.loads(out.read_text())['stable_poses'])
+
+
+def test_cli_refuses_a_bad_transient_depth(cylinder_library, capsys):
+    assert cli.main(['poses', str(cylinder_library / 'roller.stl'),
+                     '--transient-depth', '-1']) == 2
+    assert 'transient_depth must be a finite number >= 0' in capsys.readouterr().err
