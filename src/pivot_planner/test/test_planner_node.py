@@ -407,6 +407,25 @@ def test_plans_avoid_poses_in_shallow_wells(graph, library):
     assert crossed, 'some fewest-grasp plan would cross a shallow pose'
 
 
+def test_pinion_filtered_by_min_margin_tumbles_and_plans(graph):
+    """The test library's pinion drops marginal facets (min_margin 0.05 mm): its stable
+    poses and a plan from a tumbling orientation are answered (a TumblingError before,
+    issue 20); the tumble ends on a pose a part can rest on (probability > 0)."""
+    message = graph.call(GetStablePoses, 'get_stable_poses', part_id='pinion')
+    assert message.status.code == Status.SUCCESS, message.status.message
+    probability = np.array([p.probability for p in message.stable_poses])
+    assert probability.sum() == pytest.approx(1.0, abs=1e-6)
+    goal = int(np.argmax(probability))
+    x, y, z, w = Rotation.from_rotvec([0.9, 0.4, 0.0]).as_quat()
+    response = _plan(graph, part_id='pinion', start_kind=1, goal_pose_id=goal, max_steps=0,
+                     start_orientation=Quaternion(x=x, y=y, z=z, w=w))
+    assert response.status.code in (Status.SUCCESS, Status.UNREACHABLE_GOAL), \
+        response.status.message
+    if response.status.code == Status.SUCCESS:
+        assert response.start_predicted
+        assert probability[response.classified_start_pose_id] > 0.0
+
+
 def test_transient_depth_parameter(graph, library):
     """The node's transient_depth: the chamfered block's shallow poses get probability 0 and
     are refused as goals at the default; at 0 the probabilities are the plain basins; a value
