@@ -300,7 +300,10 @@ def test_cached_plan_is_answered_while_a_large_part_computes(graph):
     for _ in range(5):
         assert _plan(graph).status.code == Status.SUCCESS
     assert not big.done(), 'the large matrix finished too early to prove anything'
-    deadline = time.monotonic() + 120.0
+    # The background warm-up prepares the pinion too (its capturing grasps take minutes; its
+    # tumbling failed at once before issue 20's fix) and shares the interpreter with the
+    # matrix: on a loaded machine 120 s were not always enough.
+    deadline = time.monotonic() + 600.0
     while not big.done() and time.monotonic() < deadline:
         time.sleep(0.1)
     assert big.result().status.code == Status.SUCCESS
