@@ -14,9 +14,10 @@ import time
 
 import numpy as np
 
-from .core import (GripperLimits, InvalidArgumentError, PivotPlannerError, augmented_matrix,
-                   capture_regions, capturing_grasps, gauss_map, load_part, plan_lengths,
-                   shortest_plan, stable_poses, transition_matrix)
+from .core import (DEFAULT_TRANSIENT_DEPTH, GripperLimits, InvalidArgumentError,
+                   PivotPlannerError, augmented_matrix, capture_regions, capturing_grasps,
+                   gauss_map, load_part, plan_lengths, shortest_plan, stable_poses,
+                   transition_matrix)
 from .core.capturing_grasps import DEFAULT_RESOLUTION
 from .core.gripper import default_gripper_file, gripper_limits, read_gripper
 from .core.pad_choice import choose_pads
@@ -48,6 +49,10 @@ def _parser():
                          help='scale applied to the mesh coordinates (default 1)')
         sub.add_argument('--min-margin', type=float, default=None,
                          help='drop stable poses with a smaller stability margin')
+        sub.add_argument('--transient-depth', type=float, default=DEFAULT_TRANSIENT_DEPTH,
+                         help='poses whose energy well is shallower than this fraction of '
+                              'the bounding radius are transient: they roll on (default '
+                              f'{DEFAULT_TRANSIENT_DEPTH:g}; 0: none)')
         sub.add_argument('--json', metavar='FILE', help='write the result as JSON')
 
     def gripper(sub):
@@ -220,10 +225,14 @@ def run(argv=None):
         classes = pose_classes(group, poses)
         print(report.poses_table(poses, classes))
         print(report.symmetry_text(group, classes))
+        regions = capture_regions(gauss_map(part, poses, transient_depth=args.transient_depth))
+        print(report.transient_line(regions.gauss))
         if args.json:
             _write(args.json, {'schema': 'pivot_planner/poses/1', 'units': 'mesh file units',
                                'part': report.part_json(part),
-                               'stable_poses': report.poses_json(part, poses, classes=classes),
+                               'stable_poses': report.poses_json(part, poses, regions,
+                                                                 classes=classes),
+                               'transient_depth': args.transient_depth,
                                'symmetry': report.symmetry_json(group),
                                'pose_classes': [list(c) for c in classes.classes],
                                'timing_s': time.perf_counter() - begin})
@@ -238,7 +247,7 @@ def run(argv=None):
     regions = None
     if args.command == 'capture' or args.capture:
         started = time.perf_counter()
-        gauss = gauss_map(part, poses)
+        gauss = gauss_map(part, poses, transient_depth=args.transient_depth)
         regions = capture_regions(gauss)
         print(f'pose probabilities and capture regions in '
               f'{(time.perf_counter() - started) * 1000:.1f} ms')

@@ -338,7 +338,10 @@ def test_cached_plan_is_answered_while_a_large_part_computes(graph):
     for _ in range(5):
         assert _plan(graph).status.code == Status.SUCCESS
     assert not big.done(), 'the large matrix finished too early to prove anything'
-    deadline = time.monotonic() + 120.0
+    # The background warm-up prepares the pinion too (its capturing grasps take minutes; its
+    # tumbling failed at once before issue 20's fix) and shares the interpreter with the
+    # matrix: on a loaded machine 120 s were not always enough.
+    deadline = time.monotonic() + 600.0
     while not big.done() and time.monotonic() < deadline:
         time.sleep(0.1)
     assert big.result().status.code == Status.SUCCESS
@@ -446,3 +449,53 @@ def test_plans_avoid_poses_in_shallow_wells(graph, library):
             assert not set(path[1:-1]) & shallow, (start, path)
             assert len(steps) == lengths[start, 0]
     assert crossed, 'some fewest-grasp plan would cross a shallow pose'
+
+
+def test_pinion_filtered_by_min_margin_tumbles_and_plans(graph):
+    """The test library's pinion drops marginal facets (min_margin 0.05 mm): its stable
+    poses and a plan from a tumbling orientation are answered (a TumblingError before,
+    issue 20); the tumble ends on a pose a part can rest on (probability > 0)."""
+    message = graph.call(GetStablePoses, 'get_stable_poses', part_id='pinion')
+    assert message.status.code == Status.SUCCESS, message.status.message
+    probability = np.array([p.probability for p in message.stable_poses])
+    assert probability.sum() == pytest.approx(1.0, abs=1e-6)
+    goal = int(np.argmax(probability))
+    x, y, z, w = Rotation.from_rotvec([0.9, 0.4, 0.0]).as_quat()
+    response = _plan(graph, part_id='pinion', start_kind=1, goal_pose_id=goal, max_steps=0,
+                     start_orientation=Quaternion(x=x, y=y, z=z, w=w))
+    assert response.status.code in (Status.SUCCESS, Status.UNREACHABLE_GOAL), \
+        response.status.message
+    if response.status.code == Status.SUCCESS:
+        assert response.start_predicted
+        assert probability[response.classified_start_pose_id] > 0.0
+
+
+def test_transient_depth_parameter(graph, library):
+    """The node's transient_depth: the chamfered block's shallow poses get probability 0 and
+    are refused as goals at the default; at 0 the probabilities are the plain basins; a value
+    out of range is refused. (Last in this module: it leaves the default set again.)"""
+    from pivot_planner.core import DEFAULT_TRANSIENT_DEPTH, load_library_part, read_definition
+    part = load_library_part(read_definition(os.path.join(library, 'chamfered_block.yaml'),
+                                             library))
+    expected = gauss_map(part.model, part.poses, transient_depth=DEFAULT_TRANSIENT_DEPTH)
+    assert expected.transient, 'the chamfered block has transient poses'
+    message = graph.call(GetStablePoses, 'get_stable_poses', part_id='chamfered_block')
+    probability = [p.probability for p in message.stable_poses]
+    np.testing.assert_allclose(probability, expected.probabilities(), atol=1e-12)
+    assert all(probability[k] == 0.0 for k in expected.transient)
+    response = _plan(graph, part_id='chamfered_block', start_pose_id=0,
+                     goal_pose_id=expected.transient[0])
+    assert response.status.code == Status.UNREACHABLE_GOAL
+    assert 'transient' in response.status.message
+    assert not graph.planner.set_parameters([Parameter('transient_depth', value=-0.5)])[0] \
+        .successful
+    try:
+        assert graph.planner.set_parameters([Parameter('transient_depth', value=0.0)])[0] \
+            .successful
+        message = graph.call(GetStablePoses, 'get_stable_poses', part_id='chamfered_block')
+        np.testing.assert_allclose([p.probability for p in message.stable_poses],
+                                   gauss_map(part.model, part.poses).probabilities(),
+                                   atol=1e-12)
+    finally:
+        graph.planner.set_parameters([Parameter('transient_depth',
+                                                value=DEFAULT_TRANSIENT_DEPTH)])
