@@ -21,14 +21,15 @@ CREATE TABLE IF NOT EXISTS parts (
     arrived REAL NOT NULL,      -- [s] the executor's time of the first detection
     grasps INTEGER NOT NULL,
     attempts INTEGER NOT NULL,
+    yaw_corrections INTEGER NOT NULL,
     outcome TEXT,               -- fed, recirculated, failed; NULL while open
     reason TEXT NOT NULL,
     finished REAL
 );
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value REAL);
 """
-FIELDS = ('instance_id', 'part_type', 'arrived', 'grasps', 'attempts', 'outcome', 'reason',
-          'finished')
+FIELDS = ('instance_id', 'part_type', 'arrived', 'grasps', 'attempts', 'yaw_corrections',
+          'outcome', 'reason', 'finished')
 
 
 class LedgerStoreError(RuntimeError):

@@ -60,3 +60,13 @@ def test_a_file_that_is_not_a_ledger_is_named(tmp_path):
         open_ledger(str(bad))
     with pytest.raises(LedgerStoreError, match='no_such_dir'):
         open_ledger(str(tmp_path / 'no_such_dir' / 'ledger.sqlite'))
+
+
+def test_the_store_keeps_every_field_of_a_part_record():
+    # A field added to PartRecord (yaw_corrections was) must be stored too, or a restarted
+    # executor would read back a different record.
+    from dataclasses import fields
+
+    from pivot_executor.feeding import PartRecord
+    from pivot_executor.ledger_store import FIELDS
+    assert FIELDS == tuple(field.name for field in fields(PartRecord))
