@@ -19,6 +19,8 @@ from pivot_executor.cell_launcher import Cell
 from pivot_msgs.msg import ExecutorState, FeederEvent, PartDetectionArray, PartStateArray, Status
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
 NAMESPACE = '/restarts'
 TIMEOUT = 90.0
 

@@ -18,6 +18,8 @@ from pivot_msgs.action import FeedPart
 from pivot_msgs.msg import PartDetection, PartDetectionArray
 from pivot_msgs.srv import GetStatistics
 
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
 NAMESPACE = '/hostile'
 TIMEOUT = 60.0
 

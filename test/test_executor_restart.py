@@ -7,6 +7,7 @@ import threading
 import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion
+import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
@@ -15,6 +16,8 @@ from pivot_executor.feeding import REMOVED_PARTS_KEPT
 from pivot_msgs.msg import FeederEvent, PartDetection, PartDetectionArray, Status
 from pivot_msgs.srv import GetStatistics
 from pivot_planner.ros_support import latched_qos
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 NAMESPACE = '/restarted_executor'
 TIMEOUT = 60.0
