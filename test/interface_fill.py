@@ -30,7 +30,10 @@ def fill(message_type, seed=1):
     message = message_type()
     for index, (field, kind) in enumerate(sorted(message_type.get_fields_and_field_types().items())):
         key = seed * 31 + index
-        setattr(message, field, _value(kind, key))
+        # A bool has one value besides its default: a fixed pattern would leave half of them
+        # at the default, where a field lost on the wire goes unnoticed.
+        value = not getattr(message, field) if kind == 'boolean' else _value(kind, key)
+        setattr(message, field, value)
     return message
 
 

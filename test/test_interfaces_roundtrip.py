@@ -1,4 +1,5 @@
-"""Every pivot_msgs interface survives a round trip between two OS processes over DDS."""
+"""Every pivot_msgs interface survives a round trip between two OS processes over DDS (that the
+files are all built and their values fill every field: test_interface_definitions)."""
 
 import os
 import pathlib
@@ -53,10 +54,6 @@ def _spin_until(executor, predicate):
     while not predicate() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
     return predicate()
-
-
-def test_every_interface_file_is_tested():
-    assert len(MESSAGES) >= 15 and len(SERVICES) >= 10 and ACTIONS == ['FeedPart']
 
 
 @pytest.mark.parametrize('name', MESSAGES)

@@ -18,9 +18,14 @@ DENSITY = 1100.0    # [kg/m^3]
 MU = 0.8
 
 
-def _cuboid():
+def _cuboid_mesh():
     box = trimesh.creation.box([0.05, 0.03, 0.02])
     box.apply_translation([0.01, -0.004, 0.002])    # part frame away from the COG
+    return box
+
+
+def _cuboid():
+    box = _cuboid_mesh()
     return part_from_arrays(box.vertices, box.faces)
 
 
@@ -60,16 +65,19 @@ def test_the_hanging_part_creeps_into_its_hang_at_the_predicted_slow_pole(start_
     poses = stable_poses(part, min_margin=5e-4)
     grasp = transition_matrix(part, poses, mu=np.inf).transitions[start_id][goal_id].grasp
     mass = part.volume * DENSITY
-    inertia = part_inertia(part, DENSITY)
-    damping = bearing_damping(inertia, mass, grasp)
+    damping = bearing_damping(part_inertia(part, DENSITY), mass, grasp)
     # Independent truth: the linear pendulum I th'' + 2 c th' + m g h th = 0 (two bearings)
-    # with I about the axis by the parallel-axis theorem from trimesh's tensor.
+    # with I about the axis by the parallel-axis theorem from trimesh's own inertia tensor of
+    # the box, damped at the documented DAMPING_RATIO: the slow pole of that ratio, not one
+    # derived from the damping the code chose.
+    box = _cuboid_mesh()
+    box.density = DENSITY
+    assert box.mass == pytest.approx(mass, rel=1e-9)
     hang = grasp.hang_distance
-    about_axis = grasp.axis @ inertia @ grasp.axis + mass * hang ** 2 + 2 * PAD_INERTIA
+    about_axis = grasp.axis @ box.moment_inertia @ grasp.axis + mass * hang ** 2 + \
+        2 * PAD_INERTIA
     natural = math.sqrt(mass * GRAVITY * hang / about_axis)
-    zeta = 2 * damping / (2 * math.sqrt(about_axis * mass * GRAVITY * hang))
-    assert zeta == pytest.approx(DAMPING_RATIO, rel=1e-9)
-    slow_pole = natural * (zeta - math.sqrt(zeta ** 2 - 1.0))
+    slow_pole = natural * (DAMPING_RATIO - math.sqrt(DAMPING_RATIO ** 2 - 1.0))
     times, angles = _hang_angles(part, poses, grasp, goal_id, start_id, damping)
     # Fit the decay between 20 and 6 deg: small angles, but well above the degree or two at
     # which the contacts leave the part hanging.

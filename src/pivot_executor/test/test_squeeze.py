@@ -1,20 +1,62 @@
-"""The jaws' squeeze force from the part's weight and pad friction (pivot_motion.squeeze_force)."""
+"""The jaws' squeeze force (pivot_motion.squeeze_force) against Coulomb friction in PyBullet:
+at the chosen squeeze the notched block is lifted and carried without slipping in the pads;
+at a squeeze whose pad friction 2 mu N is well below its weight m g it cannot be lifted."""
 
-import math
+import dataclasses
+import os
 
+from ament_index_python.packages import get_package_share_directory
+import numpy as np
 import pytest
 
-from pivot_executor.pivot_motion import (GRAVITY, MAX_SQUEEZE, MIN_SQUEEZE, SQUEEZE_SAFETY,
-                                         squeeze_force)
+from pivot_executor.pivot_motion import (GRAVITY, MAX_SQUEEZE, MIN_SQUEEZE, bearing_damping,
+                                         part_inertia, plan_pivot_motion, squeeze_force)
+from pivot_executor.sim.pivot_cycle import run_pivot_cycle
+from pivot_executor.sim.workcell import Workcell
+from pivot_planner.core import load_part, stable_poses, transition_matrix
+from pivot_planner.core.orientation import rest_rotation
+
+PARTS = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+DENSITY, MU = 2700.0, 0.5      # the notched block's definition: aluminium on rubber pads
 
 
-def test_a_heavy_part_is_held_by_friction_with_the_safety_factor():
-    # 162 g at mu 0.5 (the notched block): between the limits, so the two pads' friction
-    # 2 mu N is exactly the safety factor times the weight.
-    mass, mu = 0.162, 0.5
-    force = squeeze_force(mass, mu)
-    assert MIN_SQUEEZE < force < MAX_SQUEEZE
-    assert math.isclose(2.0 * mu * force, SQUEEZE_SAFETY * mass * GRAVITY, rel_tol=1e-12)
+def _lift(squeeze):
+    """Pivot the notched block from pose 0 to pose 2 with the jaws squeezing ``squeeze`` [N];
+    the cycle's result and the part's mass [kg]."""
+    part = load_part(os.path.join(PARTS, 'notched_block.stl'), scale=0.001)
+    poses = stable_poses(part, min_margin=5e-4)
+    arc = transition_matrix(part, poses, mu=MU).transitions[0][2]
+    assert arc.feasible
+    mass = part.volume * DENSITY
+    cell = Workcell()
+    try:
+        rotation = rest_rotation(poses[0].normal, 0.4)
+        spot = np.array([0.82, -0.40, 0.0])
+        position = spot + [0.0, 0.0, poses[0].com_height + 5e-4] - rotation @ part.com
+        cell.add_part(1, 'notched_block', part, DENSITY, MU, position, rotation)
+        cell.step(120)
+        position, rotation, _, _ = cell.part_state(1)
+        motion = plan_pivot_motion(position, rotation, arc.grasp, part, poses[2], 0.0,
+                                   place_xy=(0.78, -0.57), squeeze=squeeze_force(mass, MU),
+                                   damping=bearing_damping(part_inertia(part, DENSITY), mass,
+                                                           arc.grasp))
+        return run_pivot_cycle(cell, 1, dataclasses.replace(motion, squeeze=squeeze)), mass
+    finally:
+        cell.close()
+
+
+@pytest.mark.slow
+def test_the_chosen_squeeze_holds_the_part_and_one_below_its_weight_does_not():
+    mass = load_part(os.path.join(PARTS, 'notched_block.stl'), scale=0.001).volume * DENSITY
+    chosen = squeeze_force(mass, MU)
+    # Independent truth, Coulomb: the two pads hold at most 2 mu N; lifting needs m g.
+    assert 2.0 * MU * chosen > 4.0 * mass * GRAVITY
+    held, _ = _lift(chosen)
+    assert held.held and not held.dropped and held.slip < 0.003, held
+    weak = 0.6 * mass * GRAVITY / (2.0 * MU)     # friction 40 % short of the weight
+    assert weak < chosen / 10.0
+    slipped, _ = _lift(weak)
+    assert not slipped.held or slipped.dropped or slipped.slip > 0.005, slipped
 
 
 def test_a_light_part_gets_the_least_squeeze_and_a_heavy_one_the_gripper_limit():

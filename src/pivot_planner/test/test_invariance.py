@@ -25,7 +25,7 @@ def test_rigid_motion_invariance(mesh):
     # Match poses through the rotated normals.
     match = [int(np.argmax([rotation @ a.normal @ b.normal for b in poses_b])) for a in poses_a]
     assert sorted(match) == list(range(len(poses_b)))
-    for a, k in zip(poses_a, match):
+    for a, k in zip(poses_a, match, strict=True):
         np.testing.assert_allclose(rotation @ a.normal, poses_b[k].normal, atol=1e-9)
         assert a.com_height == pytest.approx(poses_b[k].com_height, rel=1e-9)
     mu_a = transition_matrix(original, poses_a, 0.6).required_mu()

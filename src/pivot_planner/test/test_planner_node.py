@@ -131,7 +131,7 @@ def test_stable_poses_in_metres_equal_the_core(graph, library):
     assert response.status.code == Status.SUCCESS
     core = stable_poses(load_part(os.path.join(library, 'notched_block.stl'), scale=0.001))
     assert len(response.stable_poses) == len(core)
-    for message, pose in zip(response.stable_poses, core):
+    for message, pose in zip(response.stable_poses, core, strict=True):
         np.testing.assert_allclose([message.normal.x, message.normal.y, message.normal.z],
                                    pose.normal, atol=1e-12)
         assert message.com_height == pytest.approx(pose.com_height)
@@ -235,7 +235,7 @@ def test_capturing_grasps_shorten_plans_between_opposite_faces(graph, library):
         assert [s.pose_before for s in steps] + [steps[-1].pose_after] == list(core.poses)
         assert [s.grasp.capturing for s in steps] == [s.use_capture for s in core.steps]
         assert len(steps) <= len(pivots_only.plan.steps)
-        for step, arc in zip(steps, core.steps):
+        for step, arc in zip(steps, core.steps, strict=True):
             turn = step.tumble_rotation
             turn = quaternion_to_matrix([turn.x, turn.y, turn.z, turn.w])
             if arc.use_capture:

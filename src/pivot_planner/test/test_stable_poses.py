@@ -52,5 +52,5 @@ def test_ids_do_not_depend_on_triangle_order():
     shuffled = box.faces[rng.permutation(len(box.faces))]
     first = stable_poses(mesh_part(box))
     second = stable_poses(mesh_part(trimesh.Trimesh(box.vertices, shuffled, process=False)))
-    for a, b in zip(first, second):
+    for a, b in zip(first, second, strict=True):
         np.testing.assert_allclose(a.normal, b.normal, atol=1e-12)

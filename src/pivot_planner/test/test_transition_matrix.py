@@ -202,8 +202,8 @@ def test_star_shaped_walk_equals_the_general_sweep(maker):
     poses = stable_poses(part)
     sweep = transition_matrix(part, poses, 0.5, method='sweep')
     star = transition_matrix(part, poses, 0.5, method='star')
-    for row_a, row_b in zip(sweep.transitions, star.transitions):
-        for a, b in zip(row_a, row_b):
+    for row_a, row_b in zip(sweep.transitions, star.transitions, strict=True):
+        for a, b in zip(row_a, row_b, strict=True):
             if a is None or a.family is None:
                 continue
             np.testing.assert_allclose(a.family.interval_bounds, b.family.interval_bounds,

@@ -66,7 +66,7 @@ def test_box_probabilities_are_symmetric_and_favour_the_large_faces():
     normals = np.array([pose.normal for pose in gauss.poses])
     assert probability.sum() == pytest.approx(1.0, abs=1e-12)
     by_axis = {}
-    for p, n in zip(probability, normals):
+    for p, n in zip(probability, normals, strict=True):
         by_axis.setdefault(int(np.argmax(np.abs(n))), []).append(p)
     for axis, pair in by_axis.items():
         assert pair[0] == pytest.approx(pair[1], abs=1e-12), axis
@@ -155,22 +155,36 @@ def test_tumble_rotation_is_the_turn_integrated_along_the_descent(name):
     assert compared >= 10
 
 
-def test_degenerate_balance_points_are_deterministic():
+def test_degenerate_balance_points_end_on_an_adjacent_face_and_leaning_ones_on_theirs():
     gauss = gauss_map(PARTS['box']())
-    # Balanced on the edge between the +x and +y faces, and on the +x+y+z corner.
-    edge = np.array([5.0, 10.0, 0.0]) / np.linalg.norm([5.0, 10.0, 0.0])
-    corner = np.array([5.0, 10.0, 15.0]) / np.linalg.norm([5.0, 10.0, 15.0])
-    for q in (edge, corner):
-        first, second = tumble(gauss, q), tumble(gauss, q)
-        assert first.pose_id == second.pose_id
-    normal = gauss.poses[tumble(gauss, edge).pose_id].normal
-    assert normal[2] == 0.0 and (normal[0] > 0.5 or normal[1] > 0.5)
+    half = np.array([5.0, 10.0, 15.0])
+    unit = lambda v: np.asarray(v, float) / np.linalg.norm(v)  # noqa: E731
+    # Balanced on the edge between the +x and +y faces, and on the +x+y+z corner: h is
+    # stationary there (a maximum along the edge's normal plane), so the part falls onto one
+    # of the faces that meet there, whichever one.
+    edge, corner = unit(half * [1, 1, 0]), unit(half)
+    adjacent = {'edge': [(0, 1.0), (1, 1.0)], 'corner': [(0, 1.0), (1, 1.0), (2, 1.0)]}
+    for name, q in (('edge', edge), ('corner', corner)):
+        normal = gauss.poses[tumble(gauss, q).pose_id].normal
+        assert any(normal[axis] == pytest.approx(sign) for axis, sign in adjacent[name]), \
+            (name, normal)
+    # Leaning 1 deg off the balance towards one face, h falls towards that face only
+    # (independent truth: h(q) = max_v v . q of the box has its nearest minimum there).
+    for axis, sign in adjacent['corner']:
+        face = np.zeros(3)
+        face[axis] = sign
+        for q in (edge, corner):
+            if q @ face <= 0:
+                continue
+            leaning = unit(q + np.radians(1.0) * unit(face - (face @ q) * q))
+            normal = gauss.poses[tumble(gauss, leaning).pose_id].normal
+            np.testing.assert_allclose(normal, face, atol=1e-9, err_msg=str((q, face)))
 
 
 def test_box_barriers_are_the_lowest_edge_heights():
     gauss = gauss_map(PARTS['box']())
     regions = capture_regions(gauss)
-    for pose, barrier in zip(gauss.poses, regions.barriers):
+    for pose, barrier in zip(gauss.poses, regions.barriers, strict=True):
         axis = int(np.argmax(np.abs(pose.normal)))
         half = np.array([5.0, 10.0, 15.0])
         others = [half[k] for k in range(3) if k != axis]
@@ -178,7 +192,7 @@ def test_box_barriers_are_the_lowest_edge_heights():
         expected = np.hypot(half[axis], min(others))
         assert barrier == pytest.approx(expected, rel=1e-12)
     # The well depth is the COG's rise from resting on the face to balancing on that edge.
-    for pose, depth in zip(gauss.poses, regions.well_depths()):
+    for pose, depth in zip(gauss.poses, regions.well_depths(), strict=True):
         axis = int(np.argmax(np.abs(pose.normal)))
         half = np.array([5.0, 10.0, 15.0])
         smaller = min(half[k] for k in range(3) if k != axis)
