@@ -88,6 +88,7 @@ def _state_message(state):
     x, y, z, w = Rotation.from_matrix(state['rotation']).as_quat()
     return PartState(
         instance_id=state['instance_id'], part_type=state['part_type'],
+        grasped=state.get('grasped', False),
         pose=Pose(position=Point(x=float(state['position'][0]), y=float(state['position'][1]),
                                  z=float(state['position'][2])),
                   orientation=Quaternion(x=x, y=y, z=z, w=w)),
@@ -221,6 +222,25 @@ def test_without_noise_detections_equal_the_physics_truth(truth):
                 if state['pose_id'] is not None:
                     assert detection.stable_pose_id == state['pose_id']
                     assert detection.confidence > 0.9
+    finally:
+        graph.close()
+
+
+def test_a_part_held_in_the_jaws_is_not_detected(truth):
+    # The jaws hide the part they hold (and a part in the jaws is no part to pick): the
+    # truth marks two parts in view as grasped, one of them resting; the frames show exactly
+    # the other parts in view, those two in none.
+    in_view = [s for s in truth if 0.2 <= s['centre'][0] <= 0.6 and
+               -0.15 <= s['centre'][1] <= 0.15]
+    held = {in_view[0]['instance_id'], in_view[3]['instance_id']}
+    states = [dict(s, grasped=s['instance_id'] in held) for s in truth]
+    graph = SensorGraph([Parameter('rate', value=50.0), Parameter('latency', value=0.0)],
+                        '/sensor_jaws', states=states)
+    try:
+        frames = graph.collect(5)
+        for frame in frames:
+            assert {d.instance_id for d in frame.detections} == \
+                {s['instance_id'] for s in in_view} - held
     finally:
         graph.close()
 
