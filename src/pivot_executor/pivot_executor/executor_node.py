@@ -46,6 +46,9 @@ MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 # one unanswered this long [s of wall time: planning is computation] is asked again.
 PLAN_TIMEOUT = 10.0
 PLAN_CACHE_SIZE = 256   # plans kept (least recently used dropped)
+# Sim time this much [s] behind the latest seen: the sim has reset its world (time restarts
+# at 0); the clock of one world never goes back.
+WORLD_RESET_JUMP = 1.0
 
 
 class ExecutorNode(Node):
@@ -109,6 +112,7 @@ class ExecutorNode(Node):
         self._actions_goals = {}       # instance id -> (Future, goal handle, sim time given)
         self._wall_start = None
         self._sim_start = None
+        self._latest_time = -math.inf   # [s] the latest sim time seen (see _now)
 
         self._arm = self.create_publisher(ArmCommand, 'arm_command', 10)
         self._gripper = self.create_publisher(GripperCommand, 'gripper_command', 10)
@@ -153,7 +157,38 @@ class ExecutorNode(Node):
         return parts
 
     def _now(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        now = self.get_clock().now().nanoseconds * 1e-9
+        if now < self._latest_time - WORLD_RESET_JUMP:
+            self._latest_time = now
+            self._world_reset(now)
+        self._latest_time = max(self._latest_time, now)
+        return now
+
+    def _world_reset(self, now):
+        """Sim time went back: the sim rebuilt its world (reset_world), and the old world's
+        parts are gone. Each part still open ends recirculated; sightings, plan ages and the
+        goals' waits of the old world's time are forgotten (they would lie in the future)."""
+        self.get_logger().warning('sim time went back: the world was reset')
+        reason = 'the world was reset'
+        with self._lock:
+            if self._job is not None:
+                self._finish(RECIRCULATED, reason, code=Status.NO_DETECTION)
+            if self._verifying is not None:
+                self._finish(RECIRCULATED, reason, code=Status.NO_DETECTION,
+                             job=self._verifying)
+            for record in self.ledger.open_parts():
+                self.ledger.finish(record.instance_id, RECIRCULATED, reason, now)
+                self._events.publish(FeederEvent(
+                    instance_id=record.instance_id, part_type=record.part_type,
+                    outcome=FeederEvent.RECIRCULATED,
+                    reason=Status(code=Status.NO_DETECTION, message=reason),
+                    final_pose_id=PartDetection.NOT_AT_REST, grasps=record.grasps))
+            self._detections.clear()
+            self._plan_cache.clear()
+            self._sim_start = None
+            self.ledger.started = now
+            self._actions_goals = {instance_id: (done, handle, now) for instance_id,
+                                   (done, handle, _) in self._actions_goals.items()}
 
     # -- inputs ------------------------------------------------------------------------------
     def _on_detections(self, message):

@@ -71,6 +71,9 @@ class WorkcellSimNode(Node):
         self._next_frame = 0.0
         self._frame_index = 0
         self._cell = None
+        # Instance ids are never reused, not even by a reset world: the executor's ledger
+        # (and any listener) keys each part's one outcome by its id.
+        self._next_id = 1
         self._build_world()
         self._clock = self.create_publisher(Clock, '/clock', 10)
         self._joints = self.create_publisher(JointState, 'joint_states', 10)
@@ -97,7 +100,6 @@ class WorkcellSimNode(Node):
         self._cell.belt.speed = self.get_parameter('belt_speed').value
         self._rng = np.random.default_rng(self.get_parameter('seed').value if seed is None
                                           else seed)
-        self._next_id = 1
         self._definitions = {}
         self._arm_command = None       # (command_id, target joints, deadline)
         self._gripper_command = None   # (command_id, action, done time)
@@ -347,7 +349,8 @@ class WorkcellSimNode(Node):
         """Rebuild the world: no parts, arm home, sim time 0, reseeded."""
         try:
             self._build_world(seed=request.seed)
-            # Instance ids start again at 1: the latched history of the old world must go.
+            # The latched history of the old world goes with it (ids go on from the old
+            # world's: a part of the new world is never taken for one already accounted for).
             self.destroy_publisher(self._removed)
             self._removed = self.create_publisher(FeederEvent, 'removed_parts',
                                                   latched_qos(REMOVED_PARTS_KEPT))
