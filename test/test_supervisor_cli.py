@@ -1,6 +1,5 @@
 """pivot-feeder-ctl against a running cell: every command, and one-line errors."""
 
-import os
 import subprocess
 
 import pytest
