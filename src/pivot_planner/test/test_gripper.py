@@ -11,7 +11,7 @@ import pytest
 import trimesh
 import yaml
 
-from pivot_planner.core import gauss_map, load_library_part, read_definition
+from pivot_planner.core import PartFileError, gauss_map, load_library_part, read_definition
 from pivot_planner.core.gripper import (FingerGeometry, GripperFileError, GripperModel, Pad,
                                         cell_gripper, default_gripper_file, gripper_from_dict,
                                         gripper_limits, gripper_to_dict, read_gripper)
@@ -226,7 +226,9 @@ def test_without_a_gripper_the_paper_s_ideal_fingers_plan(tmp_path):
     assert np.isfinite(library.matrix('plate', 0.0).required_mu()).sum() == 24
 
 
-def test_without_a_target_to_pick_for_the_mounted_pads_are_kept(tmp_path):
+def test_a_target_that_is_not_a_pose_is_refused_before_any_pad_choice(tmp_path):
+    """A default_target_pose the part does not have is the definition's error (named), not a
+    pad choice made for nothing."""
     library_dir = str(tmp_path / 'parts')
     _plate_library(library_dir, 14.0)
     path = os.path.join(library_dir, 'plate.yaml')
@@ -235,7 +237,9 @@ def test_without_a_target_to_pick_for_the_mounted_pads_are_kept(tmp_path):
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write(text)
     library = PartsLibrary(PlannerSettings(parts_dir=library_dir, gripper=CELL))
-    choice = library.pad_choice('plate')
-    assert choice.pad == '12mm'
-    assert 'default_target_pose 9 is not one of the stable poses 0..5' in choice.describe()
-    assert library.matrix('plate', 0.0).mu == 0.5
+    status = library.status('plate')
+    assert status.loaded is None
+    assert '"default_target_pose: 9" does not exist: the part has 6 stable poses' in \
+        str(status.error)
+    with pytest.raises(PartFileError, match='default_target_pose'):
+        library.pad_choice('plate')
