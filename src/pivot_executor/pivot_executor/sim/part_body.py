@@ -2,9 +2,11 @@
 
 PyBullet puts the body frame at the mesh origin and takes a bounding-box inertia unless told
 otherwise (pybullet.md section 4), so the body here is built in the part's principal COM
-frame and its collision shape is the part's convex hull: all that touches a flat belt or
-table. Poses are converted to the part frame P (mesh axes and origin, metres) on the way
-in and out.
+frame with the mesh's exact mass and inertia. Its collision shape is the part's convex hull
+when the part is convex, else a compound of the convex pieces of its decomposition
+(convex_decomposition), so that jaws meet a non-convex part where the planner put the
+contacts and not on a hull face spanning a notch. Poses are converted to the part frame P
+(mesh axes and origin, metres) on the way in and out.
 """
 
 from dataclasses import dataclass
@@ -16,8 +18,10 @@ import numpy as np
 import pybullet
 import trimesh
 
+from .convex_decomposition import DEFAULT_SETTINGS, decompose, write_hulls
+
 __all__ = ['PartBody', 'inertial_properties', 'create_part_body', 'part_pose', 'set_part_pose',
-           'part_velocity', 'hull_shape']
+           'part_velocity', 'hull_shape', 'hulls_shape', 'part_collision_shape']
 
 _HULL_DIR = None
 
@@ -26,16 +30,36 @@ def hull_shape(client, vertices, flags=0):
     """A convex-hull collision shape of ``vertices`` (k, 3), loaded from an OBJ file: only a
     file-based mesh gets the SAT contact features that give a resting face 3-4 contact points
     (a vertex list does not, and parts then chatter and spin on the belt)."""
+    return hulls_shape(client, [vertices], flags)
+
+
+def hulls_shape(client, hulls, flags=0):
+    """A collision shape of the convex hulls of each (k, 3) vertex array of ``hulls``: one OBJ
+    object per hull, which PyBullet loads as one convex child each of a compound (every child
+    with the SAT features of ``flags``)."""
     global _HULL_DIR
     if _HULL_DIR is None:
         _HULL_DIR = tempfile.mkdtemp(prefix='pivot_hulls_')
-    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
-    name = hashlib.sha1(vertices.tobytes()).hexdigest()[:20]
-    path = os.path.join(_HULL_DIR, f'{name}.obj')
+    hulls = [np.ascontiguousarray(vertices, dtype=np.float64) for vertices in hulls]
+    digest = hashlib.sha1()
+    for vertices in hulls:
+        digest.update(vertices.tobytes())
+        digest.update(b'|')
+    path = os.path.join(_HULL_DIR, f'{digest.hexdigest()[:20]}.obj')
     if not os.path.exists(path):
-        trimesh.convex.convex_hull(vertices).export(path)
+        if len(hulls) == 1:
+            trimesh.convex.convex_hull(hulls[0]).export(path)
+        else:
+            write_hulls(path, hulls, 'body')
     return pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=path, flags=flags,
                                          physicsClientId=client)
+
+
+def part_collision_shape(client, part, com, axes, flags=0, settings=DEFAULT_SETTINGS):
+    """The part's collision shape in its principal COM frame (columns of ``axes`` in the part
+    frame, origin ``com``): its convex hull if convex, else its convex decomposition."""
+    hulls = decompose(part.vertices, part.triangles, settings).hulls
+    return hulls_shape(client, [(np.asarray(h) - com) @ axes for h in hulls], flags)
 
 
 @dataclass(frozen=True)
@@ -65,12 +89,13 @@ def inertial_properties(vertices, triangles, density):
 
 
 def create_part_body(client, part, density, lateral_friction=0.5, collision_margin=1e-4,
-                     position=(0.0, 0.0, 0.0), rotation=np.eye(3), flags=0):
+                     position=(0.0, 0.0, 0.0), rotation=np.eye(3), flags=0,
+                     decomposition=DEFAULT_SETTINGS):
     """Add the part (a pivot_planner PartModel in metres) to the world at the part-frame pose
-    (position, rotation world <- part)."""
+    (position, rotation world <- part). The first body of a non-convex mesh decomposes it
+    (bounded by ``decomposition``'s budgets; cached in memory and on disk)."""
     mass, com, moments, axes = inertial_properties(part.vertices, part.triangles, density)
-    body_vertices = (np.asarray(part.vertices) - com) @ axes
-    shape = hull_shape(client, body_vertices, flags)
+    shape = part_collision_shape(client, part, com, axes, flags, decomposition)
     body = pybullet.createMultiBody(baseMass=mass, baseCollisionShapeIndex=shape,
                                     physicsClientId=client)
     pybullet.changeDynamics(body, -1, localInertiaDiagonal=moments.tolist(),

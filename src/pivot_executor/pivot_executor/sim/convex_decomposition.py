@@ -1,0 +1,264 @@
+"""Convex decomposition of a part mesh for the simulator's collision shape.
+
+Bullet collides a dynamic mesh only as convex hulls (pybullet.md section 4), so a single hull
+fills a bracket's notch and the jaws close on air where the planner put contacts on the real
+surface. A non-convex part therefore collides as a set of convex pieces from CoACD
+(collision-aware approximate convex decomposition); PyBullet's V-HACD is the fallback when
+CoACD is missing, fails or overruns its time budget, and a single hull the last resort.
+
+Decomposing is slow (seconds to minutes), so it is done once per mesh and setting: results are
+kept in memory and on disk (``$PIVOT_CACHE_DIR``, else ``~/.cache/pivot_feeder/decompositions``)
+as an OBJ file with one ``o`` object per hull, keyed by a hash of the mesh (metres) and the
+settings. CoACD runs in a child process so that its time budget is enforced, and meshes above
+a triangle budget are simplified first, so a new part type never stalls the cell unbounded.
+"""
+
+from dataclasses import asdict, dataclass
+import hashlib
+import logging
+import multiprocessing
+import os
+import tempfile
+import time
+from typing import Dict, Tuple
+
+import numpy as np
+import trimesh
+
+__all__ = ['DecompositionSettings', 'DEFAULT_SETTINGS', 'Decomposition', 'decompose',
+           'is_convex', 'cache_dir', 'read_hulls', 'write_hulls', 'simplify']
+
+_LOG = logging.getLogger(__name__)
+_FORMAT = 1                 # bump when the cache file layout or the pipeline changes
+CONVEX_TOLERANCE = 1e-6     # relative volume difference under which a mesh is its own hull
+
+
+@dataclass(frozen=True)
+class DecompositionSettings:
+    """CoACD settings (its names) and the budgets that keep a decomposition bounded.
+
+    Measured on the bundled parts and generated brackets, channels, crosses and holed plates
+    (README of pivot_executor, "Collision shapes"): the defaults put every planned contact
+    within 0.5 mm of the collision surface at a few seconds per part on a busy 2-core machine.
+    """
+
+    threshold: float = 0.02          # concavity (CoACD's normalised units) a hull may keep
+    max_convex_hull: int = 32        # hulls are merged down to this many (-1: no limit)
+    preprocess_mode: str = 'auto'    # manifold remeshing only for a non-manifold input
+    preprocess_resolution: int = 50  # its voxel resolution
+    resolution: int = 2000           # surface samples for the concavity metric
+    mcts_nodes: int = 20
+    mcts_iterations: int = 100
+    mcts_max_depth: int = 3
+    seed: int = 0                    # CoACD's plane search is random: fixed for determinism
+    max_triangles: int = 20000       # larger meshes are simplified to this many first
+    time_limit: float = 120.0        # [s] CoACD overrunning this falls back to V-HACD
+
+
+DEFAULT_SETTINGS = DecompositionSettings()
+
+
+@dataclass(frozen=True)
+class Decomposition:
+    """Convex pieces of a mesh, in the mesh's frame and units (metres)."""
+
+    hulls: Tuple[np.ndarray, ...]   # each (k, 3) float: one convex piece's vertices
+    method: str                     # 'convex', 'coacd', 'vhacd' or 'hull'
+    seconds: float                  # time spent decomposing (0 when read from the cache)
+    path: str                       # the cache file ('' for a convex mesh)
+
+
+_MEMORY: Dict[str, Decomposition] = {}
+
+
+def cache_dir() -> str:
+    """The decomposition cache directory (created as needed)."""
+    directory = os.environ.get('PIVOT_CACHE_DIR') or os.path.join(
+        os.path.expanduser('~'), '.cache', 'pivot_feeder', 'decompositions')
+    os.makedirs(directory, exist_ok=True)
+    return directory
+
+
+def is_convex(vertices, triangles) -> bool:
+    """The closed mesh fills its convex hull (volumes equal within CONVEX_TOLERANCE)."""
+    mesh = trimesh.Trimesh(vertices, triangles, process=False)
+    hull = trimesh.convex.convex_hull(np.asarray(vertices))
+    return abs(hull.volume - abs(mesh.volume)) <= CONVEX_TOLERANCE * hull.volume
+
+
+def mesh_key(vertices, triangles, settings: DecompositionSettings) -> str:
+    digest = hashlib.sha256()
+    digest.update(np.ascontiguousarray(vertices, dtype='<f8').tobytes())
+    digest.update(np.ascontiguousarray(triangles, dtype='<i8').tobytes())
+    described = dict(asdict(settings), format=_FORMAT)
+    described.pop('time_limit')    # a budget, not part of the result's identity
+    digest.update(repr(sorted(described.items())).encode())
+    return digest.hexdigest()[:32]
+
+
+def decompose(vertices, triangles, settings: DecompositionSettings = DEFAULT_SETTINGS
+              ) -> Decomposition:
+    """The convex pieces of a closed mesh (metres): from memory, the disk cache, or computed
+    (and cached). A convex mesh is its own single hull, never decomposed."""
+    vertices = np.asarray(vertices, dtype=np.float64)
+    triangles = np.asarray(triangles, dtype=np.int64)
+    key = mesh_key(vertices, triangles, settings)
+    if key in _MEMORY:
+        return _MEMORY[key]
+    if is_convex(vertices, triangles):
+        result = Decomposition((trimesh.convex.convex_hull(vertices).vertices,), 'convex',
+                               0.0, '')
+        _MEMORY[key] = result
+        return result
+    path = os.path.join(cache_dir(), f'{key}.obj')
+    if os.path.exists(path):
+        try:
+            hulls, method = read_hulls(path)
+            result = Decomposition(hulls, method, 0.0, path)
+            _MEMORY[key] = result
+            return result
+        except (OSError, ValueError) as error:
+            _LOG.warning('unreadable decomposition cache %s (%s): decomposing again', path, error)
+    begin = time.perf_counter()
+    hulls, method = _compute(vertices, triangles, settings)
+    seconds = time.perf_counter() - begin
+    write_hulls(path, hulls, method)
+    result = Decomposition(hulls, method, seconds, path)
+    _MEMORY[key] = result
+    _LOG.info('decomposed a %d-triangle mesh into %d hulls by %s in %.2f s',
+              len(triangles), len(hulls), method, seconds)
+    return result
+
+
+def _compute(vertices, triangles, settings):
+    """(hulls, method): CoACD, else V-HACD, else the single hull."""
+    if len(triangles) > settings.max_triangles:
+        vertices, triangles = simplify(vertices, triangles, settings.max_triangles)
+    try:
+        return _coacd_with_time_limit(vertices, triangles, settings), 'coacd'
+    except Exception as error:    # missing, crashed or too slow: the fallback decides
+        _LOG.warning('CoACD failed (%s): falling back to V-HACD', error)
+    try:
+        return _vhacd(vertices, triangles), 'vhacd'
+    except Exception as error:
+        _LOG.warning('V-HACD failed (%s): colliding as the convex hull', error)
+    return (trimesh.convex.convex_hull(vertices).vertices,), 'hull'
+
+
+def _clean_hulls(pieces):
+    hulls = []
+    for piece in pieces:
+        piece = np.asarray(piece, dtype=np.float64)
+        if len(piece) >= 4 and np.linalg.matrix_rank(piece - piece.mean(axis=0), tol=1e-9) == 3:
+            hulls.append(trimesh.convex.convex_hull(piece).vertices)
+    if not hulls:
+        raise RuntimeError('the decomposition has no solid piece')
+    return tuple(hulls)
+
+
+def _coacd_worker(vertices, triangles, settings, out_path):
+    import coacd
+    coacd.set_log_level('error')
+    options = asdict(settings)
+    for name in ('max_triangles', 'time_limit'):
+        options.pop(name)
+    pieces = coacd.run_coacd(coacd.Mesh(vertices, triangles.astype(np.int32)), **options)
+    np.savez(out_path, *[vertices_ for vertices_, _ in pieces])
+
+
+def _coacd_with_time_limit(vertices, triangles, settings):
+    import coacd  # noqa: F401  (fail here, in this process, when it is not installed)
+    # 'spawn': the parent may run DDS and PyBullet threads, which a fork would copy half-way.
+    context = multiprocessing.get_context('spawn')
+    with tempfile.TemporaryDirectory(prefix='pivot_coacd_') as scratch:
+        out_path = os.path.join(scratch, 'hulls.npz')
+        worker = context.Process(target=_coacd_worker,
+                                 args=(vertices, triangles, settings, out_path), daemon=True)
+        worker.start()
+        worker.join(settings.time_limit)
+        if worker.is_alive():
+            worker.kill()
+            worker.join()
+            raise TimeoutError(f'CoACD took longer than {settings.time_limit:g} s')
+        if worker.exitcode != 0 or not os.path.exists(out_path):
+            raise RuntimeError(f'CoACD exited with code {worker.exitcode}')
+        with np.load(out_path) as stored:
+            pieces = [stored[name] for name in stored.files]
+    return _clean_hulls(pieces)
+
+
+def _vhacd(vertices, triangles):
+    import pybullet
+    with tempfile.TemporaryDirectory(prefix='pivot_vhacd_') as scratch:
+        source = os.path.join(scratch, 'in.obj')
+        target = os.path.join(scratch, 'out.obj')
+        trimesh.Trimesh(vertices, triangles, process=False).export(source)
+        pybullet.vhacd(source, target, os.path.join(scratch, 'log.txt'), resolution=400000,
+                       concavity=0.0005, maxNumVerticesPerCH=64)
+        hulls, _ = read_hulls(target)
+    return _clean_hulls(hulls)
+
+
+def simplify(vertices, triangles, max_triangles):
+    """A coarser mesh of at most about ``max_triangles`` triangles by vertex clustering on a
+    grid (bounded, linear time); CoACD's preprocessing remeshes it if it is not manifold."""
+    vertices = np.asarray(vertices, dtype=np.float64)
+    triangles = np.asarray(triangles, dtype=np.int64)
+    low, high = vertices.min(axis=0), vertices.max(axis=0)
+    area = trimesh.Trimesh(vertices, triangles, process=False).area
+    cell = np.sqrt(2.0 * area / max_triangles)   # ~2 triangles per grid square of surface
+    while True:
+        cells = np.floor((vertices - low) / cell).astype(np.int64)
+        _, cluster, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
+        cluster = cluster.reshape(-1)
+        merged = np.zeros((len(counts), 3))
+        np.add.at(merged, cluster, vertices)
+        merged /= counts[:, None]
+        faces = cluster[triangles]
+        keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & \
+            (faces[:, 0] != faces[:, 2])
+        faces = np.unique(faces[keep], axis=0)
+        if len(faces) <= max_triangles or cell > np.max(high - low):
+            return merged, faces
+        cell *= 1.25
+
+
+def write_hulls(path, hulls, method):
+    """Write hulls as one OBJ object each (atomically: parallel cells may share the cache)."""
+    lines = [f'# pivot_feeder convex decomposition, method {method}, format {_FORMAT}']
+    offset = 1
+    for index, points in enumerate(hulls):
+        hull = trimesh.convex.convex_hull(points)
+        lines.append(f'o hull_{index}')
+        lines.extend('v %r %r %r' % tuple(map(float, point)) for point in hull.vertices)
+        lines.extend('f %d %d %d' % tuple(int(i) + offset for i in face) for face in hull.faces)
+        offset += len(hull.vertices)
+    directory = os.path.dirname(path) or '.'
+    handle, scratch = tempfile.mkstemp(dir=directory, suffix='.obj.part')
+    with os.fdopen(handle, 'w', encoding='ascii') as stream:
+        stream.write('\n'.join(lines) + '\n')
+    os.replace(scratch, path)
+
+
+def read_hulls(path):
+    """(hulls, method) of an OBJ file: one hull per ``o`` object (vertices only)."""
+    hulls, current, method = [], None, 'vhacd'
+    with open(path, encoding='ascii', errors='replace') as stream:
+        for line in stream:
+            fields = line.split()
+            if not fields:
+                continue
+            if fields[0] == '#' and 'method' in fields:
+                method = fields[fields.index('method') + 1].rstrip(',')
+            elif fields[0] in ('o', 'g'):
+                current = []
+                hulls.append(current)
+            elif fields[0] == 'v':
+                if current is None:
+                    current = []
+                    hulls.append(current)
+                current.append([float(value) for value in fields[1:4]])
+    hulls = tuple(np.array(points, dtype=np.float64) for points in hulls if len(points) >= 4)
+    if not hulls:
+        raise ValueError(f'{path} holds no hull')
+    return hulls, method

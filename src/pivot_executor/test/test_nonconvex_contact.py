@@ -1,0 +1,155 @@
+"""The simulator collides a part where the planner puts its contacts: every planned contact of
+the sample parts and of generated non-convex parts lies on the PyBullet collision surface
+within 0.5 mm, measured by PyBullet itself (a ray from outside along the grasp axis first
+meets the part at the contact). With the convex-hull shape of old, the jaws met a hull face
+spanning a bracket's notch; here a grasp on the notch's faces is held."""
+
+import math
+import os
+
+from ament_index_python.packages import get_package_share_directory
+import numpy as np
+import pybullet
+import pytest
+from scipy.spatial import ConvexHull
+
+from nonconvex_parts import GENERATED, l_bracket
+from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
+                                         squeeze_force)
+from pivot_executor.sim import create_part_body
+from pivot_executor.sim.pivot_cycle import run_pivot_cycle
+from pivot_executor.sim.workcell import Workcell
+from pivot_planner.core import (load_library_part, read_definition, stable_poses,
+                                transition_matrix)
+from pivot_planner.core.orientation import DOWN, rest_rotation
+from pivot_planner.planning_service import NODE_LIMITS
+
+PARTS = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+SAMPLES = ('chamfered_block', 'motor_cover', 'notched_block')
+SAT_FEATURES = 4096
+TOLERANCE = 5e-4    # [m]
+PROBE_RADIUS = 1e-5     # [m] the sphere whose distance to the shape is queried
+STEP_TOLERANCE = 1e-5   # [m] a ray this near the collision surface has met it
+
+
+def _sample(name):
+    library = load_library_part(read_definition(os.path.join(PARTS, f'{name}.yaml'), PARTS))
+    return library.model, library.poses
+
+
+def _generated(name):
+    part = GENERATED[name]()
+    return part, stable_poses(part, min_margin=5e-4)
+
+
+def planned_contacts(part, poses):
+    """(points (k, 3), directions (k, 3)): every contact of the transition matrix's grasps
+    (each arc's least-friction grasp and its family's grasp at the middle of every accessible
+    lambda-interval), part frame, each with the direction from outside towards it (-a for the
+    contact met from +infinity along the axis a, +a for the other)."""
+    matrix = transition_matrix(part, poses, mu=np.inf, limits=NODE_LIMITS)
+    points, directions = [], []
+    for row in matrix.transitions:
+        for arc in row:
+            if arc is None or arc.family is None or not arc.accessible:
+                continue
+            grasps = [(arc.grasp.contact_positive, arc.grasp.contact_negative)]
+            grasps += [arc.family.contacts_at(0.5 * (low + high))
+                       for low, high in arc.family.interval_bounds]
+            for positive, negative in grasps:
+                points += [positive, negative]
+                directions += [-arc.family.axis, arc.family.axis]
+    return np.array(points), np.array(directions)
+
+
+def surface_distances(part, points, directions, flags=SAT_FEATURES):
+    """Distance [m] from each point to where a ray coming from outside along its direction
+    first meets the part's PyBullet collision shape (inf where it misses).
+
+    Found by sphere tracing with PyBullet's own distance query (getClosestPoints, GJK on the
+    collision shape, margin included): from a point far out along the ray, step towards the
+    point by the distance to the shape, which no surface can lie within, until a step falls
+    below STEP_TOLERANCE. (pybullet.rayTest reports a convex hull hit up to 1 mm to the side
+    of its edges, too coarse to tell 0.5 mm.)"""
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        body = create_part_body(client, part, 1000.0, flags=flags).body_id
+        probe = pybullet.createMultiBody(0.0, pybullet.createCollisionShape(
+            pybullet.GEOM_SPHERE, radius=PROBE_RADIUS, physicsClientId=client),
+            physicsClientId=client)
+        reach = 2.0 * part.size + 0.01
+        distances = []
+        for point, direction in zip(points, directions):
+            travelled = 0.0
+            while travelled < 2.0 * reach:
+                where = point + (travelled - reach) * direction
+                pybullet.resetBasePositionAndOrientation(probe, where.tolist(), (0, 0, 0, 1),
+                                                         physicsClientId=client)
+                closest = pybullet.getClosestPoints(probe, body, 2.0 * reach,
+                                                    physicsClientId=client)
+                gap = min((item[8] for item in closest), default=np.inf) + PROBE_RADIUS
+                if gap < STEP_TOLERANCE:
+                    break
+                travelled += gap
+            distances.append(abs(travelled - reach) if travelled < 2.0 * reach else np.inf)
+        return np.array(distances)
+    finally:
+        pybullet.disconnect(client)
+
+
+@pytest.mark.parametrize('name', SAMPLES + tuple(GENERATED))
+def test_every_planned_contact_lies_on_the_collision_surface(name):
+    part, poses = _sample(name) if name in SAMPLES else _generated(name)
+    points, directions = planned_contacts(part, poses)
+    assert len(points) >= 20
+    distances = surface_distances(part, points, directions)
+    worst = int(np.argmax(distances))
+    assert distances[worst] <= TOLERANCE, \
+        f'{name}: {np.sum(distances > TOLERANCE)} of {len(points)} contacts off the surface, ' \
+        f'worst {distances[worst] * 1e3:.2f} mm at {points[worst]}'
+
+
+def test_a_grasp_on_the_bracket_notch_is_held():
+    """L-bracket on its long leg's outer face; the grasp closes across the short leg (contacts
+    7.2 mm apart on the notch side of the leg, where the hull is 40 mm wide) and turns it onto
+    the short leg's end."""
+    part = l_bracket()
+    poses = stable_poses(part, min_margin=5e-4)
+    matrix = transition_matrix(part, poses, mu=np.inf, limits=NODE_LIMITS)
+    arcs = [arc for row in matrix.transitions for arc in row
+            if arc is not None and arc.grasp is not None and
+            np.linalg.norm(arc.grasp.contact_positive - arc.grasp.contact_negative) <
+            _hull_chord(part, arc.grasp) - 0.01]
+    assert arcs, 'the bracket has no grasp across its notch'
+    arc = min(arcs, key=lambda item: (item.required_mu, item.from_id, item.to_id))
+    cell = Workcell()
+    try:
+        density, mu = 2700.0, 0.8
+        rotation = rest_rotation(poses[arc.from_id].normal, 0.4)
+        spot = np.array([0.82, -0.40, 0.0])
+        position = spot + [0.0, 0.0, poses[arc.from_id].com_height + 5e-4] - rotation @ part.com
+        cell.add_part(1, 'bracket', part, density, mu, position, rotation)
+        cell.step(120)
+        position, rotation, _, _ = cell.part_state(1)
+        motion = plan_pivot_motion(position, rotation, arc.grasp, part, poses[arc.to_id], 0.3,
+                                   place_xy=(0.78, -0.57),
+                                   squeeze=squeeze_force(part.volume * density, mu),
+                                   damping=bearing_damping(part_inertia(part, density),
+                                                           part.volume * density, arc.grasp))
+        result = run_pivot_cycle(cell, 1, motion)
+    finally:
+        cell.close()
+    assert result.held and not result.dropped and result.slip < 0.002, result
+    down = result.rotation.T @ DOWN
+    angles = [math.degrees(math.acos(np.clip(down @ p.normal, -1, 1))) for p in poses]
+    assert int(np.argmin(angles)) == arc.to_id and min(angles) < 3.0, angles
+
+
+def _hull_chord(part, grasp):
+    """Length of the grasp line inside the part's convex hull (where hull jaws would meet)."""
+    planes = ConvexHull(part.vertices).equations       # n . x + d <= 0 inside
+    rates = planes[:, :3] @ grasp.axis
+    offsets = planes[:, :3] @ grasp.contact_positive + planes[:, 3]
+    with np.errstate(divide='ignore'):
+        bounds = -offsets / rates
+    return float(np.min(bounds[rates > 0]) - np.max(bounds[rates < 0]))
