@@ -4,6 +4,7 @@ within 0.5 mm, measured by PyBullet itself (a ray from outside along the grasp a
 meets the part at the contact). With the convex-hull shape of old, the jaws met a hull face
 spanning a bracket's notch; here a grasp on the notch's faces is held."""
 
+from dataclasses import replace
 import math
 import os
 
@@ -28,6 +29,13 @@ PARTS = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
 SAMPLES = ('chamfered_block', 'motor_cover', 'notched_block')
 SAT_FEATURES = 4096
 TOLERANCE = 5e-4    # [m]
+# Friction of the grippiest pads: grasps needing more are never planned (on a face nearly
+# parallel to the axis, where a contact is only grazed).
+MU_MAX = 2.0
+# The planner node's limits, and contacts at least 1 mm from their face's edges: at an edge
+# the jaw meets both faces and the line may graze the other face's plane, where no 0.5 mm
+# criterion can tell a contact from the margin of the face it runs along.
+PAD_LIMITS = replace(NODE_LIMITS, fingertip_radius=1e-3)
 PROBE_RADIUS = 1e-5     # [m] the sphere whose distance to the shape is queried
 STEP_TOLERANCE = 1e-5   # [m] a ray this near the collision surface has met it
 
@@ -44,21 +52,23 @@ def _generated(name):
 
 def planned_contacts(part, poses):
     """(points (k, 3), directions (k, 3)): every contact of the transition matrix's grasps
-    (each arc's least-friction grasp and its family's grasp at the middle of every accessible
-    lambda-interval), part frame, each with the direction from outside towards it (-a for the
-    contact met from +infinity along the axis a, +a for the other)."""
-    matrix = transition_matrix(part, poses, mu=np.inf, limits=NODE_LIMITS)
+    that hold at MU_MAX (each arc's least-friction grasp and its family's grasp at the middle
+    of every such lambda-interval), part frame, each with the direction from outside towards
+    it (-a for the contact met from +infinity along the axis a, +a for the other)."""
+    matrix = transition_matrix(part, poses, mu=MU_MAX, limits=PAD_LIMITS)
     points, directions = [], []
     for row in matrix.transitions:
         for arc in row:
-            if arc is None or arc.family is None or not arc.accessible:
+            if arc is None or arc.family is None or not arc.feasible(MU_MAX):
                 continue
+            family = arc.family
             grasps = [(arc.grasp.contact_positive, arc.grasp.contact_negative)]
-            grasps += [arc.family.contacts_at(0.5 * (low + high))
-                       for low, high in arc.family.interval_bounds]
+            grasps += [family.contacts_at(0.5 * (low + high))
+                       for (low, high), mu in zip(family.interval_bounds, family.interval_mu)
+                       if mu <= MU_MAX]
             for positive, negative in grasps:
                 points += [positive, negative]
-                directions += [-arc.family.axis, arc.family.axis]
+                directions += [-family.axis, family.axis]
     return np.array(points), np.array(directions)
 
 
@@ -110,18 +120,17 @@ def test_every_planned_contact_lies_on_the_collision_surface(name):
 
 
 def test_a_grasp_on_the_bracket_notch_is_held():
-    """L-bracket on its long leg's outer face; the grasp closes across the short leg (contacts
-    7.2 mm apart on the notch side of the leg, where the hull is 40 mm wide) and turns it onto
-    the short leg's end."""
+    """L-bracket lying flat (pose 1) turned to stand on its short leg's end (pose 4) by a
+    grasp across the long leg: the contacts, 6 mm apart, lie on the leg's inner face (the
+    notch side) and its outer face, where the convex hull is 13.9 mm wide."""
     part = l_bracket()
     poses = stable_poses(part, min_margin=5e-4)
     matrix = transition_matrix(part, poses, mu=np.inf, limits=NODE_LIMITS)
-    arcs = [arc for row in matrix.transitions for arc in row
-            if arc is not None and arc.grasp is not None and
-            np.linalg.norm(arc.grasp.contact_positive - arc.grasp.contact_negative) <
-            _hull_chord(part, arc.grasp) - 0.01]
-    assert arcs, 'the bracket has no grasp across its notch'
-    arc = min(arcs, key=lambda item: (item.required_mu, item.from_id, item.to_id))
+    arc = matrix.transitions[1][4]
+    assert np.allclose(poses[1].normal, [0, 0, -1]) and np.allclose(poses[4].normal, [-1, 0, 0])
+    opening = np.linalg.norm(arc.grasp.contact_positive - arc.grasp.contact_negative)
+    assert opening == pytest.approx(0.006, abs=1e-6)
+    assert _hull_chord(part, arc.grasp) > opening + 0.005
     cell = Workcell()
     try:
         density, mu = 2700.0, 0.8

@@ -9,15 +9,18 @@ CoACD is missing, fails or overruns its time budget, and a single hull the last 
 Decomposing is slow (seconds to minutes), so it is done once per mesh and setting: results are
 kept in memory and on disk (``$PIVOT_CACHE_DIR``, else ``~/.cache/pivot_feeder/decompositions``)
 as an OBJ file with one ``o`` object per hull, keyed by a hash of the mesh (metres) and the
-settings. CoACD runs in a child process so that its time budget is enforced, and meshes above
+settings. CoACD runs in a child interpreter so that its time budget is enforced, and meshes above
 a triangle budget are simplified first, so a new part type never stalls the cell unbounded.
 """
 
+import contextlib
 from dataclasses import asdict, dataclass
 import hashlib
 import logging
-import multiprocessing
+import json
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from typing import Dict, Tuple
@@ -42,7 +45,7 @@ class DecompositionSettings:
     within 0.5 mm of the collision surface at a few seconds per part on a busy 2-core machine.
     """
 
-    threshold: float = 0.02          # concavity (CoACD's normalised units) a hull may keep
+    threshold: float = 0.05          # concavity (CoACD's normalised units) a hull may keep
     max_convex_hull: int = 32        # hulls are merged down to this many (-1: no limit)
     preprocess_mode: str = 'auto'    # manifold remeshing only for a non-manifold input
     preprocess_resolution: int = 50  # its voxel resolution
@@ -156,33 +159,40 @@ def _clean_hulls(pieces):
     return tuple(hulls)
 
 
-def _coacd_worker(vertices, triangles, settings, out_path):
-    import coacd
-    coacd.set_log_level('error')
-    options = asdict(settings)
-    for name in ('max_triangles', 'time_limit'):
-        options.pop(name)
-    pieces = coacd.run_coacd(coacd.Mesh(vertices, triangles.astype(np.int32)), **options)
-    np.savez(out_path, *[vertices_ for vertices_, _ in pieces])
+# Run by a fresh interpreter (``python -c``), which needs nothing but numpy and coacd: unlike
+# multiprocessing it never re-imports the caller's main module, and a time-out can kill it.
+_WORKER = """
+import json, sys
+import numpy as np
+import coacd
+coacd.set_log_level('error')
+source, target, options = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+with np.load(source) as mesh:
+    vertices, triangles = mesh['vertices'], mesh['triangles'].astype(np.int32)
+pieces = coacd.run_coacd(coacd.Mesh(vertices, triangles), **options)
+np.savez(target, *[points for points, _ in pieces])
+"""
 
 
 def _coacd_with_time_limit(vertices, triangles, settings):
     import coacd  # noqa: F401  (fail here, in this process, when it is not installed)
-    # 'spawn': the parent may run DDS and PyBullet threads, which a fork would copy half-way.
-    context = multiprocessing.get_context('spawn')
+    options = asdict(settings)
+    for name in ('max_triangles', 'time_limit'):
+        options.pop(name)
     with tempfile.TemporaryDirectory(prefix='pivot_coacd_') as scratch:
-        out_path = os.path.join(scratch, 'hulls.npz')
-        worker = context.Process(target=_coacd_worker,
-                                 args=(vertices, triangles, settings, out_path), daemon=True)
-        worker.start()
-        worker.join(settings.time_limit)
-        if worker.is_alive():
-            worker.kill()
-            worker.join()
-            raise TimeoutError(f'CoACD took longer than {settings.time_limit:g} s')
-        if worker.exitcode != 0 or not os.path.exists(out_path):
-            raise RuntimeError(f'CoACD exited with code {worker.exitcode}')
-        with np.load(out_path) as stored:
+        source = os.path.join(scratch, 'mesh.npz')
+        target = os.path.join(scratch, 'hulls.npz')
+        np.savez(source, vertices=vertices, triangles=triangles)
+        try:
+            run = subprocess.run([sys.executable, '-c', _WORKER, source, target,
+                                  json.dumps(options)], capture_output=True, text=True,
+                                 timeout=settings.time_limit, check=False)
+        except subprocess.TimeoutExpired:
+            raise TimeoutError(f'CoACD took longer than {settings.time_limit:g} s') from None
+        if run.returncode != 0 or not os.path.exists(target):
+            last = (run.stderr.strip().splitlines() or ['no message'])[-1]
+            raise RuntimeError(f'CoACD exited with code {run.returncode}: {last}')
+        with np.load(target) as stored:
             pieces = [stored[name] for name in stored.files]
     return _clean_hulls(pieces)
 
@@ -193,10 +203,24 @@ def _vhacd(vertices, triangles):
         source = os.path.join(scratch, 'in.obj')
         target = os.path.join(scratch, 'out.obj')
         trimesh.Trimesh(vertices, triangles, process=False).export(source)
-        pybullet.vhacd(source, target, os.path.join(scratch, 'log.txt'), resolution=400000,
-                       concavity=0.0005, maxNumVerticesPerCH=64)
+        with _quiet_stdout():   # V-HACD prints its usage text and progress to stdout
+            pybullet.vhacd(source, target, os.path.join(scratch, 'log.txt'), resolution=100000,
+                           concavity=0.0005, maxNumVerticesPerCH=64)
         hulls, _ = read_hulls(target)
     return _clean_hulls(hulls)
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, 'w', encoding='ascii') as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def simplify(vertices, triangles, max_triangles):
