@@ -1,7 +1,8 @@
 """A PyBullet table for pivot-grasp physics checks: the part rests on a stable pose, is hinged
 at two planned contacts (point-to-point constraints, pybullet.md model B), lifted, lowered and
-released. The part body (pivot_executor.sim.part_body) is its convex hull with the mesh's
-exact mass, COM and principal inertia."""
+released. The part body (pivot_executor.sim.part_body) collides as its convex hull, or as
+its convex decomposition when non-convex, with the mesh's exact mass, COM and principal
+inertia."""
 
 import numpy as np
 import pybullet as p

@@ -3,8 +3,8 @@ axis and lifted, swings until gravity points along the goal normal f in the part
 set down it rests on face f.
 
 The hinge is two point-to-point constraints at the planned contacts (pybullet.md, model B);
-the part body (pivot_executor.sim.part_body) is its convex hull with the mesh's exact mass,
-COM and principal inertia.
+the part body (pivot_executor.sim.part_body) collides as its convex hull, or as its convex
+decomposition when non-convex, with the mesh's exact mass, COM and principal inertia.
 """
 
 import os

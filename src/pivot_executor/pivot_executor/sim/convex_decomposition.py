@@ -286,3 +286,22 @@ def read_hulls(path):
     if not hulls:
         raise ValueError(f'{path} holds no hull')
     return hulls, method
+
+
+def warm_cache(parts_dir: str) -> Tuple[str, ...]:
+    """Decompose every part of a parts library into the disk cache (e.g. at setup, so that no
+    first spawn waits); returns one line per part."""
+    from pivot_planner.core import list_definitions, load_definition_part, read_definition
+    lines = []
+    for definition_file in list_definitions(parts_dir):
+        definition = read_definition(definition_file, parts_dir)
+        part = load_definition_part(definition, to_metres=True)
+        result = decompose(part.vertices, part.triangles)
+        lines.append(f'{definition.part_id}: {len(result.hulls)} hulls by {result.method} '
+                     f'in {result.seconds:.2f} s')
+    return tuple(lines)
+
+
+if __name__ == '__main__':
+    for summary in warm_cache(sys.argv[1]):
+        print(summary)
