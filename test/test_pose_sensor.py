@@ -44,7 +44,9 @@ def _resting_pose_from_contacts(client, handle, poses, ground):
     points = np.array([rotation.T @ (np.array(c[5]) - position) for c in contacts])
     for pose in poses:
         offset = pose.normal @ pose.polygon[0]
-        if np.abs(points @ pose.normal - offset).max() < 1.5e-4:   # margin 1e-4 m
+        # Margin 1e-4 m, and a non-convex part's convex pieces may stand up to 0.2 mm proud
+        # of a face (CoACD cuts a piece a little off the face: 0.16 mm on the motor cover).
+        if np.abs(points @ pose.normal - offset).max() < 3e-4:
             return pose.id
     return None
 

@@ -86,6 +86,13 @@ def test_coacd_over_its_time_limit_falls_back_to_vhacd(cache):
     assert _union_volume(result.hulls) < 1.5 * part.volume
 
 
+def test_both_over_their_time_limits_leave_the_convex_hull(cache):
+    part = l_bracket()
+    result = decompose(part.vertices, part.triangles,
+                       replace(DEFAULT_SETTINGS, time_limit=1e-3, fallback_time_limit=1e-3))
+    assert result.method == 'hull' and len(result.hulls) == 1
+
+
 def test_a_huge_mesh_is_simplified_to_its_triangle_budget():
     sphere = trimesh.creation.icosphere(subdivisions=6, radius=0.02)    # 81920 triangles
     vertices, triangles = simplify(sphere.vertices, sphere.faces, 5000)

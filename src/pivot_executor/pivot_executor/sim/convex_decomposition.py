@@ -13,7 +13,6 @@ settings. CoACD runs in a child interpreter so that its time budget is enforced,
 a triangle budget are simplified first, so a new part type never stalls the cell unbounded.
 """
 
-import contextlib
 from dataclasses import asdict, dataclass
 import hashlib
 import logging
@@ -29,7 +28,7 @@ import numpy as np
 import trimesh
 
 __all__ = ['DecompositionSettings', 'DEFAULT_SETTINGS', 'Decomposition', 'decompose',
-           'is_convex', 'cache_dir', 'read_hulls', 'write_hulls', 'simplify']
+           'is_convex', 'cache_dir', 'read_hulls', 'write_hulls', 'simplify', 'warm_cache']
 
 _LOG = logging.getLogger(__name__)
 _FORMAT = 1                 # bump when the cache file layout or the pipeline changes
@@ -55,7 +54,8 @@ class DecompositionSettings:
     mcts_max_depth: int = 3
     seed: int = 0                    # CoACD's plane search is random: fixed for determinism
     max_triangles: int = 20000       # larger meshes are simplified to this many first
-    time_limit: float = 120.0        # [s] CoACD overrunning this falls back to V-HACD
+    time_limit: float = 120.0        # [s] CoACD past this falls back to V-HACD
+    fallback_time_limit: float = 60.0   # [s] V-HACD past this falls back to the hull
 
 
 DEFAULT_SETTINGS = DecompositionSettings()
@@ -94,7 +94,8 @@ def mesh_key(vertices, triangles, settings: DecompositionSettings) -> str:
     digest.update(np.ascontiguousarray(vertices, dtype='<f8').tobytes())
     digest.update(np.ascontiguousarray(triangles, dtype='<i8').tobytes())
     described = dict(asdict(settings), format=_FORMAT)
-    described.pop('time_limit')    # a budget, not part of the result's identity
+    for budget in ('time_limit', 'fallback_time_limit'):   # not the result's identity
+        described.pop(budget)
     digest.update(repr(sorted(described.items())).encode())
     return digest.hexdigest()[:32]
 
@@ -142,7 +143,7 @@ def _compute(vertices, triangles, settings):
     except Exception as error:    # missing, crashed or too slow: the fallback decides
         _LOG.warning('CoACD failed (%s): falling back to V-HACD', error)
     try:
-        return _vhacd(vertices, triangles), 'vhacd'
+        return _vhacd(vertices, triangles, settings.fallback_time_limit), 'vhacd'
     except Exception as error:
         _LOG.warning('V-HACD failed (%s): colliding as the convex hull', error)
     return (trimesh.convex.convex_hull(vertices).vertices,), 'hull'
@@ -177,50 +178,49 @@ np.savez(target, *[points for points, _ in pieces])
 def _coacd_with_time_limit(vertices, triangles, settings):
     import coacd  # noqa: F401  (fail here, in this process, when it is not installed)
     options = asdict(settings)
-    for name in ('max_triangles', 'time_limit'):
+    for name in ('max_triangles', 'time_limit', 'fallback_time_limit'):
         options.pop(name)
     with tempfile.TemporaryDirectory(prefix='pivot_coacd_') as scratch:
         source = os.path.join(scratch, 'mesh.npz')
         target = os.path.join(scratch, 'hulls.npz')
         np.savez(source, vertices=vertices, triangles=triangles)
-        try:
-            run = subprocess.run([sys.executable, '-c', _WORKER, source, target,
-                                  json.dumps(options)], capture_output=True, text=True,
-                                 timeout=settings.time_limit, check=False)
-        except subprocess.TimeoutExpired:
-            raise TimeoutError(f'CoACD took longer than {settings.time_limit:g} s') from None
-        if run.returncode != 0 or not os.path.exists(target):
-            last = (run.stderr.strip().splitlines() or ['no message'])[-1]
-            raise RuntimeError(f'CoACD exited with code {run.returncode}: {last}')
+        _run_worker(_WORKER, [source, target, json.dumps(options)], settings.time_limit,
+                    'CoACD')
         with np.load(target) as stored:
             pieces = [stored[name] for name in stored.files]
     return _clean_hulls(pieces)
 
 
-def _vhacd(vertices, triangles):
-    import pybullet
+_VHACD_WORKER = """
+import sys
+import pybullet
+pybullet.vhacd(sys.argv[1], sys.argv[2], sys.argv[3], resolution=100000, concavity=0.0005,
+               maxNumVerticesPerCH=64)
+"""
+
+
+def _vhacd(vertices, triangles, time_limit):
     with tempfile.TemporaryDirectory(prefix='pivot_vhacd_') as scratch:
         source = os.path.join(scratch, 'in.obj')
         target = os.path.join(scratch, 'out.obj')
         trimesh.Trimesh(vertices, triangles, process=False).export(source)
-        with _quiet_stdout():   # V-HACD prints its usage text and progress to stdout
-            pybullet.vhacd(source, target, os.path.join(scratch, 'log.txt'), resolution=100000,
-                           concavity=0.0005, maxNumVerticesPerCH=64)
+        _run_worker(_VHACD_WORKER, [source, target, os.path.join(scratch, 'log.txt')],
+                    time_limit, 'V-HACD')
         hulls, _ = read_hulls(target)
     return _clean_hulls(hulls)
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    sys.stdout.flush()
-    saved = os.dup(1)
+def _run_worker(script, arguments, time_limit, name):
+    """Run ``script`` in a fresh interpreter (its output captured: V-HACD prints its usage
+    text and progress), killed past ``time_limit`` seconds."""
     try:
-        with open(os.devnull, 'w', encoding='ascii') as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        run = subprocess.run([sys.executable, '-c', script] + list(arguments),
+                             capture_output=True, text=True, timeout=time_limit, check=False)
+    except subprocess.TimeoutExpired:
+        raise TimeoutError(f'{name} took longer than {time_limit:g} s') from None
+    if run.returncode != 0:
+        last = (run.stderr.strip().splitlines() or ['no message'])[-1]
+        raise RuntimeError(f'{name} exited with code {run.returncode}: {last}')
 
 
 def simplify(vertices, triangles, max_triangles):
