@@ -1,8 +1,10 @@
 """The simulator collides a part where the planner puts its contacts: every planned contact of
 the sample parts and of generated non-convex parts lies on the PyBullet collision surface
-within 0.5 mm, measured by PyBullet itself (a ray from outside along the grasp axis first
-meets the part at the contact). With the convex-hull shape of old, the jaws met a hull face
-spanning a bracket's notch; here a grasp on the notch's faces is held."""
+within 0.5 mm, measured by PyBullet itself (a ray coming from outside along the grasp axis
+first meets the part's collision shape at the contact; sphere-traced with getClosestPoints).
+With the convex hull of old, contacts on the motor cover, the notched block, the bracket, the
+channel and the cross plate lay 9-30 mm inside the shape, and the jaws of a grasp on the
+bracket's notch met the hull face spanning it and slid the part 9 mm; here it is held."""
 
 from dataclasses import replace
 import math

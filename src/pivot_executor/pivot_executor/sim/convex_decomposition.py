@@ -300,8 +300,3 @@ def warm_cache(parts_dir: str) -> Tuple[str, ...]:
         lines.append(f'{definition.part_id}: {len(result.hulls)} hulls by {result.method} '
                      f'in {result.seconds:.2f} s')
     return tuple(lines)
-
-
-if __name__ == '__main__':
-    for summary in warm_cache(sys.argv[1]):
-        print(summary)
