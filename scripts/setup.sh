@@ -6,7 +6,8 @@
 #    system ROS is used instead and only the non-ROS Python packages go into the venv.
 # 2. Rewrites the wheels' hard-coded CMake include paths to the venv's own (a known
 #    defect of the wheels: see README "Setup").
-# 3. colcon builds the workspace.
+# 3. colcon builds the workspace, then warms the caches a first run would fill on its hot path
+#    (the planner's numba kernels, the bundled parts' convex decompositions).
 # Each step is skipped when its inputs did not change, so a second run takes seconds.
 set -euo pipefail
 
@@ -62,6 +63,9 @@ if [ ! -f "${build_stamp}" ] || [ "${install_stamp}" -nt "${build_stamp}" ] || \
         --event-handlers console_cohesion- summary+ > "${WS}/log_colcon_build.txt" 2>&1 || {
             cat "${WS}/log_colcon_build.txt"; log "colcon build failed"; exit 1; }
     tail -n 3 "${WS}/log_colcon_build.txt"
+    # shellcheck disable=SC1091
+    source scripts/env.sh
+    python scripts/warm_caches.py
     touch "${build_stamp}"
 else
     log "workspace build up to date"
