@@ -26,6 +26,7 @@ from .core.gripper import default_gripper_file, read_gripper
 from .core.orientation import rest_rotation
 from .core.transition_graph import plan_lengths
 from .marker_mesh import decimate
+from .computations import PlannerBusyError, StillComputingError
 from .planning_service import PartsLibrary, PlannerSettings
 from .ros_support import default_parts_dir, latched_qos, run_node
 
@@ -34,6 +35,7 @@ LATCHED = latched_qos()
 # together (decimated, see marker_mesh).
 MAX_POSE_MARKERS = 64
 MAX_MARKER_TRIANGLES = 40000
+PAD_CHOICE_WAIT = 1.0   # [s] load_part waits this long for the pad choice, then reports it later
 
 
 class PlannerNode(Node):
@@ -260,10 +262,15 @@ class PlannerNode(Node):
             response.part = convert.part_info_message(entry, library.prepared(request.part_id))
             if entry.error is not None:
                 raise entry.error
-            choice = library.pad_choice(request.part_id)
+            # The pads are chosen from the part's plans (seconds to minutes for a large part):
+            # reported when known, else chosen in the background, never waited for here.
+            try:
+                choice = library.pad_choice(request.part_id, timeout=PAD_CHOICE_WAIT)
+                pads = f'; {choice.describe()}' if choice is not None else ''
+            except (StillComputingError, PlannerBusyError):
+                pads = '; pads: being chosen in the background'
             response.status = convert.status(
-                message=f'{request.part_id}: {len(entry.loaded.poses)} stable poses'
-                        + (f'; {choice.describe()}' if choice is not None else '')
+                message=f'{request.part_id}: {len(entry.loaded.poses)} stable poses' + pads
                         + ''.join(f'; warning: {w}' for w in entry.loaded.model.warnings))
             self._publish_pose_markers(request.part_id, entry.loaded)
         return self._answer(response, work)

@@ -247,7 +247,7 @@ class PartsLibrary:
             part.model, part.poses, regions, limits=limits), 'the capturing grasps')
 
     # -- the gripper -------------------------------------------------------------------------
-    def pad_choice(self, part_id: str) -> Optional[PadChoice]:
+    def pad_choice(self, part_id: str, timeout=MISSING) -> Optional[PadChoice]:
         """The gripper pads mounted for the part (None without a gripper): the planner
         parameter's, the part definition's, or the best by the pivot-grasp plans at the
         part's friction (core.pad_choice), computed once."""
@@ -257,7 +257,7 @@ class PartsLibrary:
         part = self.part(part_id)
         return self._once(self._pad_choices, part_id, part,
                           lambda: self._choose_pads(part_id, part, gripper),
-                          'the pad choice')
+                          'the pad choice', timeout)
 
     def _choose_pads(self, part_id, part, gripper):
         if self.settings.pads is not None:
@@ -313,7 +313,7 @@ class PartsLibrary:
                  if getattr(overrides, f.name) is not None}
         return replace(gripper_limits(mounted), **given)
 
-    def _once(self, store, part_id, part, make, describe):
+    def _once(self, store, part_id, part, make, describe, timeout=MISSING):
         def compute():
             value = make()
             with self._lock:
@@ -323,7 +323,7 @@ class PartsLibrary:
 
         return self._computations.result((id(store), part_id),
                                          lambda: store.get(part_id, MISSING), compute,
-                                         f'{describe} of {part_id!r}')
+                                         f'{describe} of {part_id!r}', timeout)
 
     # -- results ---------------------------------------------------------------------------
     @staticmethod
