@@ -9,7 +9,6 @@ unaccounted for.
 
 import argparse
 from collections import Counter
-import math
 import os
 import sys
 import threading
@@ -28,6 +27,8 @@ from pivot_msgs.srv import FeederControl, GetStatistics, ListParts, SetTargetPos
 from pivot_planner.core import (PivotPlannerError, check_library_dir, load_library_part,
                                 read_definition)
 from pivot_planner.core.orientation import quaternion_to_matrix
+from pivot_planner.core.symmetric_target import check_target
+from pivot_planner.core.symmetry import part_symmetry
 from pivot_planner.ros_support import default_parts_dir
 
 from .cell_launcher import Cell, cell_pads
@@ -84,37 +85,43 @@ def _parser():
 
 
 class FedPoseError(NamedTuple):
-    """How far a fed part's ground truth is from its target [deg]."""
-    tilt: float   # between the down direction and the target pose's normal
-    yaw: float    # of the turn about the vertical from the target yaw, |.| in [0, 180]
+    """How far a fed part's ground truth is from its target [deg], modulo its symmetry."""
+    tilt: float   # between the down direction and the nearest normal of the target's class
+    yaw: float    # of the turn about the vertical from the nearest equivalent yaw, in [0, 180]
+
+
+def fed_pose_errors_of(group, poses, rotation, target_pose, target_yaw):
+    """(tilt, yaw) [deg] of ``rotation`` (world <- part) from the target (pose, yaw), the least
+    over the part's symmetry ``group``: from the pose of the target's class it rests nearest,
+    at the nearest of the target's equivalent yaws there."""
+    check = check_target(group, poses, rotation, target_pose, target_yaw, 0.0, 0.0)
+    return float(np.degrees(check.tilt)), float(np.degrees(abs(check.yaw_error)))
 
 
 def fed_pose_errors(parts_dir, events, truth, target_yaws=None):
-    """Each fed part's ground truth against its target pose and yaw: {instance: FedPoseError}.
+    """Each fed part's ground truth against its target pose and yaw, modulo the part's
+    symmetry: {instance: FedPoseError}.
 
     ``truth`` maps instance ids to their last PartState; ``target_yaws`` maps part types to
     the target yaw [rad] they were fed to (default: each part definition's).
     """
-    from pivot_planner.core.orientation import DOWN, yaw_about_vertical
     target_yaws = dict(target_yaws or {})
-    poses = {}
+    parts = {}
     errors = {}
     for event in events:
         if event.outcome != FeederEvent.FED or event.instance_id not in truth:
             continue
-        if event.part_type not in poses:
+        if event.part_type not in parts:
             definition = read_definition(os.path.join(parts_dir, f'{event.part_type}.yaml'),
                                          parts_dir)
-            poses[event.part_type] = load_library_part(definition).poses
+            part = load_library_part(definition)
+            parts[event.part_type] = (part.poses, part_symmetry(part.model))
             target_yaws.setdefault(event.part_type, definition.default_target_yaw)
+        poses, group = parts[event.part_type]
         o = truth[event.instance_id].pose.orientation
         rotation = quaternion_to_matrix([o.x, o.y, o.z, o.w])
-        normal = poses[event.part_type][event.target_pose_id].normal
-        tilt = np.arccos(np.clip((rotation.T @ DOWN) @ normal, -1.0, 1.0))
-        yaw = math.remainder(yaw_about_vertical(rotation, normal) -
-                             target_yaws[event.part_type], 2.0 * math.pi)
-        errors[event.instance_id] = FedPoseError(float(np.degrees(tilt)),
-                                                 float(np.degrees(abs(yaw))))
+        errors[event.instance_id] = FedPoseError(*fed_pose_errors_of(
+            group, poses, rotation, event.target_pose_id, target_yaws[event.part_type]))
     return errors
 
 

@@ -35,11 +35,13 @@ from std_msgs.msg import Float64
 from pivot_planner.core import (NoTransferGraspError, PivotPlannerError, list_definitions,
                                 load_library_part, read_definition, transfer_grasp)
 from pivot_planner.core.gripper import default_gripper_file, gripper_limits, read_gripper
-from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_vertical
+from pivot_planner.core.orientation import quaternion_to_matrix
+from pivot_planner.core.symmetry import part_symmetry
 from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
 
 from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
 from .ledger_store import LedgerStoreError, open_ledger
+from .target_pose import final_set_down, set_down_yaw
 from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE,
                            bearing_damping, fingers_meet, part_inertia, plan_pivot_motion,
                            squeeze_force, transfer_limits)
@@ -109,7 +111,11 @@ class ExecutorNode(Node):
                'grasps, x [m]')
         number('regrasp_y', -0.22, -2.0, 2.0, 'regrasp spot, y [m]')
         number('rest_timeout', 6.0, 0.5, 60.0, 'longest wait for a part to be seen at rest [s]')
-        number('yaw_tolerance', 0.07, 0.0, 3.2, 'largest final yaw error of a fed part [rad]')
+        number('yaw_tolerance', 0.07, 0.0, 3.2, 'largest final yaw error of a fed part [rad] '
+               '(modulo the part\'s symmetry)')
+        number('tilt_tolerance', 0.087, 0.0, 0.5, 'largest tilt of a fed part off the normal of '
+               'a pose of its target\'s class [rad] (the pose sensor\'s classification '
+               'tolerance)')
         number('mu', 0.0, 0.0, 10.0, 'friction for planning; 0: the part definition\'s')
         number('plan_cache_time', 120.0, 0.0, 1e6, 'a plan is reused for parts arriving in '
                'the same stable pose for this long [s of sim time]; 0: always ask the planner')
@@ -155,6 +161,9 @@ class ExecutorNode(Node):
 
         self._lock = threading.RLock()
         self._parts = self._load_parts()
+        # A target is a pose class and a yaw modulo the part's symmetry (target_pose).
+        self._symmetries = {part_type: part_symmetry(info.model)
+                            for part_type, info in self._parts.items()}
         self._inertias = {part_type: part_inertia(info.model, info.definition.density)
                           for part_type, info in self._parts.items()}
         self._targets = {part_type: (info.definition.default_target_pose,
@@ -597,13 +606,19 @@ class ExecutorNode(Node):
 
     def _set_down_failure(self, job, detection):
         """Why the part's last set-down went wrong, seen at rest; None: it is fed."""
-        target, yaw = self._targets[job.part_type]
-        if not job.final or detection.stable_pose_id != target:
+        if not job.final:
             return f'expected pose {job.expected_pose}, saw {detection.stable_pose_id}'
-        error = self._yaw_error(detection, target, yaw)
-        if error > self.get_parameter('yaw_tolerance').value:
-            return f'in the target pose but {math.degrees(error):.0f} deg off the target yaw'
-        return None
+        return self._final_outcome(detection).failure
+
+    def _final_outcome(self, detection):
+        """The part seen at rest against its type's target, up to its symmetry."""
+        target, yaw = self._targets[detection.part_type]
+        _, rotation = self._pose(detection)
+        return final_set_down(self._symmetries[detection.part_type],
+                              self._parts[detection.part_type].poses, rotation,
+                              detection.stable_pose_id, target, yaw,
+                              self.get_parameter('tilt_tolerance').value,
+                              self.get_parameter('yaw_tolerance').value)
 
     def _hand_off(self, job):
         """After the last set-down the arm moves on to the next part while the camera
@@ -651,8 +666,7 @@ class ExecutorNode(Node):
         about the vertical, place), up to max_yaw_corrections times, not counted as a failed
         attempt; anything else is one."""
         job = self._job
-        target, _ = self._targets[job.part_type]
-        if job.final and detection.stable_pose_id == target and \
+        if job.final and self._final_outcome(detection).correctable and \
                 job.record.yaw_corrections < self.get_parameter('max_yaw_corrections').value:
             job.record.yaw_corrections += 1
             self.get_logger().info(f'part {job.instance_id}: {failure}; turning it by a '
@@ -661,12 +675,6 @@ class ExecutorNode(Node):
             self._start_grasp(detection, now)
             return
         self._grasp_failed(failure, replan=True)
-
-    def _yaw_error(self, detection, target, yaw):
-        poses = self._parts[detection.part_type].poses
-        _, rotation = self._pose(detection)
-        error = yaw_about_vertical(rotation, poses[target].normal) - yaw
-        return abs(math.remainder(error, 2 * math.pi))
 
     def _plan_key(self, part_type, start_pose_id, target, yaw):
         return (part_type, int(start_pose_id), int(target), float(yaw),
@@ -747,12 +755,15 @@ class ExecutorNode(Node):
         target, yaw = self._targets[job.part_type]
         steps = job.plan.steps
         if job.step >= len(steps):
-            grasp = self._transfer_grasp(job.part_type, target)
+            # In the target's class (the planner's empty plan, or a yaw correction): a
+            # transfer keeps it on the pose it rests on.
+            resting = self._final_outcome(detection).check.pose_id
+            grasp = self._transfer_grasp(job.part_type, resting)
             if isinstance(grasp, str):
                 self._finish(RECIRCULATED, f'in the target pose, but {grasp}',
                              code=Status.UNREACHABLE_GOAL)
                 return
-            goal_pose, final, tumble = info.poses[target], True, None
+            goal_pose, final, tumble = info.poses[resting], True, None
         else:
             message = steps[job.step].grasp
             vector = lambda v: np.array([v.x, v.y, v.z])  # noqa: E731
@@ -770,8 +781,12 @@ class ExecutorNode(Node):
         place = (self.get_parameter('place_x').value, self.get_parameter('place_y').value) \
             if final else (self.get_parameter('regrasp_x').value,
                            self.get_parameter('regrasp_y').value)
+        # The last set-down turns to the target's equivalent on the goal pose (a pose of the
+        # target's class) nearest the yaw it lands at: the least turn modulo the symmetry.
+        final_yaw = lambda natural, pose=goal_pose.id, group=self._symmetries[  # noqa: E731
+            job.part_type]: set_down_yaw(group, info.poses, target, yaw, pose, natural)
         motion = plan_pivot_motion(position, rotation, grasp, info.model, goal_pose,
-                                   yaw if final else None, place, tumble,
+                                   final_yaw if final else None, place, tumble,
                                    squeeze_force(info.mass, info.definition.mu, gripper),
                                    bearing_damping(self._inertias[job.part_type], info.mass,
                                                    grasp, gripper), gripper)

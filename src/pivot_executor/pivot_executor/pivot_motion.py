@@ -171,7 +171,9 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
                       tumble=None, squeeze=None, damping=None, gripper=None):
     """Waypoints for ``grasp`` (a pivot_planner Grasp, part frame, metres) on a part observed
     at (position, rotation), ending on ``goal_pose`` (StablePose) with yaw ``goal_yaw`` (None:
-    no wrist turn, as between the grasps of a plan) and the axis centre above ``place_xy``.
+    no wrist turn, as between the grasps of a plan; a callable: called with the yaw the part
+    would land at without a turn, it gives the yaw, e.g. the nearest of a symmetric part's
+    equivalent yaws) and the axis centre above ``place_xy``.
 
     The part hangs with gravity along grasp.configuration q. For a capturing grasp q lies in
     the goal pose's capture region and ``tumble`` is the planner's tumble rotation Q (3, 3):
@@ -200,9 +202,12 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
     approach_height = max(lift_height, top + CLEARANCE)
     hanging = pivot_rotation(rotation, grasp.axis, grasp.configuration)
     at_rest = hanging if tumble is None else hanging @ np.asarray(tumble, dtype=np.float64)
+    natural_yaw = yaw_about_vertical(at_rest, goal_pose.normal)
     if goal_yaw is None:
-        goal_yaw = yaw_about_vertical(at_rest, goal_pose.normal)
-    wrist_turn = wrap_angle(goal_yaw - yaw_about_vertical(at_rest, goal_pose.normal))
+        goal_yaw = natural_yaw
+    elif callable(goal_yaw):   # the yaw chosen given the one the part would land at
+        goal_yaw = float(goal_yaw(natural_yaw))
+    wrist_turn = wrap_angle(goal_yaw - natural_yaw)
     # Set down with the hanging part's lowest point DROP above the table: for an ordinary
     # pivot grasp its goal facet, for a capturing one the vertex or edge it tumbles over.
     below_com = -float(((part.vertices - part.com) @ hanging[2]).min())

@@ -22,6 +22,8 @@ from .core import (DEFAULT_TRANSIENT_DEPTH, CaptureGrasp, CaptureRegions, GaussM
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
 from .core.gripper import GripperModel, gripper_limits
 from .core.pad_choice import PadChoice, choose_pads
+from .core.symmetric_target import equivalent_yaw
+from .core.symmetry import PoseClasses, SymmetryGroup, part_symmetry, pose_classes
 from .core.orientation import (DOWN, check_yaw, classify_orientation, pivot_rotation,
                                quaternion_to_matrix, rest_rotation, yaw_about_vertical)
 from .core.transition_graph import UNREACHABLE, Plan, check_mu, plan_lengths
@@ -121,6 +123,8 @@ class PartsLibrary:
         self._tumbling: Dict[str, Tumbling] = {}
         self._captures: Dict[str, Dict[Tuple[int, int], Optional[CaptureGrasp]]] = {}
         self._pad_choices: Dict[str, PadChoice] = {}
+        self._symmetries: Dict[str, SymmetryGroup] = {}
+        self._pose_classes: Dict[str, PoseClasses] = {}
         self._computations = Computations(self._lock, settings.request_timeout,
                                           settings.max_computations)
 
@@ -212,6 +216,8 @@ class PartsLibrary:
             self._tumbling.pop(part_id, None)
             self._captures.pop(part_id, None)
             self._pad_choices.pop(part_id, None)
+            self._symmetries.pop(part_id, None)
+            self._pose_classes.pop(part_id, None)
         return self.status(part_id)
 
     def tumbling(self, part_id: str) -> Tumbling:
@@ -245,6 +251,24 @@ class PartsLibrary:
         limits = self.limits(part_id)
         return self._once(self._captures, part_id, part, lambda: capturing_grasps(
             part.model, part.poses, regions, limits=limits), 'the capturing grasps')
+
+    def symmetry(self, part_id: str) -> SymmetryGroup:
+        """The part's rotational symmetry group (core.symmetry), computed once."""
+        part = self.part(part_id)
+        return self._once(self._symmetries, part_id, part,
+                          lambda: part_symmetry(part.model), 'the symmetry group')
+
+    def pose_classes(self, part_id: str) -> PoseClasses:
+        """The part's stable poses grouped by its symmetry, computed once."""
+        part = self.part(part_id)
+        group = self.symmetry(part_id)
+        return self._once(self._pose_classes, part_id, part,
+                          lambda: pose_classes(group, part.poses), 'the pose classes')
+
+    def goal_class(self, part_id: str, goal_pose: int) -> Tuple[int, ...]:
+        """The poses equivalent to ``goal_pose`` (its class), ascending."""
+        classes = self.pose_classes(part_id)
+        return classes.classes[classes.class_of_pose(goal_pose)]
 
     # -- the gripper -------------------------------------------------------------------------
     def pad_choice(self, part_id: str) -> Optional[PadChoice]:
@@ -406,21 +430,26 @@ class PartsLibrary:
                 f'{int(gauss.rolls_into[goal_pose])}')
         matrix = self.planning_matrix(part_id, mu, allow_capturing,
                                       negative_means_default=False)
+        # A target is a class: plan to its pose with the fewest grasps (ties: the goal itself,
+        # then the lowest id); a start already in the class needs none.
+        members = [goal_pose] + [k for k in self.goal_class(part_id, goal_pose)
+                                 if k != goal_pose and k not in transient]
         shallow = self.shallow_poses(part_id)
-        plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps,
-                                 allow_capturing, shallow | transient)
+        plan = self._plan_to_class(part_id, matrix, start_pose, members, max_steps,
+                                   allow_capturing, shallow | transient)
         through_shallow = ()
         if plan is None and shallow - transient:
-            plan = self._cached_plan(part_id, matrix, start_pose, goal_pose, max_steps,
-                                     allow_capturing, transient)
+            plan = self._plan_to_class(part_id, matrix, start_pose, members, max_steps,
+                                       allow_capturing, transient)
             through_shallow = [p for p in plan.poses[1:-1] if p in shallow] if plan else ()
         if plan is None:
-            fewest = plan_lengths(matrix)[start_pose, goal_pose]
+            fewest = self._class_min(part_id, plan_lengths(matrix))[start_pose, goal_pose]
             reason = 'at any number of grasps' if fewest < 0 else \
                 f'within {max_steps} grasps (the fewest is {fewest})'
             kinds = 'pivot or capturing grasps' if allow_capturing else 'pivot grasps'
+            equivalent = f' (or its equivalents {members[1:]})' if len(members) > 1 else ''
             raise UnreachableGoalError(f'no plan of {kinds} from pose {start_pose} to pose '
-                                       f'{goal_pose} of {part_id!r} {reason} at '
+                                       f'{goal_pose}{equivalent} of {part_id!r} {reason} at '
                                        f'mu = {matrix.mu:g}')
         orientations, tumbles = [], []
         for index, step in enumerate(plan.steps):
@@ -436,13 +465,21 @@ class PartsLibrary:
                 rotation = rest_rotation(goal_normal, yaw_about_vertical(
                     rotation @ tumble_turn, goal_normal))
             if index == len(plan.steps) - 1:
-                rotation = rest_rotation(goal_normal, goal_yaw)
+                # The target's equivalent on the pose reached (rest_rotation(n_goal, yaw) g
+                # for a symmetry g with g^T n_goal = n_reached), of those the one the wrist
+                # turns least to, resting exactly on the planned pose.
+                rotation = rest_rotation(goal_normal, equivalent_yaw(
+                    self.symmetry(part_id), part.poses, goal_pose, goal_yaw, step.to_id,
+                    yaw_about_vertical(rotation, goal_normal)))
             orientations.append(rotation)
             tumbles.append(tumble_turn)
         captured = sum(step.use_capture for step in plan.steps)
         message = (f'{len(plan.steps)} grasps ({captured} capturing) '
                    f'{" -> ".join(map(str, plan.poses))}, '
                    f'worst required mu {plan.worst_required_mu:.3f}')
+        if plan.poses[-1] != goal_pose:
+            message += (f'; pose {plan.poses[-1]} is the goal pose {goal_pose} under the '
+                        f'symmetry {self.symmetry(part_id).name}')
         if through_shallow:
             message += (f'; only through pose(s) {", ".join(map(str, through_shallow))} of '
                         f'an energy well shallower than {self.settings.min_well_depth:g} m')
@@ -473,15 +510,48 @@ class PartsLibrary:
         return frozenset(self.tumbling(part_id).gauss.transient)
 
     def plan_lengths(self, part_id: str, matrix) -> np.ndarray:
-        """(m, m) fewest grasps as plan() plans them: avoiding the shallow poses where that
-        still reaches the goal, through them where nothing else does, never through or to a
-        transient pose (UNREACHABLE: none)."""
+        """(m, m) fewest grasps as plan() plans them, from pose i to the class of pose j (any
+        pose a symmetry makes equal to j; 0 from within it): avoiding the shallow poses where
+        that still reaches the class, through them where nothing else does, never through or
+        to a transient pose (UNREACHABLE: none)."""
         transient = self.transient_poses(part_id)
-        avoiding = plan_lengths(matrix, avoid=self.shallow_poses(part_id) | transient)
-        lengths = np.where(avoiding != UNREACHABLE, avoiding,
-                           plan_lengths(matrix, avoid=transient))
+        avoiding = self._class_min(part_id, plan_lengths(
+            matrix, avoid=self.shallow_poses(part_id) | transient))
+        lengths = np.where(avoiding != UNREACHABLE, avoiding, self._class_min(
+            part_id, plan_lengths(matrix, avoid=transient)))
         lengths[:, sorted(transient)] = UNREACHABLE
         return lengths
+
+    def _plan_to_class(self, part_id, matrix, start, members, max_steps, allow_capturing,
+                       avoid):
+        """The fewest-grasp plan from ``start`` to any pose of ``members`` (the goal first:
+        it wins ties, then the order given), or None."""
+        if start in members:
+            return self._cached_plan(part_id, matrix, start, start, max_steps,
+                                     allow_capturing, avoid)
+        best = None
+        for member in members:
+            plan = self._cached_plan(part_id, matrix, start, member, max_steps,
+                                     allow_capturing, avoid)
+            if plan is not None and (best is None or len(plan.steps) < len(best.steps)):
+                best = plan
+        return best
+
+    def _class_min(self, part_id, lengths):
+        """(m, m) lengths with column j the fewest over the (non-transient) poses of j's
+        class: the whole class is the target."""
+        classes = self.pose_classes(part_id)
+        transient = self.transient_poses(part_id)
+        result = np.array(lengths, copy=True)
+        for members in classes.classes:
+            usable = [k for k in members if k not in transient]
+            if len(usable) < 2:
+                continue
+            block = np.asarray(lengths)[:, usable]
+            reached = np.where(block == UNREACHABLE, np.iinfo(int).max, block).min(axis=1)
+            result[:, usable] = np.where(reached == np.iinfo(int).max, UNREACHABLE,
+                                         reached)[:, None]
+        return result
 
     def _cached_plan(self, part_id, matrix, start, goal, max_steps, allow_capturing, avoid):
         key = (part_id, matrix.mu, start, goal, max_steps, allow_capturing, avoid)
