@@ -13,7 +13,7 @@ import argparse
 
 import pytest
 
-from pivot_executor.demo import DemoRun, fed_pose_errors
+from pivot_executor.demo import DemoRun, fed_pose_errors, pose_classes_of
 from pivot_msgs.msg import FeederEvent
 from pivot_planner.ros_support import default_parts_dir
 
@@ -67,7 +67,9 @@ def test_a_stream_of_twenty_parts_is_fed_or_recirculated_exactly_once(tmp_path, 
     assert len(errors) == len(fed)
     assert max(error.tilt for error in errors.values()) < TOLERANCE_DEG, errors
     assert max(error.yaw for error in errors.values()) < YAW_TOLERANCE_DEG, errors
-    assert all(e.final_pose_id == e.target_pose_id for e in fed)
+    classes = pose_classes_of(default_parts_dir(), part_type)
+    assert all(classes.class_of[e.final_pose_id] == classes.class_of[e.target_pose_id]
+               for e in fed)
 
 
 def test_slipping_grasps_lose_no_part(tmp_path):

@@ -15,7 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from ament_index_python.packages import get_package_share_directory
 from pivot_executor.cell_launcher import Cell
-from pivot_executor.demo import fed_pose_errors, supply_pitch
+from pivot_executor.demo import fed_pose_errors, pose_classes_of, supply_pitch
 from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import FeederControl, GetStatistics, SpawnPart
 from pivot_planner.core import load_library_part, read_definition
@@ -90,7 +90,10 @@ def test_parts_on_the_belt_are_fed_or_recirculated_exactly_once(tmp_path):
         for instance_id, error in errors.items():
             assert error.tilt < TOLERANCE_DEG and error.yaw < YAW_TOLERANCE_DEG, \
                 (instance_id, error)
-        assert all(event.final_pose_id == event.target_pose_id for event in fed)
+        # The final pose may be any pose of the target's class (the part's symmetry).
+        classes = pose_classes_of(PARTS, 'notched_block')
+        assert all(classes.class_of[event.final_pose_id] == classes.class_of[
+            event.target_pose_id] for event in fed)
         statistics = node.create_client(GetStatistics, 'get_statistics')
         assert statistics.wait_for_service(timeout_sec=30)
         counts = statistics.call(GetStatistics.Request(), timeout_sec=30).statistics

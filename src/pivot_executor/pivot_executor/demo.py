@@ -28,7 +28,7 @@ from pivot_planner.core import (PivotPlannerError, check_library_dir, load_libra
                                 read_definition)
 from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.core.symmetric_target import check_target
-from pivot_planner.core.symmetry import part_symmetry
+from pivot_planner.core.symmetry import part_symmetry, pose_classes
 from pivot_planner.ros_support import default_parts_dir
 
 from .cell_launcher import Cell, cell_pads
@@ -96,6 +96,14 @@ def fed_pose_errors_of(group, poses, rotation, target_pose, target_yaw):
     at the nearest of the target's equivalent yaws there."""
     check = check_target(group, poses, rotation, target_pose, target_yaw, 0.0, 0.0)
     return float(np.degrees(check.tilt)), float(np.degrees(abs(check.yaw_error)))
+
+
+def pose_classes_of(parts_dir, part_type):
+    """The stable poses of a library part type grouped by its symmetry (PoseClasses): a fed
+    part's final pose id may be any of its target's class."""
+    part = load_library_part(read_definition(os.path.join(parts_dir, f'{part_type}.yaml'),
+                                             parts_dir))
+    return pose_classes(part_symmetry(part.model), part.poses)
 
 
 def fed_pose_errors(parts_dir, events, truth, target_yaws=None):
