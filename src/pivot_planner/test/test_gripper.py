@@ -16,7 +16,7 @@ from pivot_planner.core.gripper import (FingerGeometry, GripperFileError, Grippe
                                         cell_gripper, default_gripper_file, gripper_from_dict,
                                         gripper_limits, gripper_to_dict, read_gripper)
 from pivot_planner.core.pad_choice import PadScore, choose_pads, score_pads
-from pivot_planner.core.transition_graph import UNREACHABLE
+from pivot_planner.core.transition_graph import UNREACHABLE, plan_lengths
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 
 SOURCE_YAML = os.path.join(os.path.dirname(__file__), '..', 'config', 'gripper.yaml')
@@ -173,8 +173,10 @@ def _plate_library(root, thickness, extra=''):
 def test_a_thin_plate_gets_the_small_pads(tmp_path):
     """A 14 mm plate lying flat has its COG 7 mm up, and a pivot to a side face keeps the
     axis at the COG height (the side faces are square to the flat ones). 12 mm pads need the
-    axis 6 + 3 = 9 mm up, 9 mm pads 7.5 mm: neither grasps it lying flat, so the flat pose
-    opposite the target (pose 0, flat) cannot be fed; 6 mm pads need 6 mm and feed all."""
+    axis 6 + 3 = 9 mm up, 9 mm pads 7.5 mm: neither grasps it lying flat, so no pivot grasp
+    turns the flat pose opposite the target (pose 0, flat) over; 6 mm pads need 6 mm. But the
+    plate's half turn makes that pose the target (one pose class): every pad set feeds all,
+    and the larger pads win the tie."""
     library_dir = _plate_library(str(tmp_path / 'parts'), 14.0)
     library = PartsLibrary(PlannerSettings(parts_dir=library_dir, gripper=CELL))
     part = library.part('plate')
@@ -183,14 +185,19 @@ def test_a_thin_plate_gets_the_small_pads(tmp_path):
     opposite = flat[1]
     probabilities = gauss_map(part.model, part.poses).probabilities()
     choice = library.pad_choice('plate')
-    assert choice.pad == '6mm' and choice.named_by is None
+    assert library.goal_class('plate', 0) == tuple(flat)
+    assert choice.pad == '12mm' and choice.named_by is None
     scores = {score.pad: score for score in choice.scores}
-    assert scores['6mm'].fed_probability == pytest.approx(1.0)
-    for pads in ('9mm', '12mm'):
-        assert scores[pads].fed_probability == pytest.approx(1.0 - probabilities[opposite])
-    assert library.limits('plate').min_axis_height == pytest.approx(0.006)
-    matrix = library.matrix('plate', 0.0)
+    for pads in ('6mm', '9mm', '12mm'):
+        assert scores[pads].fed_probability == pytest.approx(1.0)
+    # Without the symmetry the 12 mm pads would leave the opposite flat pose unfed.
+    raw = plan_lengths(library.matrix('plate', 0.0))
+    assert raw[opposite, 0] == UNREACHABLE and probabilities[opposite] > 0.1
+    assert library.limits('plate').min_axis_height == pytest.approx(0.009)
     sides = [i for i in range(len(part.poses)) if i not in flat]
+    six = PartsLibrary(PlannerSettings(parts_dir=library_dir, gripper=CELL, pads='6mm'))
+    assert six.limits('plate').min_axis_height == pytest.approx(0.006)
+    matrix = six.matrix('plate', 0.0)
     assert all(matrix.transitions[opposite][side].accessible for side in sides)
     # Named by the part definition, or by the planner for the run, it gets those pads.
     named_dir = _plate_library(str(tmp_path / 'named'), 14.0, 'pads: 12mm\n')
