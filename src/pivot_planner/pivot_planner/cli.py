@@ -22,6 +22,7 @@ from .core.capturing_grasps import DEFAULT_RESOLUTION
 from .core.gripper import default_gripper_file, gripper_limits, read_gripper
 from .core.pad_choice import choose_pads
 from .core.part_library import load_definition_part, read_definition
+from .core.symmetric_target import class_lengths
 from .core.symmetry import part_symmetry, pose_classes
 from .core.transition_graph import UNREACHABLE, check_mu
 from .planning_service import PlannerSettings
@@ -175,7 +176,8 @@ def _limits(args, part, poses, mu):
 
 def _pad_prediction(part, poses, mu, unit, target, limits_of):
     """choose_pads' inputs as the cell's planner predicts: drop probabilities and, per pads,
-    the fewest pivot grasps to the target, avoiding poses in shallow wells where it can."""
+    the fewest pivot grasps to the target's pose class (core.symmetry), avoiding poses in
+    shallow wells where it can."""
     if not 0 <= target < len(poses):
         raise InvalidArgumentError(f'default_target_pose {target} is not one of the part\'s '
                                    f'stable poses 0..{len(poses) - 1}')
@@ -183,10 +185,13 @@ def _pad_prediction(part, poses, mu, unit, target, limits_of):
     depths = capture_regions(gauss).well_depths()
     shallow = set(np.flatnonzero(depths < PlannerSettings.min_well_depth / unit).tolist())
 
+    classes = pose_classes(part_symmetry(part), poses)
+
     def lengths_for(mounted):
         matrix = transition_matrix(part, poses, mu, limits=limits_of(mounted))
-        avoiding = plan_lengths(matrix, avoid=shallow)
-        return np.where(avoiding != UNREACHABLE, avoiding, plan_lengths(matrix))[:, target]
+        avoiding = class_lengths(plan_lengths(matrix, avoid=shallow), classes)
+        return np.where(avoiding != UNREACHABLE, avoiding,
+                        class_lengths(plan_lengths(matrix), classes))[:, target]
 
     return gauss.probabilities(), lengths_for, PlannerSettings.pad_choice_steps
 

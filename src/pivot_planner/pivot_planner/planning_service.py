@@ -22,7 +22,7 @@ from .core import (DEFAULT_TRANSIENT_DEPTH, CaptureGrasp, CaptureRegions, GaussM
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
 from .core.gripper import GripperModel, gripper_limits
 from .core.pad_choice import PadChoice, choose_pads
-from .core.symmetric_target import equivalent_yaw
+from .core.symmetric_target import class_lengths, equivalent_yaw
 from .core.symmetry import PoseClasses, SymmetryGroup, part_symmetry, pose_classes
 from .core.orientation import (DOWN, check_yaw, classify_orientation, pivot_rotation,
                                quaternion_to_matrix, rest_rotation, yaw_about_vertical)
@@ -540,18 +540,7 @@ class PartsLibrary:
     def _class_min(self, part_id, lengths):
         """(m, m) lengths with column j the fewest over the (non-transient) poses of j's
         class: the whole class is the target."""
-        classes = self.pose_classes(part_id)
-        transient = self.transient_poses(part_id)
-        result = np.array(lengths, copy=True)
-        for members in classes.classes:
-            usable = [k for k in members if k not in transient]
-            if len(usable) < 2:
-                continue
-            block = np.asarray(lengths)[:, usable]
-            reached = np.where(block == UNREACHABLE, np.iinfo(int).max, block).min(axis=1)
-            result[:, usable] = np.where(reached == np.iinfo(int).max, UNREACHABLE,
-                                         reached)[:, None]
-        return result
+        return class_lengths(lengths, self.pose_classes(part_id), self.transient_poses(part_id))
 
     def _cached_plan(self, part_id, matrix, start, goal, max_steps, allow_capturing, avoid):
         key = (part_id, matrix.mu, start, goal, max_steps, allow_capturing, avoid)

@@ -186,10 +186,11 @@ def test_the_gripper_changes_the_matrix_of_a_thin_plate(tmp_path):
     assert 'min_axis_height 7' in big_out and 'min_axis_height 4' in small_out
     assert big['gripper']['pads'] == '12mm' and small['gripper']['pads'] == '6mm'
     assert small['gripper']['limits_part_units']['max_opening'] == pytest.approx(116.0)
-    # Without --pads the cell's pick: the 6 mm pads feed the flat pose opposite the target.
+    # Without --pads the cell's pick: the plate's half turn makes the flat pose opposite the
+    # target the target's class, so every pad set feeds all drops and the larger pads win.
     picked_out, picked = _matrix(tmp_path, plate, '--gripper', gripper)
-    assert 'pads 6mm (picked: 100.0 % of drops fed' in picked_out
-    assert _accessible(picked) == everything
+    assert 'pads 12mm (picked: 100.0 % of drops fed' in picked_out
+    assert '6mm 100.0 %' in picked_out and _accessible(picked) == from_sides
     # Ideal point fingers, as asked or for a mesh file without a length unit.
     _, ideal = _matrix(tmp_path, plate, '--gripper', 'none')
     assert _accessible(ideal) == everything
@@ -202,10 +203,11 @@ def test_the_gripper_changes_the_matrix_of_a_thin_plate(tmp_path):
 
 def test_the_cell_gripper_is_the_default_and_flags_override_it(tmp_path):
     """The cell's square pads with 3 mm of clearance: a 14 mm plate (COG 7 mm up lying flat)
-    is grasped flat with its 6 mm pads (6 mm axis height) only, which the cell picks."""
+    is grasped flat with its 6 mm pads (6 mm axis height) only; its flipped flat pose is its
+    target's class (the half turn), so any pads feed it and the cell picks the largest."""
     plate = _plate(tmp_path, 14.0)
     out, picked = _matrix(tmp_path, plate)
-    assert 'gripper scara_pivot_gripper' in out and 'pads 6mm (picked' in out
+    assert 'gripper scara_pivot_gripper' in out and 'pads 12mm (picked' in out
     # The cell's planner (in metres) picks the same pads and has the same grasps.
     from pivot_planner.core.gripper import cell_gripper
     from pivot_planner.planning_service import PartsLibrary, PlannerSettings
@@ -217,7 +219,8 @@ def test_the_cell_gripper_is_the_default_and_flags_override_it(tmp_path):
     _, big = _matrix(tmp_path, plate, '--pads', '12mm')
     flat = [i for i, p in enumerate(big['stable_poses']) if p['com_height'] == pytest.approx(7.0)]
     assert not {i for i, _ in _accessible(big)} & set(flat)
-    assert {i for i, _ in _accessible(picked)} >= set(flat)
+    _, small = _matrix(tmp_path, plate, '--pads', '6mm')
+    assert {i for i, _ in _accessible(small)} >= set(flat)
     # The limit flags override the gripper's: at a least axis height of 7.5 mm the flat
     # poses have no grasp again.
     _, overridden = _matrix(tmp_path, plate, '--min-axis-height', '7.5')

@@ -11,22 +11,25 @@ API (ROS-free; rotations (3, 3) world <- part):
   ``pose_id`` that are the target (empty: not in its class);
 - ``equivalent_yaw(..., near_yaw)``: of them the one nearest ``near_yaw`` (a set-down that
   turns the wrist least);
+- ``class_lengths(lengths, classes, excluded)``: plan lengths (transition_graph.plan_lengths)
+  to the class of each goal pose, the fewest over its members;
 - ``check_target(group, poses, rotation, target_pose, target_yaw, tilt_tolerance,
   yaw_tolerance) -> TargetCheck``: on which pose of the class the part rests, its tilt, and
   the smallest yaw error modulo the symmetry (symmetry.match_pose on the facet it rests on).
 """
 
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
 from .errors import InvalidArgumentError, UnknownPoseError
 from .orientation import DOWN, rest_rotation, yaw_about_vertical
 from .stable_poses import StablePose
-from .symmetry import SymmetryGroup, match_pose, wrap_yaw
+from .symmetry import PoseClasses, SymmetryGroup, match_pose, wrap_yaw
+from .transition_graph import UNREACHABLE
 
-__all__ = ['TargetCheck', 'equivalent_yaws', 'equivalent_yaw', 'check_target']
+__all__ = ['TargetCheck', 'equivalent_yaws', 'equivalent_yaw', 'check_target', 'class_lengths']
 
 
 @dataclass(frozen=True)
@@ -113,3 +116,21 @@ def check_target(group: SymmetryGroup, poses: Sequence[StablePose], rotation,
     return TargetCheck(in_pose=bool(in_pose), at_target=bool(in_pose and match.equivalent),
                        pose_id=int(nearest.id), tilt=float(match.tilt),
                        yaw_error=float(match.yaw_error), yaw_free=bool(match.yaw_free))
+
+
+def class_lengths(lengths, classes: PoseClasses, excluded: Iterable[int] = ()) -> np.ndarray:
+    """(m, m) int: column j the fewest grasps (``lengths``, UNREACHABLE: none) from each pose to
+    any pose of j's class but those ``excluded`` (transient poses: never a goal); 0 from within
+    the class. The columns of excluded poses are kept."""
+    lengths = np.asarray(lengths)
+    excluded = set(int(k) for k in excluded)
+    result = np.array(lengths, copy=True)
+    never = np.iinfo(lengths.dtype).max
+    for members in classes.classes:
+        usable = [k for k in members if k not in excluded]
+        if len(usable) < 2:
+            continue
+        block = lengths[:, usable]
+        fewest = np.where(block == UNREACHABLE, never, block).min(axis=1)
+        result[:, usable] = np.where(fewest == never, UNREACHABLE, fewest)[:, None]
+    return result
