@@ -233,10 +233,12 @@ class PartsLibrary:
 
     def warm_up(self, part_id: str):
         """Compute what a first plan of the part needs (part, Gauss map and capture regions,
-        capturing grasps, the matrix at the part's friction), so that it is answered at once;
-        waits as long as that takes. Raises the part's load error."""
+        capturing grasps, the matrix at the part's friction, the symmetry and pose classes), so
+        that it is answered at once; waits as long as that takes. Raises the part's load
+        error."""
         with self._computations.unbounded():
             self.tumbling(part_id)
+            self.pose_classes(part_id)
             self.planning_matrix(part_id, 0.0, allow_capturing=True)
 
     def prepared(self, part_id: str) -> bool:

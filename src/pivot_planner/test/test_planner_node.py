@@ -25,6 +25,7 @@ from pivot_planner.core import (augmented_matrix, capture_regions, capturing_gra
                                 load_part, plan_lengths, shortest_plan, stable_poses,
                                 transition_matrix, tumble)
 from pivot_planner.core.orientation import DOWN, quaternion_to_matrix, yaw_about_vertical
+from pivot_planner.core.symmetry import part_symmetry, pose_classes
 from pivot_planner.planner_node import PlannerNode
 from pivot_planner.core.gripper import cell_gripper
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
@@ -238,7 +239,14 @@ def test_capturing_grasps_shorten_plans_between_opposite_faces(graph, library):
     limits = _node_limits(library, 'notched_block')
     augmented = augmented_matrix(transition_matrix(part, poses, 0.5, limits=limits),
                                  capturing_grasps(part, poses, regions, limits=limits))
-    for start, goal in opposite:
+    # The half turn about y makes some opposite faces one pose class: already the goal.
+    classes = pose_classes(part_symmetry(part), poses)
+    same = [(i, j) for i, j in opposite if classes.class_of[i] == classes.class_of[j]]
+    assert len(same) < len(opposite)
+    for start, goal in same:
+        response = _plan(graph, start_pose_id=start, goal_pose_id=goal, allow_capturing=True)
+        assert response.status.code == Status.SUCCESS and not response.plan.steps
+    for start, goal in sorted(set(opposite) - set(same)):
         pivots_only = _plan(graph, start_pose_id=start, goal_pose_id=goal)
         assert pivots_only.status.code == Status.SUCCESS
         assert not any(s.grasp.capturing for s in pivots_only.plan.steps)
@@ -316,8 +324,9 @@ def test_the_pads_are_reported_and_the_gripper_parameters_checked(graph):
     chamfered block's definition names its pads."""
     response = graph.call(LoadPart, 'load_part', part_id='notched_block', reload=False)
     assert response.status.code == Status.SUCCESS
-    assert 'pads 12mm (picked: 100.0 % of drops fed, 1.16 grasps expected; 6mm 100.0 %, ' \
-        '1.16; 9mm 100.0 %, 1.16)' in response.status.message
+    # 0.65 grasps expected (1.16 before the symmetry: pose 1 is the target pose 0's class).
+    assert 'pads 12mm (picked: 100.0 % of drops fed, 0.65 grasps expected; 6mm 100.0 %, ' \
+        '0.65; 9mm 100.0 %, 0.65)' in response.status.message
     response = graph.call(LoadPart, 'load_part', part_id='chamfered_block', reload=False)
     assert 'pads 12mm (named by the part definition)' in response.status.message
     listed = graph.call(ListParts, 'list_parts').status.message
