@@ -4,9 +4,9 @@ down at yaw 0. Its two flat faces are one pose class and its yaw repeats every q
 so a prism dropped on the flipped face is already in the target: one transfer feeds it. On
 the cell's pads (too large for its 6 mm axis height on a flat face) no pivot grasp flips it,
 so without symmetry such a drop had no plan at all and was recirculated. Six prisms are
-dropped in two waves, three on the flipped face at yaws off the target by more than the yaw tolerance
-modulo nothing but the quarter turn, three at random: all are fed, the flipped ones with one
-grasp each, and the ground truth is the target modulo the symmetry."""
+dropped in two waves, three on the flipped face at yaws 19 to 31 deg off the nearest quarter
+turn of the target yaw, three at random: all are fed, the flipped ones with one grasp each,
+and the ground truth is the target modulo the symmetry."""
 
 import math
 import os
