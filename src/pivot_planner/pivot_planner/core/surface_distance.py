@@ -51,6 +51,12 @@ class SurfaceDistanceTest:
         upper bound does not settle are measured exactly, worst first and in growing batches,
         so that a false answer costs a few points."""
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        # A lower bound first: every surface point lies within the spacing of a sample, so a
+        # point whose nearest sample is farther than distance + spacing is off the surface
+        # (most candidate symmetries of an asymmetric part fail here, at a k-d tree query).
+        nearest_sample, _ = self.tree.query(points)
+        if (nearest_sample > self.distance + self.spacing).any():
+            return False
         bound = self.bounds(points)
         suspects = np.flatnonzero(bound > self.distance)
         suspects = suspects[np.argsort(-bound[suspects])]
