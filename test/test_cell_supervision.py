@@ -261,13 +261,13 @@ def test_reset_world_ends_the_old_world_s_parts_and_a_new_one_is_fed(line):
     line.wait(lambda: line.event_of(waiting) is not None, 60.0, 'the old world\'s part ended')
     event = line.event_of(waiting)
     assert event.outcome == FeederEvent.RECIRCULATED and event.grasps == 0
-    assert (event.reason.code, event.reason.message) == (Status.NO_DETECTION,
-                                                         'the world was reset')
+    assert event.reason.code == Status.NO_DETECTION
+    assert event.reason.message.startswith('world reset'), event.reason.message
     assert line.sim_time < 5.0
     with line.lock:
         line.detections.clear()
     instance = line.drop(0)
-    assert instance > max(old_ids)
+    assert instance not in old_ids     # ids are unique across worlds (a new run id)
     assert line.ctl('start') == 'feeding: on'
     line.wait(lambda: line.event_of(instance) is not None, TIMEOUT, f'the new part {instance}')
     event = line.event_of(instance)

@@ -25,7 +25,10 @@ PROVIDERS = {
     'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil', 'shapely': 'python3-shapely',
     'trimesh': 'python3-trimesh-pip', 'pybullet': 'python3-pybullet-pip',
-    'numba': 'python3-numba', 'coacd': 'python3-coacd-pip',
+    'numba': 'python3-numba',
+    # No rosdep key exists for CoACD: scripts/requirements-core.txt installs it with pip, on
+    # the wheels and on a system ROS alike (the sim falls back to PyBullet's V-HACD without it).
+    'coacd': None,
 }
 # Keys known not to resolve (issue 18): they must not come back.
 UNRESOLVABLE = {'python3-trimesh', 'python3-pybullet'}
@@ -63,7 +66,7 @@ def test_every_import_is_an_exec_depend(package):
     unknown = sorted(module for module in modules if module not in PROVIDERS)
     assert not unknown, f'{package} imports {unknown}: add them to PROVIDERS and package.xml'
     missing = sorted(PROVIDERS[module] for module in modules
-                     if PROVIDERS[module] not in declared(package))
+                     if PROVIDERS[module] not in (None, *declared(package)))
     assert not missing, f'{package}/package.xml lacks exec_depends {missing}'
 
 
