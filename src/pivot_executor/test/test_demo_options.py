@@ -1,14 +1,15 @@
 """pivot-feeder-demo on one's own parts (issue 16 item 4): --parts-dir reaches every node of
 the cell, and an unknown part type, a target pose that does not exist or a library that is not
 there is one line and exit code 2, before any process starts. ROS-free (no node is started:
-the cell's process launcher is replaced by a recorder)."""
+the cell's process launcher, pivot_bringup.cell_launcher, is replaced by a recorder)."""
 
 import os
 import shutil
 
 import pytest
 
-from pivot_executor import cell_launcher, demo
+from pivot_bringup import cell_launcher
+from pivot_executor import demo
 from pivot_planner.ros_support import default_parts_dir
 
 

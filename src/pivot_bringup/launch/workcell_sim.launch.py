@@ -1,0 +1,29 @@
+"""The cell's workcell_sim node alone: `ros2 launch pivot_bringup workcell_sim.launch.py
+namespace:=cell1 [part_type:=...] [parts_dir:=DIR] [params_file:=FILE]` (cell.launch.py with
+roles:=sim: the same node description, parameter file and remappings)."""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+from launch.substitutions import LaunchConfiguration
+
+from pivot_bringup.cell_description import LAUNCH_ARGUMENTS
+
+ROLE = 'sim'
+
+
+def generate_launch_description():
+    passed = [name for name in LAUNCH_ARGUMENTS if name != 'roles']
+    arguments = [DeclareLaunchArgument(name, default_value=LAUNCH_ARGUMENTS[name][0],
+                                       description=LAUNCH_ARGUMENTS[name][1])
+                 for name in passed]
+    cell = os.path.join(get_package_share_directory('pivot_bringup'), 'launch',
+                        'cell.launch.py')
+    include = IncludeLaunchDescription(
+        PythonLaunchDescriptionSource(cell),
+        launch_arguments={**{name: LaunchConfiguration(name) for name in passed},
+                          'roles': ROLE}.items())
+    return LaunchDescription(arguments + [include])

@@ -1,0 +1,1 @@
+"""Bringup of the feeding cell: config/cell.yaml, cell_description, launch files."""
