@@ -13,10 +13,9 @@ import argparse
 import math
 import os
 
-from ament_index_python.packages import get_package_share_directory
 import numpy as np
-import yaml
 
+from pivot_bringup.cell_description import node_parameters
 from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
                                          squeeze_force)
 from pivot_executor.sim.belt import BeltConfig
@@ -30,10 +29,9 @@ from pivot_planner.ros_support import default_parts_dir
 
 
 def executor_defaults():
-    """The output place, regrasp spot [m] and yaw tolerance [rad] of config/executor.yaml."""
-    path = os.path.join(get_package_share_directory('pivot_executor'), 'config', 'executor.yaml')
-    with open(path, encoding='utf-8') as stream:
-        values = yaml.safe_load(stream)['executor']['ros__parameters']
+    """The output place, regrasp spot [m] and yaw tolerance [rad] of the cell's parameter
+    file (pivot_bringup config/cell.yaml)."""
+    values = node_parameters('executor')
     return ((values['place_x'], values['place_y']), (values['regrasp_x'], values['regrasp_y']),
             values['yaw_tolerance'])
 

@@ -8,7 +8,6 @@
    running node (read back with a GetParameters call), and a -p override after the file wins.
 """
 
-import os
 import time
 
 import pytest
