@@ -176,3 +176,28 @@ def test_the_launch_description_of_a_namespaced_cell():
     [planner] = cell_launch(namespace='/x', parts_dir='/lib', params_file='/f.yaml',
                             roles='planner')
     assert planner.launch_node_arguments()['parameters'] == ['/f.yaml', {'parts_dir': '/lib'}]
+
+
+def _planner_marker_topics():
+    """The topics planner_node publishes MarkerArray on, read from its source."""
+    path = os.path.join(SRC_DIR, 'pivot_planner', 'pivot_planner', 'planner_node.py')
+    with open(path, encoding='utf-8') as stream:
+        tree = ast.parse(stream.read())
+    return {call.args[1].value for call in ast.walk(tree) if isinstance(call, ast.Call)
+            and getattr(call.func, 'attr', None) == 'create_publisher'
+            and getattr(call.args[0], 'id', None) == 'MarkerArray'}
+
+
+def test_the_rviz_config_shows_the_planner_markers():
+    with open(os.path.join(PACKAGE_DIR, 'rviz', 'cell.rviz'), encoding='utf-8') as stream:
+        config = yaml.safe_load(stream)['Visualization Manager']
+    planner = read_parameter_file(SOURCE_FILE)['pivot_planner']
+    assert config['Global Options']['Fixed Frame'] == planner['marker_frame']
+    markers = [d for d in config['Displays'] if d['Class'] == 'rviz_default_plugins/MarkerArray']
+    topics = {d['Topic']['Value'] for d in markers}
+    assert topics == {f'/cell1/{topic}' for topic in _planner_marker_topics()}
+    assert len(topics) == 2
+    # The planner latches them: a late RViz must ask for transient-local to get them.
+    assert all(d['Topic']['Durability Policy'] == 'Transient Local' for d in markers)
+    share = os.path.dirname(os.path.dirname(cell_description.parameter_file()))
+    assert os.path.isfile(os.path.join(share, 'rviz', 'cell.rviz'))
