@@ -198,13 +198,19 @@ def node_launch(role, namespace, pads=None, parts_dir=None, params_file=None, re
                       tuple(parameters), cell_remappings(namespace, remap))
 
 
+def planner_parts_dir():
+    """The planner's installed parts library, the nodes' default parts_dir (as
+    pivot_planner.ros_support.default_parts_dir finds it; that module imports rclpy)."""
+    from ament_index_python.packages import get_package_share_directory
+    return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
+
+
 def run_pads(part_type, parts_dir=None):
     """The cell gripper's pads for a run feeding ``part_type`` (core.pad_choice, as the
     planner node picks them with its default settings): a PadChoice."""
     from pivot_planner.core.gripper import cell_gripper
     from pivot_planner.planning_service import PartsLibrary, PlannerSettings
-    from pivot_planner.ros_support import default_parts_dir
-    library = PartsLibrary(PlannerSettings(parts_dir=parts_dir or default_parts_dir(),
+    library = PartsLibrary(PlannerSettings(parts_dir=parts_dir or planner_parts_dir(),
                                            gripper=cell_gripper()))
     return library.pad_choice(part_type)
 

@@ -201,3 +201,45 @@ def test_the_rviz_config_shows_the_planner_markers():
     assert all(d['Topic']['Durability Policy'] == 'Transient Local' for d in markers)
     share = os.path.dirname(os.path.dirname(cell_description.parameter_file()))
     assert os.path.isfile(os.path.join(share, 'rviz', 'cell.rviz'))
+
+
+RUN_WITHOUT_ROS = '''
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in ('rclpy', 'launch', 'launch_ros') or name.endswith('_msgs'):
+            raise ImportError('blocked for the test: ' + name)
+        return None
+sys.meta_path.insert(0, Block())
+from pivot_bringup.cell_description import cell_launch
+launches = cell_launch(namespace='cell1', part_type='notched_block')
+print(' '.join(launch.launch_node_arguments()['name'] for launch in launches))
+'''
+
+
+def test_the_description_builds_without_rclpy_or_launch():
+    import subprocess
+    import sys
+    result = subprocess.run([sys.executable, '-c', RUN_WITHOUT_ROS], capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == [node.name for node in NODES]
+
+
+def test_restarting_a_role_checks_its_executable(tmp_path, monkeypatch):
+    started = []
+    monkeypatch.setattr(cell_launcher, 'get_package_prefix', lambda package: f'/p/{package}')
+    monkeypatch.setattr(cell_launcher.subprocess, 'Popen',
+                        lambda arguments, **kwargs: started.append(arguments))
+    cell = cell_launcher.Cell('/r', str(tmp_path), roles=())
+    cell.start('sensor', 'pose_sensor_sim', 'pose_sensor', ['seed:=4'])
+    assert started[0][0] == '/p/pose_sensor_sim/lib/pose_sensor_sim/pose_sensor'
+    assert started[0][-2:] == ['-p', 'seed:=4']
+    with pytest.raises(ValueError, match="role 'sensor' is pose_sensor_sim pose_sensor, not "
+                                         "pivot_executor executor"):
+        cell.start('sensor', 'pivot_executor', 'executor')
+
+
+def test_the_default_parts_dir_is_the_nodes_default():
+    from pivot_planner.ros_support import default_parts_dir
+    assert cell_description.planner_parts_dir() == default_parts_dir()
