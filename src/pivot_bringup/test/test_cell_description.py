@@ -54,7 +54,7 @@ def test_the_overrides_are_in_the_file():
 def test_a_bad_parameter_file_is_refused_naming_the_problem(tmp_path, text, message):
     path = tmp_path / 'cell.yaml'
     path.write_text(text)
-    with pytest.raises(ValueError, match=None) as error:
+    with pytest.raises(ValueError) as error:
         read_parameter_file(str(path))
     assert message in str(error.value) and str(path) in str(error.value)
 
@@ -89,8 +89,9 @@ def test_wheel_launcher_passes_the_file_then_the_overrides(tmp_path, monkeypatch
         assert '/clock:=/c1/clock' in command and 'a:=/b' in command
         file_at = command.index('--params-file')
         assert command[file_at + 1] == str(params)
-        overrides = [command[i + 1] for i, a in enumerate(command) if a == '-p']
-        assert all(command.index('-p') > file_at for _ in overrides)
+        flags = [i for i, a in enumerate(command) if a == '-p']
+        assert flags and min(flags) > file_at    # -p after the file: they win
+        overrides = [command[i + 1] for i in flags]
         expected = [f'parts_dir:={tmp_path}'] + (['pads:=9mm'] if node.gets_pads else [])
         assert overrides == expected + ['seed:=3'], node.role
 

@@ -2,6 +2,7 @@
 pivot_bringup.cell_description): re-exported here for the tests, the demo and the benches that
 import it from pivot_executor."""
 
-from pivot_bringup.cell_launcher import (Cell, cell_clock_topic, cell_pads,  # noqa: F401
-                                         executable)
-from pivot_bringup.cell_description import ROLES  # noqa: F401
+from pivot_bringup.cell_description import ROLES
+from pivot_bringup.cell_launcher import Cell, cell_clock_topic, cell_pads, executable
+
+__all__ = ['Cell', 'ROLES', 'cell_clock_topic', 'cell_pads', 'executable']
