@@ -15,7 +15,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
-from pivot_executor.cell_launcher import Cell
+from pivot_executor.cell_launcher import Cell, cell_clock_topic
 from pivot_msgs.msg import ExecutorState, FeederEvent, PartDetectionArray, PartStateArray, Status
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 
@@ -34,7 +34,8 @@ class Watcher:
         self.node.create_subscription(PartStateArray, 'part_states', self._on_states, 10)
         self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 50)
         self.node.create_subscription(ExecutorState, 'executor_state', self._on_state, 10)
-        self.node.create_subscription(Clock, '/clock', self._on_clock, 10)
+        # The cell's own sim clock (every node of the cell has '/clock' remapped to it).
+        self.node.create_subscription(Clock, cell_clock_topic(NAMESPACE), self._on_clock, 10)
         self.frames = []     # exposure stamps of the camera's frames [s of sim time]
         self.node.create_subscription(
             PartDetectionArray, 'part_detections',
