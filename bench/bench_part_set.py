@@ -27,7 +27,7 @@ from pivot_msgs.msg import FeederEvent  # noqa: E402
 
 def run_cell(part_type, parts_dir, parts, seed, out, namespace):
     """One DemoRun of ``parts`` parts: (events, sim-time span [s], wall [s])."""
-    from pivot_executor.demo import DemoRun, _parser
+    from pivot_bringup.demo import DemoRun, _parser
     args = _parser().parse_args([
         '--parts', str(parts), '--part-type', part_type, '--parts-dir', parts_dir,
         '--seed', str(seed), '--out', out, '--namespace', namespace,

@@ -8,7 +8,7 @@ import argparse
 import os
 import time
 
-from pivot_executor.demo import DemoRun
+from pivot_bringup.demo import DemoRun
 
 
 def resident_mb(pid):

@@ -31,7 +31,7 @@ import os
 
 import numpy as np
 
-from pivot_executor.demo import DemoRun
+from pivot_bringup.demo import DemoRun
 from pivot_msgs.msg import ExecutorState, FeederEvent
 from pivot_planner.core.gripper import cell_gripper
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings

@@ -18,5 +18,5 @@ parts="$(python -c 'from ament_index_python.packages import get_package_share_di
     --from 4 --to 0 --json "${WS}/out/notched_block_path.json"
 echo "[demo] the feeding cell: 4 processes, 20 parts (a few minutes)"
 # shellcheck disable=SC2086
-"${WS}/scripts/ros2run" pivot_executor pivot-feeder-demo --out "${WS}/out" ${DEMO_ARGS:-}
+"${WS}/scripts/ros2run" pivot_bringup pivot-feeder-demo --out "${WS}/out" ${DEMO_ARGS:-}
 echo "[demo] wrote out/demo_report.txt, out/demo_timeline.png, out/notched_block_matrix.{json,png}"

@@ -20,8 +20,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
-from pivot_executor.cell_launcher import Cell
-from pivot_executor.demo import part_cog, supply_pitch
+from pivot_bringup.cell_launcher import Cell
+from pivot_bringup.demo import part_cog, supply_pitch
 from pivot_msgs.msg import ExecutorState, FeederEvent, PartStateArray, Status
 from pivot_msgs.srv import FeederControl, SetTargetPose, SpawnPart
 from pivot_planner.core import load_library_part, read_definition

@@ -13,7 +13,7 @@ import argparse
 
 import pytest
 
-from pivot_executor.demo import DemoRun, fed_pose_errors, pose_classes_of
+from pivot_bringup.demo import DemoRun, fed_pose_errors, pose_classes_of
 from pivot_msgs.msg import FeederEvent
 from pivot_planner.ros_support import default_parts_dir
 

@@ -15,7 +15,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
-from pivot_executor.cell_launcher import Cell, cell_clock_topic
+from pivot_bringup.cell_launcher import Cell, cell_clock_topic
 from pivot_msgs.msg import ExecutorState, FeederEvent, PartDetectionArray, PartStateArray, Status
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 

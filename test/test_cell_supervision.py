@@ -23,8 +23,8 @@ from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
-from pivot_executor.cell_launcher import Cell, cell_clock_topic, executable
-from pivot_executor.demo import fed_pose_errors
+from pivot_bringup.cell_launcher import Cell, cell_clock_topic, executable
+from pivot_bringup.demo import fed_pose_errors
 from pivot_msgs.action import FeedPart
 from pivot_msgs.msg import ExecutorState, FeederEvent, PartDetectionArray, PartStateArray, Status
 from pivot_msgs.srv import GetStatistics, RemovePart, ResetWorld, SpawnPart

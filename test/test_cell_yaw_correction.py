@@ -20,7 +20,7 @@ from rclpy.executors import SingleThreadedExecutor
 from scipy.spatial.transform import Rotation
 import trimesh
 
-from pivot_executor.cell_launcher import Cell
+from pivot_bringup.cell_launcher import Cell
 from pivot_msgs.msg import ExecutorState, FeederEvent, PartStateArray, Status
 from pivot_msgs.srv import FeederControl, SetTargetPose, SpawnPart
 from pivot_planner.core import load_library_part, read_definition

@@ -13,7 +13,7 @@ import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 
-from pivot_executor.cell_launcher import executable
+from pivot_bringup.cell_launcher import executable
 from pivot_msgs.action import FeedPart
 from pivot_msgs.msg import PartDetection, PartDetectionArray
 from pivot_msgs.srv import GetStatistics

@@ -11,7 +11,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from pivot_executor.cell_launcher import executable
+from pivot_bringup.cell_launcher import executable
 from pivot_executor.feeding import REMOVED_PARTS_KEPT
 from pivot_msgs.msg import FeederEvent, PartDetection, PartDetectionArray, Status
 from pivot_msgs.srv import GetStatistics

@@ -13,8 +13,8 @@ import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 
-from pivot_executor.cell_launcher import Cell
-from pivot_executor.demo import fed_pose_errors
+from pivot_bringup.cell_launcher import Cell
+from pivot_bringup.demo import fed_pose_errors
 from pivot_msgs.action import FeedPart
 from pivot_msgs.msg import FeederEvent, PartDetectionArray, PartStateArray, Status
 from pivot_msgs.srv import SpawnPart

@@ -18,7 +18,9 @@ SRC = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'src')
 # (rosdistro's rosdep/python.yaml: pip-only packages end in -pip).
 PROVIDERS = {
     'rclpy': 'rclpy', 'ament_index_python': 'ament_index_python', 'pivot_msgs': 'pivot_msgs',
-    'pivot_planner': 'pivot_planner', 'builtin_interfaces': 'builtin_interfaces',
+    'pivot_planner': 'pivot_planner', 'pivot_executor': 'pivot_executor',
+    'pose_sensor_sim': 'pose_sensor_sim', 'launch': 'launch', 'launch_ros': 'launch_ros',
+    'builtin_interfaces': 'builtin_interfaces',
     'geometry_msgs': 'geometry_msgs', 'rcl_interfaces': 'rcl_interfaces',
     'std_msgs': 'std_msgs', 'visualization_msgs': 'visualization_msgs',
     'sensor_msgs': 'sensor_msgs', 'rosgraph_msgs': 'rosgraph_msgs',
@@ -32,7 +34,7 @@ PROVIDERS = {
 }
 # Keys known not to resolve (issue 18): they must not come back.
 UNRESOLVABLE = {'python3-trimesh', 'python3-pybullet'}
-PACKAGES = ('pivot_planner', 'pivot_executor', 'pose_sensor_sim')
+PACKAGES = ('pivot_planner', 'pivot_executor', 'pose_sensor_sim', 'pivot_bringup')
 
 
 def imported_modules(package):

@@ -4,7 +4,7 @@ import subprocess
 
 import pytest
 
-from pivot_executor.cell_launcher import Cell, executable
+from pivot_bringup.cell_launcher import Cell, executable
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 

@@ -10,11 +10,18 @@
   <license>Apache-2.0</license>
 
   <!-- the nodes the cell starts -->
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>pivot_msgs</exec_depend>
   <exec_depend>pivot_planner</exec_depend>
   <exec_depend>pivot_executor</exec_depend>
   <exec_depend>pose_sensor_sim</exec_depend>
   <!-- cell_description, cell_launcher -->
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- launch/*.launch.py -->
   <exec_depend>launch</exec_depend>

@@ -21,4 +21,7 @@ setup(
     maintainer_email='maintainers@pivot-feeder.org',
     description='The cell parameter file, cell description and launch files of the feeder.',
     license='Apache-2.0',
+    entry_points={'console_scripts': [
+        'pivot-feeder-demo = pivot_bringup.demo:main',
+    ]},
 )

@@ -23,6 +23,6 @@ setup(
         'workcell_sim = pivot_executor.workcell_sim_node:main',
         'executor = pivot_executor.executor_node:main',
         'pivot-feeder-ctl = pivot_executor.supervisor_cli:main',
-        'pivot-feeder-demo = pivot_executor.demo:main',
+        'pivot-feeder-demo = pivot_bringup.demo:main',
     ]},
 )

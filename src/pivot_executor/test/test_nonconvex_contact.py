@@ -22,10 +22,10 @@ from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_piv
 from pivot_executor.sim import create_part_body
 from pivot_executor.sim.pivot_cycle import run_pivot_cycle
 from pivot_executor.sim.workcell import Workcell
-from pivot_planner.core import (load_library_part, read_definition, stable_poses,
+from pivot_planner.core import (GripperLimits, load_library_part, read_definition, stable_poses,
                                 transition_matrix)
 from pivot_planner.core.orientation import DOWN, rest_rotation
-from pivot_planner.planning_service import NODE_LIMITS
+from pivot_planner.core.gripper import cell_gripper
 
 PARTS = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
 SAMPLES = ('chamfered_block', 'motor_cover', 'notched_block')
@@ -37,7 +37,11 @@ MU_MAX = 2.0
 # The planner node's limits, and contacts at least 1 mm from their face's edges: at an edge
 # the jaw meets both faces and the line may graze the other face's plane, where no 0.5 mm
 # criterion can tell a contact from the margin of the face it runs along.
-PAD_LIMITS = replace(NODE_LIMITS, fingertip_radius=1e-3)
+# The cell gripper's swing limits (its least hang and start lever); the pads' size is left out
+# so that the test sees every grasp the decomposition must hold.
+SWING_LIMITS = GripperLimits(min_hang_distance=cell_gripper().min_hang_distance,
+                             min_start_lever=cell_gripper().min_start_lever)
+PAD_LIMITS = replace(SWING_LIMITS, fingertip_radius=1e-3)
 PROBE_RADIUS = 1e-5     # [m] the sphere whose distance to the shape is queried
 STEP_TOLERANCE = 1e-5   # [m] a ray this near the collision surface has met it
 
@@ -127,7 +131,7 @@ def test_a_grasp_on_the_bracket_notch_is_held():
     notch side) and its outer face, where the convex hull is 13.9 mm wide."""
     part = l_bracket()
     poses = stable_poses(part, min_margin=5e-4)
-    matrix = transition_matrix(part, poses, mu=np.inf, limits=NODE_LIMITS)
+    matrix = transition_matrix(part, poses, mu=np.inf, limits=SWING_LIMITS)
     arc = matrix.transitions[1][4]
     assert np.allclose(poses[1].normal, [0, 0, -1]) and np.allclose(poses[4].normal, [-1, 0, 0])
     opening = np.linalg.norm(arc.grasp.contact_positive - arc.grasp.contact_negative)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from pivot_executor.demo import fed_pose_errors_of
+from pivot_bringup.demo import fed_pose_errors_of
 from pivot_executor.pivot_motion import plan_pivot_motion
 from pivot_executor.target_pose import final_set_down, set_down_yaw
 from pivot_planner.core import part_from_arrays, stable_poses
