@@ -1,4 +1,3 @@
-
 from setuptools import find_packages, setup
 
 package_name = 'pose_sensor_sim'
