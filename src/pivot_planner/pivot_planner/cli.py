@@ -25,7 +25,7 @@ from .core.part_library import load_definition_part, read_definition
 from .core.symmetry import part_symmetry, pose_classes
 from .core.transition_graph import UNREACHABLE, check_mu
 from .planning_service import PlannerSettings
-from . import report
+from . import feedability_report, report
 
 
 def _triple(text):
@@ -108,6 +108,7 @@ def _parser():
                          help='draw basins and capture regions like Fig. 10')
     path.add_argument('--from', dest='start', type=int, required=True)
     path.add_argument('--to', dest='goal', type=int, required=True)
+    feedability_report.add_parser(commands, common)
     return parser
 
 
@@ -220,6 +221,8 @@ def run(argv=None):
           f'{[round(float(v), 6) for v in part.com]} (mesh units)')
     print(f'{len(poses)} stable poses'
           f'{"; star-shaped about the COG" if part.star_shaped else ""}')
+    if args.command == 'feedability':
+        return feedability_report.run(args, part, poses)
     if args.command == 'poses':
         group = part_symmetry(part)
         classes = pose_classes(group, poses)

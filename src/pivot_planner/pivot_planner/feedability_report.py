@@ -1,0 +1,199 @@
+"""``pivot-plan feedability``: the feedability report of a part (core.feedability) as a table,
+JSON and a one-page figure, with the gripper's pads scored for the target class."""
+
+import json
+import os
+import time
+
+import numpy as np
+
+from .core import GripperLimits, InvalidArgumentError, capture_regions, gauss_map
+from .core.feedability import feedability, pad_scores
+from .core.gripper import default_gripper_file, gripper_limits, read_gripper
+from .core.pad_choice import PadChoice
+from .core.symmetry import part_symmetry, pose_classes
+from .core.transition_graph import check_mu
+from .planning_service import PlannerSettings
+from . import report
+
+__all__ = ['add_parser', 'run', 'feedability_table', 'draw_feedability']
+
+
+def add_parser(commands, common):
+    """The ``feedability`` subcommand; ``common`` adds the part options every command has."""
+    sub = commands.add_parser('feedability', help='per start class: drop probability, grasps '
+                              'to the target class, what blocks it; fraction fed and ppm')
+    common(sub)
+    sub.add_argument('--target', type=int, metavar='CLASS',
+                     help="target pose class (pivot-plan poses lists them; default: the part "
+                          "definition's default_target_pose's class, class 0 for a mesh file)")
+    sub.add_argument('--mu', type=float, help="static friction (default: the part "
+                                              "definition's mu)")
+    sub.add_argument('--gripper', metavar='FILE',
+                     help="gripper description YAML (default: the cell's); 'none': ideal "
+                          "point fingers")
+    sub.add_argument('--pads', help="pads of the gripper's set to mount (default: the part "
+                                    "definition's, else the best for the target class)")
+    sub.add_argument('--length-unit', type=float, metavar='METRES',
+                     help="metres per unit of a mesh file's coordinates, for the gripper's "
+                          "limits (without it a mesh file gets ideal point fingers)")
+    sub.add_argument('--figure', metavar='FILE.png',
+                     help='draw drop probability per start class coloured by grasps needed')
+    return sub
+
+
+def _gripper(args, part, poses, probabilities, classes, target, mu, transient, shallow_of):
+    """(limits in part units, PadChoice or None, the JSON of the gripper, shallow poses)."""
+    definition = args.definition
+    if definition is not None and args.length_unit is not None:
+        raise InvalidArgumentError('--length-unit is for a mesh file: the part definition '
+                                   f'gives its units ({definition.units:g} m)')
+    if args.gripper == 'none' or (definition is None and args.length_unit is None):
+        if args.gripper not in (None, 'none') or args.pads:
+            raise InvalidArgumentError('--gripper and --pads on a mesh file need --length-unit '
+                                       '(metres per unit of its coordinates)')
+        return GripperLimits(), None, None, shallow_of(None)
+    unit = definition.units if definition is not None else args.length_unit
+    path = args.gripper or default_gripper_file()
+    gripper = read_gripper(path)
+    shallow = shallow_of(unit)
+
+    def limits_of(mounted):
+        return gripper_limits(mounted, unit)
+
+    scored = pad_scores(gripper, limits_of, part, poses, probabilities, classes, target, mu,
+                        PlannerSettings.pad_choice_steps, transient, shallow)
+    named = args.pads or (definition.pads if definition is not None else None)
+    choice = scored if named is None else PadChoice(
+        gripper.pad(named).name, 'command line' if args.pads else 'part definition',
+        scored.scores)
+    limits = limits_of(gripper.with_pads(choice.pad))
+    return limits, choice, {'file': os.path.abspath(path), 'pads': choice.pad,
+                            'best_pads': scored.pad}, shallow
+
+
+def run(args, part, poses) -> int:
+    """Print the report; write --json and --figure. Exit code 0."""
+    begin = time.perf_counter()
+    definition = args.definition
+    if args.mu is None and definition is None:
+        raise InvalidArgumentError('--mu is needed for a mesh file (a part definition gives '
+                                   'its mu)')
+    mu = check_mu(args.mu if args.mu is not None else definition.mu)
+    gauss = gauss_map(part, poses, transient_depth=args.transient_depth)
+    probabilities = gauss.probabilities()
+    classes = pose_classes(part_symmetry(part), poses)
+    if args.target is not None:
+        target = args.target
+        if not 0 <= target < len(classes.classes):
+            raise InvalidArgumentError(
+                f'--target {target} is not a pose class: the part has {len(classes.classes)} '
+                f'classes 0..{len(classes.classes) - 1} ({report_classes(classes)})')
+    elif definition is not None:
+        if not 0 <= definition.default_target_pose < len(poses):
+            raise InvalidArgumentError(f'default_target_pose {definition.default_target_pose} '
+                                       f'is not one of the stable poses 0..{len(poses) - 1}')
+        target = classes.class_of[definition.default_target_pose]
+    else:
+        target = 0
+    depths = capture_regions(gauss).well_depths()
+
+    def shallow_of(unit):
+        if unit is None:
+            return frozenset()
+        limit = PlannerSettings.min_well_depth / unit
+        return frozenset(int(i) for i in np.flatnonzero(depths < limit))
+
+    limits, pads, gripper_json, shallow = _gripper(args, part, poses, probabilities, classes,
+                                                   target, mu, gauss.transient, shallow_of)
+    result = feedability(part, poses, probabilities, classes, target, mu, limits,
+                         gauss.transient, gauss.rolls_into, shallow, pads=pads)
+    if pads is not None:
+        print(f'gripper {gripper_json["file"]}: {pads.describe()}; best for class {target}: '
+              f'{gripper_json["best_pads"]}')
+    print('limits in part units: ' + (', '.join(
+        f'{k} {v:g}' for k, v in vars(limits).items() if v is not None) or
+        'none (ideal point fingers)'))
+    print(feedability_table(result))
+    print(result.summary())
+    if args.json:
+        document = {'schema': 'pivot_planner/feedability/1', 'units': 'mesh file units',
+                    'part': report.part_json(part), 'transient_depth': args.transient_depth,
+                    'feedability': result.to_json(), 'summary': result.summary(),
+                    'timing_s': time.perf_counter() - begin}
+        if gripper_json is not None:
+            document['gripper'] = gripper_json
+        with open(args.json, 'w', encoding='utf-8') as stream:
+            json.dump(document, stream, indent=1)
+    if args.figure:
+        draw_feedability(result, args.figure, title=os.path.basename(part.source))
+    return 0
+
+
+def report_classes(classes) -> str:
+    return '; '.join(f'{i}: poses {",".join(map(str, c))}' for i, c in enumerate(classes.classes))
+
+
+def feedability_table(result) -> str:
+    """The per start class table."""
+    lines = [f'target class {result.target_class} (poses '
+             f'{",".join(map(str, result.target_poses))}), mu {result.mu:g}',
+             f'{"class":>5}  {"poses":<14} {"P(drop)":>8}  {"grasps":>6}  {"worst mu":>8}  '
+             f'{"plan":<16} blocked by']
+    for c in result.classes:
+        poses = ','.join(map(str, c.poses))
+        if c.transient:
+            grasps, worst, plan = '-', '-', f'rolls into class {c.rolls_into}'
+        elif c.reachable:
+            grasps, worst, plan = str(c.grasps), f'{c.bottleneck_mu:.3f}', \
+                ' -> '.join(map(str, c.plan))
+        else:
+            grasps, worst, plan = 'none', '-', ''
+        lines.append(f'{c.class_id:>5}  {poses[:14]:<14} {c.probability:>8.4f}  {grasps:>6}  '
+                     f'{worst:>8}  {plan[:16]:<16} {c.block_reason}')
+    model = result.cycle_model
+    lines.append(f'fraction fed {result.fraction_fed:.4f}; cycles per fed part '
+                 f'{result.cycles_per_fed_part:.3f}; parts per minute '
+                 f'{result.parts_per_minute:.1f} = 60 / (T0 {model.t0:g} s + Tc {model.tc:g} s '
+                 f'x cycles) [{model.source}]')
+    return '\n'.join(lines)
+
+
+def draw_feedability(result, path: str, title: str = ''):
+    """One page: drop probability per start class, coloured by the grasps it needs (grey
+    and hatched with the blocking limit where unreachable)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    starts = result.classes
+    reach = [c.grasps for c in starts if c.reachable]
+    most = max(reach, default=0)
+    cmap = plt.get_cmap('viridis', most + 1)
+    figure, axes = plt.subplots(figsize=(8.27, 5.8))
+    handles = {}
+    for index, c in enumerate(starts):
+        if c.reachable:
+            colour, hatch, label = cmap(c.grasps), None, f'{c.grasps} grasps'
+        else:
+            colour, hatch = '0.8', '//'
+            label = 'transient (rolls on)' if c.transient else f'blocked: {c.blocked_by}'
+        axes.bar(index, c.probability, color=colour, hatch=hatch, edgecolor='k')
+        handles.setdefault(label, Patch(facecolor=colour, hatch=hatch, edgecolor='k',
+                                        label=label))
+        text = str(c.grasps) if c.reachable else ('t' if c.transient else 'x')
+        axes.text(index, c.probability, text, ha='center', va='bottom')
+    axes.set_xticks(range(len(starts)))
+    axes.set_xticklabels([f'{c.class_id}\n({",".join(map(str, c.poses[:4]))}'
+                          f'{"..." if len(c.poses) > 4 else ""})' for c in starts],
+                         fontsize=8)
+    axes.set_xlabel('start class (poses)')
+    axes.set_ylabel('drop probability')
+    axes.legend(handles=list(handles.values()), fontsize=8)
+    axes.set_title(f'{title}: to class {result.target_class} at mu {result.mu:g}: '
+                   f'{100 * result.fraction_fed:.1f} % fed, {result.parts_per_minute:.1f} '
+                   f'parts/min predicted', fontsize=10)
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
