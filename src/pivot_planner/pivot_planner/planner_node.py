@@ -247,8 +247,14 @@ class PlannerNode(Node):
                       for part_id in library.part_ids()}
             pads = ', '.join(f'{part_id} {choice.pad}' for part_id, choice in chosen.items()
                              if choice is not None)
+            # The feedability of the parts that have one (load_part makes it).
+            feeds = [(part_id, library.known_feedability(part_id))
+                     for part_id in library.part_ids()]
+            feeds = '; '.join(f'{part_id}: {report.summary()}' for part_id, report in feeds
+                              if report is not None)
             response.status = convert.status(message=f'{len(response.parts)} parts'
-                                             + (f'; pads: {pads}' if pads else ''))
+                                             + (f'; pads: {pads}' if pads else '')
+                                             + (f' | {feeds}' if feeds else ''))
         return self._answer(response, work)
 
     def _load_part(self, request, response):
@@ -261,9 +267,14 @@ class PlannerNode(Node):
             if entry.error is not None:
                 raise entry.error
             choice = library.pad_choice(request.part_id)
+            try:
+                feeds = library.feedability(request.part_id).summary()
+            except PivotPlannerError as error:   # the part is loaded all the same
+                feeds = f'feedability: {error}'
             response.status = convert.status(
                 message=f'{request.part_id}: {len(entry.loaded.poses)} stable poses'
                         + (f'; {choice.describe()}' if choice is not None else '')
+                        + f'; {feeds}'
                         + ''.join(f'; warning: {w}' for w in entry.loaded.model.warnings))
             self._publish_pose_markers(request.part_id, entry.loaded)
         return self._answer(response, work)

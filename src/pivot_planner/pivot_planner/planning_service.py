@@ -20,10 +20,12 @@ from .core import (DEFAULT_TRANSIENT_DEPTH, CaptureGrasp, CaptureRegions, GaussM
                    UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
+from .core.feedability import Feedability, block_reason, blocking_limit, feedability
 from .core.gripper import GripperModel, gripper_limits
 from .core.pad_choice import PadChoice, choose_pads
 from .core.orientation import (DOWN, check_yaw, classify_orientation, pivot_rotation,
                                quaternion_to_matrix, rest_rotation, yaw_about_vertical)
+from .core.symmetry import part_symmetry, pose_classes
 from .core.transition_graph import UNREACHABLE, Plan, check_mu, plan_lengths
 
 __all__ = ['PlannerSettings', 'LoadedPart', 'PlanResult', 'PartsLibrary', 'PartStatus',
@@ -121,6 +123,9 @@ class PartsLibrary:
         self._tumbling: Dict[str, Tumbling] = {}
         self._captures: Dict[str, Dict[Tuple[int, int], Optional[CaptureGrasp]]] = {}
         self._pad_choices: Dict[str, PadChoice] = {}
+        self._feedability: Dict[str, Feedability] = {}
+        # Per part: (mu, blocking_limit's relaxed matrices at it), for the last mu asked.
+        self._relaxed: Dict[str, Tuple[float, dict]] = {}
         self._computations = Computations(self._lock, settings.request_timeout,
                                           settings.max_computations)
 
@@ -212,6 +217,8 @@ class PartsLibrary:
             self._tumbling.pop(part_id, None)
             self._captures.pop(part_id, None)
             self._pad_choices.pop(part_id, None)
+            self._feedability.pop(part_id, None)
+            self._relaxed.pop(part_id, None)
         return self.status(part_id)
 
     def tumbling(self, part_id: str) -> Tumbling:
@@ -325,6 +332,46 @@ class PartsLibrary:
                                          lambda: store.get(part_id, MISSING), compute,
                                          f'{describe} of {part_id!r}')
 
+    # -- feedability -------------------------------------------------------------------------
+    def feedability(self, part_id: str) -> Feedability:
+        """The part's feedability report (core.feedability) to its default target pose's
+        class, at its friction, with the pads mounted for it; computed once."""
+        part = self.part(part_id)
+        return self._once(self._feedability, part_id, part,
+                          lambda: self._make_feedability(part_id, part), 'the feedability')
+
+    def _make_feedability(self, part_id, part):
+        target = part.definition.default_target_pose
+        if not 0 <= target < len(part.poses):
+            raise InvalidArgumentError(f'default_target_pose {target} is not one of the '
+                                       f'stable poses 0..{len(part.poses) - 1}')
+        gauss = self.tumbling(part_id).gauss
+        classes = pose_classes(part_symmetry(part.model), part.poses)
+        mu = part.definition.mu
+        return feedability(part.model, part.poses, gauss.probabilities(), classes,
+                           classes.class_of[target], mu, self.limits(part_id),
+                           self.transient_poses(part_id), gauss.rolls_into,
+                           self.shallow_poses(part_id), matrix=self.matrix(part_id, mu),
+                           pads=self.pad_choice(part_id))
+
+    def known_feedability(self, part_id: str) -> Optional[Feedability]:
+        """The part's feedability report if it has been made (nothing is computed)."""
+        with self._lock:
+            return self._feedability.get(part_id)
+
+    def _blocking_reason(self, part_id, start, goal, mu) -> str:
+        """Words for what blocks every pivot-grasp plan from start to goal at mu."""
+        part = self.part(part_id)
+        with self._lock:
+            if self._relaxed.get(part_id, (None,))[0] != mu:
+                self._relaxed[part_id] = (mu, {})
+            matrices = self._relaxed[part_id][1]
+        key = blocking_limit(part.model, part.poses, start, [goal], mu, self.limits(part_id),
+                             self.matrix(part_id, mu, negative_means_default=False),
+                             self.shallow_poses(part_id), self.transient_poses(part_id),
+                             matrices)
+        return block_reason(key)
+
     # -- results ---------------------------------------------------------------------------
     @staticmethod
     def resolve_mu(part: LoadedPart, mu: float, negative_means_default: bool = True) -> float:
@@ -419,9 +466,13 @@ class PartsLibrary:
             reason = 'at any number of grasps' if fewest < 0 else \
                 f'within {max_steps} grasps (the fewest is {fewest})'
             kinds = 'pivot or capturing grasps' if allow_capturing else 'pivot grasps'
+            blocked = ''
+            if fewest < 0:
+                why = self._blocking_reason(part_id, start_pose, goal_pose, matrix.mu)
+                blocked = f'; blocked by {why} (the first relaxation that gives a plan)'
             raise UnreachableGoalError(f'no plan of {kinds} from pose {start_pose} to pose '
                                        f'{goal_pose} of {part_id!r} {reason} at '
-                                       f'mu = {matrix.mu:g}')
+                                       f'mu = {matrix.mu:g}{blocked}')
         orientations, tumbles = [], []
         for index, step in enumerate(plan.steps):
             goal_normal = part.poses[step.to_id].normal

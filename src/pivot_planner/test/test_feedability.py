@@ -213,3 +213,31 @@ def test_cli_feedability_of_the_plate_at_the_default_transient_depth(plate_files
         if start['class'] != flat:
             assert start['transient'] and start['rolls_into_class'] == flat
             assert start['probability'] == pytest.approx(0.0)
+
+
+def test_the_planner_reports_feedability_and_names_the_block_of_an_unreachable_plan(tmp_path):
+    from pivot_planner.core import UnreachableGoalError
+    from pivot_planner.planning_service import PartsLibrary, PlannerSettings
+    trimesh.creation.box(PLATE).export(str(tmp_path / 'plate.stl'))
+    definition = tmp_path / 'plate.yaml'
+
+    def define(target):
+        definition.write_text(f'mesh: plate.stl\nunits: 0.001\nmu: 0.5\n'
+                              f'default_target_pose: {target}\n')
+
+    define(0)
+    library = PartsLibrary(PlannerSettings(str(tmp_path), gripper=_gripper(0.001),
+                                           pads='12mm', transient_depth=0.0))
+    poses = library.part('plate').poses
+    side = next(p.id for p in poses if abs(abs(p.normal[1]) - 1.0) < 1e-9)
+    flat = next(p.id for p in poses if abs(abs(p.normal[2]) - 1.0) < 1e-9)
+    define(side)
+    library.reload('plate')
+    summary = library.feedability('plate').summary()
+    assert 'blocked by pads too big for the axis height' in summary
+    assert library.known_feedability('plate') is library.feedability('plate')
+    with pytest.raises(UnreachableGoalError, match='blocked by pads too big for the axis '
+                                                   'height'):
+        library.plan('plate', goal_pose=side, start_pose=flat)
+    # A goal reached from the start has a plan as before.
+    assert len(library.plan('plate', goal_pose=flat, start_pose=side).plan.steps) == 1

@@ -31,7 +31,7 @@ from .symmetry import PoseClasses
 from .transition_graph import UNREACHABLE, TransitionMatrix, shortest_plan, transition_matrix
 
 __all__ = ['BLOCKING_LIMITS', 'CycleModel', 'DEFAULT_CYCLE_MODEL', 'StartClass', 'Feedability',
-           'feedability', 'class_lengths', 'pad_scores', 'block_reason',
+           'feedability', 'blocking_limit', 'class_lengths', 'pad_scores', 'block_reason',
            'SEVERAL', 'GEOMETRY']
 
 # What may block a start class, in the order relaxations are tried: (key, the GripperLimits
@@ -216,6 +216,36 @@ def _relaxations(limits: GripperLimits, mu: float):
             yield key, replace(limits, **{key: None}), mu
 
 
+def blocking_limit(part: PartModel, poses: Sequence[StablePose], start: int,
+                   targets: Sequence[int], mu: float, limits: GripperLimits,
+                   matrix: Optional[TransitionMatrix] = None, shallow: Iterable[int] = (),
+                   transient: Iterable[int] = (), matrices: Optional[Dict] = None) -> str:
+    """What blocks every plan from ``start`` to ``targets``: the first key of BLOCKING_LIMITS
+    whose relaxation alone (the limit lifted, or mu = inf) reaches a target, else SEVERAL when
+    all of them together do, else GEOMETRY. ``matrix`` is the one at ``mu`` with ``limits``;
+    ``matrices`` caches the relaxed ones across calls (pass the same dict)."""
+    shallow, transient = frozenset(shallow), frozenset(transient)
+    matrices = {} if matrices is None else matrices
+    if matrix is None:
+        matrix = transition_matrix(part, poses, mu, limits=limits)
+
+    def relaxed(key, relaxed_limits, relaxed_mu):
+        if key not in matrices:
+            if relaxed_limits == limits:   # only the friction changes: required mu does not
+                matrices[key] = replace(matrix, mu=relaxed_mu)
+            else:
+                matrices[key] = transition_matrix(part, poses, relaxed_mu, limits=relaxed_limits)
+        return matrices[key]
+
+    for key, relaxed_limits, relaxed_mu in _relaxations(limits, mu):
+        if _best_plan(relaxed(key, relaxed_limits, relaxed_mu), start, targets, shallow,
+                      transient) is not None:
+            return key
+    free = relaxed('all', GripperLimits(), float('inf'))
+    return SEVERAL if _best_plan(free, start, targets, shallow, transient) is not None \
+        else GEOMETRY
+
+
 def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Sequence[float],
                 classes: PoseClasses, target_class: int, mu: float,
                 limits: GripperLimits = GripperLimits(), transient: Iterable[int] = (),
@@ -250,15 +280,6 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
     if matrix is None:
         matrix = transition_matrix(part, poses, mu, limits=limits)
     matrices = {}
-
-    def relaxed(key, relaxed_limits, relaxed_mu):
-        if key not in matrices:
-            if relaxed_limits == limits:   # only the friction changes: required mu does not
-                matrices[key] = replace(matrix, mu=relaxed_mu)
-            else:
-                matrices[key] = transition_matrix(part, poses, relaxed_mu, limits=relaxed_limits)
-        return matrices[key]
-
     starts = []
     for class_id, members in enumerate(classes.classes):
         probability = float(p[list(members)].sum())
@@ -273,16 +294,8 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
             starts.append(StartClass(class_id, tuple(members), probability, len(plan.steps),
                                      plan.worst_required_mu, plan.poses))
             continue
-        blocked_by = None
-        for key, relaxed_limits, relaxed_mu in _relaxations(limits, mu):
-            if _best_plan(relaxed(key, relaxed_limits, relaxed_mu), start, targets, shallow,
-                          transient) is not None:
-                blocked_by = key
-                break
-        if blocked_by is None:
-            free = relaxed('all', GripperLimits(), float('inf'))
-            blocked_by = SEVERAL if _best_plan(free, start, targets, shallow, transient) \
-                is not None else GEOMETRY
+        blocked_by = blocking_limit(part, poses, start, targets, mu, limits, matrix, shallow,
+                                    transient, matrices)
         starts.append(StartClass(class_id, tuple(members), probability, UNREACHABLE,
                                  float('nan'), (), blocked_by))
     fed = [c for c in starts if c.reachable]
