@@ -7,7 +7,8 @@ import time
 
 import numpy as np
 
-from .core import GripperLimits, InvalidArgumentError, capture_regions, gauss_map
+from .core import (GripperLimits, InvalidArgumentError, capture_regions, capturing_grasps,
+                   gauss_map)
 from .core.feedability import feedability, pad_scores
 from .core.gripper import default_gripper_file, gripper_limits, read_gripper
 from .core.pad_choice import PadChoice
@@ -37,6 +38,9 @@ def add_parser(commands, common):
     sub.add_argument('--length-unit', type=float, metavar='METRES',
                      help="metres per unit of a mesh file's coordinates, for the gripper's "
                           "limits (without it a mesh file gets ideal point fingers)")
+    sub.add_argument('--capture', action='store_true',
+                     help='plan with capturing pivot grasps where no pivot grasp holds, as the '
+                          'cell does (seconds per gripper setting tried)')
     sub.add_argument('--figure', metavar='FILE.png',
                      help='draw drop probability per start class coloured by grasps needed')
     return sub
@@ -96,7 +100,8 @@ def run(args, part, poses) -> int:
         target = classes.class_of[definition.default_target_pose]
     else:
         target = 0
-    depths = capture_regions(gauss).well_depths()
+    regions = capture_regions(gauss)
+    depths = regions.well_depths()
 
     def shallow_of(unit):
         if unit is None:
@@ -106,8 +111,14 @@ def run(args, part, poses) -> int:
 
     limits, pads, gripper_json, shallow = _gripper(args, part, poses, probabilities, classes,
                                                    target, mu, gauss.transient, shallow_of)
+    captures, captures_for = None, None
+    if args.capture:
+        def captures_for(relaxed):
+            return capturing_grasps(part, poses, regions, limits=relaxed)
+        captures = captures_for(limits)
     result = feedability(part, poses, probabilities, classes, target, mu, limits,
-                         gauss.transient, gauss.rolls_into, shallow, pads=pads)
+                         gauss.transient, gauss.rolls_into, shallow, pads=pads,
+                         captures=captures, captures_for=captures_for)
     if pads is not None:
         print(f'gripper {gripper_json["file"]}: {pads.describe()}; best for class {target}: '
               f'{gripper_json["best_pads"]}')
@@ -118,6 +129,7 @@ def run(args, part, poses) -> int:
     print(result.summary())
     if args.json:
         document = {'schema': 'pivot_planner/feedability/1', 'units': 'mesh file units',
+                    'capturing_grasps': bool(args.capture),
                     'part': report.part_json(part), 'transient_depth': args.transient_depth,
                     'feedability': result.to_json(), 'summary': result.summary(),
                     'timing_s': time.perf_counter() - begin}
@@ -139,18 +151,18 @@ def feedability_table(result) -> str:
     lines = [f'target class {result.target_class} (poses '
              f'{",".join(map(str, result.target_poses))}), mu {result.mu:g}',
              f'{"class":>5}  {"poses":<14} {"P(drop)":>8}  {"grasps":>6}  {"worst mu":>8}  '
-             f'{"plan":<16} blocked by']
+             f'{"plan":<20} blocked by']
     for c in result.classes:
         poses = ','.join(map(str, c.poses))
         if c.transient:
-            grasps, worst, plan = '-', '-', f'rolls into class {c.rolls_into}'
+            grasps, worst, plan = '-', '-', f'rolls into {c.rolls_into}'
         elif c.reachable:
             grasps, worst, plan = str(c.grasps), f'{c.bottleneck_mu:.3f}', \
                 ' -> '.join(map(str, c.plan))
         else:
             grasps, worst, plan = 'none', '-', ''
         lines.append(f'{c.class_id:>5}  {poses[:14]:<14} {c.probability:>8.4f}  {grasps:>6}  '
-                     f'{worst:>8}  {plan[:16]:<16} {c.block_reason}')
+                     f'{worst:>8}  {plan[:20]:<20} {c.block_reason}')
     model = result.cycle_model
     lines.append(f'fraction fed {result.fraction_fed:.4f}; cycles per fed part '
                  f'{result.cycles_per_fed_part:.3f}; parts per minute '

@@ -335,7 +335,8 @@ class PartsLibrary:
     # -- feedability -------------------------------------------------------------------------
     def feedability(self, part_id: str) -> Feedability:
         """The part's feedability report (core.feedability) to its default target pose's
-        class, at its friction, with the pads mounted for it; computed once."""
+        class, at its friction, with the pads mounted for it and capturing grasps where no
+        pivot grasp holds (as the cell plans); computed once."""
         part = self.part(part_id)
         return self._once(self._feedability, part_id, part,
                           lambda: self._make_feedability(part_id, part), 'the feedability')
@@ -352,7 +353,7 @@ class PartsLibrary:
                            classes.class_of[target], mu, self.limits(part_id),
                            self.transient_poses(part_id), gauss.rolls_into,
                            self.shallow_poses(part_id), matrix=self.matrix(part_id, mu),
-                           pads=self.pad_choice(part_id))
+                           pads=self.pad_choice(part_id), captures=self.captures(part_id))
 
     def known_feedability(self, part_id: str) -> Optional[Feedability]:
         """The part's feedability report if it has been made (nothing is computed)."""

@@ -241,3 +241,17 @@ def test_the_planner_reports_feedability_and_names_the_block_of_an_unreachable_p
         library.plan('plate', goal_pose=side, start_pose=flat)
     # A goal reached from the start has a plan as before.
     assert len(library.plan('plate', goal_pose=flat, start_pose=side).plan.steps) == 1
+
+
+def test_cli_feedability_with_capturing_grasps_feeds_at_least_as_much(plate_files, tmp_path):
+    mesh, gripper, side, _ = plate_files
+    fractions = {}
+    for flags in ((), ('--capture',)):
+        out = tmp_path / f'f{len(flags)}.json'
+        assert main(['feedability', str(mesh), '--length-unit', '0.001', '--gripper',
+                     str(gripper), '--pads', '12mm', '--mu', '0.5', '--target', str(side),
+                     '--transient-depth', '0', '--json', str(out), *flags]) == 0
+        document = json.loads(out.read_text())
+        assert document['capturing_grasps'] == bool(flags)
+        fractions[bool(flags)] = document['feedability']['fraction_fed']
+    assert fractions[True] >= fractions[False] - 1e-12

@@ -12,23 +12,29 @@ Throughput follows a cycle-time model, T0 + T_c * cycles per fed part, with a pa
 the target class taking one cycle (its transfer to the output), as docs/results.md's
 throughput section measures it. The defaults of CycleModel are its measured fits.
 
-Plans here use exact pivot grasps only (capturing grasps can only add reachability: the
-report is the conservative one), and avoid passing through transient poses and, where
-another plan exists, poses of a shallow well, as the planner does.
+Plans use exact pivot grasps, and capturing grasps where no pivot grasp holds when given
+``captures`` (as the cell plans; without them the report is the conservative one), and avoid
+passing through transient poses and, where another plan exists, poses of a shallow well, as
+the planner does. With a limit lifted the capturing grasps are recomputed only when
+``captures_for`` is given (they take seconds each); else those relaxations use pivot grasps.
 """
 
 from dataclasses import dataclass, fields, replace
-from typing import Callable, Dict, Iterable, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .capturing_grasps import CaptureGrasp
 from .errors import InvalidArgumentError
 from .grasp_plane import GripperLimits
 from .part_model import PartModel
 from .pad_choice import PadChoice
 from .stable_poses import StablePose
 from .symmetry import PoseClasses
-from .transition_graph import UNREACHABLE, TransitionMatrix, shortest_plan, transition_matrix
+from .transition_graph import (UNREACHABLE, TransitionMatrix, augmented_matrix, shortest_plan,
+                               transition_matrix)
+
+Captures = Mapping[Tuple[int, int], Optional[CaptureGrasp]]
 
 __all__ = ['BLOCKING_LIMITS', 'CycleModel', 'DEFAULT_CYCLE_MODEL', 'StartClass', 'Feedability',
            'feedability', 'blocking_limit', 'class_lengths', 'pad_scores', 'block_reason',
@@ -219,11 +225,14 @@ def _relaxations(limits: GripperLimits, mu: float):
 def blocking_limit(part: PartModel, poses: Sequence[StablePose], start: int,
                    targets: Sequence[int], mu: float, limits: GripperLimits,
                    matrix: Optional[TransitionMatrix] = None, shallow: Iterable[int] = (),
-                   transient: Iterable[int] = (), matrices: Optional[Dict] = None) -> str:
+                   transient: Iterable[int] = (), matrices: Optional[Dict] = None,
+                   captures: Optional[Captures] = None,
+                   captures_for: Optional[Callable[[GripperLimits], Captures]] = None) -> str:
     """What blocks every plan from ``start`` to ``targets``: the first key of BLOCKING_LIMITS
     whose relaxation alone (the limit lifted, or mu = inf) reaches a target, else SEVERAL when
-    all of them together do, else GEOMETRY. ``matrix`` is the one at ``mu`` with ``limits``;
-    ``matrices`` caches the relaxed ones across calls (pass the same dict)."""
+    all of them together do, else GEOMETRY. ``matrix`` is the one of exact pivot grasps at
+    ``mu`` with ``limits``, ``captures`` its capturing grasps; ``matrices`` caches the relaxed
+    ones across calls (pass the same dict)."""
     shallow, transient = frozenset(shallow), frozenset(transient)
     matrices = {} if matrices is None else matrices
     if matrix is None:
@@ -232,9 +241,11 @@ def blocking_limit(part: PartModel, poses: Sequence[StablePose], start: int,
     def relaxed(key, relaxed_limits, relaxed_mu):
         if key not in matrices:
             if relaxed_limits == limits:   # only the friction changes: required mu does not
-                matrices[key] = replace(matrix, mu=relaxed_mu)
+                found, capturing = replace(matrix, mu=relaxed_mu), captures
             else:
-                matrices[key] = transition_matrix(part, poses, relaxed_mu, limits=relaxed_limits)
+                found = transition_matrix(part, poses, relaxed_mu, limits=relaxed_limits)
+                capturing = captures_for(relaxed_limits) if captures_for is not None else None
+            matrices[key] = found if capturing is None else augmented_matrix(found, capturing)
         return matrices[key]
 
     for key, relaxed_limits, relaxed_mu in _relaxations(limits, mu):
@@ -252,7 +263,9 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
                 rolls_into: Optional[Sequence[int]] = None, shallow: Iterable[int] = (),
                 cycle_model: CycleModel = DEFAULT_CYCLE_MODEL,
                 matrix: Optional[TransitionMatrix] = None,
-                pads: Optional[PadChoice] = None) -> Feedability:
+                pads: Optional[PadChoice] = None, captures: Optional[Captures] = None,
+                captures_for: Optional[Callable[[GripperLimits], Captures]] = None
+                ) -> Feedability:
     """The feedability report of ``part`` to ``target_class`` of ``classes``.
 
     probabilities : (m,) float   drop probability of each stable pose (GaussMap.probabilities)
@@ -260,7 +273,12 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
                                  never passed through nor a target; they count as the class
                                  they roll into)
     shallow                      poses passed through only where no other plan exists
-    matrix                       the transition matrix at ``mu`` with ``limits``, if at hand
+    matrix                       the matrix of exact pivot grasps at ``mu`` with ``limits``,
+                                 if at hand
+    captures                     capturing grasps (capturing_grasps with ``limits``): plans
+                                 use them where no pivot grasp holds
+    captures_for(limits)         capturing grasps with relaxed limits (None: relaxed limits
+                                 are tried with pivot grasps only)
     """
     m = len(poses)
     p = np.asarray(probabilities, dtype=np.float64)
@@ -279,6 +297,7 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
                                    f'{list(classes.classes[target_class])} roll on)')
     if matrix is None:
         matrix = transition_matrix(part, poses, mu, limits=limits)
+    planned = matrix if captures is None else augmented_matrix(matrix, captures)
     matrices = {}
     starts = []
     for class_id, members in enumerate(classes.classes):
@@ -289,13 +308,13 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
                                      float('nan'), (), None, True, onto))
             continue
         start = next(i for i in members if i not in transient)
-        plan = _best_plan(matrix, start, targets, shallow, transient)
+        plan = _best_plan(planned, start, targets, shallow, transient)
         if plan is not None:
             starts.append(StartClass(class_id, tuple(members), probability, len(plan.steps),
                                      plan.worst_required_mu, plan.poses))
             continue
         blocked_by = blocking_limit(part, poses, start, targets, mu, limits, matrix, shallow,
-                                    transient, matrices)
+                                    transient, matrices, captures, captures_for)
         starts.append(StartClass(class_id, tuple(members), probability, UNREACHABLE,
                                  float('nan'), (), blocked_by))
     fed = [c for c in starts if c.reachable]
