@@ -20,7 +20,8 @@ from .core import (DEFAULT_TRANSIENT_DEPTH, CaptureGrasp, CaptureRegions, GaussM
                    UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
-from .core.feedability import Feedability, block_reason, blocking_limit, feedability
+from .core.feedability import (BLOCKING_LIMITS, Feedability, block_reason, blocking_limit,
+                               feedability)
 from .core.gripper import GripperModel, gripper_limits
 from .core.pad_choice import PadChoice, choose_pads
 from .core.orientation import (DOWN, check_yaw, classify_orientation, pivot_rotation,
@@ -60,6 +61,9 @@ class PlannerSettings:
     # Poses in a well shallower than this fraction of the bounding radius are transient (the
     # rim facets of a round part): their parts roll on; never a goal nor passed through.
     transient_depth: float = DEFAULT_TRANSIENT_DEPTH
+    # [s] an unreachable plan's error names the limit that blocks it (the matrix recomputed
+    # with each limit lifted in turn) only when that is expected to take at most this long.
+    block_attribution_budget: float = 2.0
 
 
 LoadedPart = LibraryPart   # a validated library part, in metres, with its stable poses
@@ -361,17 +365,23 @@ class PartsLibrary:
             return self._feedability.get(part_id)
 
     def _blocking_reason(self, part_id, start, goal, mu) -> str:
-        """Words for what blocks every pivot-grasp plan from start to goal at mu."""
+        """Words for what blocks every pivot-grasp plan from start to goal at mu (the
+        pinion's 112 poses take 16 s a matrix: too long for a request, then it says so)."""
         part = self.part(part_id)
+        matrix = self.matrix(part_id, mu, negative_means_default=False)
+        expected = matrix.seconds * (len(BLOCKING_LIMITS) + 1)
+        if expected > self.settings.block_attribution_budget:
+            return (f'what blocks it is not worked out here (~{expected:.0f} s of matrices; '
+                    f'pivot-plan feedability names it)')
         with self._lock:
             if self._relaxed.get(part_id, (None,))[0] != mu:
                 self._relaxed[part_id] = (mu, {})
             matrices = self._relaxed[part_id][1]
         key = blocking_limit(part.model, part.poses, start, [goal], mu, self.limits(part_id),
-                             self.matrix(part_id, mu, negative_means_default=False),
+                             matrix,
                              self.shallow_poses(part_id), self.transient_poses(part_id),
                              matrices)
-        return block_reason(key)
+        return f'blocked by {block_reason(key)} (the first relaxation that gives a plan)'
 
     # -- results ---------------------------------------------------------------------------
     @staticmethod
@@ -469,8 +479,7 @@ class PartsLibrary:
             kinds = 'pivot or capturing grasps' if allow_capturing else 'pivot grasps'
             blocked = ''
             if fewest < 0:
-                why = self._blocking_reason(part_id, start_pose, goal_pose, matrix.mu)
-                blocked = f'; blocked by {why} (the first relaxation that gives a plan)'
+                blocked = '; ' + self._blocking_reason(part_id, start_pose, goal_pose, matrix.mu)
             raise UnreachableGoalError(f'no plan of {kinds} from pose {start_pose} to pose '
                                        f'{goal_pose} of {part_id!r} {reason} at '
                                        f'mu = {matrix.mu:g}{blocked}')
