@@ -1,6 +1,7 @@
 """``pivot-plan feedability``: the feedability report of a part (core.feedability) as a table,
 JSON and a one-page figure, with the gripper's pads scored for the target class."""
 
+from functools import partial
 import json
 import os
 import time
@@ -113,8 +114,7 @@ def run(args, part, poses) -> int:
                                                    target, mu, gauss.transient, shallow_of)
     captures, captures_for = None, None
     if args.capture:
-        def captures_for(relaxed):
-            return capturing_grasps(part, poses, regions, limits=relaxed)
+        captures_for = partial(capturing_grasps, part, poses, regions)   # (limits)
         captures = captures_for(limits)
     result = feedability(part, poses, probabilities, classes, target, mu, limits,
                          gauss.transient, gauss.rolls_into, shallow, pads=pads,
