@@ -34,6 +34,9 @@ LATCHED = latched_qos()
 # together (decimated, see marker_mesh).
 MAX_POSE_MARKERS = 64
 MAX_MARKER_TRIANGLES = 40000
+# [s] the longest load_part waits for the part's feedability report (it needs the capturing
+# grasps: seconds for the sample parts, minutes for the 112-pose pinion).
+FEEDABILITY_WAIT = 5.0
 
 
 class PlannerNode(Node):
@@ -268,7 +271,10 @@ class PlannerNode(Node):
                 raise entry.error
             choice = library.pad_choice(request.part_id)
             try:
-                feeds = library.feedability(request.part_id).summary()
+                # A short wait: the report (capturing grasps) goes on in the background,
+                # and list_parts carries it once made.
+                feeds = library.feedability(request.part_id,
+                                            timeout=FEEDABILITY_WAIT).summary()
             except PivotPlannerError as error:   # the part is loaded all the same
                 feeds = f'feedability: {error}'
             response.status = convert.status(

@@ -61,8 +61,9 @@ class PlannerSettings:
     # Poses in a well shallower than this fraction of the bounding radius are transient (the
     # rim facets of a round part): their parts roll on; never a goal nor passed through.
     transient_depth: float = DEFAULT_TRANSIENT_DEPTH
-    # [s] an unreachable plan's error names the limit that blocks it (the matrix recomputed
-    # with each limit lifted in turn) only when that is expected to take at most this long.
+    # [s] an unreachable plan's error and the feedability report name the limit that blocks
+    # it (the matrix recomputed with each limit lifted in turn) only when that is expected to
+    # take at most this long.
     block_attribution_budget: float = 2.0
 
 
@@ -337,13 +338,23 @@ class PartsLibrary:
                                          f'{describe} of {part_id!r}')
 
     # -- feedability -------------------------------------------------------------------------
-    def feedability(self, part_id: str) -> Feedability:
+    def feedability(self, part_id: str, timeout=MISSING) -> Feedability:
         """The part's feedability report (core.feedability) to its default target pose's
         class, at its friction, with the pads mounted for it and capturing grasps where no
-        pivot grasp holds (as the cell plans); computed once."""
+        pivot grasp holds (as the cell plans); computed once. ``timeout`` [s] overrides the
+        request's wait (StillComputingError after it; the computation goes on)."""
         part = self.part(part_id)
-        return self._once(self._feedability, part_id, part,
-                          lambda: self._make_feedability(part_id, part), 'the feedability')
+
+        def compute():
+            value = self._make_feedability(part_id, part)
+            with self._lock:
+                if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:
+                    self._feedability[part_id] = value
+            return value
+
+        return self._computations.result(('feedability', part_id),
+                                         lambda: self._feedability.get(part_id, MISSING),
+                                         compute, f'the feedability of {part_id!r}', timeout)
 
     def _make_feedability(self, part_id, part):
         target = part.definition.default_target_pose
@@ -353,11 +364,15 @@ class PartsLibrary:
         gauss = self.tumbling(part_id).gauss
         classes = pose_classes(part_symmetry(part.model), part.poses)
         mu = part.definition.mu
+        matrix = self.matrix(part_id, mu)
+        affordable = matrix.seconds * (len(BLOCKING_LIMITS) + 1) <= \
+            self.settings.block_attribution_budget
         return feedability(part.model, part.poses, gauss.probabilities(), classes,
                            classes.class_of[target], mu, self.limits(part_id),
                            self.transient_poses(part_id), gauss.rolls_into,
-                           self.shallow_poses(part_id), matrix=self.matrix(part_id, mu),
-                           pads=self.pad_choice(part_id), captures=self.captures(part_id))
+                           self.shallow_poses(part_id), matrix=matrix,
+                           pads=self.pad_choice(part_id), captures=self.captures(part_id),
+                           attribute_blocks=affordable)
 
     def known_feedability(self, part_id: str) -> Optional[Feedability]:
         """The part's feedability report if it has been made (nothing is computed)."""

@@ -38,7 +38,7 @@ Captures = Mapping[Tuple[int, int], Optional[CaptureGrasp]]
 
 __all__ = ['BLOCKING_LIMITS', 'CycleModel', 'DEFAULT_CYCLE_MODEL', 'StartClass', 'Feedability',
            'feedability', 'blocking_limit', 'class_lengths', 'pad_scores', 'block_reason',
-           'SEVERAL', 'GEOMETRY']
+           'SEVERAL', 'GEOMETRY', 'UNATTRIBUTED']
 
 # What may block a start class, in the order relaxations are tried: (key, the GripperLimits
 # field lifted or 'friction' for mu = inf, how the report names it).
@@ -50,6 +50,7 @@ BLOCKING_LIMITS = (
     ('min_start_lever', 'start lever (min_start_lever)'),
     ('fingertip_radius', 'contact edge margin (fingertip_radius)'),
 )
+UNATTRIBUTED = 'unattributed'   # not worked out (feedability's attribute_blocks=False)
 SEVERAL = 'several'     # only lifting every limit and the friction together reaches it
 GEOMETRY = 'geometry'   # no pivot-grasp path even with ideal point fingers and mu = inf
 
@@ -176,6 +177,8 @@ def block_reason(key: Optional[str]) -> str:
     """Words for a blocked_by key."""
     if key is None:
         return ''
+    if key == UNATTRIBUTED:
+        return 'a limit not worked out (its relaxed matrices would take too long)'
     if key == SEVERAL:
         return 'several limits together (no single relaxation reaches it)'
     if key == GEOMETRY:
@@ -264,8 +267,8 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
                 cycle_model: CycleModel = DEFAULT_CYCLE_MODEL,
                 matrix: Optional[TransitionMatrix] = None,
                 pads: Optional[PadChoice] = None, captures: Optional[Captures] = None,
-                captures_for: Optional[Callable[[GripperLimits], Captures]] = None
-                ) -> Feedability:
+                captures_for: Optional[Callable[[GripperLimits], Captures]] = None,
+                attribute_blocks: bool = True) -> Feedability:
     """The feedability report of ``part`` to ``target_class`` of ``classes``.
 
     probabilities : (m,) float   drop probability of each stable pose (GaussMap.probabilities)
@@ -279,6 +282,8 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
                                  use them where no pivot grasp holds
     captures_for(limits)         capturing grasps with relaxed limits (None: relaxed limits
                                  are tried with pivot grasps only)
+    attribute_blocks             False: unreachable classes are UNATTRIBUTED (no matrix is
+                                 recomputed)
     """
     m = len(poses)
     p = np.asarray(probabilities, dtype=np.float64)
@@ -313,8 +318,9 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
             starts.append(StartClass(class_id, tuple(members), probability, len(plan.steps),
                                      plan.worst_required_mu, plan.poses))
             continue
-        blocked_by = blocking_limit(part, poses, start, targets, mu, limits, matrix, shallow,
-                                    transient, matrices, captures, captures_for)
+        blocked_by = UNATTRIBUTED if not attribute_blocks else blocking_limit(
+            part, poses, start, targets, mu, limits, matrix, shallow, transient, matrices,
+            captures, captures_for)
         starts.append(StartClass(class_id, tuple(members), probability, UNREACHABLE,
                                  float('nan'), (), blocked_by))
     fed = [c for c in starts if c.reachable]
