@@ -26,7 +26,7 @@ from .core.symmetric_target import class_lengths
 from .core.symmetry import part_symmetry, pose_classes
 from .core.transition_graph import UNREACHABLE, check_mu
 from .planning_service import PlannerSettings
-from . import report
+from . import feedability_report, report
 
 
 def _triple(text):
@@ -109,6 +109,7 @@ def _parser():
                          help='draw basins and capture regions like Fig. 10')
     path.add_argument('--from', dest='start', type=int, required=True)
     path.add_argument('--to', dest='goal', type=int, required=True)
+    feedability_report.add_parser(commands, common)
     return parser
 
 
@@ -225,6 +226,8 @@ def run(argv=None):
           f'{[round(float(v), 6) for v in part.com]} (mesh units)')
     print(f'{len(poses)} stable poses'
           f'{"; star-shaped about the COG" if part.star_shaped else ""}')
+    if args.command == 'feedability':
+        return feedability_report.run(args, part, poses)
     if args.command == 'poses':
         group = part_symmetry(part)
         classes = pose_classes(group, poses)

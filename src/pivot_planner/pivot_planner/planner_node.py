@@ -36,6 +36,9 @@ LATCHED = latched_qos()
 MAX_POSE_MARKERS = 64
 MAX_MARKER_TRIANGLES = 40000
 PAD_CHOICE_WAIT = 1.0   # [s] load_part waits this long for the pad choice, then reports it later
+# [s] the longest load_part waits for the part's feedability report (it needs the capturing
+# grasps: seconds for the sample parts, minutes for the 112-pose pinion).
+FEEDABILITY_WAIT = 5.0
 
 
 class PlannerNode(Node):
@@ -249,8 +252,14 @@ class PlannerNode(Node):
                       for part_id in library.part_ids()}
             pads = ', '.join(f'{part_id} {choice.pad}' for part_id, choice in chosen.items()
                              if choice is not None)
+            # The feedability of the parts that have one (load_part makes it).
+            feeds = [(part_id, library.known_feedability(part_id))
+                     for part_id in library.part_ids()]
+            feeds = '; '.join(f'{part_id}: {report.summary()}' for part_id, report in feeds
+                              if report is not None)
             response.status = convert.status(message=f'{len(response.parts)} parts'
-                                             + (f'; pads: {pads}' if pads else ''))
+                                             + (f'; pads: {pads}' if pads else '')
+                                             + (f' | {feeds}' if feeds else ''))
         return self._answer(response, work)
 
     def _load_part(self, request, response):
@@ -262,15 +271,22 @@ class PlannerNode(Node):
             response.part = convert.part_info_message(entry, library.prepared(request.part_id))
             if entry.error is not None:
                 raise entry.error
-            # The pads are chosen from the part's plans (seconds to minutes for a large part):
-            # reported when known, else chosen in the background, never waited for here.
+            # The pads are chosen and the feedability report made from the part's plans
+            # (seconds to minutes for a large part): reported when known, else made in the
+            # background (list_parts carries them once made), never waited for long here.
             try:
                 choice = library.pad_choice(request.part_id, timeout=PAD_CHOICE_WAIT)
                 pads = f'; {choice.describe()}' if choice is not None else ''
             except (StillComputingError, PlannerBusyError):
                 pads = '; pads: being chosen in the background'
+            try:
+                feeds = library.feedability(request.part_id,
+                                            timeout=FEEDABILITY_WAIT).summary()
+            except PivotPlannerError as error:   # the part is loaded all the same
+                feeds = f'feedability: {error}'
             response.status = convert.status(
                 message=f'{request.part_id}: {len(entry.loaded.poses)} stable poses' + pads
+                        + f'; {feeds}'
                         + ''.join(f'; warning: {w}' for w in entry.loaded.model.warnings))
             self._publish_pose_markers(request.part_id, entry.loaded)
         return self._answer(response, work)

@@ -20,6 +20,8 @@ from .core import (DEFAULT_TRANSIENT_DEPTH, CaptureGrasp, CaptureRegions, GaussM
                    UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
+from .core.feedability import (BLOCKING_LIMITS, Feedability, block_reason, blocking_limit,
+                               feedability)
 from .core.gripper import GripperModel, gripper_limits
 from .core.pad_choice import PadChoice, choose_pads
 from .core.symmetric_target import class_lengths, equivalent_yaw
@@ -60,6 +62,10 @@ class PlannerSettings:
     # Poses in a well shallower than this fraction of the bounding radius are transient (the
     # rim facets of a round part): their parts roll on; never a goal nor passed through.
     transient_depth: float = DEFAULT_TRANSIENT_DEPTH
+    # [s] an unreachable plan's error and the feedability report name the limit that blocks
+    # it (the matrix recomputed with each limit lifted in turn) only when that is expected to
+    # take at most this long.
+    block_attribution_budget: float = 2.0
 
 
 LoadedPart = LibraryPart   # a validated library part, in metres, with its stable poses
@@ -125,6 +131,9 @@ class PartsLibrary:
         self._pad_choices: Dict[str, PadChoice] = {}
         self._symmetries: Dict[str, SymmetryGroup] = {}
         self._pose_classes: Dict[str, PoseClasses] = {}
+        self._feedability: Dict[str, Feedability] = {}
+        # Per part: (mu, blocking_limit's relaxed matrices at it), for the last mu asked.
+        self._relaxed: Dict[str, Tuple[float, dict]] = {}
         self._computations = Computations(self._lock, settings.request_timeout,
                                           settings.max_computations)
 
@@ -218,6 +227,8 @@ class PartsLibrary:
             self._pad_choices.pop(part_id, None)
             self._symmetries.pop(part_id, None)
             self._pose_classes.pop(part_id, None)
+            self._feedability.pop(part_id, None)
+            self._relaxed.pop(part_id, None)
         return self.status(part_id)
 
     def tumbling(self, part_id: str) -> Tumbling:
@@ -351,6 +362,67 @@ class PartsLibrary:
                                          lambda: store.get(part_id, MISSING), compute,
                                          f'{describe} of {part_id!r}', timeout)
 
+    # -- feedability -------------------------------------------------------------------------
+    def feedability(self, part_id: str, timeout=MISSING) -> Feedability:
+        """The part's feedability report (core.feedability) to its default target pose's
+        class, at its friction, with the pads mounted for it and capturing grasps where no
+        pivot grasp holds (as the cell plans); computed once. ``timeout`` [s] overrides the
+        request's wait (StillComputingError after it; the computation goes on)."""
+        part = self.part(part_id)
+
+        def compute():
+            value = self._make_feedability(part_id, part)
+            with self._lock:
+                if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:
+                    self._feedability[part_id] = value
+            return value
+
+        return self._computations.result(('feedability', part_id),
+                                         lambda: self._feedability.get(part_id, MISSING),
+                                         compute, f'the feedability of {part_id!r}', timeout)
+
+    def _make_feedability(self, part_id, part):
+        target = part.definition.default_target_pose
+        if not 0 <= target < len(part.poses):
+            raise InvalidArgumentError(f'default_target_pose {target} is not one of the '
+                                       f'stable poses 0..{len(part.poses) - 1}')
+        gauss = self.tumbling(part_id).gauss
+        classes = pose_classes(part_symmetry(part.model), part.poses)
+        mu = part.definition.mu
+        matrix = self.matrix(part_id, mu)
+        affordable = matrix.seconds * (len(BLOCKING_LIMITS) + 1) <= \
+            self.settings.block_attribution_budget
+        return feedability(part.model, part.poses, gauss.probabilities(), classes,
+                           classes.class_of[target], mu, self.limits(part_id),
+                           self.transient_poses(part_id), gauss.rolls_into,
+                           self.shallow_poses(part_id), matrix=matrix,
+                           pads=self.pad_choice(part_id), captures=self.captures(part_id),
+                           attribute_blocks=affordable)
+
+    def known_feedability(self, part_id: str) -> Optional[Feedability]:
+        """The part's feedability report if it has been made (nothing is computed)."""
+        with self._lock:
+            return self._feedability.get(part_id)
+
+    def _blocking_reason(self, part_id, start, goal, mu) -> str:
+        """Words for what blocks every pivot-grasp plan from start to goal at mu (the
+        pinion's 112 poses take 16 s a matrix: too long for a request, then it says so)."""
+        part = self.part(part_id)
+        matrix = self.matrix(part_id, mu, negative_means_default=False)
+        expected = matrix.seconds * (len(BLOCKING_LIMITS) + 1)
+        if expected > self.settings.block_attribution_budget:
+            return (f'what blocks it is not worked out here (~{expected:.0f} s of matrices; '
+                    f'pivot-plan feedability names it)')
+        with self._lock:
+            if self._relaxed.get(part_id, (None,))[0] != mu:
+                self._relaxed[part_id] = (mu, {})
+            matrices = self._relaxed[part_id][1]
+        key = blocking_limit(part.model, part.poses, start, [goal], mu, self.limits(part_id),
+                             matrix,
+                             self.shallow_poses(part_id), self.transient_poses(part_id),
+                             matrices)
+        return f'blocked by {block_reason(key)} (the first relaxation that gives a plan)'
+
     # -- results ---------------------------------------------------------------------------
     @staticmethod
     def resolve_mu(part: LoadedPart, mu: float, negative_means_default: bool = True) -> float:
@@ -450,9 +522,12 @@ class PartsLibrary:
                 f'within {max_steps} grasps (the fewest is {fewest})'
             kinds = 'pivot or capturing grasps' if allow_capturing else 'pivot grasps'
             equivalent = f' (or its equivalents {members[1:]})' if len(members) > 1 else ''
+            blocked = ''
+            if fewest < 0:
+                blocked = '; ' + self._blocking_reason(part_id, start_pose, goal_pose, matrix.mu)
             raise UnreachableGoalError(f'no plan of {kinds} from pose {start_pose} to pose '
                                        f'{goal_pose}{equivalent} of {part_id!r} {reason} at '
-                                       f'mu = {matrix.mu:g}')
+                                       f'mu = {matrix.mu:g}{blocked}')
         orientations, tumbles = [], []
         for index, step in enumerate(plan.steps):
             goal_normal = part.poses[step.to_id].normal
