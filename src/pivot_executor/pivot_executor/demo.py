@@ -3,8 +3,8 @@
 Starts the planner, pose sensor, workcell sim and executor as separate processes, drops parts
 at random orientations onto the belt upstream of the pick zone (a new one whenever fewer
 than two are waiting), and waits until every part has its one outcome. Prints the report,
-writes a timeline figure, and with --video a GIF of the cell. Exits 1 if a part is
-unaccounted for.
+writes a timeline figure, with --video a GIF of the cell, and with --record an MCAP file of
+the cell's topics (recorder). Exits 1 if a part is unaccounted for.
 """
 
 import argparse
@@ -31,6 +31,11 @@ from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.ros_support import default_parts_dir
 
 from .cell_launcher import Cell, cell_pads
+from .recorder import CellRecorder
+
+# Topics the recording must have before feeding starts (relative to the cell's namespace).
+RECORDED_BEFORE_START = ('feeder_events', 'executor_state', 'part_states', 'joint_states',
+                         'clock')
 
 # Parts are dropped just upstream of the executor's default pick zone (x 0.42..0.58), up to
 # QUEUE waiting at once, so that the arm, not the supply, sets the pace.
@@ -74,6 +79,9 @@ def _parser():
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--out', default='out', help='directory for the report and figures')
     parser.add_argument('--video', action='store_true', help='also write out/demo.gif')
+    parser.add_argument('--record', default=None, metavar='FILE.mcap',
+                        help="record the cell's topics and /diagnostics into this MCAP file "
+                             "(Foxglove, ros2 bag)")
     parser.add_argument('--timeout', type=float, default=1200.0, help='wall-clock limit [s]')
     parser.add_argument('--namespace', default='/demo')
     parser.add_argument('--slip-grasps', default='',
@@ -168,6 +176,8 @@ class DemoRun:
         self.node.create_subscription(Clock, self.cell.clock_topic, self._on_clock, 10)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
+        self.recorder = CellRecorder(self.node, args.record, args.namespace) \
+            if getattr(args, 'record', None) else None
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
 
@@ -223,6 +233,9 @@ class DemoRun:
                 part_type=args.part_type, target_pose_id=args.target,
                 target_yaw=self.target_yaw))
         self._wait_for_planner(args.part_type)
+        if self.recorder is not None:
+            self.recorder.wait_for([f'{args.namespace.rstrip("/")}/{topic}'
+                                    for topic in RECORDED_BEFORE_START], timeout=60.0)
         control.call(FeederControl.Request(command=FeederControl.Request.START))
         begin = time.monotonic()
         while time.monotonic() - begin < args.timeout:
@@ -285,6 +298,10 @@ class DemoRun:
                          f'{len(errors)} fed parts rest on the target pose within 3 deg '
                          f'(worst {max(tilts):.2f} deg), {sum(a < 5.0 for a in yaws)} at the '
                          f'target yaw within 5 deg (worst {max(yaws):.2f} deg)')
+        if self.recorder is not None:
+            counts = dict(self.recorder.counts)
+            lines.append(f'recording: {self.args.record} ({sum(counts.values())} messages on '
+                         f'{len(counts)} topics)')
         if missing:
             lines.append(f'  UNACCOUNTED: {missing}')
         text = '\n'.join(lines)
@@ -331,6 +348,8 @@ class DemoRun:
     def close(self):
         self.executor.shutdown()
         self.thread.join(timeout=10)
+        if self.recorder is not None:
+            self.recorder.close()
         self.node.destroy_node()
         rclpy.try_shutdown()
         self.cell.close()
@@ -350,6 +369,9 @@ def main(argv=None):
         if args.target is not None and not 0 <= args.target < len(part.poses):
             raise PivotPlannerError(f'--target {args.target}: {args.part_type!r} has '
                                     f'{len(part.poses)} stable poses (0..{len(part.poses) - 1})')
+        if args.record is not None and not args.record.endswith('.mcap'):
+            raise PivotPlannerError(f'--record {args.record!r}: the file name must end with '
+                                    f'.mcap')
     except PivotPlannerError as error:
         print(f'pivot-feeder-demo: error: {error}', file=sys.stderr)
         return 2
