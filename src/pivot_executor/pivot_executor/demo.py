@@ -261,6 +261,8 @@ class DemoRun:
             time.sleep(0.05)
         statistics = self._client(GetStatistics, 'get_statistics').call(
             GetStatistics.Request()).statistics
+        if self.recorder is not None:
+            self.recorder.close()   # the report states what the file holds
         return statistics, time.monotonic() - begin
 
     def report(self, statistics, wall):
@@ -299,7 +301,7 @@ class DemoRun:
                          f'(worst {max(tilts):.2f} deg), {sum(a < 5.0 for a in yaws)} at the '
                          f'target yaw within 5 deg (worst {max(yaws):.2f} deg)')
         if self.recorder is not None:
-            counts = dict(self.recorder.counts)
+            counts = {topic: n for topic, n in self.recorder.counts.items() if n}
             lines.append(f'recording: {self.args.record} ({sum(counts.values())} messages on '
                          f'{len(counts)} topics)')
         if missing:

@@ -36,7 +36,9 @@ from pivot_planner.core import (NoTransferGraspError, PivotPlannerError, list_de
                                 load_library_part, read_definition, transfer_grasp)
 from pivot_planner.core.gripper import default_gripper_file, gripper_limits, read_gripper
 from pivot_planner.core.orientation import quaternion_to_matrix, yaw_about_vertical
-from pivot_planner.ros_support import declare_bounded, default_parts_dir, latched_qos, run_node
+from pivot_planner.diagnostics import RateMeter, dependency_faults, executor_health
+from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
+                                       publish_diagnostics, run_node)
 
 from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
 from .ledger_store import LedgerStoreError, open_ledger
@@ -134,6 +136,9 @@ class ExecutorNode(Node):
         number('camera_timeout', 1.0, 0.1, 60.0, 'no detections for this long [s of sim time]: '
                'the camera is down, the belt holds (and waits for sightings pause) until '
                'detections return')
+        number('dependency_timeout', 5.0, 0.5, 600.0, 'an input (the clock, joint_states, '
+               'part_detections) silent, or the planner service absent, this long [s of wall '
+               'time] is a FAULT (executor_state, /diagnostics) until it is back')
         self.declare_parameter('ledger_file', '', ParameterDescriptor(
             description="SQLite file of the ledger (every part's outcome, the statistics), "
                         "read at start-up so that they survive a restart; '' = memory only",
@@ -211,6 +216,13 @@ class ExecutorNode(Node):
                                     goal_callback=self._check_goal,
                                     cancel_callback=lambda _: CancelResponse.ACCEPT)
         self.create_timer(0.05, self._tick)
+        # Health on the wall clock (pivot_planner.diagnostics): a stopped sim clock is a fault.
+        self._started_wall = time.monotonic()
+        self._heard = {'clock': None, 'joint_states': None, 'part_detections': None}
+        self._clock_seen = None         # the sim time the health check saw last
+        self._camera_rate, self._joints_rate = RateMeter(), RateMeter()
+        self._faults, self._last_fault = (), ''
+        publish_diagnostics(self, self._health)
 
     # -- set-up ------------------------------------------------------------------------------
     def _load_parts(self):
@@ -293,6 +305,8 @@ class ExecutorNode(Node):
         return now - max(since, self._camera_back_at)
 
     def _camera_heard(self, now):
+        self._heard['part_detections'] = time.monotonic()
+        self._camera_rate.tick(self._heard['part_detections'])
         if self._camera_lost_at is not None:
             self.get_logger().info(f'detections back after {now - self._camera_lost_at:.1f} s: '
                                    f'the belt resumes')
@@ -369,6 +383,8 @@ class ExecutorNode(Node):
     @_callback
     def _on_joint_states(self, message):
         """Track the jaw yaw j1 + j2 + j4 + pi/2 (closing direction about the vertical)."""
+        self._heard['joint_states'] = time.monotonic()
+        self._joints_rate.tick(self._heard['joint_states'])
         values = dict(zip(message.name, message.position))
         speeds = dict(zip(message.name, message.velocity))
         with self._lock:
@@ -976,12 +992,41 @@ class ExecutorNode(Node):
 
     def _publish_state(self):
         job = self._job
-        state = ExecutorState(phase=self._phase, feeding=self._feeding,
+        state = ExecutorState(phase=ExecutorState.FAULT if self._faults else self._phase,
+                              message='; '.join(self._faults), feeding=self._feeding,
                               active_instance_id=job.instance_id if job else 0,
                               current_step=job.step if job else 0,
                               total_steps=len(job.plan.steps) if job and job.plan else 0)
         state.header.stamp = self.get_clock().now().to_msg()
         self._state.publish(state)
+
+    def _health(self):
+        """/diagnostics once a second of wall time; enter or leave FAULT (executor_state)."""
+        with self._lock:
+            wall = time.monotonic()
+            sim = self.get_clock().now().nanoseconds
+            if sim != self._clock_seen and self._clock_seen is not None:
+                self._heard['clock'] = wall
+            self._clock_seen = sim
+            faults = dependency_faults(wall, self._started_wall, self._heard,
+                                       self.get_parameter('dependency_timeout').value,
+                                       self._plan_client.service_is_ready())
+            if faults and not self._faults:
+                self.get_logger().error(f'FAULT: {"; ".join(faults)}')
+            elif self._faults and not faults:
+                self.get_logger().info(f'FAULT cleared (was: {"; ".join(self._faults)})')
+            self._faults = faults
+            if faults:
+                self._last_fault = '; '.join(faults)
+                # The tick (sim time) stops with the clock; the state must still say FAULT.
+                self._publish_state()
+            names = {value: name for name, value in vars(ExecutorState).items()
+                     if name.isupper() and isinstance(value, int)}
+            return executor_health(
+                faults, names.get(self._phase, str(self._phase)), self._feeding,
+                len(self.ledger.open_parts()), self.ledger.count(FED),
+                self.ledger.count(RECIRCULATED), self.ledger.count(FAILED),
+                self._camera_rate.rate(wall), self._joints_rate.rate(wall), self._last_fault)
 
     # -- line supervisor -------------------------------------------------------------------------
     @_service

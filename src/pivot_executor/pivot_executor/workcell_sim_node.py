@@ -27,8 +27,9 @@ from std_msgs.msg import Float64
 from pivot_planner.core import PivotPlannerError, load_definition_part, read_definition
 from pivot_planner.core.gripper import default_gripper_file, read_gripper
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
-from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos, run_node,
-                                       spin_once_guarded)
+from pivot_planner.diagnostics import sim_health
+from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
+                                       publish_diagnostics, run_node, spin_once_guarded)
 
 from .feeding import REMOVED_PARTS_KEPT
 from .sim.belt import BeltConfig
@@ -109,6 +110,16 @@ class WorkcellSimNode(Node):
         self.create_service(SpawnPart, 'spawn_part', self._spawn_part)
         self.create_service(RemovePart, 'remove_part', self._remove_part)
         self.create_service(ResetWorld, 'reset_world', self._reset_world)
+        self._pace = (time.monotonic(), self._cell.time)   # (wall, sim) at the last report
+        publish_diagnostics(self, self._health)
+
+    def _health(self):
+        """/diagnostics: the real-time factor achieved since the last report, the parts."""
+        wall, sim = time.monotonic(), self._cell.time
+        (last_wall, last_sim), self._pace = self._pace, (wall, sim)
+        factor = max(sim - last_sim, 0.0) / max(wall - last_wall, 1e-9)
+        return sim_health(factor, self.get_parameter('real_time_factor').value,
+                          len(self._cell.parts), sim)
 
     # -- world -------------------------------------------------------------------------------
     def _build_world(self, seed=None):

@@ -25,9 +25,10 @@ from .core import DEFAULT_TRANSIENT_DEPTH, GripperLimits, PivotPlannerError, che
 from .core.gripper import default_gripper_file, read_gripper
 from .core.orientation import rest_rotation
 from .core.transition_graph import plan_lengths
+from .diagnostics import RateMeter, planner_health
 from .marker_mesh import decimate
 from .planning_service import PartsLibrary, PlannerSettings
-from .ros_support import default_parts_dir, latched_qos, run_node
+from .ros_support import default_parts_dir, latched_qos, publish_diagnostics, run_node
 
 LATCHED = latched_qos()
 # Stable pose markers: the first (most stable) poses, and the triangles of all of them
@@ -66,6 +67,8 @@ class PlannerNode(Node):
         self._pose_markers = self.create_publisher(MarkerArray, 'stable_pose_markers', LATCHED)
         self._plan_markers = self.create_publisher(MarkerArray, 'plan_markers', LATCHED)
         self._report_library()
+        self._plan_requests = RateMeter()
+        publish_diagnostics(self, self._health)
         if self.get_parameter('warm_up').value:
             threading.Thread(target=self._warm_up, args=(self.library,), daemon=True).start()
 
@@ -89,6 +92,16 @@ class PlannerNode(Node):
             choice = library.known_pad_choice(part_id)
             if choice is not None:
                 self.get_logger().info(f'{part_id}: {choice.describe()}')
+
+    def _health(self):
+        """/diagnostics: the parts prepared (plan caches warm), load failures, request rate."""
+        library = self.library
+        ids = library.part_ids()
+        known = {part_id: library.known_status(part_id) for part_id in ids}
+        return planner_health([part_id for part_id in ids if library.prepared(part_id)],
+                              {part_id: str(status.error) for part_id, status in known.items()
+                               if status is not None and status.error is not None},
+                              len(ids), self._plan_requests.rate(time.monotonic()))
 
     # -- parameters --------------------------------------------------------------------------
     def _declare_parameters(self):
@@ -287,6 +300,8 @@ class PlannerNode(Node):
 
     def _plan_reorientation(self, request, response):
         """Plan from a pose id or an observed orientation to the goal pose and yaw."""
+        self._plan_requests.tick(time.monotonic())
+
         def work(response):
             library = self.library
             if request.start_kind == PlanReorientation.Request.START_ORIENTATION:

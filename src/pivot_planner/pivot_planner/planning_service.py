@@ -169,6 +169,10 @@ class PartsLibrary:
         with self._lock:
             return self._parts.get(part_id)
 
+    def known_status(self, part_id: str) -> Optional[PartStatus]:
+        """The part's load result if it has one (None: not loaded yet); starts no load."""
+        return self._known_status(part_id)
+
     def _load(self, part_id, path):
         definition = None
         try:

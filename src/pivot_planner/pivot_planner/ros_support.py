@@ -1,6 +1,6 @@
 """Small ROS helpers shared by the cell's nodes: where the parts library is, declaring a
-bounded floating-point parameter, the latched QoS, and running a node with the Jazzy shutdown
-idiom."""
+bounded floating-point parameter, the latched QoS, publishing the node's health on
+/diagnostics, and running a node with the Jazzy shutdown idiom."""
 
 import os
 import sys
@@ -9,13 +9,15 @@ import traceback
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from .core import PivotPlannerError
+from .diagnostics import DIAGNOSTICS_PERIOD, ERROR
 
-__all__ = ['default_parts_dir', 'declare_bounded', 'latched_qos', 'run_node',
-           'spin_once_guarded']
+__all__ = ['default_parts_dir', 'declare_bounded', 'diagnostic_array', 'latched_qos',
+           'publish_diagnostics', 'run_node', 'spin_once_guarded']
 
 
 def default_parts_dir() -> str:
@@ -39,6 +41,40 @@ def latched_qos(depth: int = 1) -> QoSProfile:
     ``depth`` messages (publisher and subscriber must both use it)."""
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def diagnostic_array(node, health):
+    """A diagnostic_msgs/DiagnosticArray of one NodeHealth: name = the node's full name,
+    hardware_id = its namespace (the cell), stamped with the node's clock."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    array = DiagnosticArray(status=[DiagnosticStatus(
+        level=bytes([health.level]), name=node.get_fully_qualified_name(),
+        message=health.message, hardware_id=node.get_namespace(),
+        values=[KeyValue(key=key, value=value) for key, value in health.values])])
+    array.header.stamp = node.get_clock().now().to_msg()
+    return array
+
+
+def publish_diagnostics(node, health):
+    """Publish ``health()`` (a NodeHealth) on the absolute /diagnostics every
+    DIAGNOSTICS_PERIOD s of wall time (a steady-clock timer: it runs while the sim clock is
+    stopped, when it is needed most). An exception in ``health`` is published as ERROR."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from .diagnostics import NodeHealth
+    publisher = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+
+    def publish():
+        try:
+            report = health()
+        except Exception as error:  # a timer callback must not raise
+            report = NodeHealth(ERROR, f'health check failed: {type(error).__name__}: {error}')
+        try:
+            publisher.publish(diagnostic_array(node, report))
+        except Exception as error:  # noqa: BLE001 - shutting down, or a bad value
+            node.get_logger().warning(f'diagnostics not published: {error}',
+                                      throttle_duration_sec=10.0)
+    return node.create_timer(DIAGNOSTICS_PERIOD, publish,
+                             clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=None):

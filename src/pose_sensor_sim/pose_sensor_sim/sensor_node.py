@@ -8,6 +8,7 @@ library, through the ROS-free planner core.
 
 from collections import deque
 import os
+import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion
 import numpy as np
@@ -18,7 +19,9 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersR
 from pivot_planner.core import (PivotPlannerError, check_library_dir, list_definitions,
                                 load_library_part, read_definition)
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
-from pivot_planner.ros_support import declare_bounded, default_parts_dir, run_node
+from pivot_planner.diagnostics import RateMeter, sensor_health
+from pivot_planner.ros_support import (declare_bounded, default_parts_dir, publish_diagnostics,
+                                       run_node)
 
 from .camera import NOT_AT_REST, CameraModel, PartShape, TruePart, observe
 
@@ -40,6 +43,7 @@ CAMERA_PARAMETERS = {
     'rest_linear_speed': (0.002, 0.0, 1.0, 'faster parts are moving, not at rest [m/s]'),
     'rest_angular_speed': (0.02, 0.0, 10.0, 'faster parts are moving, not at rest [rad/s]'),
 }
+TRUTH_TIMEOUT = 2.0   # [s of wall time] without part_states the camera sees nothing: ERROR
 CAMERA_FIELDS = {'fov_x_min': 'x_min', 'fov_x_max': 'x_max', 'fov_y_min': 'y_min',
                  'fov_y_max': 'y_max'}
 
@@ -73,6 +77,17 @@ class PoseSensorNode(Node):
         self.create_subscription(PartStateArray, 'part_states', self._on_part_states, 10)
         self._timer = self.create_timer(1.0 / self.get_parameter('rate').value, self._on_frame)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._frames = RateMeter()     # published frames, on sim time
+        self._truth_heard_at = None    # [wall s] last part_states
+        publish_diagnostics(self, self._health)
+
+    def _health(self):
+        """/diagnostics: the frame rate [per s of sim time] and the ground truth's age."""
+        heard = self._truth_heard_at
+        return sensor_health(self._frames.rate(self.get_clock().now().nanoseconds * 1e-9),
+                             self.get_parameter('rate').value,
+                             None if heard is None else time.monotonic() - heard,
+                             TRUTH_TIMEOUT)
 
     def _camera_model(self, overrides):
         values = {name: overrides.get(name, self.get_parameter(name).value)
@@ -116,6 +131,7 @@ class PoseSensorNode(Node):
     def _on_part_states(self, message):
         """Keep the newest ground truth; a frame exposes it."""
         self._latest = message
+        self._truth_heard_at = time.monotonic()
 
     def _on_frame(self):
         """Expose a frame of the newest truth and publish the frames that are due."""
@@ -134,6 +150,7 @@ class PoseSensorNode(Node):
             now = self.get_clock().now().nanoseconds
             while self._pending and self._pending[0][0] <= now:
                 self._publisher.publish(self._pending.popleft()[1])
+                self._frames.tick(now * 1e-9)
         except Exception as error:  # a bad truth message must not stop the camera
             self.get_logger().error(f'frame dropped: {type(error).__name__}: {error}')
 
