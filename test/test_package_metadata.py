@@ -26,6 +26,9 @@ PROVIDERS = {
     'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil', 'shapely': 'python3-shapely',
     'trimesh': 'python3-trimesh-pip', 'pybullet': 'python3-pybullet-pip',
     'numba': 'python3-numba', 'coacd': 'python3-coacd-pip',
+    'diagnostic_msgs': 'diagnostic_msgs',
+    # mcap-ros2-support's MCAP writer (pivot_executor.recorder): pip only.
+    'mcap': 'python3-mcap-pip',
 }
 # Keys known not to resolve (issue 18): they must not come back.
 UNRESOLVABLE = {'python3-trimesh', 'python3-pybullet'}

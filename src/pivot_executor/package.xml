@@ -24,6 +24,8 @@
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-trimesh-pip</exec_depend>
   <exec_depend>python3-pybullet-pip</exec_depend>
+  <exec_depend>python3-coacd-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
