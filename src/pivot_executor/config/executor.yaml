@@ -13,6 +13,7 @@ executor:
     regrasp_y: -0.22
     rest_timeout: 6.0        # longest wait to see a part at rest [s]
     camera_timeout: 1.0      # no detections this long [s]: the camera is down, the belt holds
+    dependency_timeout: 5.0  # clock, joint_states or detections silent, or no planner, this long [s of wall time]: FAULT
     ledger_file: ''          # SQLite file of the ledger, survives a restart; '': memory only
     yaw_tolerance: 0.07      # largest final yaw error of a fed part [rad] (4 deg; a larger one is corrected by a transfer)
     mu: 0.0                  # planning friction; 0: the part definition's
