@@ -5,7 +5,6 @@ messages; and the same run's /diagnostics, as the recorder subscribed to them, c
 the four nodes' status with the cell's namespace as hardware_id."""
 
 from collections import Counter, defaultdict
-import os
 import re
 import subprocess
 import sys

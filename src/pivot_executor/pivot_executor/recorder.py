@@ -9,6 +9,7 @@ hidden topics (a name part starting with '_', e.g. an action's internals) are le
 `ros2 bag record` leaves them out.
 """
 
+import importlib
 import os
 import re
 import threading
@@ -209,7 +210,7 @@ class CellRecorder:
 
 
 def _message_class(full_type):
-    import importlib
+    """The rclpy message class of 'pkg/msg/Type'."""
     package, kind, name = full_type.split('/')
     if kind != 'msg':
         raise ValueError(f'{full_type} is not a message type')

@@ -10,7 +10,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Dict, Optional, Sequence, Tuple
 
-__all__ = ['OK', 'WARN', 'ERROR', 'NodeHealth', 'RateMeter', 'dependency_faults',
+__all__ = ['OK', 'WARN', 'ERROR', 'DIAGNOSTICS_PERIOD', 'NodeHealth', 'RateMeter', 'dependency_faults',
            'executor_health', 'planner_health', 'sensor_health', 'sim_health']
 
 OK, WARN, ERROR = 0, 1, 2    # diagnostic_msgs/DiagnosticStatus levels
