@@ -31,6 +31,9 @@ PROVIDERS = {
     # No rosdep key exists for CoACD: scripts/requirements-core.txt installs it with pip, on
     # the wheels and on a system ROS alike (the sim falls back to PyBullet's V-HACD without it).
     'coacd': None,
+    'diagnostic_msgs': 'diagnostic_msgs',
+    # mcap-ros2-support's MCAP writer (pivot_executor.recorder): pip only, like coacd.
+    'mcap': None,
 }
 # Keys known not to resolve (issue 18): they must not come back.
 UNRESOLVABLE = {'python3-trimesh', 'python3-pybullet'}

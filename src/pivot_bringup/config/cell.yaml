@@ -87,6 +87,7 @@
     max_steps: 4                     # most pivot grasps in a plan
     allow_capturing: true            # also capturing pivot grasps
     camera_timeout: 1.0              # no detections this long [s]: the camera is down, the belt holds
+    dependency_timeout: 5.0          # clock, joint_states or detections silent, or no planner, this long [s of wall time]: FAULT
     ledger_file: ""                  # SQLite file of the ledger, survives a restart; '': memory only
     feeding: false                   # start feeding at once, else on feeder_control START
     pads: ""                         # pads of the gripper's set for the run; '' = its mounted ones
