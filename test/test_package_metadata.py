@@ -32,7 +32,7 @@ PROVIDERS = {
     # the wheels and on a system ROS alike (the sim falls back to PyBullet's V-HACD without it).
     'coacd': None,
     'diagnostic_msgs': 'diagnostic_msgs',
-    # mcap-ros2-support's MCAP writer (pivot_executor.recorder): pip only, like coacd.
+    # mcap-ros2-support's MCAP writer (pivot_bringup.recorder): pip only, like coacd.
     'mcap': None,
 }
 # Keys known not to resolve (issue 18): they must not come back.

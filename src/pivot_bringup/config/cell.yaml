@@ -79,6 +79,7 @@
     regrasp_y: -0.22
     rest_timeout: 6.0                # longest wait to see a part at rest [s]
     yaw_tolerance: 0.07              # largest final yaw error of a fed part [rad] (4 deg)
+    tilt_tolerance: 0.087            # largest tilt of a fed part off its target pose's normal [rad] (5 deg)
     mu: 0.0                          # planning friction; 0: the part definition's
     plan_cache_time: 120.0           # reuse a plan for parts in the same stable pose this long [s]
     speed_scale: 1.0                 # fraction of the arm limits for every motion

@@ -13,7 +13,7 @@ import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from pivot_executor.recorder import MsgdefError, message_definition, recorded_topic
+from pivot_bringup.recorder import MsgdefError, message_definition, recorded_topic
 
 
 def _round_trip(full_type, message):

@@ -111,7 +111,7 @@ class CellRecorder:
         os.makedirs(directory, exist_ok=True)
         self._stream = open(path, 'wb')
         self._writer = Writer(self._stream, compression=CompressionType.ZSTD)
-        self._writer.start(profile=Profile.ROS2, library='pivot_executor recorder')
+        self._writer.start(profile=Profile.ROS2, library='pivot_bringup recorder')
         self._lock = threading.Lock()
         self._schemas = {}     # type -> schema id
         self._channels = {}    # topic -> channel id
