@@ -508,3 +508,40 @@ def test_transient_depth_parameter(graph, library):
     finally:
         graph.planner.set_parameters([Parameter('transient_depth',
                                                 value=DEFAULT_TRANSIENT_DEPTH)])
+
+
+# Each gripper-limit parameter of the node, with a part and a value at which it changes the
+# part's matrix from the cell gripper's: the node must plan with exactly that limit.
+LIMIT_PARAMETERS = [('max_jaw_opening', 'max_opening', 0.03, 'notched_block'),
+                    ('fingertip_radius', 'fingertip_radius', 0.008, 'notched_block'),
+                    ('min_axis_height', 'min_axis_height', 0.02, 'notched_block'),
+                    ('min_hang_distance', 'min_hang_distance', 0.016, 'notched_block'),
+                    ('min_start_lever', 'min_start_lever', 0.008, 'chamfered_block')]
+
+
+@pytest.mark.parametrize('parameter, field, value, part_id', LIMIT_PARAMETERS)
+def test_each_limit_parameter_is_the_limit_the_node_plans_with(library, parameter, field,
+                                                               value, part_id):
+    from dataclasses import replace
+    part = load_part(os.path.join(library, f'{part_id}.stl'), scale=0.001)
+    poses = stable_poses(part)
+    default = _node_limits(library, part_id)
+    # Independent of the node: the limit takes grasps away on this part at this value.
+    mu = 0.5 if part_id == 'notched_block' else 0.6
+    expected = transition_matrix(part, poses, mu,
+                                 limits=replace(default, **{field: value})).required_mu()
+    unlimited = transition_matrix(part, poses, mu, limits=default).required_mu()
+    assert np.isfinite(expected).sum() < np.isfinite(unlimited).sum()
+    graph = Graph([Parameter('parts_dir', value=library), Parameter('warm_up', value=False),
+                   Parameter(parameter, value=value)], namespace=f'/limit_{parameter}')
+    try:
+        response = graph.call(GetTransitionMatrix, 'get_transition_matrix',
+                              part_id=part_id, mu=0.0)
+        assert response.status.code == Status.SUCCESS, response.status.message
+        for entry in response.matrix.entries:
+            required = expected[entry.from_pose_id, entry.to_pose_id]
+            assert entry.accessible == bool(np.isfinite(required)), (entry, required)
+            if np.isfinite(required):
+                assert entry.required_mu == pytest.approx(required, abs=1e-12)
+    finally:
+        graph.close()
