@@ -26,7 +26,7 @@ def recorded_run(tmp_path_factory):
     out = tmp_path_factory.mktemp('demo')
     record = out / 'run.mcap'
     demo = subprocess.run(
-        [sys.executable, '-m', 'pivot_executor.demo', '--parts', str(PARTS), '--seed', '3',
+        [sys.executable, '-m', 'pivot_bringup.demo', '--parts', str(PARTS), '--seed', '3',
          '--namespace', NAMESPACE, '--out', str(out), '--record', str(record),
          '--timeout', '400'],
         capture_output=True, text=True, timeout=600)

@@ -11,7 +11,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from pivot_executor.cell_launcher import Cell
+from pivot_bringup.cell_launcher import Cell
 from pivot_msgs.msg import ExecutorState
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]

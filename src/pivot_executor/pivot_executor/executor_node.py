@@ -34,7 +34,7 @@ from std_msgs.msg import Float64
 
 from pivot_planner.core import (NoTransferGraspError, PivotPlannerError, list_definitions,
                                 load_library_part, read_definition, transfer_grasp)
-from pivot_planner.core.gripper import default_gripper_file, gripper_limits, read_gripper
+from pivot_planner.core.gripper import default_gripper_file, read_gripper, transfer_grasp_limits
 from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.core.symmetry import part_symmetry
 from pivot_planner.diagnostics import RateMeter, dependency_faults, executor_health
@@ -46,7 +46,7 @@ from .ledger_store import LedgerStoreError, open_ledger
 from .target_pose import final_set_down, set_down_yaw
 from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE,
                            bearing_damping, fingers_meet, part_inertia, plan_pivot_motion,
-                           squeeze_force, transfer_limits)
+                           squeeze_force)
 from .validation import (detection_problem, detections_problem, removed_problem,
                          target_problem)
 
@@ -850,7 +850,7 @@ class ExecutorNode(Node):
         key = (part_type, pose_id, mu)
         if key not in self._transfers:
             # The mounted pads' reach: the same limits as the planner's pivot grasps.
-            limits = transfer_limits(gripper_limits(self._gripper_model), self._gripper_model)
+            limits = transfer_grasp_limits(self._gripper_model)
             try:
                 self._transfers[key] = transfer_grasp(info.model, info.poses[pose_id], mu,
                                                       limits)

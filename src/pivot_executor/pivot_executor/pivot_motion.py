@@ -8,7 +8,7 @@ pivot_planner.core.gripper (the cell's when none is given).
 Poses are world <- part (position (3,), rotation (3, 3)) in metres.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 from typing import Optional
 
@@ -16,11 +16,10 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 import trimesh
 
-from pivot_planner.core import GripperLimits
-from pivot_planner.core.gripper import GripperModel, cell_gripper
+from pivot_planner.core.gripper import NEUTRAL_HANG, GripperModel, cell_gripper
 from pivot_planner.core.orientation import pivot_rotation, rest_rotation, yaw_about_vertical
 
-__all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'transfer_limits', 'fingers_meet',
+__all__ = ['PivotMotion', 'plan_pivot_motion', 'wrap_angle', 'fingers_meet',
            'squeeze_force', 'SQUEEZE_SAFETY', 'part_inertia', 'bearing_damping',
            'DAMPING_RATIO', 'CARRY_SPEED', 'SWING_SETTLE', 'SETTLED_SPEED',
            'SETTLED_SPEED_CAPTURING', 'SETTLED_FOR']
@@ -104,7 +103,6 @@ def squeeze_force(mass: float, mu: float, gripper: Optional[GripperModel] = None
 #   chamfered block     98, 2.20 s   108, 2.18 s   113, 2.20 s   112, 2.28 s  112, 2.39 s
 #   motor cover        120, 2.26 s   120, 2.28 s   119, 2.33 s   107, 2.33 s  105, 2.23 s
 DAMPING_RATIO = 1.5
-NEUTRAL_HANG = 1e-3     # [m] a grasp this close to the COG hangs neutrally: no pendulum
 
 
 def part_inertia(part, density: float) -> np.ndarray:
@@ -227,17 +225,6 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
                        bearing_damping=None if damping is None else float(damping))
 
 
-def transfer_limits(limits: GripperLimits,
-                    gripper: Optional[GripperModel] = None) -> GripperLimits:
-    """The gripper's ``limits`` [m] for a transfer grasp (pivot_planner.core.transfer_grasp):
-    the contacts at most the jaws' largest contact distance apart (``gripper``, None: the
-    cell's; the open jaws come down beside the part), and the COG at least NEUTRAL_HANG below
-    the axis (nearer, the part would hang neutrally and could end turned any way about it)."""
-    reach = (gripper or cell_gripper()).max_contact_distance
-    opening = reach if limits.max_opening is None else min(limits.max_opening, reach)
-    hang = NEUTRAL_HANG if limits.min_hang_distance is None else \
-        max(limits.min_hang_distance, NEUTRAL_HANG)
-    return replace(limits, max_opening=opening, min_hang_distance=hang)
 
 
 def fingers_meet(points, grasp_point, jaw_yaw: float, opening: float,

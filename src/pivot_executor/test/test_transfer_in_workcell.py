@@ -11,12 +11,12 @@ import pytest
 import trimesh
 
 from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
-                                         squeeze_force, transfer_limits)
+                                         squeeze_force)
 from pivot_executor.sim.pivot_cycle import run_pivot_cycle
 from pivot_executor.sim.workcell import Workcell
 from pivot_planner.core import NoTransferGraspError, part_from_arrays, stable_poses, \
     transfer_grasp
-from pivot_planner.core.gripper import cell_gripper, gripper_limits
+from pivot_planner.core.gripper import cell_gripper, transfer_grasp_limits
 from pivot_planner.core.orientation import DOWN, rest_rotation, yaw_about_vertical
 
 DENSITY = 1100.0   # [kg/m^3] a plastic plate
@@ -32,7 +32,7 @@ def _plate(thickness):
 
 
 def _cell_limits():
-    return transfer_limits(gripper_limits(GRIPPER), GRIPPER)
+    return transfer_grasp_limits(GRIPPER)
 
 
 def test_cell_transfer_limits_keep_the_pads_off_the_table_and_within_the_jaws():

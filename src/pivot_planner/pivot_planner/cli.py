@@ -19,11 +19,13 @@ from .core import (DEFAULT_TRANSIENT_DEPTH, GripperLimits, InvalidArgumentError,
                    gauss_map, load_part, plan_lengths, shortest_plan, stable_poses,
                    transition_matrix)
 from .core.capturing_grasps import DEFAULT_RESOLUTION
-from .core.gripper import default_gripper_file, gripper_limits, read_gripper
+from .core.gripper import (default_gripper_file, gripper_limits, read_gripper,
+                           transfer_grasp_limits)
 from .core.pad_choice import choose_pads
 from .core.part_library import load_definition_part, read_definition
 from .core.symmetric_target import class_lengths
 from .core.symmetry import part_symmetry, pose_classes
+from .core.transfer_grasps import transfer_reachable
 from .core.transition_graph import UNREACHABLE, check_mu
 from .planning_service import PlannerSettings
 from . import feedability_report, report
@@ -191,8 +193,10 @@ def _pad_prediction(part, poses, mu, unit, target, limits_of):
     def lengths_for(mounted):
         matrix = transition_matrix(part, poses, mu, limits=limits_of(mounted))
         avoiding = class_lengths(plan_lengths(matrix, avoid=shallow), classes)
-        return np.where(avoiding != UNREACHABLE, avoiding,
-                        class_lengths(plan_lengths(matrix), classes))[:, target]
+        lengths = np.where(avoiding != UNREACHABLE, avoiding,
+                           class_lengths(plan_lengths(matrix), classes))[:, target]
+        # A part already in the target class still needs a transfer grasp to the output.
+        return transfer_reachable(part, poses, lengths, mu, transfer_grasp_limits(mounted, unit))
 
     return gauss.probabilities(), lengths_for, PlannerSettings.pad_choice_steps
 

@@ -22,8 +22,9 @@ from .core import (DEFAULT_TRANSIENT_DEPTH, CaptureGrasp, CaptureRegions, GaussM
                    load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
 from .core.feedability import (BLOCKING_LIMITS, Feedability, block_reason, blocking_limit,
                                feedability)
-from .core.gripper import GripperModel, gripper_limits
+from .core.gripper import GripperModel, gripper_limits, transfer_grasp_limits
 from .core.pad_choice import PadChoice, choose_pads
+from .core.transfer_grasps import transfer_reachable
 from .core.symmetric_target import class_lengths, equivalent_yaw
 from .core.symmetry import PoseClasses, SymmetryGroup, part_symmetry, pose_classes
 from .core.orientation import (DOWN, check_yaw, classify_orientation, pivot_rotation,
@@ -322,7 +323,10 @@ class PartsLibrary:
             matrix = transition_matrix(part.model, part.poses, part.definition.mu,
                                        limits=self._limits_of(mounted))
             matrices[mounted.mounted] = matrix
-            return self.plan_lengths(part_id, matrix)[:, target]
+            # A part already in the target class still needs a transfer grasp to the output.
+            return transfer_reachable(part.model, part.poses,
+                                      self.plan_lengths(part_id, matrix)[:, target],
+                                      part.definition.mu, self._transfer_limits_of(mounted))
 
         choice = choose_pads(gripper, probabilities, lengths_for,
                              self.settings.pad_choice_steps)
@@ -345,6 +349,13 @@ class PartsLibrary:
     def limits(self, part_id: str) -> GripperLimits:
         """The grasp limits the part is planned with (metres)."""
         return self._limits_of(self.gripper(part_id))
+
+    def _transfer_limits_of(self, mounted: GripperModel) -> GripperLimits:
+        overrides = self.settings.limits
+        given = {name: getattr(overrides, name) for name in ('max_opening', 'fingertip_radius',
+                                                             'min_axis_height')
+                 if getattr(overrides, name) is not None}
+        return replace(transfer_grasp_limits(mounted), **given)
 
     def _limits_of(self, mounted: Optional[GripperModel]) -> GripperLimits:
         overrides = self.settings.limits

@@ -57,12 +57,14 @@ class Graph:
         self.thread.start()
         self.clients = {}
 
-    def call(self, kind, name, **fields):
+    def call(self, kind, name, timeout=TIMEOUT, **fields):
         client = self.clients.get(name)
         if client is None:
             client = self.clients[name] = self.client.create_client(kind, name)
             assert client.wait_for_service(timeout_sec=TIMEOUT), f'{name} not available'
-        return client.call(kind.Request(**fields), timeout_sec=TIMEOUT)
+        response = client.call(kind.Request(**fields), timeout_sec=timeout)
+        assert response is not None, f'{name}: no answer in {timeout} s'
+        return response
 
     def close(self):
         self.executor.shutdown()
@@ -170,11 +172,11 @@ def test_transition_matrix_equals_the_core(graph, library):
     assert list(matrix.plan_lengths[:6]) == [0, 2, 1, 1, 1, 1]
 
 
-def _plan(graph, **fields):
+def _plan(graph, timeout=TIMEOUT, **fields):
     defaults = dict(part_id='notched_block', start_kind=0, start_pose_id=4, goal_pose_id=0,
                     goal_yaw=0.3, mu=0.0, max_steps=4)
     defaults.update(fields)
-    return graph.call(PlanReorientation, 'plan_reorientation', **defaults)
+    return graph.call(PlanReorientation, 'plan_reorientation', timeout=timeout, **defaults)
 
 
 def test_plan_from_a_pose_id_equals_the_core_and_ends_in_the_goal_orientation(graph, library):
@@ -470,8 +472,10 @@ def test_pinion_filtered_by_min_margin_tumbles_and_plans(graph):
     assert probability.sum() == pytest.approx(1.0, abs=1e-6)
     goal = int(np.argmax(probability))
     x, y, z, w = Rotation.from_rotvec([0.9, 0.4, 0.0]).as_quat()
-    response = _plan(graph, part_id='pinion', start_kind=1, goal_pose_id=goal, max_steps=0,
-                     start_orientation=Quaternion(x=x, y=y, z=z, w=w))
+    # The first plan of the 112-pose pinion waits for its pad choice (three matrices, tens of
+    # seconds on a loaded machine): within the fixture's request timeout.
+    response = _plan(graph, timeout=300.0, part_id='pinion', start_kind=1, goal_pose_id=goal,
+                     max_steps=0, start_orientation=Quaternion(x=x, y=y, z=z, w=w))
     assert response.status.code in (Status.SUCCESS, Status.UNREACHABLE_GOAL), \
         response.status.message
     if response.status.code == Status.SUCCESS:

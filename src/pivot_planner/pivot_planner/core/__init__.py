@@ -20,7 +20,7 @@ from .stable_poses import StablePose, convex_hull, stable_poses
 from .symmetry import (PoseClasses, PoseMatch, SymmetryAxis, SymmetryGroup, match_pose,
                        part_symmetry, pose_classes)
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
-from .transfer_grasps import transfer_grasp, transfer_grasps
+from .transfer_grasps import transfer_grasp, transfer_grasps, transfer_limits, transfer_reachable
 from .transition_graph import (UNREACHABLE, Plan, Transition, TransitionMatrix,
                                augmented_matrix, plan_lengths, plans_to_goal, shortest_plan,
                                transition, transition_matrix)
@@ -47,5 +47,6 @@ __all__ = [
     'CaptureRegions', 'BoundaryArc', 'capture_regions',
     'EnergyWell', 'DEFAULT_TRANSIENT_DEPTH',
     'CaptureGrasp', 'capturing_grasp', 'capturing_grasps',
-    'NoTransferGraspError', 'transfer_grasp', 'transfer_grasps',
+    'NoTransferGraspError', 'transfer_grasp', 'transfer_grasps', 'transfer_limits',
+    'transfer_reachable',
 ]

@@ -18,9 +18,12 @@ from .grasp_plane import GripperLimits
 
 __all__ = ['GripperFileError', 'Pad', 'FingerGeometry', 'GripperModel', 'PAD_SHAPES',
            'read_gripper', 'gripper_from_dict', 'gripper_to_dict', 'default_gripper_file',
-           'cell_gripper', 'gripper_limits']
+           'cell_gripper', 'gripper_limits', 'transfer_grasp_limits', 'NEUTRAL_HANG']
 
 PAD_SHAPES = ('square', 'round')
+# [m] a grasp this close to the COG hangs neutrally: no pendulum (the bearing dampers are off,
+# and a transfer grasp keeps the COG at least this far below its axis).
+NEUTRAL_HANG = 1e-3
 
 
 class GripperFileError(PivotPlannerError):
@@ -152,6 +155,13 @@ def _check(name, value, positive=False):
             not math.isfinite(value) or value < 0.0 or (positive and value == 0.0):
         kind = 'a positive' if positive else 'a non-negative'
         raise GripperFileError(f'{name} must be {kind} finite number, got {value!r}')
+
+
+def transfer_grasp_limits(model: GripperModel, unit: float = 1.0) -> GripperLimits:
+    """The limits of ``model``'s transfer grasps (core.transfer_grasps.transfer_limits of its
+    pivot-grasp limits), in a length unit of ``unit`` metres."""
+    from .transfer_grasps import transfer_limits
+    return transfer_limits(gripper_limits(model, unit), NEUTRAL_HANG / unit)
 
 
 def gripper_limits(model: GripperModel, unit: float = 1.0) -> GripperLimits:

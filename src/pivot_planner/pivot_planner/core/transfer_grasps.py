@@ -41,10 +41,34 @@ from .stable_poses import StablePose
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 from .transition_graph import check_mu
 
-__all__ = ['transfer_grasp', 'transfer_grasps', 'transfer_axis_directions']
+__all__ = ['transfer_grasp', 'transfer_grasps', 'transfer_axis_directions', 'transfer_limits',
+           'transfer_reachable']
 
 DEFAULT_DIRECTIONS = 36     # uniform axis directions over a half turn (every 5 deg)
 VERTICAL_FACE_SINE = 1e-6   # a face whose normal is this close to horizontal is vertical
+
+
+def transfer_limits(limits: GripperLimits, neutral_hang: float) -> GripperLimits:
+    """The limits of a transfer grasp from a gripper's pivot-grasp ``limits``: the same reach
+    (opening, fingertips, least axis height), but the COG need only hang ``neutral_hang`` below
+    the axis (nearer, the part hangs neutrally and could end turned any way about it) and no
+    start lever: a transfer turns the part about no axis, so the pivot's least hang (gravity
+    turning the part against the bearing) does not apply; the largest hang is still preferred
+    (transfer_grasp's ranking). In the limits' length unit."""
+    return replace(limits, min_hang_distance=neutral_hang, min_start_lever=None)
+
+
+def transfer_reachable(part: PartModel, poses, lengths, mu: float, limits: GripperLimits):
+    """``lengths`` (m,) fewest pivot grasps from each pose to the target (UNREACHABLE = -1)
+    with the poses already in the target (0 grasps) that no transfer grasp under ``limits``
+    (transfer_limits) can move to the output marked unreachable: such a part is not fed."""
+    lengths = np.array(lengths, copy=True)
+    for pose_id in np.flatnonzero(lengths == 0):
+        try:
+            transfer_grasp(part, poses[pose_id], mu, limits)
+        except NoTransferGraspError:
+            lengths[pose_id] = -1
+    return lengths
 
 
 def transfer_axis_directions(part: PartModel, normal, directions: int = DEFAULT_DIRECTIONS,
