@@ -31,7 +31,7 @@ def run_cell(part_type, parts_dir, parts, seed, out, namespace):
     args = _parser().parse_args([
         '--parts', str(parts), '--part-type', part_type, '--parts-dir', parts_dir,
         '--seed', str(seed), '--out', out, '--namespace', namespace,
-        '--timeout', str(90.0 * parts)])
+        '--timeout', str(90.0 * parts), '--prepare-timeout', '900'])
     demo = DemoRun(args)
     try:
         begin = time.monotonic()

@@ -70,6 +70,9 @@ OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
 def _parser():
     parser = argparse.ArgumentParser(prog='pivot-feeder-demo', description=__doc__.split('\n')[0])
     parser.add_argument('--parts', type=int, default=20, help='parts to feed')
+    parser.add_argument('--prepare-timeout', type=float, default=120.0,
+                        help='wall-clock limit [s] for the planner to prepare the part type '
+                             '(capturing grasps of a tessellated round part take minutes)')
     parser.add_argument('--part-type', default='notched_block',
                         help='part type: a definition (PART.yaml) of the parts library')
     parser.add_argument('--parts-dir', default=None,
@@ -247,7 +250,7 @@ class DemoRun:
             self._client(SetTargetPose, 'set_target_pose').call(SetTargetPose.Request(
                 part_type=args.part_type, target_pose_id=args.target,
                 target_yaw=self.target_yaw))
-        self._wait_for_planner(args.part_type)
+        self._wait_for_planner(args.part_type, getattr(args, 'prepare_timeout', 120.0))
         if self.recorder is not None:
             self.recorder.wait_for([f'{args.namespace.rstrip("/")}/{topic}'
                                     for topic in RECORDED_BEFORE_START], timeout=60.0)
