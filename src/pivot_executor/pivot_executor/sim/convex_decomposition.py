@@ -27,6 +27,8 @@ from typing import Dict, Tuple
 import numpy as np
 import trimesh
 
+from pivot_planner.marker_mesh import decimate
+
 __all__ = ['DecompositionSettings', 'DEFAULT_SETTINGS', 'Decomposition', 'decompose',
            'is_convex', 'cache_dir', 'read_hulls', 'write_hulls', 'simplify', 'warm_cache']
 
@@ -224,27 +226,11 @@ def _run_worker(script, arguments, time_limit, name):
 
 
 def simplify(vertices, triangles, max_triangles):
-    """A coarser mesh of at most about ``max_triangles`` triangles by vertex clustering on a
-    grid (bounded, linear time); CoACD's preprocessing remeshes it if it is not manifold."""
-    vertices = np.asarray(vertices, dtype=np.float64)
-    triangles = np.asarray(triangles, dtype=np.int64)
-    low, high = vertices.min(axis=0), vertices.max(axis=0)
-    area = trimesh.Trimesh(vertices, triangles, process=False).area
-    cell = np.sqrt(2.0 * area / max_triangles)   # ~2 triangles per grid square of surface
-    while True:
-        cells = np.floor((vertices - low) / cell).astype(np.int64)
-        _, cluster, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
-        cluster = cluster.reshape(-1)
-        merged = np.zeros((len(counts), 3))
-        np.add.at(merged, cluster, vertices)
-        merged /= counts[:, None]
-        faces = cluster[triangles]
-        keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & \
-            (faces[:, 0] != faces[:, 2])
-        faces = np.unique(faces[keep], axis=0)
-        if len(faces) <= max_triangles or cell > np.max(high - low):
-            return merged, faces
-        cell *= 1.25
+    """A coarser mesh of at most ``max_triangles`` triangles by vertex clustering on a grid
+    (bounded, linear time; the planner's pose markers are decimated the same way, by
+    pivot_planner.marker_mesh.decimate); CoACD's preprocessing remeshes it if it is not
+    manifold."""
+    return decimate(vertices, triangles, max_triangles)
 
 
 def write_hulls(path, hulls, method):
