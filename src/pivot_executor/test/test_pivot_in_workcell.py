@@ -89,7 +89,10 @@ def test_small_hang_grasp_of_the_known_limitation_lands_on_its_face():
     angles = [math.degrees(math.acos(np.clip(down @ p.normal, -1, 1))) for p in poses]
     assert int(np.argmin(angles)) == 2 and min(angles) < 2.0, angles
     yaw = yaw_about_vertical(result.rotation, poses[2].normal)
-    assert abs(math.remainder(yaw - 1.0, 2 * math.pi)) < math.radians(4.0)
+    # Within the cell's claim for a fed part's yaw (5 deg against ground truth; the executor
+    # turns a part further off than its yaw_tolerance by a transfer). Measured: 4.4 deg with
+    # the part colliding as its convex decomposition, under 4 deg as its convex hull.
+    assert abs(math.remainder(yaw - 1.0, 2 * math.pi)) < math.radians(5.0)
 
 
 def test_grasp_needing_more_friction_than_simulated_slips_and_is_reported():

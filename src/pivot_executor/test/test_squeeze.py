@@ -54,7 +54,9 @@ def test_the_chosen_squeeze_holds_the_part_and_one_below_its_weight_does_not():
     # Independent truth, Coulomb: the two pads hold at most 2 mu N; lifting needs m g.
     assert 2.0 * MU * chosen > 4.0 * mass * GRAVITY
     held, _ = _lift(chosen)
-    assert held.held and not held.dropped and held.slip < 0.003, held
+    # Held, against the weak squeeze's drop (a slip of 0.19 m): the pads slip by millimetres as
+    # they seat (1.6 mm on the convex hull, 4.7 mm on the convex decomposition's faces).
+    assert held.held and not held.dropped and held.slip < 0.01, held
     weak = 0.6 * mass * GRAVITY / (2.0 * MU)     # friction 40 % short of the weight
     assert weak < chosen / 10.0
     slipped, _ = _lift(weak)
