@@ -36,7 +36,10 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 NAMESPACE = '/supervision'
 TIMEOUT = 240.0         # [s of wall time] for a part to be fed on the loaded machine
-TARGET_POSE, TARGET_YAW = 1, 0.5    # not the notched block's default (pose 0, yaw 0)
+TARGET_POSE, TARGET_YAW = 3, 0.5    # not the notched block's default (pose 0, yaw 0)
+# The start of the parts fed to it: pose 2 -> 0 -> 3 are two pivot grasps without capturing
+# ones (pose 0 would be one: its class is {0, 1}, pose 1 had been the target before symmetry).
+START_POSE = 2
 
 
 class Line:
@@ -190,7 +193,7 @@ def test_an_idle_executor_reports_idle_and_a_goal_can_be_cancelled(line):
 def test_a_non_default_target_without_capturing_grasps_is_planned_in_two_pivots(line):
     assert line.ctl('target', 'notched_block', str(TARGET_POSE), '--yaw', str(TARGET_YAW)) == \
         f'notched_block: fed into stable pose {TARGET_POSE}, yaw {TARGET_YAW:g} rad'
-    instance = line.drop(0)
+    instance = line.drop(START_POSE)
     assert line.ctl('start') == 'feeding: on'
     line.wait(lambda: line.event_of(instance) is not None, TIMEOUT, f'part {instance} fed')
     event = line.event_of(instance)
@@ -266,7 +269,7 @@ def test_reset_world_ends_the_old_world_s_parts_and_a_new_one_is_fed(line):
     assert line.sim_time < 5.0
     with line.lock:
         line.detections.clear()
-    instance = line.drop(0)
+    instance = line.drop(START_POSE)
     assert instance not in old_ids     # ids are unique across worlds (a new run id)
     assert line.ctl('start') == 'feeding: on'
     line.wait(lambda: line.event_of(instance) is not None, TIMEOUT, f'the new part {instance}')
