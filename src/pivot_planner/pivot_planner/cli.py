@@ -141,13 +141,7 @@ def _limits(args, part, poses, mu):
                           min_start_lever=args.min_start_lever)
     given = {name: value for name, value in vars(flags).items() if value is not None}
     definition = args.definition
-    if definition is not None and args.length_unit is not None:
-        raise InvalidArgumentError('--length-unit is for a mesh file: the part definition '
-                                   f'gives its units ({definition.units:g} m)')
-    if args.gripper == 'none' or (definition is None and args.length_unit is None):
-        if args.gripper not in (None, 'none') or args.pads:
-            raise InvalidArgumentError('--gripper and --pads on a mesh file need --length-unit '
-                                       '(metres per unit of its coordinates)')
+    if ideal_fingers(args):
         why = 'as asked' if args.gripper == 'none' else \
             'a mesh file has no length unit: give --length-unit or a part definition'
         return flags, f'gripper: none, ideal point fingers ({why})', None
@@ -175,6 +169,21 @@ def _limits(args, part, poses, mu):
                         if value is not None))
     return limits, line, {'file': os.path.abspath(path), 'pads': choice.pad,
                           'limits_part_units': {k: v for k, v in vars(limits).items()}}
+
+
+def ideal_fingers(args) -> bool:
+    """Whether the gripper options plan with the paper's ideal point fingers (--gripper none,
+    or a mesh file without --length-unit); refuses options that contradict each other."""
+    definition = args.definition
+    if definition is not None and args.length_unit is not None:
+        raise InvalidArgumentError('--length-unit is for a mesh file: the part definition '
+                                   f'gives its units ({definition.units:g} m)')
+    if args.gripper == 'none' or (definition is None and args.length_unit is None):
+        if args.gripper not in (None, 'none') or args.pads:
+            raise InvalidArgumentError('--gripper and --pads on a mesh file need --length-unit '
+                                       '(metres per unit of its coordinates)')
+        return True
+    return False
 
 
 def _pad_prediction(part, poses, mu, unit, target, limits_of):

@@ -49,14 +49,9 @@ def add_parser(commands, common):
 
 def _gripper(args, part, poses, probabilities, classes, target, mu, transient, shallow_of):
     """(limits in part units, PadChoice or None, the JSON of the gripper, shallow poses)."""
+    from .cli import ideal_fingers
     definition = args.definition
-    if definition is not None and args.length_unit is not None:
-        raise InvalidArgumentError('--length-unit is for a mesh file: the part definition '
-                                   f'gives its units ({definition.units:g} m)')
-    if args.gripper == 'none' or (definition is None and args.length_unit is None):
-        if args.gripper not in (None, 'none') or args.pads:
-            raise InvalidArgumentError('--gripper and --pads on a mesh file need --length-unit '
-                                       '(metres per unit of its coordinates)')
+    if ideal_fingers(args):
         return GripperLimits(), None, None, shallow_of(None)
     unit = definition.units if definition is not None else args.length_unit
     path = args.gripper or default_gripper_file()
