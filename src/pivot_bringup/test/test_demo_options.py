@@ -9,7 +9,7 @@ import shutil
 import pytest
 
 from pivot_bringup import cell_launcher
-from pivot_executor import demo
+from pivot_bringup import demo
 from pivot_planner.ros_support import default_parts_dir
 
 
