@@ -18,9 +18,9 @@ import numpy as np
 from pivot_bringup.cell_description import node_parameters
 from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
                                          squeeze_force)
-from pivot_executor.sim.belt import BeltConfig
-from pivot_executor.sim.pivot_cycle import run_pivot_cycle
-from pivot_executor.sim.workcell import Workcell, WorkcellConfig
+from pivot_workcell_sim.belt import BeltConfig
+from pivot_workcell_sim.pivot_cycle import run_pivot_cycle
+from pivot_workcell_sim.workcell import Workcell, WorkcellConfig
 from pivot_planner.core import load_definition_part
 from pivot_planner.core.orientation import DOWN, rest_rotation, yaw_about_vertical
 from pivot_planner.core.gripper import cell_gripper

@@ -1,7 +1,7 @@
 """Transient-pose drop study (not a test): on which facets do parts really come to rest on a
 belt, and how deep are those facets' energy wells?
 
-Parts are dropped in PyBullet onto the workcell's belt (pivot_executor.sim.Belt: the treadmill
+Parts are dropped in PyBullet onto the workcell's belt (pivot_workcell_sim.belt.Belt: the treadmill
 box with SAT contacts, friction 0.8, time step 1/240 s, 100 solver iterations), from random
 orientations, and left to settle. Then the belt starts at full speed at once, carries the
 part, and stops at once, as the cell's belt does between picks; the part settles again. Per
@@ -24,8 +24,8 @@ import pybullet
 from scipy.spatial.transform import Rotation
 import trimesh
 
-from pivot_executor.sim.belt import Belt, BeltConfig
-from pivot_executor.sim.part_body import (create_part_body, part_pose, part_velocity,
+from pivot_workcell_sim.belt import Belt, BeltConfig
+from pivot_workcell_sim.part_body import (create_part_body, part_pose, part_velocity,
                                           set_part_pose)
 from pivot_planner.core import gauss_map, part_from_arrays, stable_poses, tumble
 from pivot_planner.core.orientation import DOWN

@@ -11,9 +11,9 @@ from scipy.spatial.transform import Rotation
 
 from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
                                          squeeze_force)
-from pivot_executor.sim.belt import BeltConfig
-from pivot_executor.sim.pivot_cycle import run_pivot_cycle
-from pivot_executor.sim.workcell import Workcell, WorkcellConfig
+from pivot_workcell_sim.belt import BeltConfig
+from pivot_workcell_sim.pivot_cycle import run_pivot_cycle
+from pivot_workcell_sim.workcell import Workcell, WorkcellConfig
 from pivot_planner.core import load_part, stable_poses, transition_matrix
 from pivot_planner.core.orientation import rest_rotation
 

@@ -13,5 +13,5 @@ export PYTHONDONTWRITEBYTECODE=1
 export MPLBACKEND=Agg
 echo "[test] ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-auto} (${PIVOT_ROS_MODE} ROS 2 Jazzy)"
 exec python -m pytest -p no:cacheprovider -q --ros-domain-id "${ROS_DOMAIN_ID:-auto}" \
-    src/pivot_planner/test src/pivot_executor/test src/pose_sensor_sim/test \
+    src/pivot_planner/test src/pivot_executor/test src/pivot_workcell_sim/test src/pose_sensor_sim/test \
     src/pivot_bringup/test test "$@"

@@ -58,6 +58,15 @@ build_stamp="${WS}/install/.pivot_build_stamp"
 if [ ! -f "${build_stamp}" ] || [ "${install_stamp}" -nt "${build_stamp}" ] || \
         [ -n "$(find src -newer "${build_stamp}" -not -path '*/__pycache__*' -print -quit)" ]; then
     log "colcon build"
+    # colcon copies an ament_python package's files into build/ and install/ and never deletes
+    # one that left the sources: a moved module would still import here and fail in a fresh
+    # clone. So the Python packages are rebuilt from nothing (pivot_msgs keeps its slow build).
+    for package_xml in src/*/package.xml; do
+        package="$(basename "$(dirname "${package_xml}")")"
+        if grep -q '<build_type>ament_python</build_type>' "${package_xml}"; then
+            rm -rf "${WS}/build/${package}" "${WS}/install/${package}"
+        fi
+    done
     colcon build --base-paths src \
         --cmake-args -DPython3_EXECUTABLE="$(command -v python3)" -DBUILD_TESTING=OFF \
         --event-handlers console_cohesion- summary+ > "${WS}/log_colcon_build.txt" 2>&1 || {

@@ -7,7 +7,7 @@ import os
 import sys
 import time
 
-from pivot_executor.sim.convex_decomposition import warm_cache
+from pivot_workcell_sim.convex_decomposition import warm_cache
 from pivot_planner.core.gripper import cell_gripper
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 from pivot_planner.ros_support import default_parts_dir

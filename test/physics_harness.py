@@ -1,14 +1,14 @@
 """A PyBullet table for pivot-grasp physics checks: the part rests on a stable pose, is hinged
 at two planned contacts (point-to-point constraints, pybullet.md model B), lifted, lowered and
-released. The part body (pivot_executor.sim.part_body) collides as its convex hull, or as
+released. The part body (pivot_workcell_sim.part_body) collides as its convex hull, or as
 its convex decomposition when non-convex, with the mesh's exact mass, COM and principal
 inertia."""
 
 import numpy as np
 import pybullet as p
 
-from pivot_executor.sim import create_part_body, part_pose
-from pivot_executor.sim.part_body import set_part_pose
+from pivot_workcell_sim.part_body import create_part_body, part_pose
+from pivot_workcell_sim.part_body import set_part_pose
 from pivot_planner.core.orientation import DOWN, rest_rotation
 
 STEP = 1.0 / 240.0

@@ -25,7 +25,8 @@ print('ok', module.__name__)
 @pytest.mark.slow
 @pytest.mark.parametrize('module', ['pivot_planner.core', 'pivot_planner.cli',
                                     'pivot_planner.report', 'pivot_planner.viz',
-                                    'pivot_executor.sim', 'pivot_executor.validation',
+                                    'pivot_workcell_sim.workcell', 'pivot_executor.kinematics',
+                                    'pivot_executor.validation', 'pivot_executor.pivot_motion',
                                     'pose_sensor_sim.camera'])
 def test_core_imports_without_ros(module):
     result = subprocess.run([sys.executable, '-c', BLOCKER, module], capture_output=True,

@@ -12,7 +12,7 @@ import rclpy
 from rclpy.node import Node
 
 from pivot_executor.executor_node import ExecutorNode
-from pivot_executor.workcell_sim_node import WorkcellSimNode
+from pivot_workcell_sim.workcell_sim_node import WorkcellSimNode
 from pivot_planner.planner_node import PlannerNode
 from pose_sensor_sim.sensor_node import PoseSensorNode
 

@@ -19,7 +19,8 @@ SRC = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'src')
 PROVIDERS = {
     'rclpy': 'rclpy', 'ament_index_python': 'ament_index_python', 'pivot_msgs': 'pivot_msgs',
     'pivot_planner': 'pivot_planner', 'pivot_executor': 'pivot_executor',
-    'pose_sensor_sim': 'pose_sensor_sim', 'launch': 'launch', 'launch_ros': 'launch_ros',
+    'pose_sensor_sim': 'pose_sensor_sim', 'pivot_workcell_sim': 'pivot_workcell_sim',
+    'launch': 'launch', 'launch_ros': 'launch_ros',
     'builtin_interfaces': 'builtin_interfaces',
     'geometry_msgs': 'geometry_msgs', 'rcl_interfaces': 'rcl_interfaces',
     'std_msgs': 'std_msgs', 'visualization_msgs': 'visualization_msgs',
@@ -37,7 +38,8 @@ PROVIDERS = {
 }
 # Keys known not to resolve (issue 18): they must not come back.
 UNRESOLVABLE = {'python3-trimesh', 'python3-pybullet'}
-PACKAGES = ('pivot_planner', 'pivot_executor', 'pose_sensor_sim', 'pivot_bringup')
+PACKAGES = ('pivot_planner', 'pivot_executor', 'pivot_workcell_sim', 'pose_sensor_sim',
+            'pivot_bringup')
 
 
 def imported_modules(package):
@@ -78,3 +80,11 @@ def test_every_import_is_an_exec_depend(package):
 @pytest.mark.parametrize('package', PACKAGES)
 def test_no_unresolvable_rosdep_keys(package):
     assert not declared(package) & UNRESOLVABLE
+
+
+def test_the_executor_imports_no_simulator():
+    """A real workcell installs pivot_executor without PyBullet (issue 18): neither the
+    executor's code nor its package.xml may reach the simulator."""
+    modules = imported_modules('pivot_executor')
+    assert not modules & {'pybullet', 'pybullet_data', 'coacd', 'pivot_workcell_sim'}, modules
+    assert not declared('pivot_executor') & {'python3-pybullet-pip', 'pivot_workcell_sim'}

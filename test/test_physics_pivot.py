@@ -3,7 +3,7 @@ axis and lifted, swings until gravity points along the goal normal f in the part
 set down it rests on face f.
 
 The hinge is two point-to-point constraints at the planned contacts (pybullet.md, model B);
-the part body (pivot_executor.sim.part_body) collides as its convex hull, or as its convex
+the part body (pivot_workcell_sim.part_body) collides as its convex hull, or as its convex
 decomposition when non-convex, with the mesh's exact mass, COM and principal inertia.
 
 Every grasp that hangs the COG at most 8 % of the part's size below the axis is run too:

@@ -17,7 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from scipy.spatial.transform import Rotation
 
-from pivot_executor.sim import create_part_body, part_pose, part_velocity
+from pivot_workcell_sim.part_body import create_part_body, part_pose, part_velocity
 from pivot_msgs.msg import PartDetection, PartDetectionArray, PartState, PartStateArray
 from pivot_planner.core import load_definition_part, read_definition, stable_poses
 from pivot_planner.core.orientation import quaternion_to_matrix

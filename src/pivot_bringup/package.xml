@@ -14,6 +14,7 @@
   <exec_depend>pivot_msgs</exec_depend>
   <exec_depend>pivot_planner</exec_depend>
   <exec_depend>pivot_executor</exec_depend>
+  <exec_depend>pivot_workcell_sim</exec_depend>
   <exec_depend>pose_sensor_sim</exec_depend>
   <!-- cell_description, cell_launcher -->
   <exec_depend>ament_index_python</exec_depend>

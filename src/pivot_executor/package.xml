@@ -3,8 +3,8 @@
 <package format="3">
   <name>pivot_executor</name>
   <version>0.1.0</version>
-  <description>Simulated feeding workcell (SCARA arm, pivoting gripper, conveyor belt) and the
-    executor that drives pick, pivot, rotate and place.</description>
+  <description>The feeding executor: takes detected parts, asks the planner and drives the arm and
+    gripper through pick, pivot, rotate and place. Imports no simulator.</description>
   <maintainer email="maintainers@pivot-feeder.org">pivot_feeder_ws maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -15,15 +15,11 @@
   <exec_depend>pivot_planner</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-trimesh-pip</exec_depend>
-  <exec_depend>python3-pybullet-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

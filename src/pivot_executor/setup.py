@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import find_packages, setup
 
 package_name = 'pivot_executor'
@@ -11,16 +9,14 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'README.md']),
-        ('share/' + package_name + '/urdf', glob('urdf/*')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='pivot_feeder_ws maintainers',
     maintainer_email='maintainers@pivot-feeder.org',
-    description='PyBullet workcell (SCARA, pivoting gripper, belt) and the pivot-grasp executor.',
+    description='The pivot-grasp feeding executor (no simulator: see pivot_workcell_sim).',
     license='Apache-2.0',
     entry_points={'console_scripts': [
-        'workcell_sim = pivot_executor.workcell_sim_node:main',
         'executor = pivot_executor.executor_node:main',
         'pivot-feeder-ctl = pivot_executor.supervisor_cli:main',
         'pivot-feeder-demo = pivot_bringup.demo:main',

@@ -28,7 +28,7 @@ class NodeDescription:
 
 NODES = (
     NodeDescription('planner', 'pivot_planner', 'planner_node', 'pivot_planner', True),
-    NodeDescription('sim', 'pivot_executor', 'workcell_sim', 'workcell_sim', True),
+    NodeDescription('sim', 'pivot_workcell_sim', 'workcell_sim', 'workcell_sim', True),
     NodeDescription('sensor', 'pose_sensor_sim', 'pose_sensor', 'pose_sensor', False),
     NodeDescription('executor', 'pivot_executor', 'executor', 'executor', True),
 )

@@ -26,7 +26,7 @@ pytestmark = pytest.mark.integration
 
 NODE_CLASSES = {
     'pivot_planner': ('pivot_planner.planner_node', 'PlannerNode'),
-    'workcell_sim': ('pivot_executor.workcell_sim_node', 'WorkcellSimNode'),
+    'workcell_sim': ('pivot_workcell_sim.workcell_sim_node', 'WorkcellSimNode'),
     'pose_sensor': ('pose_sensor_sim.sensor_node', 'PoseSensorNode'),
     'executor': ('pivot_executor.executor_node', 'ExecutorNode'),
 }

@@ -12,9 +12,8 @@ from typing import Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 __all__ = ['InvalidInput', 'MAX_DETECTIONS', 'MAX_NAME_LENGTH', 'WORLD_EXTENT', 'ANGLE_LIMIT',
-           'finite', 'unit_quaternion', 'detection_problem', 'detections_problem',
-           'arm_command_problem', 'gripper_command_problem', 'spawn_problem',
-           'target_problem', 'removed_problem']
+           'finite', 'point_field', 'name_field', 'unit_quaternion', 'detection_problem',
+           'detections_problem', 'target_problem', 'removed_problem']
 
 # A camera frame of this cell holds a few parts; far more is a broken or hostile sender.
 MAX_DETECTIONS = 1000
@@ -53,7 +52,7 @@ def finite(field: str, value, low: float = -math.inf, high: float = math.inf) ->
     return number
 
 
-def _point(field: str, point, extent: float = WORLD_EXTENT) -> np.ndarray:
+def point_field(field: str, point, extent: float = WORLD_EXTENT) -> np.ndarray:
     return np.array([finite(f'{field}.{axis}', getattr(point, axis), -extent, extent)
                      for axis in 'xyz'])
 
@@ -73,7 +72,7 @@ def unit_quaternion(field: str, orientation) -> Tuple[float, float, float, float
     return tuple(float(v) for v in values)
 
 
-def _name(field: str, value, known: Optional[Mapping] = None) -> str:
+def name_field(field: str, value, known: Optional[Mapping] = None) -> str:
     if not isinstance(value, str) or len(value) > MAX_NAME_LENGTH:
         raise InvalidInput(field, f'{field} must be a name of at most {MAX_NAME_LENGTH} '
                                   f'characters, got {_short(value)}')
@@ -91,7 +90,7 @@ def detection_problem(detection, pose_counts: Mapping[str, int]
     one of them and ``stable_pose_id`` one of its poses or NOT_AT_REST.
     """
     try:
-        part_type = _name('part_type', detection.part_type, pose_counts)
+        part_type = name_field('part_type', detection.part_type, pose_counts)
         if detection.instance_id == 0:
             raise InvalidInput('instance_id', 'instance_id 0 names no part')
         pose_id = detection.stable_pose_id
@@ -99,7 +98,7 @@ def detection_problem(detection, pose_counts: Mapping[str, int]
             raise InvalidInput('stable_pose_id', f'stable_pose_id {pose_id} is not a pose of '
                                                  f'{part_type} (0..{pose_counts[part_type] - 1}'
                                                  f' or NOT_AT_REST)')
-        _point('pose.position', detection.pose.position)
+        point_field('pose.position', detection.pose.position)
         quaternion = unit_quaternion('pose.orientation', detection.pose.orientation)
         finite('confidence', detection.confidence)
     except InvalidInput as error:
@@ -118,70 +117,11 @@ def detections_problem(detections: Sequence) -> Optional[str]:
     return None
 
 
-ARM_MODES = {0: 'CARTESIAN', 1: 'JOINTS'}
-
-
-def arm_command_problem(command) -> Optional[str]:
-    """Why an ArmCommand is refused before it moves a joint (INVALID_REQUEST), or None."""
-    try:
-        if command.mode not in ARM_MODES:
-            raise InvalidInput('mode', f'mode must be CARTESIAN (0) or JOINTS (1), got '
-                                       f'{command.mode}')
-        finite('speed_scale', command.speed_scale)
-        if command.mode == 1:
-            targets = list(command.joint_targets)
-            if len(targets) != 4:
-                raise InvalidInput('joint_targets', f'joint_targets needs 4 values, got '
-                                                    f'{len(targets)}')
-            for index, value in enumerate(targets):
-                finite(f'joint_targets[{index}]', value)
-        else:
-            _point('tool_position', command.tool_position)
-            finite('wrist_yaw', command.wrist_yaw, -ANGLE_LIMIT, ANGLE_LIMIT)
-    except InvalidInput as error:
-        return str(error)
-    return None
-
-
-GRIPPER_ACTIONS = {0: 'OPEN', 1: 'CLOSE'}
-
-
-def gripper_command_problem(command) -> Optional[str]:
-    """Why a GripperCommand is refused (INVALID_REQUEST), or None."""
-    try:
-        if command.action not in GRIPPER_ACTIONS:
-            raise InvalidInput('action', f'action must be OPEN (0) or CLOSE (1), got '
-                                         f'{command.action}')
-        if command.action == 0:
-            finite('opening', command.opening)
-        else:
-            finite('squeeze_force', command.squeeze_force)
-            finite('bearing_damping', command.bearing_damping)
-    except InvalidInput as error:
-        return str(error)
-    return None
-
-
-def spawn_problem(request) -> Optional[str]:
-    """Why a SpawnPart request is refused (INVALID_REQUEST), or None: the drop point must be a
-    finite point of the cell and, unless drawn at random, the orientation a quaternion."""
-    try:
-        _name('part_type', request.part_type)
-        for axis in 'xy':
-            finite(f'pose.position.{axis}', getattr(request.pose.position, axis),
-                   -WORLD_EXTENT, WORLD_EXTENT)
-        if not request.random_orientation:
-            unit_quaternion('pose.orientation', request.pose.orientation)
-    except InvalidInput as error:
-        return str(error)
-    return None
-
-
 def target_problem(part_type, target_pose_id, target_yaw,
                    pose_counts: Mapping[str, int]) -> Optional[str]:
     """Why a feeding target (SetTargetPose, a feed_part goal) is refused, or None."""
     try:
-        _name('part_type', part_type, pose_counts)
+        name_field('part_type', part_type, pose_counts)
         if not 0 <= target_pose_id < pose_counts[part_type]:
             raise InvalidInput('target_pose_id', f'target_pose_id must be in 0..'
                                                  f'{pose_counts[part_type] - 1} (the poses of '
@@ -198,7 +138,7 @@ def removed_problem(event) -> Optional[str]:
     try:
         if event.instance_id == 0:
             raise InvalidInput('instance_id', 'instance_id 0 names no part')
-        _name('part_type', event.part_type)
+        name_field('part_type', event.part_type)
     except InvalidInput as error:
         return f'part {event.instance_id}: {error}'
     return None

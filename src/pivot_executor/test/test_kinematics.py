@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from pivot_executor.sim import (ScaraGeometry, UnreachableError, forward_kinematics,
-                                inverse_kinematics, jaw_yaw_choice, plan_joint_motion)
+from pivot_executor.kinematics import (ScaraGeometry, UnreachableError, forward_kinematics,
+                                       inverse_kinematics, jaw_yaw_choice, plan_joint_motion)
 
 GEOMETRY = ScaraGeometry()
 

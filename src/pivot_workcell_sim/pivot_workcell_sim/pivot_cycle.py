@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..pivot_motion import CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE
+from pivot_executor.pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED,
+                                         SWING_SETTLE)
 
 __all__ = ['CycleResult', 'run_pivot_cycle']
 

@@ -8,7 +8,7 @@ import numpy as np
 import pybullet
 import pytest
 
-from pivot_executor.sim.workcell import Workcell
+from pivot_workcell_sim.workcell import Workcell
 from pivot_planner.core.gripper import cell_gripper
 
 CELL = cell_gripper()
@@ -97,7 +97,7 @@ def test_the_nodes_mount_the_runs_pads_and_refuse_unknown_ones(node_name):
     import rclpy
     from rclpy.parameter import Parameter
     if node_name == 'workcell_sim':
-        from pivot_executor.workcell_sim_node import WorkcellSimNode as NodeClass
+        from pivot_workcell_sim.workcell_sim_node import WorkcellSimNode as NodeClass
     else:
         from pivot_executor.executor_node import ExecutorNode as NodeClass
     context = rclpy.Context()
@@ -131,9 +131,9 @@ def test_a_flat_plate_is_pivoted_on_small_pads_where_large_ones_strike_the_table
     import trimesh
     from pivot_executor.pivot_motion import (bearing_damping, part_inertia,
                                              plan_pivot_motion, squeeze_force)
-    from pivot_executor.sim.kinematics import UnreachableError
-    from pivot_executor.sim.pivot_cycle import run_pivot_cycle
-    from pivot_executor.sim.workcell import MotionError
+    from pivot_executor.kinematics import UnreachableError
+    from pivot_workcell_sim.pivot_cycle import run_pivot_cycle
+    from pivot_workcell_sim.workcell import MotionError
     from pivot_planner.core import GripperLimits, part_from_arrays, stable_poses, \
         transition_matrix
     from pivot_planner.core.orientation import DOWN, rest_rotation

@@ -31,13 +31,14 @@ from pivot_planner.diagnostics import sim_health
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
                                        publish_diagnostics, run_node, spin_once_guarded)
 
-from .feeding import REMOVED_PARTS_KEPT
-from .sim.belt import BeltConfig
-from .sim.instance_ids import InstanceIds
-from .sim.kinematics import UnreachableError
-from .sim.workcell import Workcell, WorkcellConfig
-from .validation import (InvalidInput, arm_command_problem, gripper_command_problem,
-                         spawn_problem)
+from pivot_executor.feeding import REMOVED_PARTS_KEPT
+from pivot_executor.kinematics import UnreachableError
+from pivot_executor.validation import InvalidInput
+
+from .belt import BeltConfig
+from .command_validation import arm_command_problem, gripper_command_problem, spawn_problem
+from .instance_ids import InstanceIds
+from .workcell import Workcell, WorkcellConfig
 
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
 ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]

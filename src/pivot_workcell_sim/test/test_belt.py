@@ -7,8 +7,8 @@ from ament_index_python.packages import get_package_share_directory
 import numpy as np
 import pytest
 
-from pivot_executor.sim.belt import BeltConfig
-from pivot_executor.sim.workcell import Workcell, WorkcellConfig
+from pivot_workcell_sim.belt import BeltConfig
+from pivot_workcell_sim.workcell import Workcell, WorkcellConfig
 from pivot_planner.core import load_part, stable_poses
 from pivot_planner.core.orientation import rest_rotation
 

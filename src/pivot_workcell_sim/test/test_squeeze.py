@@ -11,8 +11,8 @@ import pytest
 
 from pivot_executor.pivot_motion import (GRAVITY, bearing_damping, part_inertia,
                                          plan_pivot_motion, squeeze_force)
-from pivot_executor.sim.pivot_cycle import run_pivot_cycle
-from pivot_executor.sim.workcell import Workcell
+from pivot_workcell_sim.pivot_cycle import run_pivot_cycle
+from pivot_workcell_sim.workcell import Workcell
 from pivot_planner.core import load_part, stable_poses, transition_matrix
 from pivot_planner.core.gripper import cell_gripper
 from pivot_planner.core.orientation import rest_rotation

@@ -7,7 +7,7 @@ import pytest
 import trimesh
 
 from pivot_executor.pivot_motion import FINGER_MARGIN, fingers_meet
-from pivot_executor.sim.workcell import MotionError, Workcell
+from pivot_workcell_sim.workcell import MotionError, Workcell
 from pivot_planner.core import part_from_arrays
 from pivot_planner.core.gripper import cell_gripper
 

@@ -10,7 +10,7 @@ import trimesh
 
 from pivot_executor.pivot_motion import (DAMPING_RATIO, GRAVITY, bearing_damping,
                                          part_inertia, plan_pivot_motion, squeeze_force)
-from pivot_executor.sim.workcell import Workcell
+from pivot_workcell_sim.workcell import Workcell
 from pivot_planner.core import part_from_arrays, stable_poses, transition_matrix
 from pivot_planner.core.gripper import cell_gripper
 from pivot_planner.core.orientation import rest_rotation

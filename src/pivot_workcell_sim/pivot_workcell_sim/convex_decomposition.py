@@ -42,7 +42,7 @@ class DecompositionSettings:
     """CoACD settings (its names) and the budgets that keep a decomposition bounded.
 
     Measured on the bundled parts and generated brackets, channels, crosses and holed plates
-    (README of pivot_executor, "Collision shapes"): the defaults put every planned contact
+    (README of pivot_workcell_sim, "Collision shapes"): the defaults put every planned contact
     within 0.5 mm of the collision surface at a few seconds per part on a busy 2-core machine.
     """
 

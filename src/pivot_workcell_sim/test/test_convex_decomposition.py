@@ -10,8 +10,8 @@ import pytest
 import trimesh
 
 from nonconvex_parts import l_bracket, u_channel
-from pivot_executor.sim import convex_decomposition
-from pivot_executor.sim.convex_decomposition import (DEFAULT_SETTINGS, decompose, is_convex,
+from pivot_workcell_sim import convex_decomposition
+from pivot_workcell_sim.convex_decomposition import (DEFAULT_SETTINGS, decompose, is_convex,
                                                      read_hulls, simplify)
 
 

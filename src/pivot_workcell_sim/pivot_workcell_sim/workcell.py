@@ -18,13 +18,13 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 import pybullet
 
+from pivot_executor.kinematics import (ScaraGeometry, UnreachableError, inverse_kinematics,
+                                       jaw_yaw_choice, plan_joint_motion)
+from pivot_executor.validation import WORLD_EXTENT, InvalidInput, finite
 from pivot_planner.core.gripper import GripperModel, cell_gripper
 
-from .gripper_urdf import gripper_urdf
-from .kinematics import (ScaraGeometry, UnreachableError, inverse_kinematics, jaw_yaw_choice,
-                         plan_joint_motion)
 from .belt import SAT_FEATURES, Belt, BeltConfig
-from ..validation import WORLD_EXTENT, InvalidInput, finite
+from .gripper_urdf import gripper_urdf
 from .part_body import PartBody, create_part_body, hull_shape, part_pose, part_velocity
 
 __all__ = ['WorkcellConfig', 'Workcell', 'MotionError', 'default_urdf']
@@ -49,7 +49,7 @@ def default_urdf() -> str:
         if os.path.exists(candidate):
             return os.path.normpath(candidate)
     from ament_index_python.packages import get_package_share_directory
-    return os.path.join(get_package_share_directory('pivot_executor'), 'urdf',
+    return os.path.join(get_package_share_directory('pivot_workcell_sim'), 'urdf',
                         'scara_pivot_gripper.urdf')
 
 

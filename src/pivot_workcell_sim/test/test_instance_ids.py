@@ -4,7 +4,7 @@ import itertools
 
 import pytest
 
-from pivot_executor.sim.instance_ids import COUNTER_BITS, InstanceIds, run_of
+from pivot_workcell_sim.instance_ids import COUNTER_BITS, InstanceIds, run_of
 
 
 def test_ids_of_one_world_count_up_under_its_run_id():

@@ -19,9 +19,9 @@ from scipy.spatial import ConvexHull
 from nonconvex_parts import GENERATED, l_bracket
 from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
                                          squeeze_force)
-from pivot_executor.sim import create_part_body
-from pivot_executor.sim.pivot_cycle import run_pivot_cycle
-from pivot_executor.sim.workcell import Workcell
+from pivot_workcell_sim.part_body import create_part_body
+from pivot_workcell_sim.pivot_cycle import run_pivot_cycle
+from pivot_workcell_sim.workcell import Workcell
 from pivot_planner.core import (GripperLimits, load_library_part, read_definition, stable_poses,
                                 transition_matrix)
 from pivot_planner.core.orientation import DOWN, rest_rotation

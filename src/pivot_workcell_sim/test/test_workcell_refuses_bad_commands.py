@@ -8,7 +8,7 @@ from ament_index_python.packages import get_package_share_directory
 import numpy as np
 import pytest
 
-from pivot_executor.sim.workcell import Workcell
+from pivot_workcell_sim.workcell import Workcell
 from pivot_executor.validation import InvalidInput
 from pivot_planner.core import load_part
 

@@ -12,8 +12,8 @@ import trimesh
 
 from pivot_executor.pivot_motion import (bearing_damping, part_inertia, plan_pivot_motion,
                                          squeeze_force)
-from pivot_executor.sim.pivot_cycle import run_pivot_cycle
-from pivot_executor.sim.workcell import Workcell
+from pivot_workcell_sim.pivot_cycle import run_pivot_cycle
+from pivot_workcell_sim.workcell import Workcell
 from pivot_planner.core import NoTransferGraspError, part_from_arrays, stable_poses, \
     transfer_grasp
 from pivot_planner.core.gripper import cell_gripper, transfer_grasp_limits
