@@ -37,8 +37,13 @@ pads:
   # press across an edge as well as inside a face.
   contact_edge_margin: 0.0   # [m]
   # The fingertip pads the cell offers, one pair mounted per part type (a tool change).
+  # The least axis height is size / 2 + table_clearance, and a part lying on the belt is
+  # picked by a transfer only with the axis above its COG (+ the 1 mm neutral hang) and below
+  # its top: a plate h thick needs size < 2 h - 6 mm, so 4 mm pads are what a 6 mm plate
+  # (the thinnest the cell is meant for) takes to the output.
   set:
-    6mm: {shape: square, size: 0.006}    # size: side of a square, diameter of a round pad [m]
+    4mm: {shape: square, size: 0.004}    # size: side of a square, diameter of a round pad [m]
+    6mm: {shape: square, size: 0.006}
     9mm: {shape: square, size: 0.009}
     12mm: {shape: square, size: 0.012}
   mounted: 12mm              # the pads fitted when nothing picks others

@@ -11,7 +11,8 @@ import numpy as np
 from .core import (GripperLimits, InvalidArgumentError, capture_regions, capturing_grasps,
                    gauss_map)
 from .core.feedability import feedability, pad_scores
-from .core.gripper import default_gripper_file, gripper_limits, read_gripper
+from .core.gripper import (default_gripper_file, gripper_limits, read_gripper,
+                           transfer_grasp_limits)
 from .core.pad_choice import PadChoice
 from .core.symmetry import part_symmetry, pose_classes
 from .core.transition_graph import check_mu
@@ -48,11 +49,12 @@ def add_parser(commands, common):
 
 
 def _gripper(args, part, poses, probabilities, classes, target, mu, transient, shallow_of):
-    """(limits in part units, PadChoice or None, the JSON of the gripper, shallow poses)."""
+    """(limits in part units, PadChoice or None, the JSON of the gripper, shallow poses,
+    the transfer grasps' limits or None)."""
     from .cli import ideal_fingers
     definition = args.definition
     if ideal_fingers(args):
-        return GripperLimits(), None, None, shallow_of(None)
+        return GripperLimits(), None, None, shallow_of(None), None
     unit = definition.units if definition is not None else args.length_unit
     path = args.gripper or default_gripper_file()
     gripper = read_gripper(path)
@@ -61,15 +63,20 @@ def _gripper(args, part, poses, probabilities, classes, target, mu, transient, s
     def limits_of(mounted):
         return gripper_limits(mounted, unit)
 
+    def transfer_limits_of(mounted):
+        return transfer_grasp_limits(mounted, unit)
+
     scored = pad_scores(gripper, limits_of, part, poses, probabilities, classes, target, mu,
-                        PlannerSettings.pad_choice_steps, transient, shallow)
+                        PlannerSettings.pad_choice_steps, transient, shallow,
+                        transfer_limits_of=transfer_limits_of)
     named = args.pads or (definition.pads if definition is not None else None)
     choice = scored if named is None else PadChoice(
         gripper.pad(named).name, 'command line' if args.pads else 'part definition',
         scored.scores)
-    limits = limits_of(gripper.with_pads(choice.pad))
-    return limits, choice, {'file': os.path.abspath(path), 'pads': choice.pad,
-                            'best_pads': scored.pad}, shallow
+    mounted = gripper.with_pads(choice.pad)
+    return limits_of(mounted), choice, {'file': os.path.abspath(path), 'pads': choice.pad,
+                                        'best_pads': scored.pad}, shallow, \
+        transfer_limits_of(mounted)
 
 
 def run(args, part, poses) -> int:
@@ -105,15 +112,16 @@ def run(args, part, poses) -> int:
         limit = PlannerSettings.min_well_depth / unit
         return frozenset(int(i) for i in np.flatnonzero(depths < limit))
 
-    limits, pads, gripper_json, shallow = _gripper(args, part, poses, probabilities, classes,
-                                                   target, mu, gauss.transient, shallow_of)
+    limits, pads, gripper_json, shallow, transfer_limits = _gripper(
+        args, part, poses, probabilities, classes, target, mu, gauss.transient, shallow_of)
     captures, captures_for = None, None
     if args.capture:
         captures_for = partial(capturing_grasps, part, poses, regions)   # (limits)
         captures = captures_for(limits)
     result = feedability(part, poses, probabilities, classes, target, mu, limits,
                          gauss.transient, gauss.rolls_into, shallow, pads=pads,
-                         captures=captures, captures_for=captures_for)
+                         captures=captures, captures_for=captures_for,
+                         transfer_limits=transfer_limits)
     if pads is not None:
         print(f'gripper {gripper_json["file"]}: {pads.describe()}; best for class {target}: '
               f'{gripper_json["best_pads"]}')

@@ -407,12 +407,14 @@ class PartsLibrary:
         matrix = self.matrix(part_id, mu)
         affordable = matrix.seconds * (len(BLOCKING_LIMITS) + 1) <= \
             self.settings.block_attribution_budget
+        mounted = self.gripper(part_id)
+        transfer = None if mounted is None else self._transfer_limits_of(mounted)
         return feedability(part.model, part.poses, gauss.probabilities(), classes,
                            classes.class_of[target], mu, self.limits(part_id),
                            self.transient_poses(part_id), gauss.rolls_into,
                            self.shallow_poses(part_id), matrix=matrix,
                            pads=self.pad_choice(part_id), captures=self.captures(part_id),
-                           attribute_blocks=affordable)
+                           attribute_blocks=affordable, transfer_limits=transfer)
 
     def known_feedability(self, part_id: str) -> Optional[Feedability]:
         """The part's feedability report if it has been made (nothing is computed)."""

@@ -255,3 +255,33 @@ def test_cli_feedability_with_capturing_grasps_feeds_at_least_as_much(plate_file
         assert document['capturing_grasps'] == bool(flags)
         fractions[bool(flags)] = document['feedability']['fraction_fed']
     assert fractions[True] >= fractions[False] - 1e-12
+
+
+# A 50 x 22 x 6 mm plate (a hinge leaf) lying flat has its COG 3 mm up. A transfer grasp
+# takes it to the output with the axis at least the neutral hang (1 mm) above the COG and
+# below its top, 6 mm: the cell's square pads need the axis size / 2 + 3 mm up, so 6 mm pads
+# (6 mm) and larger cannot transfer it, and 4 mm pads (5 mm) can. The plate lands flat (its
+# target class) in most drops; counted as fed only when the transfer exists, as in the cell.
+@pytest.mark.parametrize('pad, fed', [('4mm', True), ('6mm', False), ('12mm', False)])
+def test_a_thin_plate_in_the_target_class_is_fed_only_by_a_transfer_grasp(pad, fed):
+    from pivot_planner.core.feedability import NO_TRANSFER
+    from pivot_planner.core.gripper import cell_gripper, transfer_grasp_limits
+    gripper = cell_gripper().with_pads(pad)
+    part = mesh_part(trimesh.creation.box((50.0, 22.0, 6.0)))
+    poses, gauss, classes = _setup(part)
+    flat_class = _class_along(2)(poses, classes)
+    report = feedability(part, poses, gauss.probabilities(), classes, flat_class, 0.5,
+                         gripper_limits(gripper, MM), gauss.transient, gauss.rolls_into,
+                         transfer_limits=transfer_grasp_limits(gripper, MM))
+    flat = report.classes[flat_class]
+    assert flat.probability > 0.5
+    assert flat.reachable == fed
+    if fed:
+        assert flat.grasps == 0 and flat.blocked_by is None
+    else:
+        assert flat.blocked_by == NO_TRANSFER and 'transfer' in flat.block_reason
+        assert report.fraction_fed <= 1.0 - flat.probability + 1e-9
+    # Without the transfer check every flat drop would count as fed.
+    unchecked = feedability(part, poses, gauss.probabilities(), classes, flat_class, 0.5,
+                            gripper_limits(gripper, MM), gauss.transient, gauss.rolls_into)
+    assert unchecked.classes[flat_class].reachable

@@ -28,8 +28,8 @@ CELL = GripperModel(
                                             lowest=0.015),
     pad_inertia=1e-5, bearing_damping=5e-4, min_hang_distance=0.004, min_start_lever=0.002,
     pad_thickness=0.004, pad_mass=0.005, table_clearance=0.003, contact_edge_margin=0.0,
-    pads=(Pad('6mm', 'square', 0.006), Pad('9mm', 'square', 0.009),
-          Pad('12mm', 'square', 0.012)), mounted='12mm')
+    pads=(Pad('4mm', 'square', 0.004), Pad('6mm', 'square', 0.006),
+          Pad('9mm', 'square', 0.009), Pad('12mm', 'square', 0.012)), mounted='12mm')
 
 
 def _cell_dict():
@@ -78,7 +78,7 @@ def _set(document, dotted, value):
     ('pads.set.9mm.shape', 'hexagon', 'pads.set.9mm.shape must be one of square, round'),
     ('pads.set.9mm.size', 0.0, 'pads.set.9mm.size must be a positive'),
     ('pads.set', {}, 'pads.set must map pad names'),
-    ('pads.mounted', '10mm', "no pads '10mm' in the set .* offers 6mm, 9mm, 12mm"),
+    ('pads.mounted', '10mm', "no pads '10mm' in the set .* offers 4mm, 6mm, 9mm, 12mm"),
     # A 12 mm square pad turned 45 deg reaches 2.5 mm below its rest height.
     ('pads.table_clearance', 0.002, "less than pad '12mm' reaches .* when it turns"),
     ('pads.set.12mm', {'shape': 'round', 'size': 0.032}, "pad '12mm' .* would strike its "
@@ -188,7 +188,7 @@ def test_a_thin_plate_gets_the_small_pads(tmp_path):
     assert library.goal_class('plate', 0) == tuple(flat)
     assert choice.pad == '12mm' and choice.named_by is None
     scores = {score.pad: score for score in choice.scores}
-    for pads in ('6mm', '9mm', '12mm'):
+    for pads in ('4mm', '6mm', '9mm', '12mm'):
         assert scores[pads].fed_probability == pytest.approx(1.0)
     # Without the symmetry the 12 mm pads would leave the opposite flat pose unfed.
     raw = plan_lengths(library.matrix('plate', 0.0))
@@ -215,7 +215,7 @@ def test_pads_not_in_the_set_are_a_load_error(tmp_path):
     status = library.status('plate')
     assert status.loaded is None
     assert 'plate.yaml: "pads": no pads \'10mm\'' in str(status.error)
-    assert 'offers 6mm, 9mm, 12mm' in str(status.error)
+    assert 'offers 4mm, 6mm, 9mm, 12mm' in str(status.error)
     definition = read_definition(os.path.join(library_dir, 'plate.yaml'), library_dir)
     assert definition.pads == '10mm'
     with open(os.path.join(library_dir, 'plate.yaml'), 'a', encoding='utf-8') as stream:

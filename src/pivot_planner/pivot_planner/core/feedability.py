@@ -31,6 +31,7 @@ from .part_model import PartModel
 from .pad_choice import PadChoice
 from .stable_poses import StablePose
 from .symmetry import PoseClasses
+from .transfer_grasps import has_transfer_grasp, transfer_reachable
 from .transition_graph import (UNREACHABLE, TransitionMatrix, augmented_matrix, shortest_plan,
                                transition_matrix)
 
@@ -38,7 +39,7 @@ Captures = Mapping[Tuple[int, int], Optional[CaptureGrasp]]
 
 __all__ = ['BLOCKING_LIMITS', 'CycleModel', 'DEFAULT_CYCLE_MODEL', 'StartClass', 'Feedability',
            'feedability', 'blocking_limit', 'class_lengths', 'pad_scores', 'block_reason',
-           'SEVERAL', 'GEOMETRY', 'UNATTRIBUTED']
+           'SEVERAL', 'GEOMETRY', 'UNATTRIBUTED', 'NO_TRANSFER']
 
 # What may block a start class, in the order relaxations are tried: (key, the GripperLimits
 # field lifted or 'friction' for mu = inf, how the report names it).
@@ -53,6 +54,9 @@ BLOCKING_LIMITS = (
 UNATTRIBUTED = 'unattributed'   # not worked out (feedability's attribute_blocks=False)
 SEVERAL = 'several'     # only lifting every limit and the friction together reaches it
 GEOMETRY = 'geometry'   # no pivot-grasp path even with ideal point fingers and mu = inf
+# In the target class, but no transfer grasp takes it to the output (e.g. a plate thinner
+# than the least axis height of the pads plus the neutral hang): the cell cannot feed it.
+NO_TRANSFER = 'no_transfer'
 
 
 @dataclass(frozen=True)
@@ -183,6 +187,8 @@ def block_reason(key: Optional[str]) -> str:
         return 'several limits together (no single relaxation reaches it)'
     if key == GEOMETRY:
         return 'geometry (no pivot-grasp path even with ideal point fingers and mu = inf)'
+    if key == NO_TRANSFER:
+        return 'no transfer grasp to the output (pads too big for the part\'s height)'
     return dict(BLOCKING_LIMITS)[key]
 
 
@@ -268,7 +274,8 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
                 matrix: Optional[TransitionMatrix] = None,
                 pads: Optional[PadChoice] = None, captures: Optional[Captures] = None,
                 captures_for: Optional[Callable[[GripperLimits], Captures]] = None,
-                attribute_blocks: bool = True) -> Feedability:
+                attribute_blocks: bool = True,
+                transfer_limits: Optional[GripperLimits] = None) -> Feedability:
     """The feedability report of ``part`` to ``target_class`` of ``classes``.
 
     probabilities : (m,) float   drop probability of each stable pose (GaussMap.probabilities)
@@ -284,6 +291,10 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
                                  are tried with pivot grasps only)
     attribute_blocks             False: unreachable classes are UNATTRIBUTED (no matrix is
                                  recomputed)
+    transfer_limits              the transfer grasps' limits (core.gripper.
+                                 transfer_grasp_limits): a part that lands in the target class
+                                 is fed only if a transfer grasp takes it to the output, as in
+                                 the cell (None: every such part counts as fed)
     """
     m = len(poses)
     p = np.asarray(probabilities, dtype=np.float64)
@@ -314,6 +325,11 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
             continue
         start = next(i for i in members if i not in transient)
         plan = _best_plan(planned, start, targets, shallow, transient)
+        if plan is not None and not plan.steps and transfer_limits is not None and \
+                not has_transfer_grasp(part, poses[start], mu, transfer_limits):
+            starts.append(StartClass(class_id, tuple(members), probability, UNREACHABLE,
+                                     float('nan'), (), NO_TRANSFER))
+            continue
         if plan is not None:
             starts.append(StartClass(class_id, tuple(members), probability, len(plan.steps),
                                      plan.worst_required_mu, plan.poses))
@@ -336,16 +352,21 @@ def pad_scores(gripper, limits_of: Callable, part: PartModel, poses: Sequence[St
                probabilities: Sequence[float], classes: PoseClasses, target_class: int,
                mu: float, max_steps: int, transient: Iterable[int] = (),
                shallow: Iterable[int] = (), named: Optional[str] = None,
-               named_by: str = 'part definition') -> PadChoice:
+               named_by: str = 'part definition',
+               transfer_limits_of: Optional[Callable] = None) -> PadChoice:
     """pad_choice.choose_pads for a target class: each pad of ``gripper``'s set scored by
     the drop mass that reaches any pose of the class; ``limits_of(mounted gripper)`` gives
-    the grasp limits in the part's units."""
+    the grasp limits in the part's units, ``transfer_limits_of(mounted gripper)`` those of its
+    transfer grasps (a part landing in the target class then counts only if one exists)."""
     from .pad_choice import choose_pads
     targets = [i for i in classes.classes[target_class] if i not in set(transient)]
 
     def lengths_for(mounted):
         matrix = transition_matrix(part, poses, mu, limits=limits_of(mounted))
-        return class_lengths(matrix, targets, shallow, transient)
+        lengths = class_lengths(matrix, targets, shallow, transient)
+        if transfer_limits_of is None:
+            return lengths
+        return transfer_reachable(part, poses, lengths, mu, transfer_limits_of(mounted))
 
     return choose_pads(gripper, probabilities, lengths_for, max_steps, named=named,
                        named_by=named_by)

@@ -42,7 +42,7 @@ from .tolerances import DEFAULT_TOLERANCES, Tolerances
 from .transition_graph import check_mu
 
 __all__ = ['transfer_grasp', 'transfer_grasps', 'transfer_axis_directions', 'transfer_limits',
-           'transfer_reachable']
+           'transfer_reachable', 'has_transfer_grasp']
 
 DEFAULT_DIRECTIONS = 36     # uniform axis directions over a half turn (every 5 deg)
 VERTICAL_FACE_SINE = 1e-6   # a face whose normal is this close to horizontal is vertical
@@ -64,11 +64,19 @@ def transfer_reachable(part: PartModel, poses, lengths, mu: float, limits: Gripp
     (transfer_limits) can move to the output marked unreachable: such a part is not fed."""
     lengths = np.array(lengths, copy=True)
     for pose_id in np.flatnonzero(lengths == 0):
-        try:
-            transfer_grasp(part, poses[pose_id], mu, limits)
-        except NoTransferGraspError:
+        if not has_transfer_grasp(part, poses[pose_id], mu, limits):
             lengths[pose_id] = -1
     return lengths
+
+
+def has_transfer_grasp(part: PartModel, pose, mu: float, limits: GripperLimits) -> bool:
+    """Whether a transfer grasp under ``limits`` (transfer_limits) moves ``pose`` to the
+    output."""
+    try:
+        transfer_grasp(part, pose, mu, limits)
+    except NoTransferGraspError:
+        return False
+    return True
 
 
 def transfer_axis_directions(part: PartModel, normal, directions: int = DEFAULT_DIRECTIONS,
