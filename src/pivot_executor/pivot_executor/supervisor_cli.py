@@ -5,6 +5,11 @@
   pivot-feeder-ctl [--namespace NS] start | stop | reset
   pivot-feeder-ctl [--namespace NS] stats
   pivot-feeder-ctl [--namespace NS] matrix PART [--mu MU]
+
+What each command prints is a pure function of the response (``parts_text``, ``target_text``,
+``feeding_text``, ``statistics_text``, ``matrix_text``; an error status: ``checked``, which
+raises with ``status_error``'s line), so the printing is tested on hand-built messages
+without a cell; a failing call prints that one line to stderr and exits 1.
 """
 
 import argparse
@@ -22,6 +27,27 @@ TIMEOUT = 30.0
 
 class SupervisorError(RuntimeError):
     """A service did not answer, or answered with an error status."""
+
+
+def status_name(code: int) -> str:
+    """The name of a pivot_msgs/Status code (e.g. 101: 'UNKNOWN_PART'), or 'unknown code'."""
+    constants = ((name, getattr(Status, name)) for name in dir(Status)
+                 if name.isupper() and name != 'CODE__DEFAULT')   # not SLOT_TYPES, ...
+    names = {value: name for name, value in constants if isinstance(value, int)}
+    return names.get(code, 'unknown code')
+
+
+def status_error(name: str, status) -> str:
+    """The one line an error ``status`` (pivot_msgs/Status) of service ``name`` prints."""
+    return f'{name}: {status.message or "no message"} (status {status.code} ' \
+        f'{status_name(status.code)})'
+
+
+def checked(name: str, response):
+    """``response`` of service ``name`` if its status is SUCCESS; else SupervisorError."""
+    if response.status.code != Status.SUCCESS:
+        raise SupervisorError(status_error(name, response.status))
+    return response
 
 
 class Supervisor:
@@ -43,10 +69,7 @@ class Supervisor:
         response = client.call(kind.Request(**fields), timeout_sec=timeout)
         if response is None:
             raise SupervisorError(f'service {name} did not answer within {timeout:.0f} s')
-        if response.status.code != Status.SUCCESS:
-            raise SupervisorError(f'{name}: {response.status.message} '
-                                  f'(status {response.status.code})')
-        return response
+        return checked(name, response)
 
     def close(self):
         self.executor.shutdown()
@@ -75,11 +98,54 @@ def _parser():
     return parser
 
 
-def _print_matrix(matrix):
+def parts_text(parts) -> str:
+    """The part types (pivot_msgs/PartInfo), one line each."""
+    if not parts:
+        return 'no part types in the planner\'s library'
+    lines = []
+    for part in parts:
+        state = f'{part.n_stable_poses} stable poses, {part.mass * 1000:.0f} g' \
+            if part.loaded else f'not loaded: {part.status.message}'
+        lines.append(f'{part.part_id:20s} mu {part.mu:<5g} target '
+                     f'{part.default_target_pose_id}  {state}')
+    return '\n'.join(lines)
+
+
+def target_text(part: str, pose: int, yaw: float) -> str:
+    return f'{part}: fed into stable pose {pose}, yaw {yaw:g} rad'
+
+
+def feeding_text(feeding: bool) -> str:
+    return f'feeding: {"on" if feeding else "off"}'
+
+
+def statistics_text(s) -> str:
+    """The cell's statistics (pivot_msgs/FeederStatistics); grasps per part are per part
+    that left the pick zone (fed or recirculated)."""
+    if len(s.recirculation_reasons) != len(s.recirculation_counts):
+        raise SupervisorError(f'get_statistics: {len(s.recirculation_reasons)} recirculation '
+                              f'reasons but {len(s.recirculation_counts)} counts')
+    lines = [f'arrived {s.arrived}, fed {s.fed}, recirculated {s.recirculated}, '
+             f'failed {s.failed}',
+             f'grasps {s.grasps} ({s.grasps / max(1, s.fed + s.recirculated):.2f} per '
+             f'part), {s.parts_per_minute:.1f} parts/min (sim time), real-time factor '
+             f'{s.real_time_factor:.1f}']
+    lines += [f'  recirculated {count}: {reason}'
+              for reason, count in zip(s.recirculation_reasons, s.recirculation_counts)]
+    return '\n'.join(lines)
+
+
+def matrix_text(matrix) -> str:
+    """The transition matrix (pivot_msgs/TransitionMatrix): required friction per pair, and
+    the fewest grasps from each pose to each other."""
     m = matrix.m
-    print(f'{matrix.part_id}: {m} stable poses, mu = {matrix.mu:g} (required friction; '
-          f'- no single grasp; * infeasible)')
-    print('from\\to ' + ''.join(f'{j:>8}' for j in range(m)))
+    if len(matrix.entries) != m * m or len(matrix.plan_lengths) != m * m:
+        raise SupervisorError(f'get_transition_matrix: {m} stable poses need {m * m} entries '
+                              f'and plan lengths, got {len(matrix.entries)} and '
+                              f'{len(matrix.plan_lengths)}')
+    lines = [f'{matrix.part_id}: {m} stable poses, mu = {matrix.mu:g} (required friction; '
+             f'- no single grasp; * infeasible)',
+             'from\\to ' + ''.join(f'{j:>8}' for j in range(m))]
     for i in range(m):
         cells = []
         for j in range(m):
@@ -90,10 +156,11 @@ def _print_matrix(matrix):
                 cells.append(f'{"-":>8}')
             else:
                 cells.append(f'{entry.required_mu:7.3f}{" " if entry.feasible else "*"}')
-        print(f'{i:>7} ' + ''.join(cells))
-    print('fewest grasps: ' + '; '.join(
+        lines.append(f'{i:>7} ' + ''.join(cells))
+    lines.append('fewest grasps: ' + '; '.join(
         f'{i}->{j}: {"x" if v == TransitionMatrix.UNREACHABLE else v}'
         for k, v in enumerate(matrix.plan_lengths) for i, j in [divmod(k, m)] if i != j))
+    return '\n'.join(lines)
 
 
 def run(argv=None):
@@ -101,33 +168,22 @@ def run(argv=None):
     supervisor = Supervisor(args.namespace)
     try:
         if args.command == 'parts':
-            for part in supervisor.call(ListParts, 'list_parts').parts:
-                state = f'{part.n_stable_poses} stable poses, {part.mass * 1000:.0f} g' \
-                    if part.loaded else f'not loaded: {part.status.message}'
-                print(f'{part.part_id:20s} mu {part.mu:<5g} target {part.default_target_pose_id}'
-                      f'  {state}')
+            print(parts_text(supervisor.call(ListParts, 'list_parts').parts))
         elif args.command == 'target':
             supervisor.call(SetTargetPose, 'set_target_pose', part_type=args.part,
                             target_pose_id=args.pose, target_yaw=args.yaw)
-            print(f'{args.part}: fed into stable pose {args.pose}, yaw {args.yaw:g} rad')
+            print(target_text(args.part, args.pose, args.yaw))
         elif args.command in ('start', 'stop', 'reset'):
             command = {'start': FeederControl.Request.START, 'stop': FeederControl.Request.STOP,
                        'reset': FeederControl.Request.RESET_STATISTICS}[args.command]
             response = supervisor.call(FeederControl, 'feeder_control', command=command)
-            print(f'feeding: {"on" if response.feeding else "off"}')
+            print(feeding_text(response.feeding))
         elif args.command == 'stats':
-            s = supervisor.call(GetStatistics, 'get_statistics').statistics
-            print(f'arrived {s.arrived}, fed {s.fed}, recirculated {s.recirculated}, '
-                  f'failed {s.failed}')
-            print(f'grasps {s.grasps} ({s.grasps / max(1, s.fed + s.recirculated):.2f} per '
-                  f'part), {s.parts_per_minute:.1f} parts/min (sim time), real-time factor '
-                  f'{s.real_time_factor:.1f}')
-            for reason, count in zip(s.recirculation_reasons, s.recirculation_counts):
-                print(f'  recirculated {count}: {reason}')
+            print(statistics_text(supervisor.call(GetStatistics, 'get_statistics').statistics))
         elif args.command == 'matrix':
-            _print_matrix(supervisor.call(GetTransitionMatrix, 'get_transition_matrix',
-                                          timeout=120.0, part_id=args.part,
-                                          mu=args.mu).matrix)
+            print(matrix_text(supervisor.call(GetTransitionMatrix, 'get_transition_matrix',
+                                              timeout=120.0, part_id=args.part,
+                                              mu=args.mu).matrix))
         return 0
     finally:
         supervisor.close()
