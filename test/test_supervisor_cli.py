@@ -1,4 +1,7 @@
-"""pivot-feeder-ctl against a running cell: every command, and one-line errors."""
+"""pivot-feeder-ctl against a running cell: every command reaches its service and prints its
+answer, and an error status of the executor and of the planner exits 1 with one line. What
+each answer prints (every field, NaN, empty, every status name) is tested on hand-built
+messages without a cell: src/pivot_executor/test/test_supervisor_output.py."""
 
 import subprocess
 
@@ -36,9 +39,9 @@ def test_commands(cell):
 
 
 @pytest.mark.parametrize('arguments, message', [
-    (('target', 'nope', '1'), 'unknown part type'),
-    (('target', 'notched_block', '17'), 'must be in 0..5'),
-    (('matrix', 'nope'), 'unknown part'),
+    (('target', 'nope', '1'), "set_target_pose: unknown part type 'nope' (status 101 "
+                              "UNKNOWN_PART)"),
+    (('matrix', 'nope'), 'get_transition_matrix: unknown part'),
 ])
 def test_errors_are_one_line(cell, arguments, message):
     result = ctl(*arguments)
