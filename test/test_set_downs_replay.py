@@ -48,8 +48,11 @@ EXACT = 1e-9
 
 @pytest.fixture(scope='module')
 def library():
-    """The cell planner's library: the bundled parts, the cell's gripper, pads per part."""
-    return PartsLibrary(PlannerSettings(parts_dir=default_parts_dir(), gripper=cell_gripper()))
+    """The cell planner's library: the bundled parts, the cell's gripper, pads per part (no
+    request timeout: on a loaded machine capture regions may take longer than a request
+    waits, and a test waits for them)."""
+    return PartsLibrary(PlannerSettings(parts_dir=default_parts_dir(), gripper=cell_gripper(),
+                                        request_timeout=None))
 
 
 def _wrap(angle):
@@ -288,7 +291,8 @@ def prism_library(tmp_path_factory):
     (directory / 'prism.yaml').write_text('mesh: prism.stl\nunits: 0.001\nmu: 0.5\n'
                                           'density: 1100.0\ndefault_target_pose: 0\n'
                                           'default_target_yaw: 0.0\n')
-    return PartsLibrary(PlannerSettings(parts_dir=str(directory), gripper=cell_gripper()))
+    return PartsLibrary(PlannerSettings(parts_dir=str(directory), gripper=cell_gripper(),
+                                        request_timeout=None))
 
 
 @pytest.mark.parametrize('start_yaw', [0.5, -2.6])   # 29 and 31 deg off a quarter turn

@@ -67,7 +67,8 @@ def test_the_readme_s_parts_and_statistics_lines_from_their_numbers():
 def test_the_readme_s_matrix_is_the_one_the_cell_s_planner_library_answers():
     """The README's matrix of notched_block at mu 0.5, from the library the planner node
     serves (the cell's gripper and pads) through the message the node sends."""
-    library = PartsLibrary(PlannerSettings(parts_dir=default_parts_dir(), gripper=cell_gripper()))
+    library = PartsLibrary(PlannerSettings(parts_dir=default_parts_dir(), gripper=cell_gripper(),
+                                           request_timeout=None))   # however loaded the CPU
     matrix = library.matrix('notched_block', 0.5)
     message = transition_matrix_message('notched_block', matrix, plan_lengths(matrix))
     printed = [line.rstrip() for line in matrix_text(message).splitlines()]
