@@ -39,8 +39,9 @@ def test_commands(cell):
 
 
 @pytest.mark.parametrize('arguments, message', [
-    (('target', 'nope', '1'), "set_target_pose: unknown part type 'nope' (status 101 "
-                              "UNKNOWN_PART)"),
+    (('target', 'nope', '1'), "set_target_pose: part_type: unknown part type 'nope'; known: "
+                              "chamfered_block, motor_cover, notched_block (status 101 "
+                              "UNKNOWN_PART)"),   # the README's line
     (('matrix', 'nope'), 'get_transition_matrix: unknown part'),
 ])
 def test_errors_are_one_line(cell, arguments, message):

@@ -13,6 +13,7 @@ import pytest
 from pivot_executor.supervisor_cli import (SupervisorError, checked, feeding_text, matrix_text,
                                            parts_text, status_error, status_name,
                                            statistics_text, target_text)
+from pivot_executor.validation import target_problem
 from pivot_msgs.msg import FeederStatistics, PartInfo, Status, TransitionEntry, TransitionMatrix
 from pivot_msgs.srv import FeederControl, SetTargetPose
 from pivot_planner.core.gripper import cell_gripper
@@ -75,11 +76,14 @@ def test_the_readme_s_matrix_is_the_one_the_cell_s_planner_library_answers():
     assert printed == _readme_session()['matrix notched_block --mu 0.5']
 
 
-def test_the_readme_s_error_line_names_the_status():
-    session = _readme_session()
-    status = Status(code=Status.UNKNOWN_PART, message="unknown part type 'nope'")
+def test_the_readme_s_error_line_is_the_executor_s_refusal_with_the_status_name():
+    """The executor answers set_target_pose for an unknown part type with UNKNOWN_PART and
+    target_problem's message (executor_node._set_target_pose)."""
+    pose_counts = {'chamfered_block': 7, 'motor_cover': 6, 'notched_block': 6}
+    status = Status(code=Status.UNKNOWN_PART,
+                    message=target_problem('nope', 1, 0.0, pose_counts))
     assert ['pivot-feeder-ctl: ' + status_error('set_target_pose', status)] == \
-        session['target nope 1']
+        _readme_session()['target nope 1']
 
 
 def test_parts_rounds_the_mass_to_grams_and_tells_why_a_part_did_not_load():
