@@ -242,10 +242,10 @@ def check_set_downs(library, part_type, record):
         (math.degrees(tilt), math.degrees(yaw_error))
 
 
-# (part, start pose, start yaw, target yaw): every pose class of the notched block (C2: its
-# target class is poses 0 and 1) and the chamfered block (C1) by pivots and regrasps, a
-# capturing set-down of each of the chamfered block and the motor cover (C2, its target face
-# with a yaw fold of 2).
+# (part, start pose, start yaw, target yaw): three of the four pose classes of the notched
+# block (C2: its target class is poses 0 and 1), by a transfer, a pivot and two pivots; a pivot
+# and a capturing set-down of the chamfered block (C1); a capturing set-down of the motor
+# cover (C2, its target face with a yaw fold of 2).
 CASES = [
     ('notched_block', 1, 0.3, 0.6),      # in the target's class: one transfer
     ('notched_block', 2, 2.0, -0.8),     # one pivot grasp
