@@ -1,0 +1,76 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The files the lint tests leave out for now: the one list they all read.
+
+Each package's test/test_flake8.py and test/test_pep257.py, and test/test_license_headers.py,
+skip the files matched here. They are the files other branches of issue 18 were editing while
+the lint branch fixed the rest: linting them in parallel would have made every merge conflict.
+Once those branches are merged and the files are linted (and given the license header), empty
+PENDING; the tests then check every file.
+"""
+
+from fnmatch import fnmatchcase
+from pathlib import Path
+
+WORKSPACE = Path(__file__).resolve().parent
+
+# Paths relative to the workspace root (fnmatch patterns: '*' matches any characters).
+PENDING = (
+    'src/pivot_executor/pivot_executor/executor_node.py',
+    'src/pivot_executor/pivot_executor/supervisor_cli.py',
+    'src/pivot_executor/pivot_executor/kinematics.py',
+    'src/pivot_workcell_sim/pivot_workcell_sim/workcell_sim_node.py',
+    'src/pivot_workcell_sim/pivot_workcell_sim/workcell.py',
+    'src/pivot_workcell_sim/pivot_workcell_sim/command_validation.py',
+    'src/pose_sensor_sim/pose_sensor_sim/*node*.py',
+    'src/pivot_planner/pivot_planner/planner_node.py',
+    'src/pivot_planner/pivot_planner/planning_service.py',
+    'src/pivot_planner/pivot_planner/cli.py',
+    'src/pivot_planner/pivot_planner/computations.py',
+    # The test files named for the cell, the executor, the supervisor, the workcell sim and
+    # the planner node (no lifecycle or trajectory tests exist yet).
+    'src/pivot_bringup/test/test_cell_description.py',
+    'src/pivot_bringup/test/test_cell_parameters.py',
+    'src/pivot_planner/test/test_planner_node.py',
+    'src/pivot_planner/test/test_planner_node_robustness.py',
+    'src/pivot_workcell_sim/test/test_pivot_in_workcell.py',
+    'src/pivot_workcell_sim/test/test_transfer_in_workcell.py',
+    'src/pivot_workcell_sim/test/test_workcell_refuses_bad_commands.py',
+    'test/test_cell_faults.py',
+    'test/test_cell_part_types.py',
+    'test/test_cell_restarts.py',
+    'test/test_cell_short_run.py',
+    'test/test_cell_supervision.py',
+    'test/test_cell_symmetric_part.py',
+    'test/test_cell_yaw_correction.py',
+    'test/test_executor_fault.py',
+    'test/test_executor_hostile_inputs.py',
+    'test/test_executor_restart.py',
+    'test/test_supervisor_cli.py',
+    'test/test_workcell_sim_node.py',
+)
+
+
+def is_pending(path):
+    """Tell whether the file at ``path`` (absolute, or relative to the cwd) is in PENDING."""
+    relative = Path(path).resolve().relative_to(WORKSPACE).as_posix()
+    return any(fnmatchcase(relative, pattern) for pattern in PENDING)
+
+
+def pending_files(directory):
+    """Return the absolute paths of the .py files under ``directory`` that PENDING matches."""
+    return sorted(str(path) for path in Path(directory).resolve().rglob('*.py')
+                  if is_pending(path))
