@@ -1,5 +1,22 @@
-"""The feeding cell, described once: its nodes (package, executable, node name), the cell's
-parameter file, the parameters each node gets for a run, and the remappings.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The feeding cell, described once.
+
+Its nodes (package, executable, node name), the cell's parameter file, the parameters each
+node gets for a run, and the remappings.
 
 Both launchers build from this module: the wheel launcher (cell_launcher.Cell, command lines
 for subprocess) and the launch files (launch/cell.launch.py, launch_ros Node actions). It
@@ -66,7 +83,7 @@ LAUNCH_ARGUMENTS = {
 
 
 def node(role):
-    """The NodeDescription of ``role``; a ValueError names the roles there are."""
+    """Return the NodeDescription of ``role``; a ValueError names the roles there are."""
     for description in NODES:
         if description.role == role:
             return description
@@ -74,7 +91,7 @@ def node(role):
 
 
 def parameter_file():
-    """The installed config/cell.yaml (the source tree's when pivot_bringup is not built)."""
+    """Return the installed config/cell.yaml (the source tree's if pivot_bringup is not built)."""
     try:
         from ament_index_python.packages import (PackageNotFoundError,
                                                  get_package_share_directory)
@@ -89,13 +106,17 @@ def parameter_file():
 
 
 def file_key(node_name):
-    """The parameter file's key of a node in any namespace ('executor' -> '/**/executor')."""
+    """Return the parameter file key of a node in any namespace ('executor' -> '/**/executor')."""
     return f'/**/{node_name}'
 
 
 def read_parameter_file(path=None):
-    """{node name: {parameter: value}} of a cell parameter file; a ValueError names the
-    problem (a key that is not /**/<node of the cell>, a section without ros__parameters)."""
+    """
+    Read a cell parameter file into {node name: {parameter: value}}.
+
+    A ValueError names the problem (a key that is not /**/<node of the cell>, a section without
+    ros__parameters).
+    """
     path = path or parameter_file()
     with open(path, encoding='utf-8') as stream:
         content = yaml.safe_load(stream)
@@ -117,12 +138,12 @@ def read_parameter_file(path=None):
 
 
 def node_parameters(node_name, path=None):
-    """The cell's parameters of one node (its section of the parameter file)."""
+    """Return the cell's parameters of one node (its section of the parameter file)."""
     return read_parameter_file(path).get(node_name, {})
 
 
 def clock_topic(namespace):
-    """The sim-time topic of the cell in ``namespace`` ('/cell_a' -> '/cell_a/clock')."""
+    """Return the sim-time topic of the cell in ``namespace`` ('/cell_a' -> '/cell_a/clock')."""
     return '/' + '/'.join(part for part in (namespace.strip('/'), 'clock') if part)
 
 
@@ -132,7 +153,8 @@ def namespace_of(text):
 
 
 def cell_remappings(namespace, remap=None):
-    """The remappings of every node of the cell: ``remap`` plus '/clock' -> '<ns>/clock'.
+    """
+    Return the remappings of every node of the cell: ``remap`` plus '/clock' -> '<ns>/clock'.
 
     The sim publishes the absolute '/clock' (where every use_sim_time node's time source
     listens); remapping it per cell gives each cell its own sim time, so that two cells on one
@@ -146,7 +168,7 @@ def cell_remappings(namespace, remap=None):
 
 
 def ros_argument_value(value):
-    """A parameter value as `-p name:=value` takes it (YAML syntax)."""
+    """Format a parameter value as `-p name:=value` takes it (YAML syntax)."""
     if isinstance(value, bool):
         return 'true' if value else 'false'
     return str(value)
@@ -154,8 +176,12 @@ def ros_argument_value(value):
 
 @dataclass(frozen=True)
 class NodeLaunch:
-    """One node as a launcher starts it: the parameter file first, then ``parameters``
-    (name, value) pairs that override it, and the remappings."""
+    """
+    One node as a launcher starts it.
+
+    The parameter file first, then ``parameters`` (name, value) pairs that override it, and the
+    remappings.
+    """
 
     description: NodeDescription
     namespace: str
@@ -164,7 +190,7 @@ class NodeLaunch:
     remappings: tuple
 
     def ros_arguments(self):
-        """The `--ros-args ...` of the node's command line (as `ros2 run` takes them)."""
+        """Return the `--ros-args ...` of the node's command line (as `ros2 run` takes them)."""
         arguments = ['--ros-args', '-r', f'__ns:={self.namespace}']
         for source, target in self.remappings:
             arguments += ['-r', f'{source}:={target}']
@@ -174,7 +200,7 @@ class NodeLaunch:
         return arguments
 
     def launch_node_arguments(self):
-        """The keyword arguments of launch_ros.actions.Node for this node."""
+        """Return the keyword arguments of launch_ros.actions.Node for this node."""
         return dict(package=self.description.package,
                     executable=self.description.executable,
                     name=self.description.name,
@@ -185,8 +211,12 @@ class NodeLaunch:
 
 
 def node_launch(role, namespace, pads=None, parts_dir=None, params_file=None, remap=None):
-    """The NodeLaunch of ``role`` in ``namespace``: ``pads`` (the run's pads, for the nodes
-    that mount them) and ``parts_dir`` override the parameter file when given."""
+    """
+    Return the NodeLaunch of ``role`` in ``namespace``.
+
+    ``pads`` (the run's pads, for the nodes that mount them) and ``parts_dir`` override the
+    parameter file when given.
+    """
     description = node(role)
     namespace = namespace_of(namespace)
     parameters = []
@@ -199,15 +229,21 @@ def node_launch(role, namespace, pads=None, parts_dir=None, params_file=None, re
 
 
 def planner_parts_dir():
-    """The planner's installed parts library, the nodes' default parts_dir (as
-    pivot_planner.ros_support.default_parts_dir finds it; that module imports rclpy)."""
+    """
+    Return the planner's installed parts library, the nodes' default parts_dir.
+
+    As pivot_planner.ros_support.default_parts_dir finds it (that module imports rclpy).
+    """
     from ament_index_python.packages import get_package_share_directory
     return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
 
 
 def run_pads(part_type, parts_dir=None):
-    """The cell gripper's pads for a run feeding ``part_type`` (core.pad_choice, as the
-    planner node picks them with its default settings): a PadChoice."""
+    """
+    Return the cell gripper's pads (a PadChoice) for a run feeding ``part_type``.
+
+    They are chosen by core.pad_choice, as the planner node picks them with its default settings.
+    """
     from pivot_planner.core.gripper import cell_gripper
     from pivot_planner.planning_service import PartsLibrary, PlannerSettings
     library = PartsLibrary(PlannerSettings(parts_dir=parts_dir or planner_parts_dir(),
@@ -224,8 +260,12 @@ def parse_roles(text):
 
 
 def cell_launch(namespace='', part_type='', parts_dir='', params_file='', roles=None):
-    """The NodeLaunch of each node launch/cell.launch.py starts, from its arguments (text, as
-    launch arguments are): what the launch file turns into launch_ros Node actions."""
+    """
+    Return the NodeLaunch of each node launch/cell.launch.py starts, from its arguments.
+
+    The arguments are text, as launch arguments are; the result is what the launch file turns
+    into launch_ros Node actions.
+    """
     roles = parse_roles(roles) if isinstance(roles, str) else tuple(roles or ROLES)
     pads = run_pads(part_type, parts_dir or None).pad if part_type else None
     return [node_launch(role, namespace, pads=pads, parts_dir=parts_dir or None,

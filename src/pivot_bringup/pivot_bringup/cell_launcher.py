@@ -1,6 +1,22 @@
-"""Start the cell's nodes as separate processes, as `ros2 run` would on a workcell PC (used
-by the demo and the integration tests where ros2 launch is not installed; on a system install
-launch/cell.launch.py starts the same nodes from the same cell_description).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Start the cell's nodes as separate processes, as `ros2 run` would on a workcell PC.
+
+Used by the demo and the integration tests where ros2 launch is not installed; on a system
+install launch/cell.launch.py starts the same nodes from the same cell_description.
 
 Every node reads the cell's parameter file (`--params-file`, config/cell.yaml); the run's
 values follow it as `-p` overrides: the fingertip pads for the planner, the sim and the
@@ -22,12 +38,13 @@ cell_pads = run_pads
 
 
 def executable(package, name):
-    """The installed executable that `ros2 run package name` runs."""
+    """Return the installed executable that `ros2 run package name` runs."""
     return os.path.join(get_package_prefix(package), 'lib', package, name)
 
 
 class Cell:
-    """planner, pose_sensor, workcell_sim and executor (or some of them) in one namespace.
+    """
+    planner, pose_sensor, workcell_sim and executor (or some of them) in one namespace.
 
     ``sim``, ``sensor``, ``executor``, ``planner``: extra `-p` parameters ('name:=value') of
     that node, after the parameter file. ``remap`` maps names for every node, e.g.
@@ -58,8 +75,12 @@ class Cell:
                 self.start(role, parameters=extra[role])
 
     def command(self, role, parameters=()):
-        """The command line of ``role``'s process: the node's ros arguments from the cell
-        description, then ``parameters`` ('name:=value') as further `-p` overrides."""
+        """
+        Return the command line of ``role``'s process.
+
+        The node's ros arguments from the cell description, then ``parameters`` ('name:=value') as
+        further `-p` overrides.
+        """
         launch = node_launch(role, self.namespace, pads=self.pads, parts_dir=self.parts_dir,
                              params_file=self.params_file, remap=self.remap)
         arguments = [executable(launch.description.package, launch.description.executable),

@@ -1,4 +1,19 @@
-"""pivot-feeder-demo: the whole simulated cell feeding a stream of parts, with a report.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+pivot-feeder-demo: the whole simulated cell feeding a stream of parts, with a report.
 
 Starts the planner, pose sensor, workcell sim and executor as separate processes, drops parts
 at random orientations onto the belt upstream of the pick zone (a new one whenever fewer
@@ -57,11 +72,15 @@ def supply_pitch(part) -> float:
 
 
 def part_cog(part, pose) -> np.ndarray:
-    """World COG (3,) [m] of ``part`` (a LibraryPart) at ``pose`` (geometry_msgs/Pose,
-    world <- part)."""
+    """
+    Return the world COG (3,) [m] of ``part`` (a LibraryPart) at ``pose``.
+
+    ``pose`` is a geometry_msgs/Pose, world <- part.
+    """
     o = pose.orientation
     return np.array([pose.position.x, pose.position.y, pose.position.z]) + \
         quaternion_to_matrix([o.x, o.y, o.z, o.w]) @ part.model.com
+
 
 OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
             FeederEvent.FAILED: 'failed'}
@@ -97,29 +116,38 @@ def _parser():
 
 class FedPoseError(NamedTuple):
     """How far a fed part's ground truth is from its target [deg], modulo its symmetry."""
+
     tilt: float   # between the down direction and the nearest normal of the target's class
     yaw: float    # of the turn about the vertical from the nearest equivalent yaw, in [0, 180]
 
 
 def fed_pose_errors_of(group, poses, rotation, target_pose, target_yaw):
-    """(tilt, yaw) [deg] of ``rotation`` (world <- part) from the target (pose, yaw), the least
-    over the part's symmetry ``group``: from the pose of the target's class it rests nearest,
-    at the nearest of the target's equivalent yaws there."""
+    """
+    Return (tilt, yaw) [deg] of ``rotation`` (world <- part) from the target (pose, yaw).
+
+    The least over the part's symmetry ``group``: from the pose of the target's class it rests
+    nearest, at the nearest of the target's equivalent yaws there.
+    """
     check = check_target(group, poses, rotation, target_pose, target_yaw, 0.0, 0.0)
     return float(np.degrees(check.tilt)), float(np.degrees(abs(check.yaw_error)))
 
 
 def pose_classes_of(parts_dir, part_type):
-    """The stable poses of a library part type grouped by its symmetry (PoseClasses): a fed
-    part's final pose id may be any of its target's class."""
+    """
+    Return the stable poses of a library part type grouped by its symmetry (PoseClasses).
+
+    A fed part's final pose id may be any of its target's class.
+    """
     part = load_library_part(read_definition(os.path.join(parts_dir, f'{part_type}.yaml'),
                                              parts_dir))
     return pose_classes(part_symmetry(part.model), part.poses)
 
 
 def fed_pose_errors(parts_dir, events, truth, target_yaws=None):
-    """Each fed part's ground truth against its target pose and yaw, modulo the part's
-    symmetry: {instance: FedPoseError}.
+    """
+    Compare each fed part's ground truth with its target pose and yaw, modulo its symmetry.
+
+    Return {instance: FedPoseError}.
 
     ``truth`` maps instance ids to their last PartState; ``target_yaws`` maps part types to
     the target yaw [rad] they were fed to (default: each part definition's).
@@ -145,8 +173,12 @@ def fed_pose_errors(parts_dir, events, truth, target_yaws=None):
 
 
 def load_demo_part(parts_dir, part_type):
-    """The LibraryPart the demo feeds; raises PivotPlannerError naming an unknown part type
-    (and the library's types) or the part's load error."""
+    """
+    Return the LibraryPart the demo feeds.
+
+    Raise PivotPlannerError naming an unknown part type (and the library's types) or the part's
+    load error.
+    """
     part_types = check_library_dir(parts_dir)
     if part_type not in part_types:
         raise PivotPlannerError(f'unknown part type {part_type!r}; the parts library '
@@ -230,8 +262,11 @@ class DemoRun:
         return client
 
     def _wait_for_planner(self, part_type, timeout=120.0):
-        """Start feeding once the planner has prepared the part type (its warm-up), as a
-        line starts once its cell is up; the first part would otherwise wait seconds."""
+        """
+        Start feeding once the planner has prepared the part type (its warm-up).
+
+        As a line starts once its cell is up; the first part would otherwise wait seconds.
+        """
         parts = self._client(ListParts, 'list_parts')
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -292,14 +327,15 @@ class DemoRun:
                           if e.outcome != FeederEvent.FED)
         missing = sorted(set(spawned) - set(events))
         fed = [e for _, e in events.values() if e.outcome == FeederEvent.FED]
-        span = max((t for t, _ in events.values()), default=0.0) - min(spawned.values(),
-                                                                        default=0.0)
+        span = (max((t for t, _ in events.values()), default=0.0)
+                - min(spawned.values(), default=0.0))
         lines = [
             f'parts: {len(spawned)} dropped on the belt ({self.args.part_type}), '
             f'{outcomes["fed"]} fed into the target pose, {outcomes["recirculated"]} '
             f'recirculated, {outcomes["failed"]} failed, {len(missing)} unaccounted',
             f'gripper: {self.pads.describe()}',
-            f'grasps per part: {sum(e.grasps for _, e in events.values()) / max(1, len(events)):.2f}'
+            'grasps per part: '
+            f'{sum(e.grasps for _, e in events.values()) / max(1, len(events)):.2f}'
             f' (fed parts: {sum(e.grasps for e in fed) / max(1, len(fed)):.2f})',
             f'throughput: {outcomes["fed"] / max(span / 60.0, 1e-9):.1f} parts per minute of sim '
             f'time ({span:.0f} s of sim time, {wall:.0f} s of wall time, real-time factor '
@@ -376,7 +412,7 @@ class DemoRun:
 
 
 def parts_dir_of(args):
-    """The demo's parts library: --parts-dir, else the installed samples."""
+    """Return the demo's parts library: --parts-dir, else the installed samples."""
     return os.path.abspath(args.parts_dir) if getattr(args, 'parts_dir', None) \
         else default_parts_dir()
 

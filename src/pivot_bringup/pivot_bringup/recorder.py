@@ -1,4 +1,19 @@
-"""Record a cell's topics into an MCAP file that Foxglove and `ros2 bag` read.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Record a cell's topics into an MCAP file that Foxglove and `ros2 bag` read.
 
 Messages are taken serialized (CDR, `raw=True` subscriptions) and written unchanged, each
 channel with the `ros2msg` schema that rosbag2's MCAP storage writes: the type's .msg text
@@ -34,7 +49,7 @@ class MsgdefError(ValueError):
 
 
 def _msg_text(full_type):
-    """The installed .msg text of 'pkg/msg/Type'."""
+    """Return the installed .msg text of 'pkg/msg/Type'."""
     package, _, name = full_type.split('/')
     try:
         path = os.path.join(get_package_share_directory(package), 'msg', f'{name}.msg')
@@ -48,7 +63,7 @@ def _msg_text(full_type):
 
 
 def _field_types(text, package):
-    """The non-primitive field types ('pkg/msg/Type') of a .msg text, in order."""
+    """Return the non-primitive field types ('pkg/msg/Type') of a .msg text, in order."""
     types = []
     for line in text.splitlines():
         line = line.split('#', 1)[0].strip()
@@ -68,8 +83,11 @@ def _field_types(text, package):
 
 
 def message_definition(full_type):
-    """The `ros2msg` schema text of 'pkg/msg/Type' (as rosbag2 writes it): the type's .msg
-    text, then each type it uses (depth first, each once) after its delimiter."""
+    """
+    Return the `ros2msg` schema text of 'pkg/msg/Type' (as rosbag2 writes it).
+
+    The type's .msg text, then each type it uses (depth first, each once) after its delimiter.
+    """
     main = _msg_text(full_type)
     parts = [main.rstrip('\n')]
     seen = {full_type}
@@ -86,8 +104,11 @@ def message_definition(full_type):
 
 
 def recorded_topic(name, namespace):
-    """Whether topic ``name`` is one of the cell's recorded topics: in ``namespace`` (or
-    global, GLOBAL_TOPICS), not hidden."""
+    """
+    Tell whether topic ``name`` is one of the cell's recorded topics.
+
+    Recorded topics are in ``namespace`` (or global, GLOBAL_TOPICS) and not hidden.
+    """
     if name in GLOBAL_TOPICS:
         return True
     prefix = namespace.rstrip('/') + '/'
@@ -98,11 +119,15 @@ def recorded_topic(name, namespace):
 
 
 class CellRecorder:
-    """Subscribes (serialized) to the cell's topics of ``node``'s graph as they appear and
-    writes every message to the MCAP file ``path``; ``close()`` finishes the file.
+    """
+    Record the cell's topics to an MCAP file.
+
+    Subscribes (serialized) to the cell's topics of ``node``'s graph as they appear and writes
+    every message to the MCAP file ``path``; ``close()`` finishes the file.
 
     ``counts`` holds the messages written per topic. The node must be spun by an executor
-    (one thread: the callbacks and the discovery timer write the file)."""
+    (one thread: the callbacks and the discovery timer write the file).
+    """
 
     def __init__(self, node, path, namespace):
         self._node = node
@@ -124,13 +149,16 @@ class CellRecorder:
 
     @property
     def topics(self):
-        """The topics subscribed so far."""
+        """Return the topics subscribed so far."""
         with self._lock:
             return set(self._channels)
 
     def wait_for(self, topics, timeout):
-        """Block until every topic in ``topics`` (absolute names) is subscribed, or raise
-        TimeoutError naming the missing ones."""
+        """
+        Block until every topic in ``topics`` (absolute names) is subscribed.
+
+        Raise TimeoutError naming the missing ones.
+        """
         deadline = time.monotonic() + timeout
         while True:
             missing = set(topics) - self.topics
@@ -175,8 +203,12 @@ class CellRecorder:
             self._qos(name), raw=True))
 
     def _qos(self, name):
-        """Reliable unless a publisher is best effort; transient local when every publisher
-        is (a latched topic's earlier messages arrive too)."""
+        """
+        Return the QoS to subscribe with: the publishers' durability and reliability.
+
+        Reliable unless a publisher is best effort; transient local when every publisher is (a
+        latched topic's earlier messages arrive too).
+        """
         publishers = self._node.get_publishers_info_by_topic(name)
         best_effort = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
                           for p in publishers)
@@ -188,8 +220,11 @@ class CellRecorder:
                           else DurabilityPolicy.VOLATILE)
 
     def _on_message(self, topic, data):
-        """Write one serialized message, stamped with the wall-clock receive time (as
-        `ros2 bag record` does without --use-sim-time)."""
+        """
+        Write one serialized message, stamped with the wall-clock receive time.
+
+        As `ros2 bag record` does without --use-sim-time.
+        """
         stamp = time.time_ns()
         with self._lock:
             if self._closed:
@@ -210,7 +245,7 @@ class CellRecorder:
 
 
 def _message_class(full_type):
-    """The rclpy message class of 'pkg/msg/Type'."""
+    """Return the rclpy message class of 'pkg/msg/Type'."""
     package, kind, name = full_type.split('/')
     if kind != 'msg':
         raise ValueError(f'{full_type} is not a message type')

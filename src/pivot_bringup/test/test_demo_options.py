@@ -1,7 +1,25 @@
-"""pivot-feeder-demo on one's own parts (issue 16 item 4): --parts-dir reaches every node of
-the cell, and an unknown part type, a target pose that does not exist or a library that is not
-there is one line and exit code 2, before any process starts. ROS-free (no node is started:
-the cell's process launcher, pivot_bringup.cell_launcher, is replaced by a recorder)."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test pivot-feeder-demo on one's own parts (issue 16 item 4).
+
+--parts-dir reaches every node of the cell, and an unknown part type, a target pose that does
+not exist or a library that is not there is one line and exit code 2, before any process
+starts. ROS-free (no node is started: the cell's process launcher,
+pivot_bringup.cell_launcher, is replaced by a recorder).
+"""
 
 import os
 import shutil

@@ -1,6 +1,24 @@
-"""The recorder's schemas (recorder.message_definition) are what rosbag2 writes and what
-MCAP readers decode: CDR bytes serialized by rclpy decode, with mcap_ros2's own parser of the
-schema text, into the fields they were made from. No DDS graph."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test that the recorder's schemas are what rosbag2 writes and what MCAP readers decode.
+
+The recorder's schemas (recorder.message_definition): CDR bytes serialized by rclpy decode,
+with mcap_ros2's own parser of the schema text, into the fields they were made from. No DDS
+graph.
+"""
 
 import io
 

@@ -1,5 +1,23 @@
-"""Camera model: field of view, exact poses without noise, noise and fault statistics,
-classification, seeding."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the camera model.
+
+Field of view, exact poses without noise, noise and fault statistics, classification,
+seeding.
+"""
 
 import numpy as np
 import pytest
@@ -13,8 +31,9 @@ NORMALS = {'block': PartShape(np.array([[0, 0, -1], [0, 0, 1], [0, -1, 0], [0, 1
 
 
 def _parts(n, rng):
-    return [TruePart(k + 1, 'block', np.array([rng.uniform(0.0, 0.8), rng.uniform(-0.3, 0.3),
-                                                0.01]), np.eye(3)) for k in range(n)]
+    return [TruePart(k + 1, 'block',
+                     np.array([rng.uniform(0.0, 0.8), rng.uniform(-0.3, 0.3), 0.01]),
+                     np.eye(3)) for k in range(n)]
 
 
 def test_without_noise_detections_equal_truth_inside_the_field_of_view():

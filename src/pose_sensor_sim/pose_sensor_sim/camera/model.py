@@ -1,5 +1,22 @@
-"""An overhead camera over the belt: which parts it sees, how noisy their poses are, and on
-which stable pose it judges each part to rest.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+An overhead camera over the belt.
+
+Which parts it sees, how noisy their poses are, and on which stable pose it judges each part
+to rest.
 
 Poses are (position (3,), rotation (3, 3)) of the part frame in the world frame (world <-
 part, metres). Noise: position gaussian in x and y with sigma ``position_sigma`` [m] (the
@@ -60,7 +77,8 @@ class CameraModel:
 
 @dataclass(frozen=True)
 class PartShape:
-    """What the camera knows of a part type: its stable poses and its COG.
+    """
+    What the camera knows of a part type: its stable poses and its COG.
 
     normals : (m, 3) float   outward normals of the stable poses, in id order, part frame
     com : (3,) float         COG in the part frame [m]; the camera sees the part there
@@ -84,8 +102,12 @@ class TruePart:
 
 @dataclass(frozen=True)
 class Observation:
-    """A measured part: noisy pose (world <- part), the stable pose it rests on or
-    NOT_AT_REST, and the detector's confidence in [0, 1]."""
+    """
+    A measured part.
+
+    Its noisy pose (world <- part), the stable pose it rests on or NOT_AT_REST, and the
+    detector's confidence in [0, 1].
+    """
 
     instance_id: int
     part_type: str
@@ -104,7 +126,8 @@ def axis_angle_matrix(axis, angle) -> np.ndarray:
 
 def observe(camera: CameraModel, parts: Sequence[TruePart], shapes: Dict[str, PartShape],
             rng: np.random.Generator) -> List[Observation]:
-    """One camera frame: the parts in view that are not missed, with noisy poses and classes.
+    """
+    One camera frame: the parts in view that are not missed, with noisy poses and classes.
 
     A part is in view when its COG is; a part of a type without a known shape is judged by
     its frame origin and reported NOT_AT_REST.
