@@ -1,5 +1,22 @@
-"""The feeding ledger in an embedded SQLite file, ROS-free: the statistics and every part's
-outcome (the event history) survive a restart of the executor.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The feeding ledger in an embedded SQLite file, ROS-free.
+
+The statistics and every part's outcome (the event history) survive a restart of the
+executor.
 
 Each record is written when it changes (a part arrives, gets its outcome); a restarted
 executor reads them back, so that a part closed before the restart is not closed twice (the
@@ -80,5 +97,5 @@ class LedgerStore:
 
 
 def open_ledger(path: str) -> FeedingLedger:
-    """The ledger kept in ``path`` (created if missing); raises LedgerStoreError."""
+    """Return the ledger kept in ``path`` (created if missing); raise LedgerStoreError."""
     return LedgerStore(path).load()

@@ -1,4 +1,19 @@
-"""Where the tool goes for one pivot grasp (paper Sec. I, steps 1-3, and the Appendix).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Where the tool goes for one pivot grasp (paper Sec. I, steps 1-3, and the Appendix).
 
 ROS-free geometry shared by the executor and the simulator tests: from the observed part
 pose, the planned grasp (part frame) and the goal, the jaw yaw and the tool waypoints, and
@@ -80,8 +95,11 @@ GRAVITY = 9.81          # [m/s^2]
 
 
 def squeeze_force(mass: float, mu: float, gripper: Optional[GripperModel] = None) -> float:
-    """The jaws' squeeze [N] for a part of ``mass`` [kg] with pad friction ``mu`` [1], within
-    the squeeze limits of ``gripper`` (None: the cell's)."""
+    """
+    Return the jaws' squeeze [N] for a part of ``mass`` [kg] with pad friction ``mu`` [1].
+
+    The squeeze is within the squeeze limits of ``gripper`` (None: the cell's).
+    """
     if not mass > 0.0 or not mu > 0.0:
         raise ValueError(f'squeeze_force needs a positive mass and friction, got mass {mass} '
                          f'kg and mu {mu}')
@@ -106,8 +124,11 @@ DAMPING_RATIO = 1.5
 
 
 def part_inertia(part, density: float) -> np.ndarray:
-    """(3, 3) inertia tensor [kg m^2] of ``part`` (a PartModel in metres) about its COG, in
-    the part frame, at uniform ``density`` [kg/m^3]."""
+    """
+    Return the (3, 3) inertia tensor [kg m^2] of ``part`` about its COG, in the part frame.
+
+    ``part`` is a PartModel in metres, of uniform ``density`` [kg/m^3].
+    """
     mesh = trimesh.Trimesh(np.asarray(part.vertices), np.asarray(part.triangles), process=False)
     mesh.density = float(density)
     return np.asarray(mesh.moment_inertia, dtype=np.float64)
@@ -115,9 +136,13 @@ def part_inertia(part, density: float) -> np.ndarray:
 
 def bearing_damping(inertia: np.ndarray, mass: float, grasp,
                     gripper: Optional[GripperModel] = None) -> Optional[float]:
-    """Viscous damping [N m s/rad] of each pad bearing of ``gripper`` (None: the cell's) for
-    ``grasp`` on a part of ``mass`` [kg] and ``inertia`` (3, 3) about its COG (part frame);
-    None for a neutral hang (the gripper's own damping)."""
+    """
+    Return the viscous damping [N m s/rad] of each pad bearing for ``grasp``.
+
+    The bearings are those of ``gripper`` (None: the cell's), ``grasp`` on a part of ``mass``
+    [kg] and ``inertia`` (3, 3) about its COG (part frame); None for a neutral hang (the
+    gripper's own damping).
+    """
     hang = float(grasp.hang_distance)
     if hang < NEUTRAL_HANG:
         return None
@@ -128,7 +153,7 @@ def bearing_damping(inertia: np.ndarray, mass: float, grasp,
 
 
 def wrap_angle(angle: float) -> float:
-    """The angle in (-pi, pi]."""
+    """Return the angle in (-pi, pi]."""
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
@@ -141,16 +166,17 @@ class PivotMotion:
     grasp_point: np.ndarray   # the axis centre, where the jaws close
     lift_height: float        # tool height for the swing
     retreat_height: float     # tool height after the release: the open jaws clear the part
-    approach_height: float    # tool height above the grasp: the swing's, and clear of the
-                              # part's top, since the open jaws come in sideways
+    # Tool height above the grasp: the swing's, and clear of the part's top, since the open
+    # jaws come in sideways.
+    approach_height: float
     wrist_turn: float         # alpha: turn about the vertical after the pivot (Appendix)
     place_point: np.ndarray   # the axis centre at release
     expected_rotation: np.ndarray   # part orientation after placing, world <- part
     settled_speed: float = SETTLED_SPEED   # [rad/s] pad rate below which the swing has settled
-    squeeze: Optional[float] = None        # [N] jaw squeeze force (squeeze_force); None:
-                                           # the gripper's largest
-    bearing_damping: Optional[float] = None   # [N m s/rad] each pad bearing; None: the
-                                              # gripper's own (bearing_damping)
+    # [N] jaw squeeze force (squeeze_force); None: the gripper's largest.
+    squeeze: Optional[float] = None
+    # [N m s/rad] each pad bearing; None: the gripper's own (bearing_damping).
+    bearing_damping: Optional[float] = None
 
     @property
     def approach_point(self):
@@ -167,11 +193,14 @@ class PivotMotion:
 
 def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, place_xy,
                       tumble=None, squeeze=None, damping=None, gripper=None):
-    """Waypoints for ``grasp`` (a pivot_planner Grasp, part frame, metres) on a part observed
-    at (position, rotation), ending on ``goal_pose`` (StablePose) with yaw ``goal_yaw`` (None:
-    no wrist turn, as between the grasps of a plan; a callable: called with the yaw the part
-    would land at without a turn, it gives the yaw, e.g. the nearest of a symmetric part's
-    equivalent yaws) and the axis centre above ``place_xy``.
+    """
+    Plan the waypoints that pivot a part with ``grasp`` onto ``goal_pose``.
+
+    Waypoints for ``grasp`` (a pivot_planner Grasp, part frame, metres) on a part observed at
+    (position, rotation), ending on ``goal_pose`` (StablePose) with yaw ``goal_yaw`` (None: no
+    wrist turn, as between the grasps of a plan; a callable: called with the yaw the part would
+    land at without a turn, it gives the yaw, e.g. the nearest of a symmetric part's equivalent
+    yaws) and the axis centre above ``place_xy``.
 
     The part hangs with gravity along grasp.configuration q. For a capturing grasp q lies in
     the goal pose's capture region and ``tumble`` is the planner's tumble rotation Q (3, 3):
@@ -225,16 +254,18 @@ def plan_pivot_motion(position, rotation, grasp, part, goal_pose, goal_yaw, plac
                        bearing_damping=None if damping is None else float(damping))
 
 
-
-
 def fingers_meet(points, grasp_point, jaw_yaw: float, opening: float,
                  gripper: Optional[GripperModel] = None) -> bool:
-    """Whether the jaws of ``gripper`` (None: the cell's), opened to ``opening`` [m] and
-    lowered to ``grasp_point`` (3,) with the closing direction at ``jaw_yaw`` [rad], would
-    come down on a neighbouring part given as its vertices in the world (n, 3): the convex
-    footprint of its vertices above a pad's (or a finger's) lower end meets that pad's
-    (finger's) footprint grown by FINGER_MARGIN. The pads at rest: their faces' width and
-    height about the axis, their thickness outward; the fingers behind them."""
+    """
+    Tell whether the open jaws, lowered to a grasp, would come down on a neighbouring part.
+
+    The jaws of ``gripper`` (None: the cell's), opened to ``opening`` [m] and lowered to
+    ``grasp_point`` (3,) with the closing direction at ``jaw_yaw`` [rad]; the neighbouring part
+    given as its vertices in the world (n, 3): they meet if the convex footprint of its vertices
+    above a pad's (or a finger's) lower end meets that pad's (finger's) footprint grown by
+    FINGER_MARGIN. The pads at rest: their faces' width and height about the axis, their
+    thickness outward; the fingers behind them.
+    """
     gripper = gripper or cell_gripper()
     pad, finger = gripper.mounted_pad, gripper.finger
     points = np.asarray(points, dtype=np.float64)
@@ -261,8 +292,11 @@ def fingers_meet(points, grasp_point, jaw_yaw: float, opening: float,
 
 
 def _convex_overlap(points, polygon) -> bool:
-    """Whether the convex hulls of two point sets in the plane ((n, 2), (k, 2)) overlap: no
-    edge normal of either separates them (separating axis theorem)."""
+    """
+    Tell whether the convex hulls of two point sets in the plane ((n, 2), (k, 2)) overlap.
+
+    They do if no edge normal of either separates them (separating axis theorem).
+    """
     for hull in (points, polygon):
         try:
             ordered = hull[ConvexHull(hull).vertices]

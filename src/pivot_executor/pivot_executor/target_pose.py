@@ -1,6 +1,22 @@
-"""Whether a part is in its target, up to the part's symmetry, ROS-free: the executor's
-decisions after the last set-down (fed, turn it by a yaw correction, or a failed attempt) and
-the yaw a final set-down or a transfer turns the part to.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Whether a part is in its target, up to the part's symmetry, ROS-free.
+
+The executor's decisions after the last set-down (fed, turn it by a yaw correction, or a
+failed attempt) and the yaw a final set-down or a transfer turns the part to.
 
 A target is a pose class and a yaw modulo the symmetry about the vertical
 (pivot_planner.core.symmetric_target): a part on any pose of the target's class at an
@@ -29,8 +45,12 @@ class SetDownOutcome:
 def final_set_down(group: SymmetryGroup, poses, rotation, seen_pose: int, target_pose: int,
                    target_yaw: float, tilt_tolerance: float, yaw_tolerance: float
                    ) -> SetDownOutcome:
-    """The outcome of the last set-down of a part seen at rest in ``rotation`` (world <-
-    part) and classified by the camera as pose ``seen_pose``."""
+    """
+    Return the outcome of the last set-down of a part seen at rest.
+
+    The part is seen in ``rotation`` (world <- part) and classified by the camera as pose
+    ``seen_pose``.
+    """
     check = check_target(group, poses, rotation, target_pose, target_yaw, tilt_tolerance,
                          yaw_tolerance)
     if not check.in_pose:
@@ -44,7 +64,10 @@ def final_set_down(group: SymmetryGroup, poses, rotation, seen_pose: int, target
 
 def set_down_yaw(group: SymmetryGroup, poses, target_pose: int, target_yaw: float,
                  pose_id: int, natural_yaw: float) -> float:
-    """[rad] the yaw to set the part down at on pose ``pose_id`` (of the target's class):
-    the target's equivalent nearest ``natural_yaw``, the yaw it would land at without a turn
-    of the wrist (so the turn is the smallest modulo the symmetry)."""
+    """
+    Return the yaw [rad] to set the part down at on pose ``pose_id`` (of the target's class).
+
+    The target's equivalent yaw nearest ``natural_yaw``, the yaw it would land at without a turn
+    of the wrist (so the turn is the smallest modulo the symmetry).
+    """
     return equivalent_yaw(group, poses, target_pose, target_yaw, pose_id, natural_yaw)

@@ -1,4 +1,19 @@
-"""Checks of what comes in over topics, services and action goals, ROS-free.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Checks of what comes in over topics, services and action goals, ROS-free.
 
 Every check names the bad field and its value, so that a node can refuse the input (a
 status, a rejected goal, a throttled warning) before it touches any state. The functions read
@@ -58,9 +73,12 @@ def point_field(field: str, point, extent: float = WORLD_EXTENT) -> np.ndarray:
 
 
 def unit_quaternion(field: str, orientation) -> Tuple[float, float, float, float]:
-    """The (x, y, z, w) quaternion of a geometry_msgs/Quaternion normalised; raises
-    InvalidInput if a component is not finite or it is zero. Scaled by its largest component
-    first, so that huge components do not overflow the norm."""
+    """
+    Return the (x, y, z, w) quaternion of a geometry_msgs/Quaternion, normalised.
+
+    Raise InvalidInput if a component is not finite or it is zero. Scaled by its largest
+    component first, so that huge components do not overflow the norm.
+    """
     values = np.array([finite(f'{field}.{axis}', getattr(orientation, axis))
                        for axis in 'xyzw'])
     largest = float(np.max(np.abs(values)))
@@ -84,7 +102,8 @@ def name_field(field: str, value, known: Optional[Mapping] = None) -> str:
 
 def detection_problem(detection, pose_counts: Mapping[str, int]
                       ) -> Tuple[Optional[str], Optional[Tuple[float, float, float, float]]]:
-    """(None, normalised quaternion) for a usable PartDetection, or (why not, None).
+    """
+    (None, normalised quaternion) for a usable PartDetection, or (why not, None).
 
     ``pose_counts`` maps each known part type to its number of stable poses: the type must be
     one of them and ``stable_pose_id`` one of its poses or NOT_AT_REST.
@@ -133,8 +152,11 @@ def target_problem(part_type, target_pose_id, target_yaw,
 
 
 def removed_problem(event) -> Optional[str]:
-    """Why a removed_parts FeederEvent is refused (it would open and close a record), or
-    None."""
+    """
+    Return why a removed_parts FeederEvent is refused, or None.
+
+    It is refused if it would open and close a record.
+    """
     try:
         if event.instance_id == 0:
             raise InvalidInput('instance_id', 'instance_id 0 names no part')

@@ -1,5 +1,23 @@
-"""The feeding ledger in SQLite: what a run recorded is what a restarted executor reads back
-(records, outcomes, statistics), an outcome is still taken once, and a bad file is named."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the feeding ledger in SQLite.
+
+What a run recorded is what a restarted executor reads back (records, outcomes, statistics),
+an outcome is still taken once, and a bad file is named.
+"""
 
 import pytest
 
@@ -8,7 +26,7 @@ from pivot_executor.ledger_store import LedgerStoreError, open_ledger
 
 
 def _run(ledger):
-    """A short run: five parts, three with their outcome, one grasped twice."""
+    """Record a short run: five parts, three with their outcome, one grasped twice."""
     for index, part_type in enumerate(['notched_block', 'motor_cover', 'notched_block',
                                        'chamfered_block', 'notched_block']):
         ledger.arrive(index + 1, part_type, 10.0 + index)

@@ -1,4 +1,19 @@
-"""Convex decomposition of a part mesh for the simulator's collision shape.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Convex decomposition of a part mesh for the simulator's collision shape.
 
 Bullet collides a dynamic mesh only as convex hulls (pybullet.md section 4), so a single hull
 fills a bracket's notch and the jaws close on air where the planner put contacts on the real
@@ -15,6 +30,7 @@ a triangle budget are simplified first, so a new part type never stalls the cell
 
 from dataclasses import asdict, dataclass
 import hashlib
+import importlib
 import logging
 import json
 import os
@@ -39,7 +55,8 @@ CONVEX_TOLERANCE = 1e-6     # relative volume difference under which a mesh is i
 
 @dataclass(frozen=True)
 class DecompositionSettings:
-    """CoACD settings (its names) and the budgets that keep a decomposition bounded.
+    """
+    CoACD settings (its names) and the budgets that keep a decomposition bounded.
 
     Measured on the bundled parts and generated brackets, channels, crosses and holed plates
     (README of pivot_workcell_sim, "Collision shapes"): the defaults put every planned contact
@@ -77,7 +94,7 @@ _MEMORY: Dict[str, Decomposition] = {}
 
 
 def cache_dir() -> str:
-    """The decomposition cache directory (created as needed)."""
+    """Return the decomposition cache directory (created as needed)."""
     directory = os.environ.get('PIVOT_CACHE_DIR') or os.path.join(
         os.path.expanduser('~'), '.cache', 'pivot_feeder', 'decompositions')
     os.makedirs(directory, exist_ok=True)
@@ -85,7 +102,7 @@ def cache_dir() -> str:
 
 
 def is_convex(vertices, triangles) -> bool:
-    """The closed mesh fills its convex hull (volumes equal within CONVEX_TOLERANCE)."""
+    """Tell whether the closed mesh fills its convex hull (volumes within CONVEX_TOLERANCE)."""
     mesh = trimesh.Trimesh(vertices, triangles, process=False)
     hull = trimesh.convex.convex_hull(np.asarray(vertices))
     return abs(hull.volume - abs(mesh.volume)) <= CONVEX_TOLERANCE * hull.volume
@@ -104,8 +121,12 @@ def mesh_key(vertices, triangles, settings: DecompositionSettings) -> str:
 
 def decompose(vertices, triangles, settings: DecompositionSettings = DEFAULT_SETTINGS
               ) -> Decomposition:
-    """The convex pieces of a closed mesh (metres): from memory, the disk cache, or computed
-    (and cached). A convex mesh is its own single hull, never decomposed."""
+    """
+    Return the convex pieces of a closed mesh (metres).
+
+    From memory, the disk cache, or computed (and cached). A convex mesh is its own single hull,
+    never decomposed.
+    """
     vertices = np.asarray(vertices, dtype=np.float64)
     triangles = np.asarray(triangles, dtype=np.int64)
     key = mesh_key(vertices, triangles, settings)
@@ -178,7 +199,7 @@ np.savez(target, *[points for points, _ in pieces])
 
 
 def _coacd_with_time_limit(vertices, triangles, settings):
-    import coacd  # noqa: F401  (fail here, in this process, when it is not installed)
+    importlib.import_module('coacd')  # fail here, in this process, when it is not installed
     options = asdict(settings)
     for name in ('max_triangles', 'time_limit', 'fallback_time_limit'):
         options.pop(name)
@@ -213,8 +234,11 @@ def _vhacd(vertices, triangles, time_limit):
 
 
 def _run_worker(script, arguments, time_limit, name):
-    """Run ``script`` in a fresh interpreter (its output captured: V-HACD prints its usage
-    text and progress), killed past ``time_limit`` seconds."""
+    """
+    Run ``script`` in a fresh interpreter, killed past ``time_limit`` seconds.
+
+    Its output is captured: V-HACD prints its usage text and progress.
+    """
     try:
         run = subprocess.run([sys.executable, '-c', script] + list(arguments),
                              capture_output=True, text=True, timeout=time_limit, check=False)
@@ -226,10 +250,13 @@ def _run_worker(script, arguments, time_limit, name):
 
 
 def simplify(vertices, triangles, max_triangles):
-    """A coarser mesh of at most ``max_triangles`` triangles by vertex clustering on a grid
-    (bounded, linear time; the planner's pose markers are decimated the same way, by
-    pivot_planner.marker_mesh.decimate); CoACD's preprocessing remeshes it if it is not
-    manifold."""
+    """
+    Return a coarser mesh of at most ``max_triangles`` triangles.
+
+    By vertex clustering on a grid (bounded, linear time; the planner's pose markers are
+    decimated the same way, by pivot_planner.marker_mesh.decimate); CoACD's preprocessing
+    remeshes it if it is not manifold.
+    """
     return decimate(vertices, triangles, max_triangles)
 
 
@@ -275,8 +302,11 @@ def read_hulls(path):
 
 
 def warm_cache(parts_dir: str) -> Tuple[str, ...]:
-    """Decompose every part of a parts library into the disk cache (e.g. at setup, so that no
-    first spawn waits); returns one line per part."""
+    """
+    Decompose every part of a parts library into the disk cache; return one line per part.
+
+    E.g. at setup, so that no first spawn waits.
+    """
     from pivot_planner.core import list_definitions, load_definition_part, read_definition
     lines = []
     for definition_file in list_definitions(parts_dir):

@@ -1,4 +1,19 @@
-"""The workcell's URDF with the gripper built from its description (core.gripper).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The workcell's URDF with the gripper built from its description (core.gripper).
 
 urdf/scara_pivot_gripper.urdf is the template: the arm, the palm and the joints as they are;
 the fingers' and pads' shapes, the pads' inertia and the fingers' stroke are set here from
@@ -47,8 +62,11 @@ def _set_shape(element, xyz, rpy, geometry_tag, attributes):
 
 
 def gripper_urdf(template: str, gripper: GripperModel) -> str:
-    """The URDF text of ``template`` with the fingers and pads of ``gripper`` (its mounted
-    pads)."""
+    """
+    Return the URDF text of ``template`` with the fingers and pads of ``gripper``.
+
+    The pads are the gripper's mounted pads.
+    """
     root = ElementTree.fromstring(template)
     pad = gripper.mounted_pad
     thickness = gripper.pad_thickness

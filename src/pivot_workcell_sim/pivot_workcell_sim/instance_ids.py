@@ -1,4 +1,19 @@
-"""Part instance ids that no restart of the simulator reuses.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Part instance ids that no restart of the simulator reuses.
 
 An id is a uint32 (the message field): a run id in the high RUN_BITS, drawn at random for
 each world (a start of the sim, a reset_world), and a counter in the low bits. An executor
@@ -18,12 +33,13 @@ _RUN_LIMIT = 1 << RUN_BITS
 
 
 def run_of(instance_id: int) -> int:
-    """The run id an instance id was made in."""
+    """Return the run id an instance id was made in."""
     return int(instance_id) >> COUNTER_BITS
 
 
 class InstanceIds:
-    """Hands out the ids of one world: never 0 (the messages' 'no part'), never twice.
+    """
+    Hands out the ids of one world: never 0 (the messages' 'no part'), never twice.
 
     ``draw_run(previous)`` picks a run id in 1..4095 other than ``previous``; the default draws
     from the operating system's randomness, so that the same seed on a restarted sim still
@@ -44,7 +60,7 @@ class InstanceIds:
         return run
 
     def next(self) -> int:
-        """The next id; a world that has used up its counter goes on under a new run id."""
+        """Return the next id; a world that has used up its counter goes on under a new run id."""
         self._counter += 1
         if self._counter >= _COUNTER_LIMIT:
             self.run, self._counter = self._new_run(self.run), 1

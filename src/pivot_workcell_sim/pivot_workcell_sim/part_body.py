@@ -1,4 +1,19 @@
-"""Parts as PyBullet rigid bodies with the mesh's exact mass, COM and inertia.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Parts as PyBullet rigid bodies with the mesh's exact mass, COM and inertia.
 
 PyBullet puts the body frame at the mesh origin and takes a bounding-box inertia unless told
 otherwise (pybullet.md section 4), so the body here is built in the part's principal COM
@@ -27,16 +42,22 @@ _HULL_DIR = None
 
 
 def hull_shape(client, vertices, flags=0):
-    """A convex-hull collision shape of ``vertices`` (k, 3), loaded from an OBJ file: only a
-    file-based mesh gets the SAT contact features that give a resting face 3-4 contact points
-    (a vertex list does not, and parts then chatter and spin on the belt)."""
+    """
+    Create a convex-hull collision shape of ``vertices`` (k, 3), loaded from an OBJ file.
+
+    Only a file-based mesh gets the SAT contact features that give a resting face 3-4 contact
+    points (a vertex list does not, and parts then chatter and spin on the belt).
+    """
     return hulls_shape(client, [vertices], flags)
 
 
 def hulls_shape(client, hulls, flags=0):
-    """A collision shape of the convex hulls of each (k, 3) vertex array of ``hulls``: one OBJ
-    object per hull, which PyBullet loads as one convex child each of a compound (every child
-    with the SAT features of ``flags``)."""
+    """
+    Create a collision shape of the convex hulls of each (k, 3) vertex array of ``hulls``.
+
+    One OBJ object per hull, which PyBullet loads as one convex child each of a compound (every
+    child with the SAT features of ``flags``).
+    """
     global _HULL_DIR
     if _HULL_DIR is None:
         _HULL_DIR = tempfile.mkdtemp(prefix='pivot_hulls_')
@@ -56,15 +77,20 @@ def hulls_shape(client, hulls, flags=0):
 
 
 def part_collision_shape(client, part, com, axes, flags=0, settings=DEFAULT_SETTINGS):
-    """The part's collision shape in its principal COM frame (columns of ``axes`` in the part
-    frame, origin ``com``): its convex hull if convex, else its convex decomposition."""
+    """
+    Create the part's collision shape in its principal COM frame.
+
+    The frame has the columns of ``axes`` in the part frame and origin ``com``; the shape is the
+    part's convex hull if convex, else its convex decomposition.
+    """
     hulls = decompose(part.vertices, part.triangles, settings).hulls
     return hulls_shape(client, [(np.asarray(h) - com) @ axes for h in hulls], flags)
 
 
 @dataclass(frozen=True)
 class PartBody:
-    """A part in a PyBullet world.
+    """
+    A part in a PyBullet world.
 
     principal_axes : (3, 3) float   columns: the principal axes in the part frame
     com : (3,) float                COG in the part frame [m]
@@ -78,8 +104,11 @@ class PartBody:
 
 
 def inertial_properties(vertices, triangles, density):
-    """Mass [kg], COG (3,), principal moments (3,) [kg m^2] and axes (3, 3) of a closed mesh
-    (metres) at uniform density; the axes form a right-handed frame."""
+    """
+    Return mass [kg], COG (3,), principal moments (3,) [kg m^2] and axes (3, 3) of a mesh.
+
+    The mesh is closed (metres) and of uniform density; the axes form a right-handed frame.
+    """
     mesh = trimesh.Trimesh(vertices, triangles, process=False)
     mesh.density = float(density)
     moments, axes = np.linalg.eigh(mesh.moment_inertia)
@@ -91,9 +120,12 @@ def inertial_properties(vertices, triangles, density):
 def create_part_body(client, part, density, lateral_friction=0.5, collision_margin=1e-4,
                      position=(0.0, 0.0, 0.0), rotation=np.eye(3), flags=0,
                      decomposition=DEFAULT_SETTINGS):
-    """Add the part (a pivot_planner PartModel in metres) to the world at the part-frame pose
-    (position, rotation world <- part). The first body of a non-convex mesh decomposes it
-    (bounded by ``decomposition``'s budgets; cached in memory and on disk)."""
+    """
+    Add the part (a pivot_planner PartModel in metres) to the world at the part-frame pose.
+
+    The pose is (position, rotation world <- part). The first body of a non-convex mesh
+    decomposes it (bounded by ``decomposition``'s budgets; cached in memory and on disk).
+    """
     mass, com, moments, axes = inertial_properties(part.vertices, part.triangles, density)
     shape = part_collision_shape(client, part, com, axes, flags, decomposition)
     body = pybullet.createMultiBody(baseMass=mass, baseCollisionShapeIndex=shape,

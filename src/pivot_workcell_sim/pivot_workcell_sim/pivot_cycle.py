@@ -1,4 +1,19 @@
-"""One pivot grasp run synchronously in a Workcell: pick, pivot, rotate, place.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+One pivot grasp run synchronously in a Workcell: pick, pivot, rotate, place.
 
 The same sequence the executor sends over topics, for tests and the cycle-time benchmark.
 """
@@ -68,8 +83,12 @@ def _axial_drift(cell, instance_id, position, rotation, motion):
 
 
 def wait_for_swing(cell, settled_speed: float = SETTLED_SPEED) -> float:
-    """Step until the held part has turned in the pads slower than ``settled_speed`` [rad/s]
-    for SETTLED_FOR, or SWING_SETTLE at most (the executor's rule); returns the wait [s]."""
+    """
+    Step until the held part has settled in the pads; return the wait [s].
+
+    Settled: turning in the pads slower than ``settled_speed`` [rad/s] for SETTLED_FOR, or
+    SWING_SETTLE at most (the executor's rule).
+    """
     begin = last_swing = cell.time
     while cell.time - begin < SWING_SETTLE and cell.time - last_swing < SETTLED_FOR:
         cell.step()

@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Generated non-convex test parts (metres): extrusions of shapely outlines, holes included."""
 
 import shapely.geometry
@@ -24,7 +38,7 @@ def u_channel():
 
 
 def cross_plate():
-    """A 50 mm cross of 14 mm arms, 8 mm thick."""
+    """Return a 50 mm cross of 14 mm arms, 8 mm thick."""
     a, b = 25.0, 7.0
     outline = [(-b, -a), (b, -a), (b, -b), (a, -b), (a, b), (b, b), (b, a), (-b, a), (-b, b),
                (-a, b), (-a, -b), (-b, -b)]
@@ -32,7 +46,7 @@ def cross_plate():
 
 
 def holed_plate():
-    """A 40 x 30 x 10 mm plate with a 14 mm 16-gon through-hole."""
+    """Return a 40 x 30 x 10 mm plate with a 14 mm 16-gon through-hole."""
     plate = shapely.geometry.box(-20, -15, 20, 15)
     hole = shapely.geometry.Point(0, 0).buffer(7.0, quad_segs=4)
     return _extruded(plate.difference(hole), 10.0, 'holed_plate')

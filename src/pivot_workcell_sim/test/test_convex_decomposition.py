@@ -1,6 +1,23 @@
-"""Convex decomposition of part meshes: convex parts keep their hull, the pieces cover the
-mesh and nothing more, results are deterministic and come back from memory and disk, and a
-failing CoACD falls back to V-HACD."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the convex decomposition of part meshes.
+
+Convex parts keep their hull, the pieces cover the mesh and nothing more, results are
+deterministic and come back from memory and disk, and a failing CoACD falls back to V-HACD.
+"""
 
 from dataclasses import replace
 import os
@@ -17,7 +34,7 @@ from pivot_workcell_sim.convex_decomposition import (DEFAULT_SETTINGS, decompose
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
-    """A fresh disk cache and an empty memory cache."""
+    """Give a fresh disk cache and an empty memory cache."""
     monkeypatch.setenv('PIVOT_CACHE_DIR', str(tmp_path / 'decompositions'))
     monkeypatch.setattr(convex_decomposition, '_MEMORY', {})
     return tmp_path / 'decompositions'
@@ -56,8 +73,8 @@ def test_the_bracket_is_cut_into_pieces_of_its_own_volume(cache):
     assert trimesh.convex.convex_hull(part.vertices).volume > 1.9 * part.volume
 
 
-def test_decompositions_are_deterministic_and_cached_on_disk_and_in_memory(cache, monkeypatch,
-                                                                          tmp_path):
+def test_decompositions_are_deterministic_and_cached_on_disk_and_in_memory(
+        cache, monkeypatch, tmp_path):
     part = u_channel()
     first = decompose(part.vertices, part.triangles)
     assert first.seconds > 0.0 and os.path.exists(first.path)

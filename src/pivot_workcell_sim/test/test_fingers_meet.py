@@ -1,6 +1,23 @@
-"""The executor's neighbour check (pivot_motion.fingers_meet) against PyBullet: jaws lowered
-beside a neighbouring block come down freely where the check says they clear it, and land on
-it where the check says a pad or a finger meets it."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the executor's neighbour check (pivot_motion.fingers_meet) in PyBullet.
+
+Jaws lowered beside a neighbouring block come down freely where the check says they clear
+it, and land on it where the check says a pad or a finger meets it.
+"""
 
 import numpy as np
 import pytest

@@ -1,6 +1,23 @@
-"""The simulated jaws are the gripper description's (core.gripper): for every pad of the
-cell's set, and round pads, the pads' collision shapes, world AABB, mass and inertia, the
-fingers' shapes and the stroke in PyBullet equal the model."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test that the simulated jaws are the gripper description's (core.gripper).
+
+For every pad of the cell's set, and round pads, the pads' collision shapes, world AABB, mass
+and inertia, the fingers' shapes and the stroke in PyBullet equal the model.
+"""
 
 import dataclasses
 
@@ -54,8 +71,8 @@ def test_the_pads_are_the_models(cell):
         np.testing.assert_allclose(dynamics[2], [gripper.pad_inertia] * 3, rtol=1e-9)
         # The wrist at zero: the jaws close along world y, the pads at rest on their
         # bearings. PyBullet grows each AABB by its contact margin on every side.
-        low, high = (np.array(v) for v in pybullet.getAABB(cell.robot, link,
-                                                             physicsClientId=cell.client))
+        low, high = (np.array(v) for v in pybullet.getAABB(
+            cell.robot, link, physicsClientId=cell.client))
         margin = 0.5 * ((high - low)[1] - gripper.pad_thickness)
         assert 0.0 <= margin <= 1e-3 + 1e-6   # Bullet: 0 for a box, 1 mm for a cylinder
         np.testing.assert_allclose(high - low - 2 * margin,
@@ -92,8 +109,11 @@ def test_the_fingers_and_the_stroke_are_the_models(cell):
 
 @pytest.mark.parametrize('node_name', ['workcell_sim', 'executor'])
 def test_the_nodes_mount_the_runs_pads_and_refuse_unknown_ones(node_name):
-    """The `pads` parameter builds the sim's jaws (and the executor's model of them) with
-    those pads for the run; pads not in the set stop the node with one clear line."""
+    """
+    Build the sim's jaws (and the executor's model of them) from the `pads` parameter.
+
+    The jaws get those pads for the run; pads not in the set stop the node with one clear line.
+    """
     import rclpy
     from rclpy.parameter import Parameter
     if node_name == 'workcell_sim':
@@ -122,11 +142,14 @@ def test_the_nodes_mount_the_runs_pads_and_refuse_unknown_ones(node_name):
 
 
 def test_a_flat_plate_is_pivoted_on_small_pads_where_large_ones_strike_the_table():
-    """A 10 mm plate lying flat: a pivot onto a side face has its axis at the COG, 5 mm up.
-    Lowered there, the 6 mm pads (3 mm below the axis) clear the table and the 12 mm pads
-    (6 mm below it) press on it. On the 6 mm pads the plate is held, lifted and turned off
-    its face: set down on the 10 mm side face (a 5 mm margin) it stays there or tips on over
-    onto the opposite flat face."""
+    """
+    Pivot a 10 mm plate lying flat on small pads, where large ones strike the table.
+
+    A pivot onto a side face has its axis at the COG, 5 mm up. Lowered there, the 6 mm pads
+    (3 mm below the axis) clear the table and the 12 mm pads (6 mm below it) press on it. On the
+    6 mm pads the plate is held, lifted and turned off its face: set down on the 10 mm side face
+    (a 5 mm margin) it stays there or tips on over onto the opposite flat face.
+    """
     import math
     import trimesh
     from pivot_executor.pivot_motion import (bearing_damping, part_inertia,

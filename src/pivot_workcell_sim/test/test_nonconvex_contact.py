@@ -1,10 +1,28 @@
-"""The simulator collides a part where the planner puts its contacts: every planned contact of
-the sample parts and of generated non-convex parts lies on the PyBullet collision surface
-within 0.5 mm, measured by PyBullet itself (a ray coming from outside along the grasp axis
-first meets the part's collision shape at the contact; sphere-traced with getClosestPoints).
-With the convex hull of old, contacts on the motor cover, the notched block, the bracket, the
-channel and the cross plate lay 9-30 mm inside the shape, and the jaws of a grasp on the
-bracket's notch met the hull face spanning it and slid the part 9 mm; here it is held."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test that the simulator collides a part where the planner puts its contacts.
+
+Every planned contact of the sample parts and of generated non-convex parts lies on the
+PyBullet collision surface within 0.5 mm, measured by PyBullet itself (a ray coming from
+outside along the grasp axis first meets the part's collision shape at the contact;
+sphere-traced with getClosestPoints). With the convex hull of old, contacts on the motor
+cover, the notched block, the bracket, the channel and the cross plate lay 9-30 mm inside the
+shape, and the jaws of a grasp on the bracket's notch met the hull face spanning it and slid
+the part 9 mm; here it is held.
+"""
 
 from dataclasses import replace
 import math
@@ -57,10 +75,14 @@ def _generated(name):
 
 
 def planned_contacts(part, poses):
-    """(points (k, 3), directions (k, 3)): every contact of the transition matrix's grasps
-    that hold at MU_MAX (each arc's least-friction grasp and its family's grasp at the middle
-    of every such lambda-interval), part frame, each with the direction from outside towards
-    it (-a for the contact met from +infinity along the axis a, +a for the other)."""
+    """
+    Return every contact of the transition matrix's grasps that hold at MU_MAX.
+
+    Returns (points (k, 3), directions (k, 3)): each arc's least-friction grasp and its family's
+    grasp at the middle of every such lambda-interval, part frame, each with the direction from
+    outside towards it (-a for the contact met from +infinity along the axis a, +a for the
+    other).
+    """
     matrix = transition_matrix(part, poses, mu=MU_MAX, limits=PAD_LIMITS)
     points, directions = [], []
     for row in matrix.transitions:
@@ -79,14 +101,18 @@ def planned_contacts(part, poses):
 
 
 def surface_distances(part, points, directions, flags=SAT_FEATURES):
-    """Distance [m] from each point to where a ray coming from outside along its direction
-    first meets the part's PyBullet collision shape (inf where it misses).
+    """
+    Return the distance [m] from each point to the part's PyBullet collision shape along a ray.
+
+    The ray comes from outside along the point's direction; the distance is to where it first
+    meets the shape (inf where it misses).
 
     Found by sphere tracing with PyBullet's own distance query (getClosestPoints, GJK on the
     collision shape, margin included): from a point far out along the ray, step towards the
     point by the distance to the shape, which no surface can lie within, until a step falls
     below STEP_TOLERANCE. (pybullet.rayTest reports a convex hull hit up to 1 mm to the side
-    of its edges, too coarse to tell 0.5 mm.)"""
+    of its edges, too coarse to tell 0.5 mm.)
+    """
     client = pybullet.connect(pybullet.DIRECT)
     try:
         body = create_part_body(client, part, 1000.0, flags=flags).body_id
@@ -126,9 +152,13 @@ def test_every_planned_contact_lies_on_the_collision_surface(name):
 
 
 def test_a_grasp_on_the_bracket_notch_is_held():
-    """L-bracket lying flat (pose 1) turned to stand on its short leg's end (pose 4) by a
-    grasp across the long leg: the contacts, 6 mm apart, lie on the leg's inner face (the
-    notch side) and its outer face, where the convex hull is 13.9 mm wide."""
+    """
+    Hold an L-bracket by a grasp on its notch.
+
+    The L-bracket lying flat (pose 1) is turned to stand on its short leg's end (pose 4) by a
+    grasp across the long leg: the contacts, 6 mm apart, lie on the leg's inner face (the notch
+    side) and its outer face, where the convex hull is 13.9 mm wide.
+    """
     part = l_bracket()
     poses = stable_poses(part, min_margin=5e-4)
     matrix = transition_matrix(part, poses, mu=np.inf, limits=SWING_LIMITS)

@@ -1,6 +1,24 @@
-"""The jaws' squeeze force (pivot_motion.squeeze_force) against Coulomb friction in PyBullet:
-at the chosen squeeze the notched block is lifted and carried without slipping in the pads;
-at a squeeze whose pad friction 2 mu N is well below its weight m g it cannot be lifted."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the jaws' squeeze force (pivot_motion.squeeze_force) against Coulomb friction.
+
+In PyBullet, at the chosen squeeze the notched block is lifted and carried without slipping
+in the pads; at a squeeze whose pad friction 2 mu N is well below its weight m g it cannot be
+lifted.
+"""
 
 import dataclasses
 import os
@@ -23,8 +41,11 @@ DENSITY, MU = 2700.0, 0.5      # the notched block's definition: aluminium on ru
 
 
 def _lift(squeeze):
-    """Pivot the notched block from pose 0 to pose 2 with the jaws squeezing ``squeeze`` [N];
-    the cycle's result and the part's mass [kg]."""
+    """
+    Pivot the notched block from pose 0 to pose 2 with the jaws squeezing ``squeeze`` [N].
+
+    Return the cycle's result and the part's mass [kg].
+    """
     part = load_part(os.path.join(PARTS, 'notched_block.stl'), scale=0.001)
     poses = stable_poses(part, min_margin=5e-4)
     arc = transition_matrix(part, poses, mu=MU).transitions[0][2]
