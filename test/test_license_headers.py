@@ -21,8 +21,6 @@ under test/, bench/, scripts/ and the workspace root's own modules. A shebang li
 first. The files lint_exclusions.PENDING names are left out until their branches are merged.
 """
 
-from pathlib import Path
-
 from lint_exclusions import is_pending, WORKSPACE
 import pytest
 

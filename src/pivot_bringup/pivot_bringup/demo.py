@@ -87,7 +87,8 @@ OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog='pivot-feeder-demo', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(prog='pivot-feeder-demo',
+                                     description=__doc__.strip().split('\n')[0])
     parser.add_argument('--parts', type=int, default=20, help='parts to feed')
     parser.add_argument('--prepare-timeout', type=float, default=120.0,
                         help='wall-clock limit [s] for the planner to prepare the part type '
