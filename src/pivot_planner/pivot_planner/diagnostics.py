@@ -1,6 +1,23 @@
-"""The cell's health, ROS-free: what each node reports on /diagnostics, and when the executor
-is in FAULT. The nodes turn a NodeHealth into a diagnostic_msgs/DiagnosticStatus
-(ros_support.diagnostic_array); the levels are diagnostic_msgs' own values.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The cell's health, ROS-free.
+
+What each node reports on /diagnostics, and when the executor is in FAULT. The nodes turn a
+NodeHealth into a diagnostic_msgs/DiagnosticStatus (ros_support.diagnostic_array); the
+levels are diagnostic_msgs' own values.
 
 Rates and ages are measured on the wall clock (time.monotonic): a stopped sim clock must not
 stop the watch over it.
@@ -10,8 +27,9 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Dict, Optional, Sequence, Tuple
 
-__all__ = ['OK', 'WARN', 'ERROR', 'DIAGNOSTICS_PERIOD', 'NodeHealth', 'RateMeter', 'dependency_faults',
-           'executor_health', 'planner_health', 'sensor_health', 'sim_health']
+__all__ = ['OK', 'WARN', 'ERROR', 'DIAGNOSTICS_PERIOD', 'NodeHealth', 'RateMeter',
+           'dependency_faults', 'executor_health', 'planner_health', 'sensor_health',
+           'sim_health']
 
 OK, WARN, ERROR = 0, 1, 2    # diagnostic_msgs/DiagnosticStatus levels
 DIAGNOSTICS_PERIOD = 1.0     # [s of wall time] between two DiagnosticArrays of a node
@@ -20,6 +38,7 @@ DIAGNOSTICS_PERIOD = 1.0     # [s of wall time] between two DiagnosticArrays of 
 @dataclass(frozen=True)
 class NodeHealth:
     """One node's status: level (OK, WARN or ERROR), a one-line message, key-value pairs."""
+
     level: int
     message: str
     values: Tuple[Tuple[str, str], ...] = ()
@@ -56,7 +75,8 @@ class RateMeter:
 
 def dependency_faults(now: float, started_at: float, heard_at: Dict[str, Optional[float]],
                       timeout: float, planner_ready: bool) -> Tuple[str, ...]:
-    """Why the executor cannot feed, one reason per missing or stuck dependency (empty: none).
+    """
+    Why the executor cannot feed, one reason per missing or stuck dependency (empty: none).
 
     ``heard_at`` maps each input ('clock', 'joint_states', 'part_detections') to the wall
     time it last arrived (None: never). An input not heard for ``timeout`` s (counted from
@@ -79,8 +99,11 @@ def dependency_faults(now: float, started_at: float, heard_at: Dict[str, Optiona
 def executor_health(faults: Sequence[str], phase: str, feeding: bool, parts_in_flight: int,
                     fed: int, recirculated: int, failed: int, camera_rate: float,
                     joint_states_rate: float, last_fault: str) -> NodeHealth:
-    """ERROR with the faults while there are any; else OK (WARN: feeding but the camera is
-    slow, under 1 frame per second)."""
+    """
+    Return the executor's health: ERROR with the faults while there are any, else OK.
+
+    WARN: feeding but the camera is slow, under 1 frame per second.
+    """
     values = _values(phase=phase, feeding=feeding, parts_in_flight=parts_in_flight, fed=fed,
                      recirculated=recirculated, failed=failed,
                      camera_frame_rate=float(camera_rate),
@@ -96,8 +119,12 @@ def executor_health(faults: Sequence[str], phase: str, feeding: bool, parts_in_f
 
 def planner_health(prepared: Sequence[str], failed: Dict[str, str], part_count: int,
                    request_rate: float) -> NodeHealth:
-    """OK once every part type is prepared; WARN while some are still being prepared; ERROR
-    if a part failed to load (``failed``: part type -> reason) or the library is empty."""
+    """
+    Return the planner's health: OK once every part type is prepared.
+
+    WARN while some are still being prepared; ERROR if a part failed to load (``failed``: part
+    type -> reason) or the library is empty.
+    """
     values = _values(parts=part_count, prepared=len(prepared),
                      prepared_parts=', '.join(prepared) or 'none',
                      failed_parts=', '.join(sorted(failed)) or 'none',
@@ -115,8 +142,12 @@ def planner_health(prepared: Sequence[str], failed: Dict[str, str], part_count: 
 
 def sensor_health(frame_rate: float, nominal_rate: float, truth_age: Optional[float],
                   timeout: float) -> NodeHealth:
-    """The camera: ERROR without ground truth for ``timeout`` s (or never), WARN below half
-    its nominal frame rate [frames per s of sim time], else OK."""
+    """
+    Return the camera's health.
+
+    ERROR without ground truth for ``timeout`` s (or never), WARN below half its nominal frame
+    rate [frames per s of sim time], else OK.
+    """
     values = _values(frame_rate=float(frame_rate), nominal_rate=float(nominal_rate),
                      truth_age='never' if truth_age is None else float(truth_age))
     if truth_age is None or truth_age > timeout:
@@ -130,8 +161,12 @@ def sensor_health(frame_rate: float, nominal_rate: float, truth_age: Optional[fl
 
 def sim_health(real_time_factor: float, wanted_factor: float, parts: int,
                sim_time: float) -> NodeHealth:
-    """The sim: WARN when a wanted real-time factor (> 0) is missed by more than 20 %, else
-    OK; the achieved factor, parts and sim time as values."""
+    """
+    Return the sim's health.
+
+    WARN when a wanted real-time factor (> 0) is missed by more than 20 %, else OK; the achieved
+    factor, parts and sim time as values.
+    """
     values = _values(real_time_factor=float(real_time_factor),
                      wanted_real_time_factor=float(wanted_factor) if wanted_factor > 0 else
                      'as fast as possible', parts=parts, sim_time=float(sim_time))

@@ -1,5 +1,23 @@
-"""``pivot-plan feedability``: the feedability report of a part (core.feedability) as a table,
-JSON and a one-page figure, with the gripper's pads scored for the target class."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``pivot-plan feedability``: the feedability report of a part.
+
+The report (core.feedability) as a table, JSON and a one-page figure, with the gripper's
+pads scored for the target class.
+"""
 
 from functools import partial
 import json
@@ -22,7 +40,7 @@ __all__ = ['add_parser', 'run', 'feedability_table', 'draw_feedability']
 
 
 def add_parser(commands, common):
-    """The ``feedability`` subcommand; ``common`` adds the part options every command has."""
+    """Add the ``feedability`` subcommand; ``common`` adds the part options every command has."""
     sub = commands.add_parser('feedability', help='per start class: drop probability, grasps '
                               'to the target class, what blocks it; fraction fed and ppm')
     common(sub)
@@ -142,7 +160,7 @@ def report_classes(classes) -> str:
 
 
 def feedability_table(result) -> str:
-    """The per start class table."""
+    """Return the per start class table."""
     lines = [f'target class {result.target_class} (poses '
              f'{",".join(map(str, result.target_poses))}), mu {result.mu:g}',
              f'{"class":>5}  {"poses":<14} {"P(drop)":>8}  {"grasps":>6}  {"worst mu":>8}  '
@@ -167,8 +185,11 @@ def feedability_table(result) -> str:
 
 
 def draw_feedability(result, path: str, title: str = ''):
-    """One page: drop probability per start class, coloured by the grasps it needs (grey
-    and hatched with the blocking limit where unreachable)."""
+    """
+    Draw one page: the drop probability per start class, coloured by the grasps it needs.
+
+    Grey and hatched with the blocking limit where unreachable.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

@@ -1,4 +1,19 @@
-"""A bounded triangle mesh for display: vertex-clustering decimation of a part's surface.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A bounded triangle mesh for display: vertex-clustering decimation of a part's surface.
 
 The planner publishes the part in each of its stable poses as RViz markers; a marker of the
 full mesh was most of load_part's cost (a 131k-triangle part: 12 s and gigabytes of message
@@ -19,7 +34,8 @@ MAX_MARKER_TRIANGLES = 5000
 
 def decimate(vertices, triangles, max_triangles: int = MAX_MARKER_TRIANGLES
              ) -> Tuple[np.ndarray, np.ndarray]:
-    """At most ``max_triangles`` triangles approximating the mesh (the mesh itself if small).
+    """
+    At most ``max_triangles`` triangles approximating the mesh (the mesh itself if small).
 
     vertices : (n, 3) float
     triangles : (k, 3) int

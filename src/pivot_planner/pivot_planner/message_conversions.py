@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Conversions between planner results (metres, numpy) and pivot_msgs messages."""
 
 import math
@@ -28,7 +42,7 @@ def status(code=Status.SUCCESS, message=''):
 
 
 def error_status(error):
-    """The status of a core exception (PLANNER_INTERNAL_ERROR for anything unexpected)."""
+    """Return the status of a core exception (PLANNER_INTERNAL_ERROR for anything unexpected)."""
     for kinds, code in ERROR_CODES:
         if isinstance(error, kinds):
             return status(code, str(error))
@@ -79,7 +93,7 @@ def _finite(value):
 
 
 def grasp_message(transition):
-    """The grasp an arc is executed with: its pivot grasp, or its capturing grasp."""
+    """Return the grasp an arc is executed with: its pivot grasp, or its capturing grasp."""
     grasp = transition.step_grasp
     return PivotGrasp(
         start_pose_id=transition.from_id, goal_pose_id=transition.to_id,

@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """JSON documents and text tables of planner results (ROS-free)."""
 
 import math
@@ -20,8 +34,12 @@ def part_json(part):
 
 
 def poses_json(part, poses, regions=None, classes=None):
-    """Stable poses; with capture ``regions`` also each pose's drop probability and barrier,
-    with symmetry ``classes`` (PoseClasses) its class, yaw fold and whether its yaw is free."""
+    """
+    Return the stable poses as JSON.
+
+    With capture ``regions`` also each pose's drop probability and barrier, with symmetry
+    ``classes`` (PoseClasses) its class, yaw fold and whether its yaw is free.
+    """
     document = [{'id': pose.id, 'normal': _vector(pose.normal), 'com_height': pose.com_height,
                  'margin': pose.margin, 'polygon': [_vector(p) for p in pose.polygon]}
                 for pose in poses]
@@ -135,8 +153,11 @@ def poses_table(poses, classes=None):
 
 
 def symmetry_json(group):
-    """The symmetry group (core.symmetry.SymmetryGroup): name, order, axes, its rotations as
-    (x, y, z, w) quaternions about the COG."""
+    """
+    Return the symmetry group (core.symmetry.SymmetryGroup) as JSON.
+
+    Name, order, axes, its rotations as (x, y, z, w) quaternions about the COG.
+    """
     document = {'name': group.name, 'order': group.order,
                 'axes': [{'axis': _vector(a.axis), 'fold': a.fold, 'continuous': a.continuous}
                          for a in group.axes],
@@ -146,7 +167,7 @@ def symmetry_json(group):
 
 
 def symmetry_text(group, classes):
-    """The group, its axes by fold (at most four directions each) and the pose classes."""
+    """Describe the group, its axes by fold (at most four directions each) and the pose classes."""
     by_fold = {}
     for axis in group.axes:
         by_fold.setdefault((axis.fold, axis.continuous), []).append(axis.axis)
@@ -167,7 +188,11 @@ def symmetry_text(group, classes):
 
 
 def matrix_table(matrix, lengths):
-    """Required friction like the paper's Fig. 8 ('-': no single grasp), then plan lengths."""
+    """
+    Tabulate the required friction like the paper's Fig. 8, then the plan lengths.
+
+    '-': no single grasp.
+    """
     required = matrix.required_mu()
     m = matrix.m
     header = 'from\\to ' + ''.join(f'{j:>8}' for j in range(m))
@@ -193,8 +218,11 @@ def matrix_table(matrix, lengths):
 
 
 def capture_table(poses, regions, matrix):
-    """Per pose: probability and barrier; then the capturing grasps' required friction next to
-    the exact pivot grasps' ('-': none)."""
+    """
+    Tabulate per pose the probability and barrier, then the capturing grasps' friction.
+
+    The capturing grasps' required friction next to the exact pivot grasps' ('-': none).
+    """
     probability = regions.gauss.probabilities()
     lines = [f'{"id":>3}  {"probability":>11}  {"com_height":>11}  {"barrier":>11}']
     for pose, p, barrier in zip(poses, probability, regions.barriers):

@@ -1,6 +1,24 @@
-"""Small ROS helpers shared by the cell's nodes: where the parts library is, declaring a
-bounded floating-point parameter, the latched QoS, publishing the node's health on
-/diagnostics, and running a node with the Jazzy shutdown idiom."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Small ROS helpers shared by the cell's nodes.
+
+Where the parts library is, declaring a bounded floating-point parameter, the latched QoS,
+publishing the node's health on /diagnostics, and running a node with the Jazzy shutdown
+idiom.
+"""
 
 import os
 import sys
@@ -21,7 +39,7 @@ __all__ = ['default_parts_dir', 'declare_bounded', 'diagnostic_array', 'latched_
 
 
 def default_parts_dir() -> str:
-    """The planner's installed parts library (the source tree's when not installed)."""
+    """Return the planner's installed parts library (the source tree's when not installed)."""
     try:
         return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
     except PackageNotFoundError:
@@ -37,15 +55,23 @@ def declare_bounded(node, name, default, low, high, description):
 
 
 def latched_qos(depth: int = 1) -> QoSProfile:
-    """Reliable and transient-local: a subscriber that matches late still gets the last
-    ``depth`` messages (publisher and subscriber must both use it)."""
+    """
+    Return a reliable and transient-local QoS.
+
+    A subscriber that matches late still gets the last ``depth`` messages (publisher and
+    subscriber must both use it).
+    """
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def diagnostic_array(node, health):
-    """A diagnostic_msgs/DiagnosticArray of one NodeHealth: name = the node's full name,
-    hardware_id = its namespace (the cell), stamped with the node's clock."""
+    """
+    Return a diagnostic_msgs/DiagnosticArray of one NodeHealth.
+
+    name = the node's full name, hardware_id = its namespace (the cell), stamped with the node's
+    clock.
+    """
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     array = DiagnosticArray(status=[DiagnosticStatus(
         level=bytes([health.level]), name=node.get_fully_qualified_name(),
@@ -56,9 +82,12 @@ def diagnostic_array(node, health):
 
 
 def publish_diagnostics(node, health):
-    """Publish ``health()`` (a NodeHealth) on the absolute /diagnostics every
-    DIAGNOSTICS_PERIOD s of wall time (a steady-clock timer: it runs while the sim clock is
-    stopped, when it is needed most). An exception in ``health`` is published as ERROR."""
+    """
+    Publish ``health()`` (a NodeHealth) on the absolute /diagnostics periodically.
+
+    Every DIAGNOSTICS_PERIOD s of wall time (a steady-clock timer: it runs while the sim clock is
+    stopped, when it is needed most). An exception in ``health`` is published as ERROR.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from .diagnostics import NodeHealth
     publisher = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -78,7 +107,8 @@ def publish_diagnostics(node, health):
 
 
 def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=None):
-    """Init rclpy, build the node, spin it until Ctrl-C or an external shutdown, clean up.
+    """
+    Init rclpy, build the node, spin it until Ctrl-C or an external shutdown, clean up.
 
     ``make_executor`` is called after rclpy.init (an executor needs the context);
     ``spin(node, executor)`` replaces ``executor.spin()`` for a node that drives its own loop
@@ -110,10 +140,13 @@ def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=No
 
 
 def spin_once_guarded(node, executor, timeout_sec=None):
-    """One ``executor.spin_once``; an exception a callback lets out is logged with its
-    traceback instead of ending the node: one bad message, request or parameter must not
-    stop a cell. Callbacks still validate their input and answer with a status; this is the
-    net below them."""
+    """
+    Run one ``executor.spin_once``, logging what a callback lets out.
+
+    An exception a callback lets out is logged with its traceback instead of ending the node:
+    one bad message, request or parameter must not stop a cell. Callbacks still validate their
+    input and answer with a status; this is the net below them.
+    """
     try:
         executor.spin_once(timeout_sec=timeout_sec)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Figures of planner results (ROS-free, matplotlib Agg)."""
 
 import matplotlib
@@ -13,9 +27,13 @@ MAX_DRAWN_POSES = 12
 
 
 def _screen(points, axis, down):
-    """Cavalier view of the part in its start pose: the axis runs left-right, up is -down and
-    depth (the horizontal perpendicular to the axis) recedes up and to the right, so that
-    envelopes running across the view direction stay visible."""
+    """
+    Project onto a cavalier view of the part in its start pose.
+
+    The axis runs left-right, up is -down and depth (the horizontal perpendicular to the axis)
+    recedes up and to the right, so that envelopes running across the view direction stay
+    visible.
+    """
     depth = np.cross(down, axis)
     receding = 0.4 * (points @ depth)
     return np.column_stack([points @ axis + receding, -(points @ down) + receding])
@@ -43,8 +61,12 @@ def _draw_part(ax, part, edges, axis, down):
 
 
 def draw_matrix(matrix, path):
-    """m x m figure like the paper's Fig. 8: part in the start pose, the envelopes that achieve
-    the transition (thick), the optimal grasp points (black) and the required friction."""
+    """
+    Draw the m x m figure like the paper's Fig. 8.
+
+    Part in the start pose, the envelopes that achieve the transition (thick), the optimal grasp
+    points (black) and the required friction.
+    """
     m = matrix.m
     if m > MAX_DRAWN_POSES:
         fig, ax = plt.subplots(figsize=(8, 7))
@@ -137,9 +159,13 @@ def _lambert(points):
 
 
 def draw_capture_regions(gauss, regions, path, pixels=360):
-    """The sphere of configurations like the paper's Fig. 10: two equal-area discs (gravity
-    with +z and with -z in the part frame), each pose's basin in its colour, its capture
-    region darker and outlined by the Eq. 4 arcs, stable poses as dots and saddles as x."""
+    """
+    Draw the sphere of configurations like the paper's Fig. 10.
+
+    Two equal-area discs (gravity with +z and with -z in the part frame), each pose's basin in
+    its colour, its capture region darker and outlined by the Eq. 4 arcs, stable poses as dots
+    and saddles as x.
+    """
     colours = plt.get_cmap('tab10')
     figure, axes = plt.subplots(1, 2, figsize=(11, 5.6))
     grid = np.linspace(-np.sqrt(2.0), np.sqrt(2.0), pixels)

@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Part builders shared by the planner core tests."""
 
 import os
@@ -26,7 +40,7 @@ def extrusion(outline, height):
 
 
 def random_extrusion(seed, n=9):
-    """A seeded random non-convex polygon (star about its centre) extruded."""
+    """Return a seeded random non-convex polygon (star about its centre), extruded."""
     rng = np.random.default_rng(seed)
     angles = np.sort(rng.uniform(0, 2 * np.pi, n))
     radii = rng.uniform(10.0, 30.0, n)

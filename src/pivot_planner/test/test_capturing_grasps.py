@@ -1,5 +1,22 @@
-"""Capturing pivot grasps against a dense brute force over (axis angle, q, lambda) by ray
-casting, and the augmented transition graph."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test capturing pivot grasps and the augmented transition graph.
+
+Against a dense brute force over (axis angle, q, lambda) by ray casting.
+"""
 
 import numpy as np
 import pytest
@@ -15,8 +32,11 @@ DEPTH = 0.02   # of the part's size, as capturing_grasps' default
 
 
 def tapered_notched():
-    """The Fig. 3-like notched extrusion with its top scaled by 0.6: no face is normal to
-    another, so the optimal grasps need real friction."""
+    """
+    Return the Fig. 3-like notched extrusion with its top scaled by 0.6.
+
+    No face is normal to another, so the optimal grasps need real friction.
+    """
     mesh = extrusion(NOTCHED_OUTLINE, 30.0)
     vertices = mesh.vertices.copy()
     top = vertices[:, 2] > 15.0
@@ -27,8 +47,11 @@ def tapered_notched():
 
 
 def _line_hits(part, origin, direction):
-    """Parameters t and triangle ids where the line origin + t direction crosses the mesh.
-    origin : (k, 3); direction : (3,)  ->  list of (t (h,), triangle (h,)) per line."""
+    """
+    Return parameters t and triangle ids where the line origin + t direction crosses the mesh.
+
+    origin : (k, 3); direction : (3,)  ->  list of (t (h,), triangle (h,)) per line.
+    """
     tri = part.vertices[part.triangles]
     e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
     p = np.cross(direction, e2)
@@ -47,7 +70,7 @@ def _line_hits(part, origin, direction):
 
 
 def _ray_cast_mu(part, axis, q, hang):
-    """Required friction of the grasp on the line c - hang q + t axis, by ray casting."""
+    """Return the friction the grasp on the line c - hang q + t axis needs, by ray casting."""
     origin = (part.com - np.outer(hang, q))
     out = np.full(len(origin), np.inf)
     for k, (t, triangles) in enumerate(_line_hits(part, origin, axis)):
@@ -61,8 +84,12 @@ def _ray_cast_mu(part, axis, q, hang):
 
 
 def _brute_force_mu(part, start, regions, goal_id, step_deg=3.0, hangs=40):
-    """Least required friction over a dense grid of axis angle, q on the circle q . a = 0 and
-    lambda, each grasp's contacts found by ray casting."""
+    """
+    Return the least required friction over a dense grid, by ray casting.
+
+    The grid is of axis angle, q on the circle q . a = 0 and lambda, each grasp's contacts found
+    by ray casting.
+    """
     s = start.normal
     helper = np.eye(3)[int(np.argmin(np.abs(s)))]
     u = np.cross(s, helper)
@@ -177,9 +204,13 @@ def test_capturing_grasps_widen_the_graph(notched):
 
 
 def test_min_start_lever_keeps_half_turns_off_the_inverted_balance(box):
-    """The box's opposite faces are a half turn apart: without the limit their capturing
-    grasps start close to the inverted balance, with it gravity's lever at the start,
-    lambda |s x q|, is at least the limit (a brute-force check of every grasp found)."""
+    """
+    Keep the half turns' capturing grasps off the inverted balance with min_start_lever.
+
+    The box's opposite faces are a half turn apart: without the limit their capturing grasps
+    start close to the inverted balance, with it gravity's lever at the start, lambda |s x q|,
+    is at least the limit (a brute-force check of every grasp found).
+    """
     part, poses, gauss, regions = box
     anti = [(i, j) for i in range(6) for j in range(6)
             if i != j and poses[i].normal @ poses[j].normal < -0.999]

@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The pivot-plan console script: tables, JSON schema, figures, one-line errors."""
 
 import json
@@ -128,7 +142,7 @@ def test_capture_json_figure_and_capturing_path(tmp_path):
 
 # -- the gripper ---------------------------------------------------------------------------
 def _plate(directory, thickness, target=0):
-    """A 60 x 40 x ``thickness`` mm plate's part definition (mm), its target pose ``target``."""
+    """Return a 60 x 40 x ``thickness`` mm plate's part definition (mm), target pose ``target``."""
     import trimesh
     trimesh.creation.box([60.0, 40.0, thickness]).export(str(directory / 'plate.stl'))
     (directory / 'plate.yaml').write_text(f'mesh: plate.stl\nunits: 0.001\nmu: 0.5\n'
@@ -137,8 +151,11 @@ def _plate(directory, thickness, target=0):
 
 
 def _round_pad_gripper(path):
-    """The cell's gripper with round pads and 1 mm of table clearance (a round pad reaches
-    no further below the axis when it turns)."""
+    """
+    Return the cell's gripper with round pads and 1 mm of table clearance.
+
+    A round pad reaches no further below the axis when it turns.
+    """
     import yaml
     from pivot_planner.core.gripper import default_gripper_file
     with open(default_gripper_file(), encoding='utf-8') as stream:
@@ -163,11 +180,15 @@ def _accessible(document):
 
 
 def test_the_gripper_changes_the_matrix_of_a_thin_plate(tmp_path):
-    """A 10 mm plate lying flat has its COG 5 mm up; pivoting it onto a side face (square
-    to the flat ones) keeps the axis at the COG height. With round pads and 1 mm clearance,
-    12 mm pads need the axis 6 + 1 = 7 mm up: no grasp from the flat poses; 6 mm pads need
-    3 + 1 = 4 mm: a grasp onto each of the four side faces (the opposite flat face has no
-    single pivot axis). From a side pose every pose but the opposite side is one grasp."""
+    """
+    Check that the gripper changes the transition matrix of a thin plate.
+
+    A 10 mm plate lying flat has its COG 5 mm up; pivoting it onto a side face (square to the
+    flat ones) keeps the axis at the COG height. With round pads and 1 mm clearance, 12 mm pads
+    need the axis 6 + 1 = 7 mm up: no grasp from the flat poses; 6 mm pads need 3 + 1 = 4 mm: a
+    grasp onto each of the four side faces (the opposite flat face has no single pivot axis).
+    From a side pose every pose but the opposite side is one grasp.
+    """
     plate = _plate(tmp_path, 10.0)
     gripper = _round_pad_gripper(tmp_path / 'round.yaml')
     big_out, big = _matrix(tmp_path, plate, '--gripper', gripper, '--pads', '12mm')
@@ -202,9 +223,13 @@ def test_the_gripper_changes_the_matrix_of_a_thin_plate(tmp_path):
 
 
 def test_the_cell_gripper_is_the_default_and_flags_override_it(tmp_path):
-    """The cell's square pads with 3 mm of clearance: a 14 mm plate (COG 7 mm up lying flat)
-    is grasped flat with its 6 mm pads (6 mm axis height) only; its flipped flat pose is its
-    target's class (the half turn), so any pads feed it and the cell picks the largest."""
+    """
+    Check that the cell's gripper is the default and that flags override it.
+
+    The cell's square pads with 3 mm of clearance: a 14 mm plate (COG 7 mm up lying flat) is
+    grasped flat with its 6 mm pads (6 mm axis height) only; its flipped flat pose is its
+    target's class (the half turn), so any pads feed it and the cell picks the largest.
+    """
     plate = _plate(tmp_path, 14.0)
     out, picked = _matrix(tmp_path, plate)
     assert 'gripper scara_pivot_gripper' in out and 'pads 12mm (picked' in out

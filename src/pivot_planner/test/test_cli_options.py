@@ -1,5 +1,22 @@
-"""pivot-plan's options through cli.main(argv), in this process, on parts whose answers are
-worked out by hand: a 10 x 20 x 30 box centred on its COG and an equilateral prism.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test pivot-plan's options through cli.main(argv), in this process.
+
+On parts whose answers are worked out by hand: a 10 x 20 x 30 box centred on its COG and an
+equilateral prism.
 
 The box rests on its six faces; on the face with normal +-x (20 x 30) the COG is 5 high and
 lies 10 from the nearest edge (the margin), on +-y (10 x 30) 10 high with margin 5, on +-z
@@ -7,7 +24,8 @@ lies 10 from the nearest edge (the margin), on +-y (10 x 30) 10 high with margin
 face f turns about a = s x f, the third box axis: the contacts lie on the two faces normal to
 a (the jaws open the box's extent along a), the axis stays at the start's COG height h_s (it
 is parallel to the table), and the COG hangs at most half the extent along f below it (the
-axis must cut the contact faces)."""
+axis must cut the contact faces).
+"""
 
 import contextlib
 import io
@@ -53,7 +71,7 @@ def pivot_plan(tmp_path, *argv):
 
 
 def axis_of(normal):
-    """The box axis (0, 1, 2) a unit normal lies along."""
+    """Return the box axis (0, 1, 2) a unit normal lies along."""
     index = int(np.argmax(np.abs(normal)))
     assert abs(normal[index]) == pytest.approx(1.0)
     return index

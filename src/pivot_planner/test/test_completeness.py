@@ -1,5 +1,22 @@
-"""Completeness and soundness of the envelopes against an independent brute force: sample
-lambda densely and ray-cast the axis line from +-infinity through every triangle."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the completeness and soundness of the envelopes against an independent brute force.
+
+Sample lambda densely and ray-cast the axis line from +-infinity through every triangle.
+"""
 
 import numpy as np
 import pytest
@@ -61,8 +78,12 @@ def brute_force_required_mu(part, s, f):
 
 
 def _step_block():
-    """Two stacked boxes; the COG put at the step height puts the step face (and edges and
-    vertices) in the grasp planes of the horizontal-axis arcs: the degeneracies of Fig. 6."""
+    """
+    Return two stacked boxes whose step face lies in the grasp planes.
+
+    The COG put at the step height puts the step face (and edges and vertices) in the grasp
+    planes of the horizontal-axis arcs: the degeneracies of Fig. 6.
+    """
     outline = [(0, 0), (40, 0), (40, 10), (25, 10), (25, 20), (0, 20)]
     return mesh_part(extrusion(outline, 15.0), com=[18.0, 10.0, 7.5])
 
@@ -89,7 +110,7 @@ def test_envelopes_are_complete_and_sound(name):
              if i != j and matrix.transitions[i][j].family is not None]
     limit = 40 if part.n_triangles < 200 else 12   # every arc of the small parts
     chosen = [pairs[k] for k in rng.choice(len(pairs), size=min(limit, len(pairs)),
-                                          replace=False)]
+                                           replace=False)]
     for i, j in chosen:
         item = matrix.transitions[i][j]
         s, f = poses[i].normal, poses[j].normal

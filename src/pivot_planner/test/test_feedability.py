@@ -1,5 +1,23 @@
-"""The feedability report (core.feedability, pivot-plan feedability) against cases worked by
-hand: a cube, a flat plate and its pads, an equilateral prism and its friction."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the feedability report (core.feedability, pivot-plan feedability).
+
+Against cases worked by hand: a cube, a flat plate and its pads, an equilateral prism and its
+friction.
+"""
 
 import json
 import math
@@ -34,7 +52,7 @@ def _report(part, target_of, mu, limits):
 
 
 def _class_along(axis):
-    """The class whose poses rest on the faces with normal +-``axis``."""
+    """Return the class whose poses rest on the faces with normal +-``axis``."""
     def find(poses, classes):
         for index, members in enumerate(classes.classes):
             if all(abs(abs(poses[i].normal[axis]) - 1.0) < 1e-9 for i in members):
@@ -44,8 +62,12 @@ def _class_along(axis):
 
 
 def _cell_gripper_data(table_clearance):
-    """The cell's gripper with round pads (a round pad reaches no lower when it turns on its
-    bearing, so the table clearance may be small) of its set's sizes."""
+    """
+    Return the cell's gripper with round pads of its set's sizes.
+
+    A round pad reaches no lower when it turns on its bearing, so the table clearance may be
+    small.
+    """
     with open(default_gripper_file(), encoding='utf-8') as stream:
         data = yaml.safe_load(stream)
     data['pads']['table_clearance'] = table_clearance

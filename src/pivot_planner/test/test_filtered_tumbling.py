@@ -1,6 +1,23 @@
-"""Tumbling, pose probabilities and planning with poses filtered by min_margin, on every
-pybullet_data mesh that loads as a part, against the unfiltered flow, the event-driven tumble,
-a time-stepped gradient descent and brute-force passes on a fine lattice.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test tumbling, pose probabilities and planning with poses filtered by min_margin.
+
+On every pybullet_data mesh that loads as a part, against the unfiltered flow, the
+event-driven tumble, a time-stepped gradient descent and brute-force passes on a fine
+lattice.
 
 A well (hull facet with the COG inside) dropped by the margin is left over the lowest pass out
 of it (core/energy_wells.py). Before that, diff_pinion at min_margin 0.05 raised
@@ -50,7 +67,7 @@ _MAPS = {}
 
 
 def _gauss(name, margin):
-    """The Gauss map of the poses at ``margin``, built once per distinct pose set."""
+    """Return the Gauss map of the poses at ``margin``, built once per distinct pose set."""
     poses = _poses(name, margin)
     key = (name, tuple(np.round([pose.normal for pose in poses], 9).ravel().tolist()))
     if key not in _MAPS:
@@ -78,8 +95,12 @@ def test_pinion_at_min_margin_five_hundredths_tumbles():
 @pytest.mark.parametrize('margin', MARGINS)
 @pytest.mark.parametrize('name', MESHES)
 def test_filtered_probabilities_are_the_unfiltered_basins_rolled_on(name, margin):
-    """Each pose's probability is the unfiltered probability of the wells that roll into
-    it; where the margin drops nothing they are the unfiltered probabilities."""
+    """
+    Check that filtered probabilities are the unfiltered basins rolled on.
+
+    Each pose's probability is the unfiltered probability of the wells that roll into it; where
+    the margin drops nothing they are the unfiltered probabilities.
+    """
     gauss, full = _gauss(name, margin), _gauss(name, 0.0)
     probability, unfiltered = gauss.probabilities(), full.probabilities()
     # (the sector areas of a real CAD mesh's thousands of slivers sum to 4 pi within 1e-6)
@@ -101,8 +122,12 @@ def test_filtered_probabilities_are_the_unfiltered_basins_rolled_on(name, margin
 @pytest.mark.parametrize('margin', MARGINS[1:])
 @pytest.mark.parametrize('name', MESHES)
 def test_tumble_ends_where_the_sectors_say(name, margin):
-    """The event-driven tumble (which climbs out of a dropped well over its pass) ends on a
-    kept pose, the one the exact sectors give."""
+    """
+    Check that the tumble ends where the sectors say.
+
+    The event-driven tumble (which climbs out of a dropped well over its pass) ends on a kept
+    pose, the one the exact sectors give.
+    """
     gauss = _gauss(name, margin)
     q = _random_directions(40, seed=9)
     paths = [tumble(gauss, x) for x in q]
@@ -122,9 +147,12 @@ def test_tumble_ends_where_the_sectors_say(name, margin):
 @pytest.mark.parametrize('margin', MARGINS)
 @pytest.mark.parametrize('name', MESHES)
 def test_drops_are_planned_to_the_most_likely_pose(name, margin):
-    """Planning from where random drops come to rest, to the most likely pose: every start
-    the tumble predicts is a pose of the filtered set, and each plan's steps are transitions
-    that hold at the plan's friction."""
+    """
+    Plan from where random drops come to rest to the most likely pose.
+
+    Every start the tumble predicts is a pose of the filtered set, and each plan's steps are
+    transitions that hold at the plan's friction.
+    """
     part, poses, gauss = _part(name), _poses(name, margin), _gauss(name, margin)
     goal = int(np.argmax(gauss.probabilities()))
     plans, _ = plans_to_goal(part, poses, goal, mu=0.5)
@@ -164,9 +192,13 @@ def _dropping(name):
 
 @pytest.mark.parametrize('name', sorted(DROPPING))
 def test_dropped_wells_roll_over_the_lowest_lattice_pass(name):
-    """Brute force: on a 0.5 deg lattice labelled by the unfiltered flow, the lowest point
-    where a neighbour pair straddles the boundary between two basins is their pass; merging
-    each group of dropped basins over its lowest pass out gives the filtered labels."""
+    """
+    Check that dropped wells roll over the lowest pass found on a lattice.
+
+    Brute force: on a 0.5 deg lattice labelled by the unfiltered flow, the lowest point where a
+    neighbour pair straddles the boundary between two basins is their pass; merging each group
+    of dropped basins over its lowest pass out gives the filtered labels.
+    """
     part, full, gauss = _dropping(name)
     assert gauss.m < full.m
     lattice = fibonacci_sphere(np.radians(0.5))
@@ -216,8 +248,12 @@ def test_dropped_wells_roll_over_the_lowest_lattice_pass(name):
 
 @pytest.mark.parametrize('name', sorted(DROPPING))
 def test_filtered_tumble_matches_gradient_descent_rolled_on(name):
-    """A time-stepped steepest descent ends in a well; rolled on over its pass it is the
-    pose the event-driven tumble ends on; the exact areas match a dense sample."""
+    """
+    Check the filtered tumble against a gradient descent rolled on.
+
+    A time-stepped steepest descent ends in a well; rolled on over its pass it is the pose the
+    event-driven tumble ends on; the exact areas match a dense sample.
+    """
     _, full, gauss = _dropping(name)
     q = _random_directions(60, seed=13)
     stepped = _gradient_descent(full, q)

@@ -1,6 +1,23 @@
-"""The one gripper description (core.gripper) and the pad choice (core.pad_choice): the cell's
-YAML read against hand-written values, round trips, refused descriptions naming the field,
-the planner's limits derived from it, and the pads picked for a thin plate."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the one gripper description (core.gripper) and the pad choice (core.pad_choice).
+
+The cell's YAML read against hand-written values, round trips, refused descriptions naming
+the field, the planner's limits derived from it, and the pads picked for a thin plate.
+"""
 
 import copy
 import math
@@ -160,8 +177,11 @@ def test_ties_go_to_fewer_grasps_then_to_the_larger_pads():
 
 
 def _plate_library(root, thickness, extra=''):
-    """A parts library with a 60 x 40 x ``thickness`` mm plate resting on a flat face (its
-    target pose 0, found below)."""
+    """
+    Write a parts library with a 60 x 40 x ``thickness`` mm plate.
+
+    The plate rests on a flat face (its target pose 0, found below).
+    """
     os.makedirs(root, exist_ok=True)
     trimesh.creation.box([60.0, 40.0, thickness]).export(os.path.join(root, 'plate.stl'))
     with open(os.path.join(root, 'plate.yaml'), 'w', encoding='utf-8') as stream:
@@ -171,12 +191,16 @@ def _plate_library(root, thickness, extra=''):
 
 
 def test_a_thin_plate_gets_the_small_pads(tmp_path):
-    """A 14 mm plate lying flat has its COG 7 mm up, and a pivot to a side face keeps the
-    axis at the COG height (the side faces are square to the flat ones). 12 mm pads need the
-    axis 6 + 3 = 9 mm up, 9 mm pads 7.5 mm: neither grasps it lying flat, so no pivot grasp
-    turns the flat pose opposite the target (pose 0, flat) over; 6 mm pads need 6 mm. But the
-    plate's half turn makes that pose the target (one pose class): every pad set feeds all,
-    and the larger pads win the tie."""
+    """
+    Check the pads picked for a thin plate.
+
+    A 14 mm plate lying flat has its COG 7 mm up, and a pivot to a side face keeps the axis at
+    the COG height (the side faces are square to the flat ones). 12 mm pads need the axis 6 + 3
+    = 9 mm up, 9 mm pads 7.5 mm: neither grasps it lying flat, so no pivot grasp turns the flat
+    pose opposite the target (pose 0, flat) over; 6 mm pads need 6 mm. But the plate's half turn
+    makes that pose the target (one pose class): every pad set feeds all, and the larger pads
+    win the tie.
+    """
     library_dir = _plate_library(str(tmp_path / 'parts'), 14.0)
     library = PartsLibrary(PlannerSettings(parts_dir=library_dir, gripper=CELL))
     part = library.part('plate')
@@ -234,8 +258,12 @@ def test_without_a_gripper_the_paper_s_ideal_fingers_plan(tmp_path):
 
 
 def test_a_target_that_is_not_a_pose_is_refused_before_any_pad_choice(tmp_path):
-    """A default_target_pose the part does not have is the definition's error (named), not a
-    pad choice made for nothing."""
+    """
+    Refuse a target that is not a pose before any pad choice.
+
+    A default_target_pose the part does not have is the definition's error (named), not a pad
+    choice made for nothing.
+    """
     library_dir = str(tmp_path / 'parts')
     _plate_library(library_dir, 14.0)
     path = os.path.join(library_dir, 'plate.yaml')

@@ -1,6 +1,24 @@
-"""Hostile and mistaken input to the planner core, its parts library and the CLI (issue 19
-items 5 and 11, issue 16 item 4): each gets one clear error naming the problem, never a wrong
-answer or a traceback, and one bad part never stops the rest of the library. ROS-free."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test hostile and mistaken input to the planner core, its parts library and the CLI.
+
+Issue 19 items 5 and 11, issue 16 item 4: each gets one clear error naming the problem,
+never a wrong answer or a traceback, and one bad part never stops the rest of the library.
+ROS-free.
+"""
 
 import os
 import shutil
@@ -42,8 +60,12 @@ def _write(path, text):
 
 @pytest.mark.parametrize('scale', [1e300, 1e150, 1.0, 1e-8])
 def test_a_quaternion_of_any_length_gives_its_rotation(scale):
-    """(1e300, 1e300, 0, 0) is a half-right turn about x, as (1, 1, 0, 0) is: its norm
-    overflowed to inf and the rotation read as the identity."""
+    """
+    Check that a quaternion of any length gives its rotation.
+
+    (1e300, 1e300, 0, 0) is a half-right turn about x, as (1, 1, 0, 0) is: its norm overflowed
+    to inf and the rotation read as the identity.
+    """
     quaternion = np.array([1.0, 1.0, 0.0, 0.0]) * scale
     expected = Rotation.from_quat([1.0, 1.0, 0.0, 0.0]).as_matrix()
     np.testing.assert_allclose(quaternion_to_matrix(quaternion), expected, atol=1e-12)
@@ -83,8 +105,12 @@ def test_plan_classifies_a_huge_quaternion_and_refuses_a_huge_yaw(tmp_path):
 
 @pytest.mark.parametrize('scale', [1e11, 1e200, 1e-9, 1e-300])
 def test_out_of_range_scales_are_refused_naming_the_size(scale):
-    """--units 1e11 gave 8 vertices and 7 faces instead of 18 and 11 (exit 0), 1e200 a
-    Qhull traceback."""
+    """
+    Refuse out-of-range scales, naming the size.
+
+    --units 1e11 gave 8 vertices and 7 faces instead of 18 and 11 (exit 0), 1e200 a Qhull
+    traceback.
+    """
     mesh = extrusion(NOTCHED_OUTLINE, 30.0)
     with pytest.raises(PartScaleError, match='units across') as error:
         part_from_arrays(mesh.vertices, mesh.faces, scale=scale)
@@ -95,8 +121,12 @@ def test_out_of_range_scales_are_refused_naming_the_size(scale):
 
 @pytest.mark.parametrize('size', [2e-6, 1.0, 9e5])
 def test_a_thin_plate_is_the_same_part_at_every_supported_scale(size):
-    """A 10 x 10 x 0.01 plate: at 2e-6 units across its faces are 1.4e-9 apart, which the
-    absolute vertex merging collapsed; coordinates are now normalised first."""
+    """
+    Check that a thin plate is the same part at every supported scale.
+
+    A 10 x 10 x 0.01 plate: at 2e-6 units across its faces are 1.4e-9 apart, which the absolute
+    vertex merging collapsed; coordinates are now normalised first.
+    """
     plate = trimesh.creation.box([10.0, 10.0, 0.01])
     reference = part_from_arrays(plate.vertices, plate.faces)
     scale = size / reference.size
@@ -190,8 +220,11 @@ def test_a_garbage_mesh_file_gets_a_clear_error(tmp_path, extension):
 
 
 def test_a_mesh_over_the_triangle_limit_is_refused_before_it_is_read(tmp_path):
-    """A 2.1M-triangle mesh took 250 s and 7.6 GB; the binary STL header's count is checked
-    first."""
+    """
+    Refuse a mesh over the triangle limit before it is read.
+
+    A 2.1M-triangle mesh took 250 s and 7.6 GB; the binary STL header's count is checked first.
+    """
     import time
     sphere = trimesh.creation.icosphere(subdivisions=7, radius=20.0)   # 327,680 triangles
     path = str(tmp_path / 'sphere.stl')

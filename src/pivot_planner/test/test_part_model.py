@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Part loading and validation: every bad input gets its own error naming the problem."""
 
 import numpy as np
@@ -134,5 +148,5 @@ def test_bad_com(com):
 def test_winding_number_inside_and_outside():
     box = trimesh.creation.box([2.0, 2.0, 2.0])
     assert winding_number(box.vertices, box.faces, [0.2, 0.1, -0.3]) == pytest.approx(1.0)
-    assert winding_number(box.vertices, box.faces, [3.0, 0.0, 0.0]) == pytest.approx(0.0,
-                                                                                      abs=1e-12)
+    assert winding_number(box.vertices, box.faces, [3.0, 0.0, 0.0]) == pytest.approx(
+        0.0, abs=1e-12)

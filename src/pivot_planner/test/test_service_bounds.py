@@ -1,7 +1,25 @@
-"""The planner's resources are bounded (issue 19 items 10 and 12): caches and bookkeeping do
-not grow with distinct requests, every request is answered within request_timeout whatever
-the part, the computations started at once are limited, and the stable pose markers have a
-bounded size. ROS-free: planning_service, computations, marker_mesh, setup.py."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test that the planner's resources are bounded (issue 19 items 10 and 12).
+
+Caches and bookkeeping do not grow with distinct requests, every request is answered within
+request_timeout whatever the part, the computations started at once are limited, and the
+stable pose markers have a bounded size. ROS-free: planning_service, computations,
+marker_mesh, setup.py.
+"""
 
 import ast
 from collections import OrderedDict
@@ -53,8 +71,12 @@ def _containers(library):
 
 
 def test_distinct_requests_leave_nothing_behind_but_bounded_caches(tmp_path):
-    """3,000 distinct-mu requests grew the node from 257 to 270 MB: a lock per key was
-    never removed."""
+    """
+    Check that distinct requests leave nothing behind but bounded caches.
+
+    3,000 distinct-mu requests grew the node from 257 to 270 MB: a lock per key was never
+    removed.
+    """
     settings = PlannerSettings(_library_dir(tmp_path), cache_size=4)
     library = PartsLibrary(settings)
     for index in range(300):
@@ -106,9 +128,13 @@ def test_an_unexpected_error_of_one_part_is_that_part_s_status(tmp_path, monkeyp
 
 
 def test_a_slow_part_is_answered_within_the_request_timeout_and_then_refused(tmp_path):
-    """A 1.3M-triangle sphere ran 5 minutes without an answer. A request now waits at most
-    request_timeout; the load goes on in the background, and its result (here: too many
-    stable poses for a matrix) is what the next request gets."""
+    """
+    Answer a slow part within the request timeout, and then refuse it.
+
+    A 1.3M-triangle sphere ran 5 minutes without an answer. A request now waits at most
+    request_timeout; the load goes on in the background, and its result (here: too many stable
+    poses for a matrix) is what the next request gets.
+    """
     settings = PlannerSettings(_library_dir(tmp_path, sphere_subdivisions=4),
                                request_timeout=0.05, max_stable_poses=1000)
     library = PartsLibrary(settings)
@@ -211,8 +237,12 @@ def test_a_small_mesh_is_shown_as_it_is():
 # -- installation -------------------------------------------------------------------------------
 
 def test_setup_installs_every_mesh_format_of_the_parts_directory(tmp_path, monkeypatch):
-    """setup.py installed only *.stl and *.yaml: an OFF mesh the loader reads was missing
-    after install."""
+    """
+    Check that setup.py installs every mesh format of the parts directory.
+
+    setup.py installed only *.stl and *.yaml: an OFF mesh the loader reads was missing after
+    install.
+    """
     source = open(os.path.join(PACKAGE_DIR, 'setup.py'), encoding='utf-8').read()
     tree = ast.parse(source)
     formats = next(ast.literal_eval(node.value) for node in tree.body

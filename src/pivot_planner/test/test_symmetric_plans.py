@@ -1,6 +1,24 @@
-"""Plans to a target up to the part's symmetry (planning_service with core.symmetry): a start
-already equivalent to the goal needs no grasp, a plan may end on any pose of the goal's class
-at the yaw equivalent to the goal's, and the plan lengths count the whole class."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test plans to a target up to the part's symmetry (planning_service with core.symmetry).
+
+A start already equivalent to the goal needs no grasp, a plan may end on any pose of the
+goal's class at the yaw equivalent to the goal's, and the plan lengths count the whole
+class.
+"""
 
 import math
 import os
@@ -45,13 +63,16 @@ def library(tmp_path_factory):
 
 
 def _flat_poses(part):
-    """The ids of the poses resting on the two large faces (normals along the part's z)."""
+    """Return the ids of the poses resting on the two large faces (normals along the part's z)."""
     return [p.id for p in part.poses if abs(p.normal[2]) > 0.99]
 
 
 def _same_points(part, first, second, tolerance):
-    """Independent of the group: the mesh's vertices turned by both orientations (about the
-    COG) are the same point set."""
+    """
+    Tell whether the mesh's vertices turned by both orientations are the same point set.
+
+    Independent of the group; turned about the COG.
+    """
     points = np.asarray(part.model.vertices) - np.asarray(part.model.com)
     a, b = points @ first.T, points @ second.T
     distances, _ = cKDTree(a).query(b)

@@ -1,6 +1,23 @@
-"""Symmetry groups, pose classes and matching poses up to symmetry, against shapes whose group
-is known by construction, the sample parts' geometry worked out by hand, brute-force
-distances and random rigid motions."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test symmetry groups, pose classes and matching poses up to symmetry.
+
+Against shapes whose group is known by construction, the sample parts' geometry worked out by
+hand, brute-force distances and random rigid motions.
+"""
 
 import itertools
 import os
@@ -30,8 +47,11 @@ def tetrahedron():
 
 
 def coupling(sides=256, holes=12, hole_sides=32):
-    """A flange: a ring with a bore and a circle of bolt holes, extruded (about 3000
-    triangles; its caps are triangulated without symmetry)."""
+    """
+    Return a flange: a ring with a bore and a circle of bolt holes, extruded.
+
+    About 3000 triangles; its caps are triangulated without symmetry.
+    """
     shape = shapely.geometry.Point(0, 0).buffer(30, quad_segs=sides // 4).difference(
         shapely.geometry.Point(0, 0).buffer(10, quad_segs=sides // 8))
     for angle in np.arange(holes) * 2 * np.pi / holes:
@@ -41,16 +61,23 @@ def coupling(sides=256, holes=12, hole_sides=32):
 
 
 def rounded_cube():
-    """The hull of small spheres at a cube's corners: 428 triangles, most of them corners,
-    with three equal moments (every direction is a candidate axis)."""
+    """
+    Return the hull of small spheres at a cube's corners.
+
+    428 triangles, most of them corners, with three equal moments (every direction is a
+    candidate axis).
+    """
     corners = np.array(list(itertools.product([-1.0, 1.0], repeat=3)))
     ball = trimesh.creation.icosphere(subdivisions=2, radius=0.2).vertices
     return trimesh.convex.convex_hull((corners[:, None] + ball[None]).reshape(-1, 3))
 
 
 def noisy_sphere():
-    """An icosphere with its vertices moved radially at random: no symmetry, but three
-    nearly equal moments, so thousands of candidate directions."""
+    """
+    Return an icosphere with its vertices moved radially at random.
+
+    No symmetry, but three nearly equal moments, so thousands of candidate directions.
+    """
     sphere = trimesh.creation.icosphere(subdivisions=3)
     scale = 1.0 + 0.01 * np.random.default_rng(0).standard_normal((len(sphere.vertices), 1))
     return trimesh.Trimesh(sphere.vertices * scale, sphere.faces)

@@ -1,8 +1,25 @@
-"""Transfer grasps (a part picked and set down on the same pose): the axis horizontal and
-straight above the COG, at or above the least axis height, the contacts on the part's surface
-where the axis line first meets it, the friction within mu; and a clear reason when there is
-none. Checked against box geometry worked out by hand and an independent ray-cast brute force.
-Lengths in millimetres (the part's units)."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test transfer grasps (a part picked and set down on the same pose).
+
+The axis horizontal and straight above the COG, at or above the least axis height, the
+contacts on the part's surface where the axis line first meets it, the friction within mu;
+and a clear reason when there is none. Checked against box geometry worked out by hand and
+an independent ray-cast brute force. Lengths in millimetres (the part's units).
+"""
 
 import numpy as np
 import pytest
@@ -21,7 +38,7 @@ LIMITS = GripperLimits(max_opening=116.0, min_axis_height=9.0, min_hang_distance
 
 
 def _plate(size=(60.0, 40.0, 10.0), seed=None):
-    """A box plate, its frame moved off the COG and, with ``seed``, turned at random."""
+    """Return a box plate, its frame moved off the COG and, with ``seed``, turned at random."""
     box = trimesh.creation.box(size)
     box.apply_translation([7.0, -3.0, 2.0])
     if seed is not None:
@@ -32,13 +49,16 @@ def _plate(size=(60.0, 40.0, 10.0), seed=None):
 
 
 def _flat_pose(part, poses):
-    """The pose resting on a largest face (the plate lying flat)."""
+    """Return the pose resting on a largest face (the plate lying flat)."""
     return min(poses, key=lambda p: p.com_height)
 
 
 def _ray_hits(part, origin, direction):
-    """(t, triangle) of every crossing of origin + t direction with the mesh (own
-    Moller-Trumbore, independent of the envelope machinery)."""
+    """
+    Return (t, triangle) of every crossing of origin + t direction with the mesh.
+
+    Own Moller-Trumbore, independent of the envelope machinery.
+    """
     corners = part.vertices[part.triangles]
     e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
     p = np.cross(direction, e2)
@@ -55,8 +75,12 @@ def _ray_hits(part, origin, direction):
 
 
 def _contact_mu(part, point, axis):
-    """Whether ``point`` lies on the part's surface (inside a triangle, within 1e-7), and
-    tan of the angle between ``axis`` and that triangle's normal (the least if on several)."""
+    """
+    Tell whether ``point`` lies on the part's surface, and the friction its contact needs.
+
+    Whether it lies inside a triangle, within 1e-7, and tan of the angle between ``axis`` and
+    that triangle's normal (the least if on several).
+    """
     corners = part.vertices[part.triangles]
     normals = part.triangle_normals
     in_plane = np.abs(np.einsum('ij,ij->i', normals, point - corners[:, 0])) < 1e-7
@@ -75,7 +99,7 @@ def _contact_mu(part, point, axis):
 
 
 def _check_grasp(part, pose, grasp, limits, mu):
-    """The properties every transfer grasp must have, each from first principles."""
+    """Check the properties every transfer grasp must have, each from first principles."""
     s, a = pose.normal, grasp.axis
     assert abs(np.linalg.norm(a) - 1.0) < 1e-12 and abs(a @ s) < 1e-9   # horizontal
     np.testing.assert_allclose(grasp.configuration, s)                   # keeps the pose
@@ -104,9 +128,13 @@ def _check_grasp(part, pose, grasp, limits, mu):
 
 
 def test_thin_plate_lying_flat_is_gripped_at_the_sides_above_the_pads_reach():
-    """60 x 40 x 10 plate flat: COG 5 mm up, top 10 mm. The axis must be 9..10 mm up, so
-    lambda in [4, 5] mm and the grasp at its middle, 4.5 mm; the 40 mm sides face each other
-    (no friction needed, the smaller of the two zero-friction openings)."""
+    """
+    Grip a thin plate lying flat at the sides, above the pads' reach.
+
+    60 x 40 x 10 plate flat: COG 5 mm up, top 10 mm. The axis must be 9..10 mm up, so lambda in
+    [4, 5] mm and the grasp at its middle, 4.5 mm; the 40 mm sides face each other (no friction
+    needed, the smaller of the two zero-friction openings).
+    """
     part = _plate()
     poses = stable_poses(part)
     pose = _flat_pose(part, poses)
@@ -140,9 +168,13 @@ def test_transfer_grasp_turns_with_the_part_frame(seed):
     lambda: mesh_part(random_extrusion(4)),
 ], ids=['notched-plate', 'random-4'])
 def test_every_pose_against_a_ray_cast_brute_force(make):
-    """For each stable pose and each axis direction tried, an independent ray cast over a
-    dense lambda grid finds the least friction any allowed line needs; the chosen grasp
-    needs exactly the least of those (or, above mu, there is none)."""
+    """
+    Check every pose against a ray-cast brute force.
+
+    For each stable pose and each axis direction tried, an independent ray cast over a dense
+    lambda grid finds the least friction any allowed line needs; the chosen grasp needs exactly
+    the least of those (or, above mu, there is none).
+    """
     part = make()
     mu = 0.5
     for pose in stable_poses(part):
@@ -172,8 +204,12 @@ def test_every_pose_against_a_ray_cast_brute_force(make):
 
 
 def test_ranking_prefers_least_friction_then_the_largest_hang():
-    """Every direction's grasp is listed; the first needs the least friction, and among
-    equally good ones hangs the COG farthest below the axis."""
+    """
+    Check that the ranking prefers the least friction, then the largest hang.
+
+    Every direction's grasp is listed; the first needs the least friction, and among equally
+    good ones hangs the COG farthest below the axis.
+    """
     part = mesh_part(extrusion(NOTCHED_OUTLINE, 30.0))
     pose = _flat_pose(part, stable_poses(part))
     found = transfer_grasps(part, pose, LIMITS)
@@ -195,8 +231,12 @@ def test_plate_too_thin_for_the_pads_has_no_transfer_grasp_and_says_why():
 
 
 def test_no_transfer_grasp_needing_less_friction_than_the_part_has():
-    """A square frustum plate (sides at 30 deg from vertical): every horizontal axis meets
-    two inclined sides, tan 30 deg = 0.577 at the least (along a side's normal)."""
+    """
+    Find no transfer grasp needing less friction than the part has.
+
+    A square frustum plate (sides at 30 deg from vertical): every horizontal axis meets two
+    inclined sides, tan 30 deg = 0.577 at the least (along a side's normal).
+    """
     bottom, top, height = 40.0, 40.0 - 2 * 10.0 * np.tan(np.radians(30.0)), 10.0
     vertices = [[x * bottom / 2, y * bottom / 2, 0.0] for x, y in
                 ((-1, -1), (1, -1), (1, 1), (-1, 1))] + \

@@ -1,6 +1,24 @@
-"""Transient poses: wells too shallow against the part's size to keep it (the rim facets of a
-tessellated round part), against analytic truth for a cylinder and prisms, the merge tree
-on hand-built wells, and the planner library's and CLI's handling of them."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test transient poses: wells too shallow against the part's size to keep it.
+
+The rim facets of a tessellated round part, against analytic truth for a cylinder and
+prisms, the merge tree on hand-built wells, and the planner library's and CLI's handling of
+them.
+"""
 
 import json
 
@@ -31,10 +49,14 @@ def _ends(gauss):
 
 
 def test_tessellated_cylinder_has_two_ends_and_one_side(cylinder):
-    """64 rim facets and two ends are 66 wells; 63 rim facets are transient and give their
-    mass to the lowest-id rim facet, which heads the side: one physical pose (the part lies
-    on its side and rolls). The side's mass is the smooth cylinder's: an end's basin is the
-    cone where the COG is inside the rim, of half-angle atan(r / (h / 2))."""
+    """
+    Check that a tessellated cylinder has two ends and one side.
+
+    64 rim facets and two ends are 66 wells; 63 rim facets are transient and give their mass to
+    the lowest-id rim facet, which heads the side: one physical pose (the part lies on its side
+    and rolls). The side's mass is the smooth cylinder's: an end's basin is the cone where the
+    COG is inside the rim, of half-angle atan(r / (h / 2)).
+    """
     _, full, gauss = cylinder
     assert full.m == gauss.m == SECTIONS + 2
     assert full.transient == ()
@@ -56,9 +78,13 @@ def test_tessellated_cylinder_has_two_ends_and_one_side(cylinder):
 
 
 def test_cylinder_well_depths_are_the_analytic_rises(cylinder):
-    """A rim facet lies r cos(pi/n) from the axis and its pass is the rim edge at r; the
-    side's lowest pass is over a rim facet's edge on an end, sqrt(r cos(pi/n))^2 + (h/2)^2)
-    from the COG."""
+    """
+    Check that the cylinder's well depths are the analytic rises.
+
+    A rim facet lies r cos(pi/n) from the axis and its pass is the rim edge at r; the side's
+    lowest pass is over a rim facet's edge on an end, sqrt(r cos(pi/n))^2 + (h/2)^2) from the
+    COG.
+    """
     _, _, gauss = cylinder
     inner = RADIUS * np.cos(np.pi / SECTIONS)
     depths = gauss.well_depths
@@ -92,8 +118,12 @@ def test_a_part_near_a_rim_facet_rolls_to_the_side_pose(cylinder):
 
 @pytest.mark.parametrize('sections', [6, 8])
 def test_prism_faces_are_not_transient(sections):
-    """A hexagonal or octagonal prism's side faces are wells of r (1 - cos(pi / n)), 5 to 9 %
-    of the bounding radius: real poses."""
+    """
+    Check that prism faces are not transient.
+
+    A hexagonal or octagonal prism's side faces are wells of r (1 - cos(pi / n)), 5 to 9 % of
+    the bounding radius: real poses.
+    """
     gauss = gauss_map(mesh_part(trimesh.creation.cylinder(radius=RADIUS, height=HEIGHT,
                                                           sections=sections)),
                       transient_depth=DEFAULT_TRANSIENT_DEPTH)
@@ -113,8 +143,12 @@ def test_transient_depth_is_checked():
 # --- the merge tree on hand-built wells -----------------------------------------------------
 
 def test_merge_keeps_deep_wells_and_rolls_shallow_ones_over_their_lowest_pass():
-    """Wells 0 .. 3 (heights 0, 1.1, 1, 2) on a line, passes 0-1 at 5, 1-2 at 1.2, 2-3 at 3;
-    threshold 0.5."""
+    """
+    Keep deep wells and roll shallow ones over their lowest pass.
+
+    Wells 0 .. 3 (heights 0, 1.1, 1, 2) on a line, passes 0-1 at 5, 1-2 at 1.2, 2-3 at 3;
+    threshold 0.5.
+    """
     heights = [0.0, 1.1, 1.0, 2.0]
     passes = [(0, 1), (1, 2), (2, 3)]
     levels = [5.0, 1.2, 3.0]
@@ -128,8 +162,12 @@ def test_merge_keeps_deep_wells_and_rolls_shallow_ones_over_their_lowest_pass():
 
 
 def test_merge_of_two_dropped_neighbours_leaves_by_their_lowest_pass_out():
-    """Dropped wells 1 and 2 share their lowest pass: together they leave by the lowest pass
-    out of the pair, to well 3, not to well 0 (whose pass is higher)."""
+    """
+    Let two dropped neighbours leave by their lowest pass out.
+
+    Dropped wells 1 and 2 share their lowest pass: together they leave by the lowest pass out of
+    the pair, to well 3, not to well 0 (whose pass is higher).
+    """
     heights = [0.0, 1.0, 1.0, 0.5]
     passes = [(0, 1), (1, 2), (2, 3)]
     levels = [4.0, 1.1, 2.0]

@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The transition matrix against analytic cases (paper Sec. V, VII)."""
 
 import numpy as np
@@ -42,9 +56,13 @@ def test_cuboid():
 @pytest.mark.parametrize('sections, cap_side_mu', [
     (6, np.tan(np.pi / 6)), (10, np.tan(np.pi / 10)), (8, 0.0), (12, 0.0)])
 def test_regular_prism(sections, cap_side_mu):
-    """Cap <-> side: the axis is parallel to the goal side's edge; the sides it meets make
-    angle pi/n with it when n = 2 mod 4 and contain it when n = 0 mod 4. Side <-> side pivots
-    about the prism axis with contacts on the caps: mu = 0."""
+    """
+    Check the transition matrix of regular prisms.
+
+    Cap <-> side: the axis is parallel to the goal side's edge; the sides it meets make angle
+    pi/n with it when n = 2 mod 4 and contain it when n = 0 mod 4. Side <-> side pivots about
+    the prism axis with contacts on the caps: mu = 0.
+    """
     part = mesh_part(trimesh.creation.cylinder(radius=1.0, height=3.0, sections=sections))
     poses = stable_poses(part)
     matrix = transition_matrix(part, poses, mu=1.0)
@@ -258,9 +276,13 @@ def test_plans_can_avoid_passing_through_poses(notched_part, avoid):
 
 
 def test_min_hang_distance_keeps_the_cog_below_the_axis():
-    """Box 4 x 2 x 1, pose 0 -> 4 about an axis along y: the grasps are lambda in [0, 2]
-    (contacts (lambda, +-1, 0)); a 0.5 least hang leaves [0.5, 2], and the optimal grasp
-    moves to the middle of what is left."""
+    """
+    Check that min_hang_distance keeps the COG below the axis.
+
+    Box 4 x 2 x 1, pose 0 -> 4 about an axis along y: the grasps are lambda in [0, 2] (contacts
+    (lambda, +-1, 0)); a 0.5 least hang leaves [0.5, 2], and the optimal grasp moves to the
+    middle of what is left.
+    """
     part = mesh_part(trimesh.creation.box([4.0, 2.0, 1.0]))
     poses = stable_poses(part)
     free = transition_matrix(part, poses, mu=0.5).transitions[0][4]

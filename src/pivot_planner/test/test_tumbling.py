@@ -1,6 +1,23 @@
-"""Quasi-static tumbling, exact pose probabilities and capture regions against independent
-truth: symmetry, a time-stepped gradient descent of h on the sphere, dense uniform sampling and
-brute-force barriers on a fine lattice."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test quasi-static tumbling, exact pose probabilities and capture regions.
+
+Against independent truth: symmetry, a time-stepped gradient descent of h on the sphere,
+dense uniform sampling and brute-force barriers on a fine lattice.
+"""
 
 import os
 
@@ -21,8 +38,11 @@ def _random_directions(count, seed):
 
 
 def _gradient_descent(gauss, q, step=2e-3, max_steps=200000):
-    """Time-stepped steepest descent of h(q) = max_v v . q on the sphere, run to convergence
-    on a stable pose normal (independent of the event-driven tumble)."""
+    """
+    Descend h(q) = max_v v . q on the sphere in time steps, to a stable pose normal.
+
+    Time-stepped steepest descent, run to convergence (independent of the event-driven tumble).
+    """
     vertices = gauss.vertices / gauss.size
     normals = np.array([pose.normal for pose in gauss.poses])
     q = q.copy()
@@ -112,8 +132,12 @@ def test_tumble_path_features_descend():
 
 
 def _descend_turning(gauss, q, step=1e-3, max_steps=100000):
-    """The same steepest descent for one configuration, composing the turn of each small
-    step (about q x q', no spin) into the part-frame rotation of the whole path."""
+    """
+    Descend from one configuration, composing the part-frame rotation of the path.
+
+    The same steepest descent for one configuration, composing the turn of each small step
+    (about q x q', no spin) into the part-frame rotation of the whole path.
+    """
     vertices = gauss.vertices / gauss.size
     normals = np.array([pose.normal for pose in gauss.poses])
     turn = np.eye(3)
@@ -137,8 +161,12 @@ def _descend_turning(gauss, q, step=1e-3, max_steps=100000):
 @pytest.mark.slow
 @pytest.mark.parametrize('name', ['box', 'notched'])
 def test_tumble_rotation_is_the_turn_integrated_along_the_descent(name):
-    """TumblePath.rotation (from the event endpoints) against the small turns of a
-    time-stepped descent; it takes the start configuration to the final pose normal."""
+    """
+    Check TumblePath.rotation against the turn integrated along the descent.
+
+    TumblePath.rotation (from the event endpoints) against the small turns of a time-stepped
+    descent; it takes the start configuration to the final pose normal.
+    """
     gauss = gauss_map(PARTS[name]())
     compared = 0
     for q in _random_directions(12, seed=21):

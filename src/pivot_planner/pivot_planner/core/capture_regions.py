@@ -1,4 +1,19 @@
-"""Capture regions of the stable poses (Kriegman; paper Sec. VI).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Capture regions of the stable poses (Kriegman; paper Sec. VI).
 
 The energy barrier u*(f) of stable pose f is the height of the lowest saddle (edge balance
 point) whose two downhill sides end on f and on another pose: below that height f's sublevel
@@ -23,7 +38,8 @@ __all__ = ['CaptureRegions', 'BoundaryArc', 'capture_regions']
 
 @dataclass(frozen=True)
 class BoundaryArc:
-    """One circular arc of a capture region's boundary (Eq. 4):
+    """
+    One circular arc of a capture region's boundary (Eq. 4).
 
     q(t) = cos(t) i + sin(t) j + k for t in [t_start, t_end], part frame unit vectors.
     i, j, k : (3,) float
@@ -45,7 +61,8 @@ class BoundaryArc:
 
 @dataclass(frozen=True)
 class CaptureRegions:
-    """Barriers and capture regions of every stable pose of one part.
+    """
+    Barriers and capture regions of every stable pose of one part.
 
     barriers : (m,) float   u*(f) in the part's units (inf for a part with one stable pose)
     """
@@ -54,8 +71,11 @@ class CaptureRegions:
     barriers: np.ndarray
 
     def contains(self, pose_id: int, configurations, margin: float = 0.0) -> np.ndarray:
-        """(k,) bool: which configurations (k, 3) lie in C(pose_id), at least ``margin``
-        (part units) below its barrier."""
+        """
+        Tell which configurations (k, 3) lie in C(pose_id): (k,) bool.
+
+        A configuration lies in it at least ``margin`` (part units) below its barrier.
+        """
         self._check(pose_id)
         q = np.atleast_2d(np.asarray(configurations, dtype=np.float64))
         q = q / np.linalg.norm(q, axis=1)[:, None]
@@ -66,8 +86,12 @@ class CaptureRegions:
         return result
 
     def well_depths(self) -> np.ndarray:
-        """(m,) float: u*(f) minus the COG height on f, how far the COG must rise before a
-        part resting on f can roll on to another pose (inf for a part with one pose)."""
+        """
+        Return the depth (m,) of each pose's energy well: u*(f) minus the COG height on f.
+
+        How far the COG must rise before a part resting on f can roll on to another pose (inf for a
+        part with one pose).
+        """
         return self.barriers - np.array([pose.com_height for pose in self.gauss.poses])
 
     def depth(self, pose_id: int, configurations) -> np.ndarray:
@@ -76,7 +100,7 @@ class CaptureRegions:
         return self.barriers[pose_id] - self.gauss.height(configurations)
 
     def boundary(self, pose_id: int) -> Tuple[BoundaryArc, ...]:
-        """The boundary of C(pose_id) as circular arcs (empty when u* is infinite)."""
+        """Return the boundary of C(pose_id) as circular arcs (empty when u* is infinite)."""
         self._check(pose_id)
         barrier = float(self.barriers[pose_id])
         if not np.isfinite(barrier):
@@ -124,9 +148,12 @@ class CaptureRegions:
 
 
 def capture_regions(gauss: GaussMap) -> CaptureRegions:
-    """Energy barriers of every stable pose from the Gauss map's saddles. A transient pose
-    keeps the level of its own pass (so well_depths reports its depth) but its capture
-    region is empty: its basin counts for the pose it rolls into."""
+    """
+    Compute the energy barriers of every stable pose from the Gauss map's saddles.
+
+    A transient pose keeps the level of its own pass (so well_depths reports its depth) but its
+    capture region is empty: its basin counts for the pose it rolls into.
+    """
     barriers = np.full(gauss.m, np.inf)
     for saddle in gauss.saddles:
         a, b = saddle.poses

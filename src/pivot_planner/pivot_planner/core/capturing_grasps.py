@@ -1,4 +1,19 @@
-"""Capturing pivot grasps (paper Sec. VI): pivot into the capture region of the goal pose.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Capturing pivot grasps (paper Sec. VI): pivot into the capture region of the goal pose.
 
 A capturing grasp from start pose s to goal pose f uses an axis a orthogonal to s through the
 point c - lambda q, with q in C(f): lifted, the part hangs in configuration q; lowered until it
@@ -45,7 +60,8 @@ DEFAULT_DEPTH_FRACTION = 0.02
 
 @dataclass(frozen=True)
 class CaptureGrasp:
-    """The optimal capturing pivot grasp from pose ``from_id`` into C(``to_id``).
+    """
+    The optimal capturing pivot grasp from pose ``from_id`` into C(``to_id``).
 
     grasp.configuration is q (inside C(to_id)); grasp.hang_distance is lambda.
     depth: u*(to_id) - h(q) in part units, how far below the barrier the part is released.
@@ -95,7 +111,8 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
                      min_depth: Optional[float] = None,
                      tolerances: Tolerances = DEFAULT_TOLERANCES
                      ) -> Dict[Tuple[int, int], Optional[CaptureGrasp]]:
-    """Optimal capturing grasps for every ordered pair of poses (or for ``pairs``).
+    """
+    Optimal capturing grasps for every ordered pair of poses (or for ``pairs``).
 
     Each start pose's lattice of configurations is solved once and shared by all goals.
     ``min_depth`` (part units) defaults to DEFAULT_DEPTH_FRACTION * part.size.
@@ -144,7 +161,7 @@ def capturing_grasp(part: PartModel, poses: Sequence[StablePose], regions: Captu
                     from_id: int, to_id: int, limits: GripperLimits = NO_LIMITS,
                     resolution: float = DEFAULT_RESOLUTION, min_depth: Optional[float] = None,
                     tolerances: Tolerances = DEFAULT_TOLERANCES) -> Optional[CaptureGrasp]:
-    """The optimal capturing grasp from ``from_id`` into C(``to_id``), or None."""
+    """Return the optimal capturing grasp from ``from_id`` into C(``to_id``), or None."""
     return capturing_grasps(part, poses, regions, limits, resolution, [(from_id, to_id)],
                             min_depth, tolerances)[(from_id, to_id)]
 

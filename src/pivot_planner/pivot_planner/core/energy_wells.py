@@ -1,4 +1,19 @@
-"""Energy wells of a part: the local minima of the COG height h and the passes between them.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Energy wells of a part: the local minima of the COG height h and the passes between them.
 
 Every hull facet with the COG projected strictly inside it is a local minimum of h on the
 sphere of configurations (a *well*), and its basin is the set of configurations that descend
@@ -39,7 +54,8 @@ DEFAULT_TRANSIENT_DEPTH = 0.02
 
 @dataclass(frozen=True)
 class EnergyWell:
-    """One local minimum of h: the part at rest on hull facet ``facet``.
+    """
+    One local minimum of h: the part at rest on hull facet ``facet``.
 
     height : COG height at rest;  depth : the lowest pass out of the well it heads minus
     ``height`` (inf for the deepest well);  pose_id : the stable pose it is (-1: not one of
@@ -66,13 +82,14 @@ class EnergyWell:
 
     @property
     def transient(self) -> bool:
-        """A stable pose whose well is too shallow to keep the part."""
+        """Tell whether this is a stable pose whose well is too shallow to keep the part."""
         return self.pose_id >= 0 and not self.stays
 
 
 @dataclass(frozen=True)
 class WellMerge:
-    """The merge tree's outcome, per well (arrays of length w).
+    """
+    The merge tree's outcome, per well (arrays of length w).
 
     target : the well a part in each well ends in (itself when it stays)
     depth : the well depth at which each well died (inf: never; see module docstring)
@@ -87,7 +104,8 @@ class WellMerge:
 
 
 def merge_wells(heights, kept, pass_wells, pass_heights, transient_depth: float) -> WellMerge:
-    """Merge the basins over their lowest passes (see the module docstring).
+    """
+    Merge the basins over their lowest passes (see the module docstring).
 
     heights : (w,) float rest heights;  kept : (w,) bool the wells that are poses;
     pass_wells : (s, 2) int the wells on the two sides of each pass (saddle);
@@ -123,7 +141,7 @@ def merge_wells(heights, kept, pass_wells, pass_heights, transient_depth: float)
     rank = np.round(heights / max(float(np.abs(heights).max()), 1e-300), 9)
 
     def younger(a, b):
-        """The root of the two that dies where they meet."""
+        """Return the root of the two that dies where they meet."""
         ha, hb = head[a], head[b]
         if (ha < 0) != (hb < 0):
             return a if ha < 0 else b
@@ -172,9 +190,12 @@ def merge_wells(heights, kept, pass_wells, pass_heights, transient_depth: float)
 def well_records(facets: Sequence[int], normals, heights, pose_ids, merge: WellMerge,
                  pass_wells, pass_configurations, pass_facets,
                  pass_edges) -> Tuple[EnergyWell, ...]:
-    """The EnergyWell of each well from the merge. pass_wells, pass_facets : (s, 2) int the
-    wells on the two sides of each pass and the facets at the pass's arc ends on those sides;
-    pass_configurations : (s, 3) float the balance points."""
+    """
+    Return the EnergyWell of each well from the merge.
+
+    pass_wells, pass_facets : (s, 2) int the wells on the two sides of each pass and the facets
+    at the pass's arc ends on those sides; pass_configurations : (s, 3) float the balance points.
+    """
     records = []
     for w, facet in enumerate(facets):
         s = int(merge.exit_pass[w])

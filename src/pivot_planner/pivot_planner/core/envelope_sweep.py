@@ -1,5 +1,21 @@
-"""Compiled kernels of the grasp-plane section and its visible envelopes (paper Sec. V,
-steps 2-3), used by grasp_plane.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Compiled kernels of the grasp-plane section and its visible envelopes.
+
+Paper Sec. V, steps 2-3; used by grasp_plane.
 
 Plane coordinates: for a point x, t = (x - c) . a along the axis and lambda = -(x - c) . q
 down from the COG; h = (x - c) . (a x q) is the signed distance to the grasp plane.
@@ -64,7 +80,8 @@ def _crossing(i, j, height, t_coord, l_coord):
 
 @njit(cache=True, nogil=True)
 def section_segments(relative, triangles, normals, faces, axis, q, plane_tol):
-    """Segments of the section A n P in plane coordinates.
+    """
+    Segments of the section A n P in plane coordinates.
 
     relative : (n, 3) float  vertices minus the COG;  triangles : (k, 3) int
     normals : (k, 3) float;  faces : (k,) int planar face of each triangle
@@ -127,7 +144,8 @@ def section_segments(relative, triangles, normals, faces, axis, q, plane_tol):
 
 @njit(cache=True, nogil=True)
 def sweep_envelopes(l0, t0, l1, t1, face, mu, lambda_low, lambda_high, min_length, tie):
-    """Upper and lower envelopes over elementary intervals inside [lambda_low, lambda_high].
+    """
+    Upper and lower envelopes over elementary intervals inside [lambda_low, lambda_high].
 
     Returns bounds (p, 2), upper (p, 2) and lower (p, 2) lines (t = [0] + [1] lambda), and the
     upper / lower face and mu per piece; pieces shorter than min_length or where the line
@@ -214,7 +232,8 @@ def sweep_envelopes(l0, t0, l1, t1, face, mu, lambda_low, lambda_high, min_lengt
 
 
 def edge_triangles(triangles):
-    """Neighbour across each triangle edge: (k, 3) int, -1 where the edge has no partner.
+    """
+    Neighbour across each triangle edge: (k, 3) int, -1 where the edge has no partner.
 
     Edge e of triangle j runs from triangles[j, e] to triangles[j, (e + 1) % 3].
     """
@@ -275,7 +294,8 @@ def _record_chain(order_l, order_t, order_tri, count, start, step, cap_l, out_bo
 @njit(cache=True, nogil=True)
 def star_envelopes(relative, triangles, normals, faces, neighbours, axis, q, plane_tol,
                    lambda_low, lambda_high, min_length):
-    """Envelopes of a section star-shaped about the COG in one walk of its boundary.
+    """
+    Envelopes of a section star-shaped about the COG in one walk of its boundary.
 
     Returns (ok, result) where result has the layout of sweep_envelopes. ok is False for a
     degenerate plane (a vertex in it, an open edge, several loops, or a boundary that is not

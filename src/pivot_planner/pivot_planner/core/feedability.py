@@ -1,4 +1,19 @@
-"""Feedability: whether, and how well, a part type feeds with a gripper, before running a cell.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Feedability: whether, and how well, a part type feeds with a gripper, before running a cell.
 
 Per start class (the stable poses grouped by the part's symmetry, core.symmetry): its drop
 probability (the Gauss map's basins, a transient pose's mass given to the pose it rolls into),
@@ -57,7 +72,8 @@ GEOMETRY = 'geometry'   # no pivot-grasp path even with ideal point fingers and 
 
 @dataclass(frozen=True)
 class CycleModel:
-    """Arm time per fed part, T0 + T_c * cycles [s].
+    """
+    Arm time per fed part, T0 + T_c * cycles [s].
 
     Defaults: the mean of the least-squares fits of the notched and the chamfered block in
     docs/results.md's throughput table (T0 0.39 and 0.64 s, T_c 1.69 and 1.42 s of sim
@@ -144,7 +160,7 @@ class Feedability:
         return text
 
     def to_json(self) -> Dict:
-        """A JSON-ready dict."""
+        """Return a JSON-ready dict."""
         def number(value):
             return float(value) if np.isfinite(value) else None
 
@@ -188,8 +204,12 @@ def block_reason(key: Optional[str]) -> str:
 
 def _best_plan(matrix: TransitionMatrix, start: int, targets: Sequence[int],
                shallow: frozenset, transient: frozenset):
-    """The best plan from ``start`` to any pose of ``targets``: fewest grasps, then least
-    bottleneck friction; avoiding shallow poses where another plan exists (None: none)."""
+    """
+    Return the best plan from ``start`` to any pose of ``targets`` (None: none).
+
+    Fewest grasps, then least bottleneck friction; avoiding shallow poses where another plan
+    exists.
+    """
     best = None
     for avoid in (shallow | transient, transient):
         for goal in targets:
@@ -204,8 +224,11 @@ def _best_plan(matrix: TransitionMatrix, start: int, targets: Sequence[int],
 
 def class_lengths(matrix: TransitionMatrix, targets: Sequence[int],
                   shallow: Iterable[int] = (), transient: Iterable[int] = ()) -> np.ndarray:
-    """(m,) fewest grasps from each pose to any pose of ``targets`` (UNREACHABLE: none), for
-    pad_choice.choose_pads."""
+    """
+    Return the fewest grasps (m,) from each pose to any pose of ``targets``.
+
+    UNREACHABLE: none; for pad_choice.choose_pads.
+    """
     shallow, transient = frozenset(shallow), frozenset(transient)
     result = np.full(matrix.m, UNREACHABLE, dtype=int)
     for start in range(matrix.m):
@@ -231,11 +254,14 @@ def blocking_limit(part: PartModel, poses: Sequence[StablePose], start: int,
                    transient: Iterable[int] = (), matrices: Optional[Dict] = None,
                    captures: Optional[Captures] = None,
                    captures_for: Optional[Callable[[GripperLimits], Captures]] = None) -> str:
-    """What blocks every plan from ``start`` to ``targets``: the first key of BLOCKING_LIMITS
-    whose relaxation alone (the limit lifted, or mu = inf) reaches a target, else SEVERAL when
-    all of them together do, else GEOMETRY. ``matrix`` is the one of exact pivot grasps at
-    ``mu`` with ``limits``, ``captures`` its capturing grasps; ``matrices`` caches the relaxed
-    ones across calls (pass the same dict)."""
+    """
+    Return what blocks every plan from ``start`` to ``targets``.
+
+    The first key of BLOCKING_LIMITS whose relaxation alone (the limit lifted, or mu = inf)
+    reaches a target, else SEVERAL when all of them together do, else GEOMETRY. ``matrix`` is
+    the one of exact pivot grasps at ``mu`` with ``limits``, ``captures`` its capturing grasps;
+    ``matrices`` caches the relaxed ones across calls (pass the same dict).
+    """
     shallow, transient = frozenset(shallow), frozenset(transient)
     matrices = {} if matrices is None else matrices
     if matrix is None:
@@ -269,7 +295,8 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
                 pads: Optional[PadChoice] = None, captures: Optional[Captures] = None,
                 captures_for: Optional[Callable[[GripperLimits], Captures]] = None,
                 attribute_blocks: bool = True) -> Feedability:
-    """The feedability report of ``part`` to ``target_class`` of ``classes``.
+    """
+    Return the feedability report of ``part`` to ``target_class`` of ``classes``.
 
     probabilities : (m,) float   drop probability of each stable pose (GaussMap.probabilities)
     transient, rolls_into        GaussMap.transient and .rolls_into (transient poses are
@@ -337,9 +364,12 @@ def pad_scores(gripper, limits_of: Callable, part: PartModel, poses: Sequence[St
                mu: float, max_steps: int, transient: Iterable[int] = (),
                shallow: Iterable[int] = (), named: Optional[str] = None,
                named_by: str = 'part definition') -> PadChoice:
-    """pad_choice.choose_pads for a target class: each pad of ``gripper``'s set scored by
-    the drop mass that reaches any pose of the class; ``limits_of(mounted gripper)`` gives
-    the grasp limits in the part's units."""
+    """
+    Score each pad of ``gripper``'s set for a target class, for pad_choice.choose_pads.
+
+    The score is the drop mass that reaches any pose of the class; ``limits_of(mounted
+    gripper)`` gives the grasp limits in the part's units.
+    """
     from .pad_choice import choose_pads
     targets = [i for i in classes.classes[target_class] if i not in set(transient)]
 

@@ -1,4 +1,19 @@
-"""Grasp plane, its section with the part, and the visible envelopes (paper Sec. IV-V).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Grasp plane, its section with the part, and the visible envelopes (paper Sec. IV-V).
 
 For a start pose s and a final configuration q (the goal normal f for an ordinary pivot
 grasp) the axis direction is a = (s x q)/|s x q| (Eq. 1) and the candidate axes are the lines
@@ -30,13 +45,15 @@ __all__ = ['GripperLimits', 'GraspInterval', 'GraspFamily', 'Grasp', 'axis_direc
 
 @dataclass(frozen=True)
 class GripperLimits:
-    """Limits of a real gripper beyond the paper's ideal point fingers; None = no limit.
+    """
+    Limits of a real gripper beyond the paper's ideal point fingers; None = no limit.
 
     Lengths in the part's units.
     """
 
     max_opening: Optional[float] = None      # largest distance between the two contacts
-    fingertip_radius: Optional[float] = None  # each contact at least this far from its face's edges
+    # each contact at least this far from its face's edges
+    fingertip_radius: Optional[float] = None
     min_axis_height: Optional[float] = None  # axis height above the table in the start pose
     # lambda at least this: the COG hangs this far below the axis, so that gravity turns the
     # part against the bearing's friction (near lambda = 0 the hang is neutral).
@@ -71,7 +88,8 @@ class GraspInterval:
 
 @dataclass(frozen=True)
 class Grasp:
-    """One pivot grasp: contacts on the line c + t a - lambda q.
+    """
+    One pivot grasp: contacts on the line c + t a - lambda q.
 
     contact_positive, contact_negative, axis, configuration : (3,) float, part frame
     """
@@ -87,7 +105,8 @@ class Grasp:
 
 @dataclass(frozen=True)
 class GraspFamily:
-    """All accessible pivot grasps for one (s, q): the merged intervals and the envelopes.
+    """
+    All accessible pivot grasps for one (s, q): the merged intervals and the envelopes.
 
     interval_bounds : (k, 2) float   merged lambda-intervals, ascending
     interval_faces : (k, 2) int      (face met from +inf, face met from -inf) per interval
@@ -108,7 +127,7 @@ class GraspFamily:
 
     @cached_property
     def intervals(self) -> Tuple[GraspInterval, ...]:
-        """The merged intervals as objects (built on first use)."""
+        """Return the merged intervals as objects (built on first use)."""
         return tuple(GraspInterval(float(b[0]), float(b[1]), int(f[0]), int(f[1]), float(mu))
                      for b, f, mu in zip(self.interval_bounds, self.interval_faces,
                                          self.interval_mu))
@@ -138,8 +157,12 @@ class GraspFamily:
         return foot + t_upper * self.axis, foot + t_lower * self.axis
 
     def optimal_grasp(self, tolerances: Tolerances = DEFAULT_TOLERANCES) -> Optional[Grasp]:
-        """The least-friction grasp, at the midpoint of the longest contiguous run of
-        least-friction intervals (largest positional tolerance); None if no grasp exists."""
+        """
+        Return the least-friction grasp; None if no grasp exists.
+
+        At the midpoint of the longest contiguous run of least-friction intervals (largest
+        positional tolerance).
+        """
         if not self.accessible:
             return None
         best = self.required_mu
@@ -169,7 +192,11 @@ class GraspFamily:
 
 
 def axis_direction(start_normal, configuration, tolerances: Tolerances = DEFAULT_TOLERANCES):
-    """a = (s x q)/|s x q| (Eq. 1), or None when s and q are parallel or anti-parallel."""
+    """
+    Return the grasp axis a = (s x q)/|s x q| (Eq. 1).
+
+    None when s and q are parallel or anti-parallel.
+    """
     s, q = start_normal, configuration
     axis = np.array([s[1] * q[2] - s[2] * q[1], s[2] * q[0] - s[0] * q[2],
                      s[0] * q[1] - s[1] * q[0]], dtype=np.float64)
@@ -183,7 +210,8 @@ def grasp_family(part: PartModel, start_normal, configuration,
                  limits: GripperLimits = NO_LIMITS, start_com_height: Optional[float] = None,
                  method: str = 'auto', tolerances: Tolerances = DEFAULT_TOLERANCES,
                  axis=None) -> Optional[GraspFamily]:
-    """Every accessible pivot grasp from pose ``start_normal`` pivoting to ``configuration``.
+    """
+    Every accessible pivot grasp from pose ``start_normal`` pivoting to ``configuration``.
 
     start_normal, configuration : (3,) float unit vectors (s and q)
     ``start_com_height`` is needed only for ``limits.min_axis_height``.
@@ -236,7 +264,7 @@ def grasp_family(part: PartModel, start_normal, configuration,
 
 
 def _checked_axis(axis, s, q):
-    """The given grasp axis as a float array, if it is a unit vector orthogonal to s and q."""
+    """Return the given grasp axis as a float array, if a unit vector orthogonal to s and q."""
     axis = np.asarray(axis, dtype=np.float64)
     if axis.shape != (3,) or not np.all(np.isfinite(axis)) or \
             abs(float(axis @ axis) - 1.0) > 1e-9 or abs(float(axis @ s)) > 1e-9 or \

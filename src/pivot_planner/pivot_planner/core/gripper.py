@@ -1,4 +1,19 @@
-"""The cell's pivot gripper as one description: jaws, fingers, pad bearings and the pad set.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The cell's pivot gripper as one description: jaws, fingers, pad bearings and the pad set.
 
 Read from a gripper YAML (config/gripper.yaml, installed to share/pivot_planner/config) by
 the planner, pivot-plan, the executor and the workcell sim; no other module holds a number
@@ -121,7 +136,7 @@ class GripperModel:
         return tuple(pad.name for pad in self.pads)
 
     def pad(self, name: str) -> Pad:
-        """The pad of the set called ``name``; GripperFileError naming the set otherwise."""
+        """Return the pad of the set called ``name``; GripperFileError naming the set otherwise."""
         for pad in self.pads:
             if pad.name == name:
                 return pad
@@ -133,7 +148,7 @@ class GripperModel:
         return self.pad(self.mounted)
 
     def with_pads(self, name: str) -> 'GripperModel':
-        """The same gripper with the pads ``name`` of its set mounted."""
+        """Return the same gripper with the pads ``name`` of its set mounted."""
         self.pad(name)
         return replace(self, mounted=name)
 
@@ -158,15 +173,22 @@ def _check(name, value, positive=False):
 
 
 def transfer_grasp_limits(model: GripperModel, unit: float = 1.0) -> GripperLimits:
-    """The limits of ``model``'s transfer grasps (core.transfer_grasps.transfer_limits of its
-    pivot-grasp limits), in a length unit of ``unit`` metres."""
+    """
+    Return the limits of ``model``'s transfer grasps, in a length unit of ``unit`` metres.
+
+    They are core.transfer_grasps.transfer_limits of its pivot-grasp limits.
+    """
     from .transfer_grasps import transfer_limits
     return transfer_limits(gripper_limits(model, unit), NEUTRAL_HANG / unit)
 
 
 def gripper_limits(model: GripperModel, unit: float = 1.0) -> GripperLimits:
-    """The planner's limits for ``model`` with its mounted pads, in a length unit of ``unit``
-    metres (a part definition's ``units``: 0.001 for a part planned in mm)."""
+    """
+    Return the planner's limits for ``model`` with its mounted pads.
+
+    In a length unit of ``unit`` metres (a part definition's ``units``: 0.001 for a part planned
+    in mm).
+    """
     if not unit > 0.0 or not math.isfinite(unit):
         raise GripperFileError(f'length unit must be a positive number of metres, '
                                f'got {unit!r}')
@@ -215,8 +237,11 @@ def _number(value, where, source):
 
 
 def gripper_from_dict(data: Any, source: str = 'gripper') -> GripperModel:
-    """The gripper described by ``data`` (the YAML's mapping); GripperFileError naming the
-    field on a missing, unknown or bad one."""
+    """
+    Return the gripper described by ``data`` (the YAML's mapping).
+
+    GripperFileError names the field on a missing, unknown or bad one.
+    """
     top = ('name', 'jaws', 'fingers', 'bearing', 'pads')
     data = _mapping(data, 'the description', top, source)
     if not isinstance(data['name'], str) or not data['name']:
@@ -250,7 +275,7 @@ def gripper_from_dict(data: Any, source: str = 'gripper') -> GripperModel:
 
 
 def gripper_to_dict(model: GripperModel) -> Dict[str, Any]:
-    """The YAML mapping of ``model`` (gripper_from_dict's inverse)."""
+    """Return the YAML mapping of ``model`` (gripper_from_dict's inverse)."""
     values = asdict(model)
     document: Dict[str, Any] = {'name': model.name}
     for section, keys in _SECTIONS.items():
@@ -264,7 +289,7 @@ def gripper_to_dict(model: GripperModel) -> Dict[str, Any]:
 
 
 def read_gripper(path: str) -> GripperModel:
-    """The gripper described by the YAML file ``path``."""
+    """Return the gripper described by the YAML file ``path``."""
     try:
         with open(path, encoding='utf-8') as stream:
             data = yaml.safe_load(stream)
@@ -274,8 +299,12 @@ def read_gripper(path: str) -> GripperModel:
 
 
 def default_gripper_file() -> str:
-    """The cell's gripper description: installed in share/pivot_planner/config (the source
-    tree's when the package is not installed)."""
+    """
+    Return the cell's gripper description file.
+
+    Installed in share/pivot_planner/config (the source tree's when the package is not
+    installed).
+    """
     try:
         from ament_index_python.packages import (PackageNotFoundError,
                                                  get_package_share_directory)
@@ -294,7 +323,7 @@ _CELL_GRIPPER: Optional[GripperModel] = None
 
 
 def cell_gripper() -> GripperModel:
-    """The cell's gripper (default_gripper_file), read once."""
+    """Return the cell's gripper (default_gripper_file), read once."""
     global _CELL_GRIPPER
     if _CELL_GRIPPER is None:
         _CELL_GRIPPER = read_gripper(default_gripper_file())

@@ -1,5 +1,22 @@
-"""Part orientations in the world: resting poses, yaw, classification, and the pivot
-rotation (paper Appendix: any rotation is V(alpha) H(phi, k)).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Part orientations in the world.
+
+Resting poses, yaw, classification, and the pivot rotation (paper Appendix: any rotation is
+V(alpha) H(phi, k)).
 
 Rotations are (3, 3) matrices R = world <- part; gravity in the world is (0, 0, -1), so the
 gravity direction in the part frame is q = R^T (0, 0, -1) (docs/conventions.md).
@@ -31,7 +48,8 @@ def rotation_about(axis, angle) -> np.ndarray:
 
 
 def rest_rotation(normal, yaw: float = 0.0) -> np.ndarray:
-    """World <- part rotation resting the part on the facet with outward normal ``normal``.
+    """
+    World <- part rotation resting the part on the facet with outward normal ``normal``.
 
     Yaw 0 is the least rotation taking the normal to straight down (a half turn about the
     part's x axis when the normal is straight up); ``yaw`` then turns about the vertical.
@@ -49,19 +67,22 @@ def rest_rotation(normal, yaw: float = 0.0) -> np.ndarray:
 
 
 def yaw_about_vertical(rotation, normal) -> float:
-    """The yaw of ``rotation`` relative to rest_rotation(normal, 0) [rad, (-pi, pi]]."""
+    """Return the yaw of ``rotation`` relative to rest_rotation(normal, 0) [rad, (-pi, pi]]."""
     relative = np.asarray(rotation) @ rest_rotation(normal, 0.0).T
     return float(np.arctan2(relative[1, 0] - relative[0, 1], relative[0, 0] + relative[1, 1]))
 
 
 def down_in_part(rotation) -> np.ndarray:
-    """q = R^T (0, 0, -1): the gravity direction in the part frame."""
+    """Return q = R^T (0, 0, -1), the gravity direction in the part frame."""
     return np.asarray(rotation, dtype=np.float64).T @ DOWN
 
 
 def classify_orientation(rotation, poses: Sequence[StablePose]) -> Tuple[int, float]:
-    """The stable pose whose normal is nearest the part-frame gravity direction, and the angle
-    between them [rad]."""
+    """
+    Return the stable pose whose normal is nearest the part-frame gravity direction.
+
+    Also the angle between them [rad].
+    """
     q = down_in_part(rotation)
     cosines = np.array([pose.normal @ q for pose in poses])
     best = int(np.argmax(cosines))
@@ -69,8 +90,12 @@ def classify_orientation(rotation, poses: Sequence[StablePose]) -> Tuple[int, fl
 
 
 def pivot_rotation(rotation, axis_in_part, goal_normal) -> np.ndarray:
-    """Orientation after lifting on a pivot grasp: the part turns about the horizontal world
-    axis R a until the goal normal points straight down (H(phi, k) of the Appendix)."""
+    """
+    Return the orientation after lifting on a pivot grasp.
+
+    The part turns about the horizontal world axis R a until the goal normal points straight
+    down (H(phi, k) of the Appendix).
+    """
     rotation = np.asarray(rotation, dtype=np.float64)
     k = rotation @ np.asarray(axis_in_part, dtype=np.float64)
     k = k / np.linalg.norm(k)
@@ -92,8 +117,11 @@ def check_yaw(yaw, name: str = 'yaw') -> float:
 
 
 def quaternion_to_matrix(quaternion) -> np.ndarray:
-    """(x, y, z, w) quaternion (any non-zero length) -> rotation matrix; raises on zero or
-    non-finite input."""
+    """
+    Convert an (x, y, z, w) quaternion (any non-zero length) to a rotation matrix.
+
+    Raise on zero or non-finite input.
+    """
     q = np.asarray(quaternion, dtype=np.float64).reshape(-1)
     if q.shape != (4,) or not np.isfinite(q).all():
         raise InvalidArgumentError(f'orientation must be a finite non-zero quaternion '

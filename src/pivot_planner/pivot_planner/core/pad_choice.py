@@ -1,4 +1,19 @@
-"""Which fingertip pads of the gripper's set feed a part type best (a tool change per type).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Which fingertip pads of the gripper's set feed a part type best (a tool change per type).
 
 By the planner's prediction: a dropped part is fed when the target pose is reachable from the
 stable pose it lands on within the plan length, so a pad set's score is the drop-probability
@@ -38,10 +53,15 @@ class PadChoice:
     scores: Tuple[PadScore, ...]      # every pad of the set, in the set's order; () if named
 
     def describe(self) -> str:
-        """One line for logs and reports, e.g. 'pads 9mm (picked: 100.0 % of drops fed,
-        1.03 grasps; 6mm 100.0 %, 1.03; 12mm 100.0 %, 1.17)'."""
+        """
+        Describe the choice in one line for logs and reports.
+
+        E.g. 'pads 9mm (picked: 100.0 % of drops fed, 1.03 grasps; 6mm 100.0 %, 1.03; 12mm 100.0 %,
+        1.17)'.
+        """
         if self.named_by is not None:
             return f'pads {self.pad} (named by the {self.named_by})'
+
         def text(score):
             return f'{100.0 * score.fed_probability:.1f} %, {score.expected_grasps:.2f}'
         chosen = next(s for s in self.scores if s.pad == self.pad)
@@ -53,8 +73,12 @@ class PadChoice:
 
 def score_pads(pad: str, probabilities: Sequence[float], lengths: Sequence[int],
                max_steps: int) -> PadScore:
-    """The score of ``pad`` from the drop probabilities of the m stable poses and the fewest
-    grasps ``lengths`` (m,) from each to the target (UNREACHABLE: none)."""
+    """
+    Return the score of ``pad``.
+
+    From the drop probabilities of the m stable poses and the fewest grasps ``lengths`` (m,) from
+    each to the target (UNREACHABLE: none).
+    """
     p = np.asarray(probabilities, dtype=np.float64)
     lengths = np.asarray(lengths)
     fed = (lengths != UNREACHABLE) & (lengths <= max_steps)
@@ -66,9 +90,13 @@ def score_pads(pad: str, probabilities: Sequence[float], lengths: Sequence[int],
 def choose_pads(gripper: GripperModel, probabilities: Sequence[float],
                 lengths_for: Optional[Callable[[GripperModel], Sequence[int]]], max_steps: int,
                 named: Optional[str] = None, named_by: str = 'part definition') -> PadChoice:
-    """The pads of ``gripper``'s set to mount for a part: ``named`` if given (it must be one
-    of the set), else the best by score_pads; ``lengths_for(gripper with those pads)`` gives
-    the fewest grasps from each stable pose to the target."""
+    """
+    Return the pads of ``gripper``'s set to mount for a part.
+
+    ``named`` if given (it must be one of the set), else the best by score_pads;
+    ``lengths_for(gripper with those pads)`` gives the fewest grasps from each stable pose to
+    the target.
+    """
     if named is not None:
         gripper.pad(named)
         return PadChoice(named, named_by, ())

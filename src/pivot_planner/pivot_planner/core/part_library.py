@@ -1,4 +1,19 @@
-"""Part definitions: one YAML file per part type in a parts library directory.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Part definitions: one YAML file per part type in a parts library directory.
 
 A definition names its mesh (relative to the YAML), the mesh units in metres, an optional
 COG override, the friction coefficient, the density, the default target pose and, optionally,
@@ -148,8 +163,12 @@ def list_definitions(library_dir: str) -> Tuple[str, ...]:
 
 
 def check_library_dir(library_dir) -> Tuple[str, ...]:
-    """The part ids of a parts library directory; raises PartFileError unless it is a
-    directory holding at least one part definition (what a node refuses at start-up)."""
+    """
+    Return the part ids of a parts library directory.
+
+    Raise PartFileError unless it is a directory holding at least one part definition (what a
+    node refuses at start-up).
+    """
     if not isinstance(library_dir, str) or not library_dir:
         raise PartFileError(f'parts_dir must name a directory, got {library_dir!r}')
     if not os.path.isdir(library_dir):
@@ -167,8 +186,11 @@ def check_library_dir(library_dir) -> Tuple[str, ...]:
 def load_definition_part(definition: PartDefinition, to_metres: bool = False,
                          tolerances: Tolerances = DEFAULT_TOLERANCES,
                          size_range=None) -> PartModel:
-    """The part model of a definition, in mesh units or (``to_metres``) in metres;
-    ``size_range`` as load_part's."""
+    """
+    Return the part model of a definition, in mesh units or (``to_metres``) in metres.
+
+    ``size_range`` as load_part's.
+    """
     scale = definition.units if to_metres else 1.0
     com = None if definition.com is None else tuple(c * scale for c in definition.com)
     extra = {} if size_range is None else {'size_range': size_range}
@@ -191,15 +213,22 @@ class LibraryPart:
 
     @property
     def bounding_radius(self) -> float:
-        """[m] the largest distance of a vertex from the COG: in any pose the part lies within
-        this of its COG."""
+        """
+        Return the largest distance [m] of a vertex from the COG.
+
+        In any pose the part lies within this of its COG.
+        """
         return float(np.max(np.linalg.norm(self.model.vertices - self.model.com, axis=1)))
 
 
 def load_library_part(definition: PartDefinition,
                       tolerances: Tolerances = DEFAULT_TOLERANCES) -> LibraryPart:
-    """The part of a definition in metres and its stable poses (the definition's min_margin,
-    given in mesh units, scaled alike); what every node of the cell works with."""
+    """
+    Return the part of a definition in metres and its stable poses.
+
+    The definition's min_margin, given in mesh units, is scaled alike; what every node of the
+    cell works with.
+    """
     try:
         model = load_definition_part(definition, to_metres=True, tolerances=tolerances,
                                      size_range=METRE_SIZE_RANGE)

@@ -1,4 +1,19 @@
-"""Part model: a validated polyhedral solid with its centre of gravity.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Part model: a validated polyhedral solid with its centre of gravity.
 
 The mesh keeps the file's axes and origin; ``scale`` converts its units (0.001 for a mesh in
 mm to metres). Triangles are grouped into planar faces (the paper's n faces), which are what
@@ -45,7 +60,8 @@ def _frozen(array, dtype):
 
 @dataclass(frozen=True)
 class PartModel:
-    """A validated polyhedral part.
+    """
+    A validated polyhedral part.
 
     vertices : (n, 3) float   mesh vertices, file axes, scaled units
     triangles : (k, 3) int    counter-clockwise seen from outside
@@ -80,7 +96,7 @@ class PartModel:
 
     @property
     def n_faces(self) -> int:
-        """Number of planar faces (coplanar, edge-connected triangles merged)."""
+        """Return the number of planar faces (coplanar, edge-connected triangles merged)."""
         return len(self.face_normals)
 
     @property
@@ -96,7 +112,8 @@ def load_part(path: str, scale: float = 1.0, com: Optional[Sequence[float]] = No
               tolerances: Tolerances = DEFAULT_TOLERANCES,
               size_range: Tuple[float, float] = SIZE_RANGE,
               max_triangles: int = MAX_TRIANGLES) -> PartModel:
-    """Load and validate a part from an STL, OBJ, PLY or OFF file.
+    """
+    Load and validate a part from an STL, OBJ, PLY or OFF file.
 
     ``scale`` multiplies every coordinate (and ``com`` is given in the scaled units); the
     part's size at that scale must lie in ``size_range`` and the mesh have at most
@@ -136,8 +153,11 @@ def load_part(path: str, scale: float = 1.0, com: Optional[Sequence[float]] = No
 
 
 def _check_file_format(path, extension, size, max_triangles):
-    """Refuse, before trimesh reads it, a file that is not of its extension's format (or,
-    for a binary STL, whose header counts too many triangles)."""
+    """
+    Refuse, before trimesh reads it, a file that is not of its extension's format.
+
+    Or, for a binary STL, whose header counts too many triangles.
+    """
     with open(path, 'rb') as stream:
         head = stream.read(65536)
     if extension == 'stl' and size >= _BINARY_STL_HEADER:
@@ -174,7 +194,8 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
                      tolerances: Tolerances = DEFAULT_TOLERANCES,
                      size_range: Tuple[float, float] = SIZE_RANGE,
                      max_triangles: int = MAX_TRIANGLES) -> PartModel:
-    """Validate a triangle mesh given as arrays and build its part model.
+    """
+    Validate a triangle mesh given as arrays and build its part model.
 
     vertices : (n, 3) float
     triangles : (k, 3) int
@@ -295,7 +316,8 @@ def part_from_arrays(vertices, triangles, scale: float = 1.0,
 
 
 def winding_number(vertices, triangles, point) -> float:
-    """Generalised winding number of a closed mesh about ``point`` (1 inside, 0 outside).
+    """
+    Generalised winding number of a closed mesh about ``point`` (1 inside, 0 outside).
 
     vertices : (n, 3) float
     triangles : (k, 3) int

@@ -1,4 +1,19 @@
-"""Convex hull and stable poses of a part (paper Sec. III and V).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Convex hull and stable poses of a part (paper Sec. III and V).
 
 A stable pose is a planar facet F of the convex hull on which the part rests when the gravity
 direction in the part frame equals F's outward normal; it is stable when the COG projected
@@ -25,7 +40,8 @@ __all__ = ['HullFacet', 'StablePose', 'ConvexHullModel', 'convex_hull', 'stable_
 
 @dataclass(frozen=True)
 class HullFacet:
-    """A planar facet of the convex hull.
+    """
+    A planar facet of the convex hull.
 
     normal : (3,) float   outward unit normal
     polygon : (p, 3) float   vertices, counter-clockwise seen from outside
@@ -38,7 +54,8 @@ class HullFacet:
 
 @dataclass(frozen=True)
 class StablePose:
-    """A stable pose: the part rests on hull facet ``polygon`` with gravity along ``normal``.
+    """
+    A stable pose: the part rests on hull facet ``polygon`` with gravity along ``normal``.
 
     normal : (3,) float   outward unit normal of the support facet, part frame
     polygon : (p, 3) float   support facet, counter-clockwise seen from outside
@@ -53,7 +70,8 @@ class StablePose:
 
 @dataclass(frozen=True)
 class ConvexHullModel:
-    """Convex hull of a part as merged planar facets.
+    """
+    Convex hull of a part as merged planar facets.
 
     vertices : (h, 3) float   hull vertices
     triangles : (t, 3) int    the hull's triangles as indices into the part's vertices,
@@ -112,7 +130,8 @@ def convex_hull(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES) ->
 def stable_poses(part: PartModel, min_margin: float = 0.0,
                  tolerances: Tolerances = DEFAULT_TOLERANCES,
                  hull: Optional[ConvexHullModel] = None) -> Tuple[StablePose, ...]:
-    """The stable poses of a part, in id order (see module docstring).
+    """
+    Return the stable poses of a part, in id order (see module docstring).
 
     ``min_margin`` drops poses whose stability margin (in the part's units) is below it.
     ``hull`` is convex_hull(part, tolerances) when already computed.
@@ -142,7 +161,8 @@ def stable_poses(part: PartModel, min_margin: float = 0.0,
 
 
 def cog_height(hull_vertices: np.ndarray, com: np.ndarray, down: np.ndarray) -> np.ndarray:
-    """COG height above the table for gravity directions ``down`` (part frame).
+    """
+    COG height above the table for gravity directions ``down`` (part frame).
 
     h(q) = max over hull vertices v of (v - c) . q.
     hull_vertices : (h, 3) float;  down : (3,) or (k, 3) float unit vectors

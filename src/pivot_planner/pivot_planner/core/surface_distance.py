@@ -1,4 +1,19 @@
-"""Exact test of whether points lie within a distance of a triangle surface.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Exact test of whether points lie within a distance of a triangle surface.
 
 Used by core/symmetry.py to verify a candidate symmetry: the moved surface must lie on the
 surface again. Every triangle is covered by samples of its own, no point of it farther than
@@ -47,9 +62,12 @@ class SurfaceDistanceTest:
                 determinant > 1e-12 * np.maximum(d11, d22) ** 2, determinant, np.nan)[:, None]
 
     def within(self, points) -> bool:
-        """Every point of ``points`` (m, 3) lies within the distance of the surface. Points the
-        upper bound does not settle are measured exactly, worst first and in growing batches,
-        so that a false answer costs a few points."""
+        """
+        Tell whether every point of ``points`` (m, 3) lies within the distance of the surface.
+
+        Points the upper bound does not settle are measured exactly, worst first and in growing
+        batches, so that a false answer costs a few points.
+        """
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         # A lower bound first: every surface point lies within the spacing of a sample, so a
         # point whose nearest sample is farther than distance + spacing is off the surface
@@ -68,9 +86,12 @@ class SurfaceDistanceTest:
         return True
 
     def bounds(self, points) -> np.ndarray:
-        """(m,) upper bounds of the distances of ``points`` (m, 3) to the surface: the nearest
-        sample's distance, or the distance to the plane of one of the nearest samples'
-        triangles that the point projects into."""
+        """
+        Return (m,) upper bounds of the distances of ``points`` (m, 3) to the surface.
+
+        The nearest sample's distance, or the distance to the plane of one of the nearest samples'
+        triangles that the point projects into.
+        """
         gap, nearest = self.tree.query(points, k=min(_NEIGHBOURS, self.tree.n))
         gap, nearest = gap.reshape(len(points), -1), nearest.reshape(len(points), -1)
         bound = gap[:, 0].copy()
@@ -107,7 +128,7 @@ class SurfaceDistanceTest:
 
 
 def covering_spacing(triangles, areas, samples: int = COVERING_SAMPLES) -> float:
-    """A spacing for which covering_samples gives at most about ``samples`` samples."""
+    """Return a spacing for which covering_samples gives at most about ``samples`` samples."""
     spacing = np.sqrt(areas.sum() / samples)
     for _ in range(3):
         _, _, _, rows, short = _rows(triangles, spacing)
@@ -119,9 +140,13 @@ def covering_spacing(triangles, areas, samples: int = COVERING_SAMPLES) -> float
 
 
 def _rows(triangles, spacing):
-    """Per triangle: its apex (the corner opposite the shortest edge), the two edges from it,
-    the number of rows parallel to the short edge, ceil(longest edge / spacing), and the short
-    edge's length."""
+    """
+    Return the sample rows of each triangle.
+
+    Per triangle: its apex (the corner opposite the shortest edge), the two edges from it, the
+    number of rows parallel to the short edge, ceil(longest edge / spacing), and the short edge's
+    length.
+    """
     edges = np.stack([triangles[:, 2] - triangles[:, 1], triangles[:, 0] - triangles[:, 2],
                       triangles[:, 1] - triangles[:, 0]], axis=1)     # opposite each corner
     lengths = np.linalg.norm(edges, axis=2)
@@ -143,7 +168,8 @@ def _ramp(counts):
 
 
 def covering_samples(triangles, spacing):
-    """Samples (s, 3) covering every triangle within ``spacing``, and the triangle of each (s,).
+    """
+    Return samples (s, 3) covering every triangle within ``spacing``, and each one's triangle.
 
     Row i of n (t = i / n) runs from a + t (b - a) to a + t (c - a) with ceil(t |bc| / s) + 1
     evenly spaced samples. A point a + t ((1 - u) (b - a) + u (c - a)) of the triangle is within

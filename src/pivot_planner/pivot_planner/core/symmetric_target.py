@@ -1,5 +1,22 @@
-"""A target (stable pose, yaw) up to the part's symmetry: where else the part may rest and at
-which yaw it then counts as the target, and whether a measured orientation is the target.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A target (stable pose, yaw) up to the part's symmetry.
+
+Where else the part may rest and at which yaw it then counts as the target, and whether a
+measured orientation is the target.
 
 A target is the orientation T = rest_rotation(n_target, yaw) (world <- part). For a symmetry
 g (symmetry.SymmetryGroup, part frame, about the COG) T g puts the part onto the same set of
@@ -53,15 +70,18 @@ def _pose_normal(poses, pose_id):
 
 
 def _onto(group: SymmetryGroup, target_normal, normal) -> np.ndarray:
-    """Indices of the symmetries g with g^T n_target = n (within the group's angle)."""
+    """Return the indices of the symmetries g with g^T n_target = n (within the group's angle)."""
     images = np.einsum('kji,j->ki', group.rotations, target_normal)   # g^T n_target
     return np.flatnonzero(images @ normal >= np.cos(group.angle_tolerance))
 
 
 def equivalent_yaws(group: SymmetryGroup, poses: Sequence[StablePose], target_pose: int,
                     target_yaw: float, pose_id: int) -> np.ndarray:
-    """[rad] the yaws y (as in rest_rotation) at which resting on pose ``pose_id`` is the
-    target; sorted, distinct; empty when the pose is not in the target's class."""
+    """
+    Return the yaws y [rad] (as in rest_rotation) at which pose ``pose_id`` is the target.
+
+    Sorted, distinct; empty when the pose is not in the target's class.
+    """
     target_normal = _pose_normal(poses, target_pose)
     normal = _pose_normal(poses, pose_id)
     target = rest_rotation(target_normal, target_yaw)
@@ -78,9 +98,12 @@ def equivalent_yaws(group: SymmetryGroup, poses: Sequence[StablePose], target_po
 
 def equivalent_yaw(group: SymmetryGroup, poses: Sequence[StablePose], target_pose: int,
                    target_yaw: float, pose_id: int, near_yaw: float) -> float:
-    """[rad] the yaw on pose ``pose_id`` equivalent to the target that is nearest
-    ``near_yaw``; ``near_yaw`` itself when a continuous axis is vertical on that pose.
-    Raises InvalidArgumentError when the pose is not in the target's class."""
+    """
+    Return the yaw [rad] on pose ``pose_id`` equivalent to the target nearest ``near_yaw``.
+
+    ``near_yaw`` itself when a continuous axis is vertical on that pose. Raises
+    InvalidArgumentError when the pose is not in the target's class.
+    """
     yaws = equivalent_yaws(group, poses, target_pose, target_yaw, pose_id)
     if not len(yaws):
         raise InvalidArgumentError(f'pose {pose_id} is not equivalent to the target pose '
@@ -94,8 +117,11 @@ def equivalent_yaw(group: SymmetryGroup, poses: Sequence[StablePose], target_pos
 def check_target(group: SymmetryGroup, poses: Sequence[StablePose], rotation,
                  target_pose: int, target_yaw: float, tilt_tolerance: float,
                  yaw_tolerance: float) -> TargetCheck:
-    """Whether the measured ``rotation`` rests on a pose of the target's class and is at the
-    target yaw, up to the symmetry.
+    """
+    Check whether ``rotation`` is on a pose of the target's class at the target yaw.
+
+    Whether the measured ``rotation`` rests on a pose of the target's class and is at the target
+    yaw, up to the symmetry.
 
     The facet is the class member nearest the measured down direction; the yaw error is
     match_pose's over the symmetries that carry the target onto that facet only (match_pose
@@ -119,9 +145,13 @@ def check_target(group: SymmetryGroup, poses: Sequence[StablePose], rotation,
 
 
 def class_lengths(lengths, classes: PoseClasses, excluded: Iterable[int] = ()) -> np.ndarray:
-    """(m, m) int: column j the fewest grasps (``lengths``, UNREACHABLE: none) from each pose to
-    any pose of j's class but those ``excluded`` (transient poses: never a goal); 0 from within
-    the class. The columns of excluded poses are kept."""
+    """
+    Return the fewest grasps (m, m) int from each pose to each pose's class.
+
+    Column j: the fewest grasps (``lengths``, UNREACHABLE: none) from each pose to any pose of j's
+    class but those ``excluded`` (transient poses: never a goal); 0 from within the class. The
+    columns of excluded poses are kept.
+    """
     lengths = np.asarray(lengths)
     excluded = set(int(k) for k in excluded)
     result = np.array(lengths, copy=True)

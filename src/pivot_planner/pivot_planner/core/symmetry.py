@@ -1,4 +1,19 @@
-"""Rotational symmetry of a part, and the classes of stable poses and yaws it makes equal.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Rotational symmetry of a part, and the classes of stable poses and yaws it makes equal.
 
 A proper rotation g about the COG c is a **symmetry** of the part when the mesh moved by
 x -> c + g (x - c) lies on the mesh again: every moved surface point within
@@ -115,7 +130,8 @@ _SEED = 20260516
 
 @dataclass(frozen=True)
 class SymmetryAxis:
-    """A rotation axis of the group through the COG.
+    """
+    A rotation axis of the group through the COG.
 
     axis : (3,) float   unit direction, part frame, first non-zero component positive
     """
@@ -127,7 +143,8 @@ class SymmetryAxis:
 
 @dataclass(frozen=True)
 class SymmetryGroup:
-    """The proper rotations about the COG that map the part onto itself.
+    """
+    The proper rotations about the COG that map the part onto itself.
 
     rotations : (order, 3, 3) float   part-frame matrices, identity first
     centre : (3,) float   the COG they turn about
@@ -146,17 +163,20 @@ class SymmetryGroup:
 
     @property
     def rotation(self) -> Rotation:
-        """The group as one scipy Rotation holding ``order`` rotations."""
+        """Return the group as one scipy Rotation holding ``order`` rotations."""
         return Rotation.from_matrix(self.rotations)
 
     def stabiliser(self, normal) -> np.ndarray:
-        """Indices of the rotations that fix the direction ``normal`` (3,): turns about it."""
+        """Return the indices of the rotations that fix the direction ``normal`` (3,)."""
         n = _unit(normal, 'normal')
         return np.flatnonzero(self.rotations @ n @ n >= np.cos(self.angle_tolerance))
 
     def yaw_fold(self, normal) -> int:
-        """k: resting on the facet with outward normal ``normal``, the part looks the same after
-        a turn of 2 pi / k about the vertical (1: no yaw symmetry)."""
+        """
+        Return the yaw fold k of the part resting on the facet with outward normal ``normal``.
+
+        The part looks the same after a turn of 2 pi / k about the vertical (1: no yaw symmetry).
+        """
         return len(self.stabiliser(normal))
 
     def yaw_free(self, normal) -> bool:
@@ -190,7 +210,8 @@ class PoseClasses:
 
 @dataclass(frozen=True)
 class PoseMatch:
-    """A measured orientation against a target (pose, yaw), up to the part's symmetry.
+    """
+    A measured orientation against a target (pose, yaw), up to the part's symmetry.
 
     symmetry : (3, 3) float   g with the measured R closest to rest_rotation(target) g
     """
@@ -205,7 +226,7 @@ class PoseMatch:
 
 def part_symmetry(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES
                   ) -> SymmetryGroup:
-    """The rotational symmetry group of ``part`` about its COG (module docstring)."""
+    """Return the rotational symmetry group of ``part`` about its COG (module docstring)."""
     tolerance = float(tolerances.symmetry_distance)
     if not np.isfinite(tolerance) or tolerance <= 0.0:
         raise InvalidArgumentError(f'symmetry_distance must be a positive finite fraction of '
@@ -277,7 +298,7 @@ def part_symmetry(part: PartModel, tolerances: Tolerances = DEFAULT_TOLERANCES
 
 
 def pose_classes(group: SymmetryGroup, poses: Sequence[StablePose]) -> PoseClasses:
-    """The stable poses grouped into classes: i ~ j when some g maps n_i onto n_j."""
+    """Group the stable poses into classes: i ~ j when some g maps n_i onto n_j."""
     if len(poses) == 0:
         raise InvalidArgumentError('pose_classes needs at least one stable pose')
     normals = np.array([pose.normal for pose in poses], dtype=np.float64)
@@ -312,8 +333,11 @@ def pose_classes(group: SymmetryGroup, poses: Sequence[StablePose]) -> PoseClass
 def match_pose(group: SymmetryGroup, poses: Sequence[StablePose], rotation, target_pose: int,
                target_yaw: float = 0.0, tilt_tolerance: float = np.radians(5.0),
                yaw_tolerance: float = np.radians(5.0)) -> PoseMatch:
-    """Whether the measured orientation ``rotation`` ((3, 3) matrix or scipy Rotation, world
-    <- part) is the stable pose ``target_pose`` at yaw ``target_yaw`` [rad] (as in
+    """
+    Tell whether a measured orientation is a target stable pose and yaw, up to symmetry.
+
+    Whether the measured orientation ``rotation`` ((3, 3) matrix or scipy Rotation, world <-
+    part) is the stable pose ``target_pose`` at yaw ``target_yaw`` [rad] (as in
     orientation.rest_rotation) up to the part's symmetry, within ``tilt_tolerance`` and
     ``yaw_tolerance`` [rad].
 
@@ -358,7 +382,7 @@ def match_pose(group: SymmetryGroup, poses: Sequence[StablePose], rotation, targ
 
 
 def wrap_yaw(angle: float) -> float:
-    """An angle wrapped into (-pi, pi]."""
+    """Return an angle wrapped into (-pi, pi]."""
     wrapped = float(np.mod(angle + np.pi, 2.0 * np.pi) - np.pi)
     return np.pi if wrapped == -np.pi else wrapped
 
@@ -396,20 +420,26 @@ class _Surface:
         self.max_order = max(120, 4 * len(self.corners))
 
     def maps_onto_itself(self, rotation) -> bool:
-        """The distance test of ``rotation``: a few corners first, then all of them (they fail
-        most candidates), then a few samples (a corner moved onto a flat face passes), then
-        the rest."""
+        """
+        Run the distance test of ``rotation``, cheapest rejections first.
+
+        A few corners first, then all of them (they fail most candidates), then a few samples (a
+        corner moved onto a flat face passes), then the rest.
+        """
         return all(self.test.within(points @ rotation.T) for points in
                    (self.element_points[:_FIRST_CORNERS], self.corners,
                     self.query[:_FIRST_SAMPLES], self.query[_FIRST_SAMPLES:]) if len(points))
 
     def refined(self, axis, angle):
-        """The rotation by ``angle`` about ``axis``, the axis refitted to the corners the
-        rotation carries near corners (nearer than half their spacing, so the nearest is the
-        one; Kabsch): the test accepts an axis as far off as the tolerance allows (about a
-        round axis, where corners slide along the rim, a lot), and the group closed from such
-        generators would be as far off. The angle stays 2 pi / n. The plain rotation when the
-        refitted one does not pass."""
+        """
+        Return the rotation by ``angle`` about ``axis``, the axis refitted to the corners.
+
+        The axis is refitted to the corners the rotation carries near corners (nearer than
+        half their spacing, so the nearest is the one; Kabsch): the test accepts an axis as far
+        off as the tolerance allows (about a round axis, where corners slide along the rim, a
+        lot), and the group closed from such generators would be as far off. The angle stays
+        2 pi / n. The plain rotation when the refitted one does not pass.
+        """
         rotation = rotation_about(axis, angle)
         gap, match = self.corner_tree.query(self.corners @ rotation.T)
         paired = gap <= np.maximum(self.distance, 0.5 * self.corner_spacing[match])
@@ -426,8 +456,12 @@ class _Surface:
         return refit if self.maps_onto_itself(refit) else rotation
 
     def shares(self, rotations, corners: int = _SCORE_CORNERS) -> np.ndarray:
-        """(r,) for ``rotations`` (r, 3, 3): the share of the first ``corners`` check corners
-        that each carries to within the tolerance of a corner."""
+        """
+        Return (r,) for ``rotations`` (r, 3, 3): the share of check corners each maps onto corners.
+
+        The share of the first ``corners`` check corners that each carries to within the tolerance
+        of a corner.
+        """
         points = self.element_points[:corners]
         if len(rotations) == 0 or len(points) == 0:
             return np.zeros(len(rotations))
@@ -460,7 +494,11 @@ def _second_moments(part):
 
 
 def _line(direction):
-    """Unit direction with its first clearly non-zero component positive (one per line)."""
+    """
+    Return the unit direction with its first clearly non-zero component positive.
+
+    One direction per line.
+    """
     direction = direction / np.linalg.norm(direction)
     lead = direction[np.flatnonzero(np.abs(direction) > 1e-6)[0]]
     return direction if lead > 0 else -direction
@@ -473,9 +511,12 @@ def _directions(vectors, minimum):
 
 
 def _candidates(surface, moments, relative_gap, angle_tolerance):
-    """Candidate axes with the folds their eigenvalue structure allows (module docstring):
-    the unique axis of two equal eigenvalues (None otherwise), and a list of (axis, folds or
-    None for any fold), that unique axis first."""
+    """
+    Return the candidate axes with the folds their eigenvalue structure allows.
+
+    See the module docstring: the unique axis of two equal eigenvalues (None otherwise), and a
+    list of (axis, folds or None for any fold), that unique axis first.
+    """
     values, vectors = np.linalg.eigh(moments)
     gap = relative_gap * values.sum()
     low, high = values[1] - values[0] <= gap, values[2] - values[1] <= gap
@@ -508,11 +549,14 @@ def _candidates(surface, moments, relative_gap, angle_tolerance):
 
 
 def _suggested_folds(surface, axes):
-    """Per unit axis of ``axes`` (c, 3): the folds n that carry a corner onto corners at its
-    radius and height at angles 2 pi / n, from the farthest corner of each of the _SHELLS
-    outermost shells of corners about the axis (a feature whose tessellation is not symmetric
-    within the tolerance still has symmetric corners in another shell). Vectorised over the
-    axes: a round part has thousands of candidates."""
+    """
+    Return, per unit axis of ``axes`` (c, 3), the folds n that carry a corner onto corners.
+
+    The corners at its radius and height at angles 2 pi / n, from the farthest corner of each of
+    the _SHELLS outermost shells of corners about the axis (a feature whose tessellation is not
+    symmetric within the tolerance still has symmetric corners in another shell). Vectorised over
+    the axes: a round part has thousands of candidates.
+    """
     corners, distance = surface.corners, surface.distance
     suggested = [set() for _ in range(len(axes))]
     if len(corners) == 0:
@@ -558,8 +602,12 @@ def _turns(axes, angles):
 
 
 def _likely_axes(surface, proposed):
-    """The _ROUND_AXES candidate lines whose best turn of 2 pi / n, n = 2 to 5 (the folds of
-    T, O and I), carries the most check corners onto corners, in their order."""
+    """
+    Return the _ROUND_AXES candidate lines whose best turn carries most corners onto corners.
+
+    The best turn of 2 pi / n, n = 2 to 5 (the folds of T, O and I), carries the most check
+    corners onto corners, in their order.
+    """
     axes = np.array([axis for axis, _ in proposed])
     folds = np.arange(2, 6)
     shares = surface.shares(_turns(np.repeat(axes, len(folds), axis=0),
@@ -570,9 +618,13 @@ def _likely_axes(surface, proposed):
 
 
 def _ranked_turns(surface, candidates):
-    """With three equal eigenvalues any direction may be an axis of any fold: the candidate
-    (axis, fold) pairs ranked by the share of check corners the turn carries onto corners
-    (then the higher fold), at most _ROUND_TESTS of them, each as (axis, [fold], 0)."""
+    """
+    Rank the candidate (axis, fold) pairs of a part with three equal eigenvalues.
+
+    With three equal eigenvalues any direction may be an axis of any fold: the candidate (axis,
+    fold) pairs ranked by the share of check corners the turn carries onto corners (then the
+    higher fold), at most _ROUND_TESTS of them, each as (axis, [fold], 0).
+    """
     pairs = [(axis, fold) for axis, folds, _ in candidates for fold in folds]
     axes = np.array([axis for axis, _ in pairs])
     folds = np.array([fold for _, fold in pairs])
@@ -582,10 +634,13 @@ def _ranked_turns(surface, candidates):
 
 
 def _complete(group, unique):
-    """No candidate can add to ``group``: it is O or I (no finite rotation group is larger),
-    or the unique axis was tested first and a half turn reverses it (the group is D_n with
-    n the unique axis's fold; another 2-fold axis would combine with this one into a turn
-    about the unique axis that is not in C_n)."""
+    """
+    Tell whether no candidate can add to ``group``.
+
+    It is O or I (no finite rotation group is larger), or the unique axis was tested first and
+    a half turn reverses it (the group is D_n with n the unique axis's fold; another 2-fold axis
+    would combine with this one into a turn about the unique axis that is not in C_n).
+    """
     traces = np.trace(group, axis1=1, axis2=2)
     if len(group) in (24, 60) and (np.abs(traces) < 1e-6).sum() >= 8:
         return True
@@ -615,7 +670,7 @@ def _closure(generators, merge, max_order):
 
 
 def _axes(group, angle_tolerance, surface, axisymmetric_fold):
-    """The group's axes: each non-identity rotation's axis, grouped by line."""
+    """Return the group's axes: each non-identity rotation's axis, grouped by line."""
     lines, counts = [], []
     if len(group) > 1:
         rotvecs = Rotation.from_matrix(group[1:]).as_rotvec()

@@ -1,4 +1,19 @@
-"""Transfer grasps: pick a part resting on a stable pose and set it down on the same pose.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Transfer grasps: pick a part resting on a stable pose and set it down on the same pose.
 
 A transfer (a part that already rests on its goal pose, or one that must only turn about the
 vertical to its goal yaw) is the pivot grasp with s = f: any axis direction a orthogonal to s,
@@ -49,19 +64,26 @@ VERTICAL_FACE_SINE = 1e-6   # a face whose normal is this close to horizontal is
 
 
 def transfer_limits(limits: GripperLimits, neutral_hang: float) -> GripperLimits:
-    """The limits of a transfer grasp from a gripper's pivot-grasp ``limits``: the same reach
-    (opening, fingertips, least axis height), but the COG need only hang ``neutral_hang`` below
-    the axis (nearer, the part hangs neutrally and could end turned any way about it) and no
-    start lever: a transfer turns the part about no axis, so the pivot's least hang (gravity
-    turning the part against the bearing) does not apply; the largest hang is still preferred
-    (transfer_grasp's ranking). In the limits' length unit."""
+    """
+    Return the limits of a transfer grasp from a gripper's pivot-grasp ``limits``.
+
+    The same reach (opening, fingertips, least axis height), but the COG need only hang
+    ``neutral_hang`` below the axis (nearer, the part hangs neutrally and could end turned any
+    way about it) and no start lever: a transfer turns the part about no axis, so the pivot's
+    least hang (gravity turning the part against the bearing) does not apply; the largest hang
+    is still preferred (transfer_grasp's ranking). In the limits' length unit.
+    """
     return replace(limits, min_hang_distance=neutral_hang, min_start_lever=None)
 
 
 def transfer_reachable(part: PartModel, poses, lengths, mu: float, limits: GripperLimits):
-    """``lengths`` (m,) fewest pivot grasps from each pose to the target (UNREACHABLE = -1)
-    with the poses already in the target (0 grasps) that no transfer grasp under ``limits``
-    (transfer_limits) can move to the output marked unreachable: such a part is not fed."""
+    """
+    Mark unreachable the poses in the target that no transfer grasp can move to the output.
+
+    ``lengths`` (m,) fewest pivot grasps from each pose to the target (UNREACHABLE = -1) with
+    the poses already in the target (0 grasps) that no transfer grasp under ``limits``
+    (transfer_limits) can move to the output marked unreachable: such a part is not fed.
+    """
     lengths = np.array(lengths, copy=True)
     for pose_id in np.flatnonzero(lengths == 0):
         try:
@@ -73,8 +95,11 @@ def transfer_reachable(part: PartModel, poses, lengths, mu: float, limits: Gripp
 
 def transfer_axis_directions(part: PartModel, normal, directions: int = DEFAULT_DIRECTIONS,
                              tolerances: Tolerances = DEFAULT_TOLERANCES) -> np.ndarray:
-    """(k, 3) unit axis directions orthogonal to ``normal`` (the resting pose's s), one per
-    line direction: the vertical faces' normals, then ``directions`` uniform ones."""
+    """
+    Return (k, 3) unit axis directions orthogonal to ``normal`` (the resting pose's s).
+
+    One per line direction: the vertical faces' normals, then ``directions`` uniform ones.
+    """
     if isinstance(directions, bool) or not isinstance(directions, (int, np.integer)) or \
             directions < 1:
         raise InvalidArgumentError(f'directions must be a positive integer, got {directions!r}')
@@ -102,8 +127,12 @@ def transfer_axis_directions(part: PartModel, normal, directions: int = DEFAULT_
 def transfer_grasps(part: PartModel, pose: StablePose, limits: GripperLimits = NO_LIMITS,
                     directions: int = DEFAULT_DIRECTIONS, method: str = 'auto',
                     tolerances: Tolerances = DEFAULT_TOLERANCES) -> List[Grasp]:
-    """Every direction's transfer grasp on ``pose`` under ``limits`` (whatever friction it
-    needs), best first by the module's order; empty when no horizontal axis has one."""
+    """
+    Return every direction's transfer grasp on ``pose`` under ``limits``, best first.
+
+    Whatever friction it needs, best first by the module's order; empty when no horizontal axis
+    has one.
+    """
     s = np.asarray(pose.normal, dtype=np.float64)
     found = []
     for axis in transfer_axis_directions(part, s, directions, tolerances):
@@ -118,7 +147,8 @@ def transfer_grasps(part: PartModel, pose: StablePose, limits: GripperLimits = N
 def transfer_grasp(part: PartModel, pose: StablePose, mu: float,
                    limits: GripperLimits = NO_LIMITS, directions: int = DEFAULT_DIRECTIONS,
                    method: str = 'auto', tolerances: Tolerances = DEFAULT_TOLERANCES) -> Grasp:
-    """The best transfer grasp on ``pose`` whose contacts hold at friction ``mu``.
+    """
+    Return the best transfer grasp on ``pose`` whose contacts hold at friction ``mu``.
 
     Returns a Grasp with configuration = pose.normal (the part keeps its pose). Raises
     NoTransferGraspError naming the limit (or the friction) that rules every one out.
@@ -134,8 +164,11 @@ def transfer_grasp(part: PartModel, pose: StablePose, mu: float,
 
 
 def _ranked(grasps, tolerances):
-    """The module's order: least friction (tied), then the largest lambda, then the least
-    opening."""
+    """
+    Return the sort key of the module's order.
+
+    Least friction (tied), then the largest lambda, then the least opening.
+    """
     if not grasps:
         return []
     least = min(grasp.required_mu for grasp in grasps)
@@ -151,8 +184,11 @@ def _ranked(grasps, tolerances):
 
 
 def _why_none(part, pose, mu, limits, found, directions, method, tolerances):
-    """The reason no transfer grasp holds: friction, or the first limit whose removal would
-    give one."""
+    """
+    Return the reason no transfer grasp holds.
+
+    Friction, or the first limit whose removal would give one.
+    """
     if found:
         return (f'every horizontal axis needs friction >= {found[0].required_mu:.3g}, more '
                 f'than mu = {mu:.3g}')
@@ -173,4 +209,3 @@ def _why_none(part, pose, mu, limits, found, directions, method, tolerances):
         if transfer_grasps(part, pose, looser, directions, method, tolerances):
             return 'every one is ruled out by ' + text.format(value)
     return 'no horizontal line above the COG meets the part from both sides'
-

@@ -1,4 +1,19 @@
-"""The transition graph of pivot grasps and multi-step plans (paper Sec. V, VI, VII).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The transition graph of pivot grasps and multi-step plans (paper Sec. V, VI, VII).
 
 Nodes are stable poses; the arc (s, f) carries every accessible single pivot grasp from s to
 f. An arc is feasible at friction mu when its least-friction grasp needs at most mu.
@@ -46,7 +61,7 @@ class Transition:
 
     @property
     def step_grasp(self) -> Optional[Grasp]:
-        """The grasp this arc is executed with."""
+        """Return the grasp this arc is executed with."""
         return self.capture.grasp if self.use_capture else self.grasp
 
     @property
@@ -120,7 +135,7 @@ def check_mu(mu) -> float:
 def transition(part: PartModel, poses: Sequence[StablePose], from_id: int, to_id: int,
                limits: GripperLimits = NO_LIMITS, method: str = 'auto',
                tolerances: Tolerances = DEFAULT_TOLERANCES) -> Transition:
-    """The single-pivot-grasp arc from pose ``from_id`` to pose ``to_id``."""
+    """Return the single-pivot-grasp arc from pose ``from_id`` to pose ``to_id``."""
     start, goal = _pose(poses, from_id), _pose(poses, to_id)
     family = grasp_family(part, start.normal, goal.normal, limits=limits,
                           start_com_height=start.com_height, method=method,
@@ -132,8 +147,11 @@ def transition(part: PartModel, poses: Sequence[StablePose], from_id: int, to_id
 def transition_matrix(part: PartModel, poses: Sequence[StablePose], mu: float,
                       limits: GripperLimits = NO_LIMITS, method: str = 'auto',
                       tolerances: Tolerances = DEFAULT_TOLERANCES) -> TransitionMatrix:
-    """Every arc of the transition graph: O(m^2 n log n), O(m^2 n) for star-shaped parts
-    (see grasp_family's ``method``)."""
+    """
+    Compute every arc of the transition graph.
+
+    O(m^2 n log n), O(m^2 n) for star-shaped parts (see grasp_family's ``method``).
+    """
     mu = check_mu(mu)
     begin = time.perf_counter()
     rows = []
@@ -147,7 +165,8 @@ def transition_matrix(part: PartModel, poses: Sequence[StablePose], mu: float,
 def augmented_matrix(matrix: TransitionMatrix,
                      captures: Mapping[Tuple[int, int], Optional[CaptureGrasp]]
                      ) -> TransitionMatrix:
-    """The transition matrix with capturing grasps added (paper Sec. VI).
+    """
+    Return the transition matrix with capturing grasps added (paper Sec. VI).
 
     Each arc keeps its exact pivot grasp when that holds at the matrix's mu; otherwise it is
     taken by its capturing grasp when that one holds.
@@ -169,8 +188,11 @@ def augmented_matrix(matrix: TransitionMatrix,
 
 
 def plan_lengths(matrix: TransitionMatrix, avoid: Iterable[int] = ()) -> np.ndarray:
-    """(m, m) int: fewest grasps from i to j at the matrix's mu, UNREACHABLE if none, with no
-    pose of ``avoid`` in between (as in shortest_plan)."""
+    """
+    Return the fewest grasps (m, m) int from i to j at the matrix's mu.
+
+    UNREACHABLE if none, with no pose of ``avoid`` in between (as in shortest_plan).
+    """
     avoid = _pose_set(matrix.poses, avoid)
     result = np.full((matrix.m, matrix.m), UNREACHABLE, dtype=int)
     for goal in range(matrix.m):
@@ -181,10 +203,13 @@ def plan_lengths(matrix: TransitionMatrix, avoid: Iterable[int] = ()) -> np.ndar
 
 def shortest_plan(matrix: TransitionMatrix, start: int, goal: int,
                   max_steps: Optional[int] = None, avoid: Iterable[int] = ()) -> Optional[Plan]:
-    """The canonical plan from ``start`` to ``goal``, or None when none exists within
-    ``max_steps`` grasps. No pose of ``avoid`` is passed through on the way (it may still be
-    the start or the goal): e.g. poses in so shallow an energy well that a part set down on
-    them rolls on (CaptureRegions.well_depths)."""
+    """
+    Return the canonical plan from ``start`` to ``goal``, or None.
+
+    None when no plan exists within ``max_steps`` grasps. No pose of ``avoid`` is passed through
+    on the way (it may still be the start or the goal): e.g. poses in so shallow an energy well
+    that a part set down on them rolls on (CaptureRegions.well_depths).
+    """
     _pose(matrix.poses, start)
     _pose(matrix.poses, goal)
     avoid = _pose_set(matrix.poses, avoid)
@@ -197,9 +222,11 @@ def plans_to_goal(part: PartModel, poses: Sequence[StablePose], goal: int, mu: f
                   limits: GripperLimits = NO_LIMITS,
                   tolerances: Tolerances = DEFAULT_TOLERANCES,
                   max_steps: Optional[int] = None) -> Tuple[Dict[int, Optional[Plan]], int]:
-    """Plans from every pose to one goal without the whole matrix (the paper's Sec. VII
-    open question). Arcs are computed only from a pose not yet reached into the last
-    layer reached, so arcs between poses of one layer and arcs away from the goal are
+    """
+    Plan from every pose to one goal without the whole matrix.
+
+    The paper's Sec. VII open question. Arcs are computed only from a pose not yet reached into
+    the last layer reached, so arcs between poses of one layer and arcs away from the goal are
     never computed. Returns the plans (None where unreachable) and the arcs computed.
     """
     mu = check_mu(mu)
@@ -233,8 +260,11 @@ def _matrix_arc(matrix) -> Callable[[int, int], Transition]:
 
 
 def _backward_search(m, goal, arc, mu, avoid=frozenset()):
-    """Layered search towards ``goal``: distance and best bottleneck friction to it. Poses
-    of ``avoid`` get a distance but are not searched on from (no path passes them)."""
+    """
+    Search towards ``goal`` layer by layer: distance and best bottleneck friction to it.
+
+    Poses of ``avoid`` get a distance but are not searched on from (no path passes them).
+    """
     distance = np.full(m, UNREACHABLE, dtype=int)
     bottleneck = np.full(m, np.inf)
     distance[goal] = 0

@@ -1,4 +1,19 @@
-"""Quasi-static tumbling on the Gauss map of the convex hull, and exact pose probabilities.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Quasi-static tumbling on the Gauss map of the convex hull, and exact pose probabilities.
 
 A configuration q is the gravity direction in the part frame with the part just touching the
 table (unit vector, part frame). The COG height is h(q) = max over hull vertices v of
@@ -45,7 +60,8 @@ __all__ = ['GaussMap', 'Saddle', 'TumblePath', 'ContactFeature', 'gauss_map', 't
 
 @dataclass(frozen=True)
 class ContactFeature:
-    """What touches the table: kind 'vertex' (index,), 'edge' (i, j) or 'facet' (facet,).
+    """
+    What touches the table: kind 'vertex' (index,), 'edge' (i, j) or 'facet' (facet,).
 
     ``configuration`` : (3,) float, where the part entered this contact (part frame).
     """
@@ -65,9 +81,11 @@ class TumblePath:
 
     @property
     def rotation(self) -> np.ndarray:
-        """(3, 3) float: the tumble as a rotation Q of the part frame. A part touching the
-        table in orientation R (world <- part) whose gravity direction R^T (0, 0, -1) is
-        ``start`` comes to rest in R @ Q.
+        """
+        Return the tumble as a rotation Q of the part frame, (3, 3) float.
+
+        A part touching the table in orientation R (world <- part) whose gravity direction
+        R^T (0, 0, -1) is ``start`` comes to rest in R @ Q.
 
         Each arc of the path is a turn about a horizontal world axis (rolling over an edge,
         or falling about a vertex in the vertical plane through it and the COG, with no spin
@@ -88,7 +106,8 @@ class TumblePath:
 
 @dataclass(frozen=True)
 class Saddle:
-    """An edge balance point: a saddle of h where the part balances on a hull edge.
+    """
+    An edge balance point: a saddle of h where the part balances on a hull edge.
 
     configuration : (3,) float, part frame. ``poses``: where the part ends when it falls off
     the balance point to either side.
@@ -102,7 +121,8 @@ class Saddle:
 
 @dataclass(frozen=True)
 class GaussMap:
-    """The Gauss map of a part's hull with every vertex region split into final-pose sectors.
+    """
+    The Gauss map of a part's hull with every vertex region split into final-pose sectors.
 
     vertices : (h, 3) float      hull corners relative to the COG, part units
     facet_normals : (F, 3) float outward unit normals of the hull facets
@@ -141,7 +161,7 @@ class GaussMap:
 
     @property
     def bounding_radius(self) -> float:
-        """The largest distance of a hull vertex from the COG (part units)."""
+        """Return the largest distance of a hull vertex from the COG (part units)."""
         return float(np.linalg.norm(self.vertices, axis=1).max())
 
     @cached_property
@@ -157,8 +177,12 @@ class GaussMap:
 
     @property
     def transient(self) -> Tuple[int, ...]:
-        """Ids of the transient poses: wells shallower than transient_depth times the
-        bounding radius, whose parts roll on (their probability is given to rolls_into)."""
+        """
+        Return the ids of the transient poses.
+
+        Wells shallower than transient_depth times the bounding radius, whose parts roll on (their
+        probability is given to rolls_into).
+        """
         return tuple(well.pose_id for well in self.pose_wells if well.transient)
 
     @property
@@ -194,7 +218,8 @@ _NO_CHANGES.setflags(write=False)
 @njit(cache=True)
 def _propagate(final, tip_facet, tip_vertex, region, ptr, exits, crease, inside, arc_from,
                arc_to, arc_vertex, lower, through):
-    """Fixed point of the single-pose labels (in place).
+    """
+    Compute the fixed point of the single-pose labels (in place).
 
     final (F,): pose of each facet, -1 unknown. region (h,): pose of a single-pose region,
     UNKNOWN, MIXED (all exit arcs known, several poses: needs exact sectors) or EXACT.
@@ -250,7 +275,8 @@ def _propagate(final, tip_facet, tip_vertex, region, ptr, exits, crease, inside,
 
 
 def spherical_triangle_area(a, b, c) -> np.ndarray:
-    """Area of the spherical triangles (a, b, c) (Van Oosterom and Strackee).
+    """
+    Area of the spherical triangles (a, b, c) (Van Oosterom and Strackee).
 
     a, b, c : (..., 3) unit vectors;  returns (...,) float in [0, 2 pi)
     """
@@ -269,7 +295,8 @@ def gauss_map(part: PartModel, poses: Optional[Sequence[StablePose]] = None,
               hull: Optional[ConvexHullModel] = None,
               tolerances: Tolerances = DEFAULT_TOLERANCES,
               transient_depth: float = 0.0) -> GaussMap:
-    """Build the Gauss map of ``part``'s hull and its exact basins.
+    """
+    Build the Gauss map of ``part``'s hull and its exact basins.
 
     ``poses`` and ``hull`` default to stable_poses(part) and convex_hull(part); pass them
     when already computed (the hull is then not rebuilt). The flow is built on every local
@@ -289,7 +316,8 @@ def gauss_map(part: PartModel, poses: Optional[Sequence[StablePose]] = None,
 
 
 def settled_pose(gauss: GaussMap, configurations) -> np.ndarray:
-    """The stable pose each configuration tumbles to, from the exact sectors (vectorised).
+    """
+    Return the stable pose each configuration tumbles to, from the exact sectors (vectorised).
 
     configurations : (k, 3) or (3,) float (normalised here);  returns (k,) int
     """
@@ -309,13 +337,17 @@ def settled_pose(gauss: GaussMap, configurations) -> np.ndarray:
 
 def pose_probabilities(part: PartModel, poses: Optional[Sequence[StablePose]] = None,
                        tolerances: Tolerances = DEFAULT_TOLERANCES) -> np.ndarray:
-    """(m,) float: exact quasi-static probability of each stable pose for a uniformly random
-    drop orientation (basin area / 4 pi)."""
+    """
+    Return the exact quasi-static probability (m,) of each stable pose for a random drop.
+
+    A uniformly random drop orientation (basin area / 4 pi).
+    """
     return gauss_map(part, poses, tolerances).probabilities()
 
 
 def tumble(gauss: GaussMap, configuration, max_events: int = 100000) -> TumblePath:
-    """Event-driven quasi-static tumble from ``configuration`` (3,) to a stable pose.
+    """
+    Event-driven quasi-static tumble from ``configuration`` (3,) to a stable pose.
 
     Exact: each step follows a great circle to the next contact event. A configuration exactly
     on a balance point (vertex or edge equilibrium) leaves it towards the region's first corner.
@@ -389,8 +421,12 @@ def tumble(gauss: GaussMap, configuration, max_events: int = 100000) -> TumblePa
 # --- tumbling steps ------------------------------------------------------------------------
 
 def _first_contact(verts, v, origin, direction, theta0, theta_max, tol, exclude=()):
-    """Follow q(t) = cos t origin + sin t direction from t = theta0 while vertex v is lowest;
-    return the configuration where another vertex first becomes as low, and its index."""
+    """
+    Follow q(t) from t = theta0 while vertex v is lowest, to the next vertex as low.
+
+    q(t) = cos t origin + sin t direction; return the configuration where another vertex first
+    becomes as low, and its index.
+    """
     difference = verts[v] - verts
     a = difference @ origin
     b = difference @ direction
@@ -415,7 +451,7 @@ def _first_contact(verts, v, origin, direction, theta0, theta_max, tol, exclude=
 
 
 def _classify(gauss, q, active):
-    """The motion from q given the lowest vertices ``active``."""
+    """Classify the motion from q given the lowest vertices ``active``."""
     verts = gauss.vertices
     if len(active) == 1:
         return ('vertex', (int(active[0]),))
@@ -454,7 +490,11 @@ def _facet_exit(gauss, facet):
 
 
 def _nearest_boundary_feature(verts, corner_ids, normal):
-    """The edge or vertex of a facet nearest the COG projected onto it (the COG is the origin)."""
+    """
+    Return the edge or vertex of a facet nearest the COG projected onto it.
+
+    The COG is the origin.
+    """
     polygon = verts[corner_ids]
     best = (np.inf, None, None)
     for k in range(len(corner_ids)):
@@ -607,7 +647,7 @@ class _Builder:
         return tuple(p if p is not None else np.zeros(0, dtype=int) for p in polygons)
 
     def _ordered_corners(self, facet, ids):
-        """The facet's corners counter-clockwise about its outward normal."""
+        """Return the facet's corners counter-clockwise about its outward normal."""
         ids = np.array(sorted(set(ids)), dtype=int)
         normal = self.normals[facet]
         helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
@@ -631,8 +671,11 @@ class _Builder:
         return np.mod(angle + np.pi, 2.0 * np.pi) - np.pi
 
     def build(self, transient_depth: float) -> GaussMap:
-        """The flow to the wells, then each well's label replaced by the pose its part ends
-        on (merge_wells)."""
+        """
+        Build the flow to the wells, then replace each well's label by the pose its part ends on.
+
+        The replacement is merge_wells.
+        """
         self._propagate_uniform_labels()
         limit = sys.getrecursionlimit()
         sys.setrecursionlimit(max(limit, 20 * len(self.verts) + 1000))
@@ -672,8 +715,12 @@ class _Builder:
                         transient_depth=transient_depth)
 
     def _crease_geometry(self):
-        """Per arc: crease (both sides slide into the edge), balance point inside the arc,
-        the balance point (A, 3) and the lower end facet."""
+        """
+        Return the crease geometry per arc.
+
+        Per arc: crease (both sides slide into the edge), balance point inside the arc, the balance
+        point (A, 3) and the lower end facet.
+        """
         if self._creases is None:
             self._creases = self._compute_crease_geometry()
         return self._creases
@@ -695,9 +742,13 @@ class _Builder:
         return crease, inside, balance, lower
 
     def _arc_charts(self):
-        """Per arc: its ends in the chart of the region across it ((A, 2, 2)) with their
-        angles ((A, 2)), and where the balance point lies along the chord in the owner's chart
-        ((A,), meaningful for crease arcs)."""
+        """
+        Return each arc's ends in the chart of the region across it.
+
+        Per arc: its ends in the chart of the region across it ((A, 2, 2)) with their angles
+        ((A, 2)), and where the balance point lies along the chord in the owner's chart ((A,),
+        meaningful for crease arcs).
+        """
         if self._arc_chart_cache is None:
             _, _, balance, _ = self._crease_geometry()
             ends = np.stack([self.normals[self.arc_from], self.normals[self.arc_to]], axis=1)
@@ -718,9 +769,12 @@ class _Builder:
         return self._arc_chart_cache
 
     def _propagate_uniform_labels(self):
-        """Vectorised first pass: the final pose of every facet and vertex region whose flow
-        reaches a single pose, by fixed-point iteration; the rest is left to the exact
-        sector computation."""
+        """
+        Label every region whose flow reaches a single pose (vectorised first pass).
+
+        The final pose of every facet and vertex region whose flow reaches a single pose, by
+        fixed-point iteration; the rest is left to the exact sector computation.
+        """
         verts, normals = self.verts, self.normals
         n_facets, h = len(normals), len(verts)
         final = self.facet_well.copy()
@@ -828,8 +882,11 @@ class _Builder:
         self.facet_final[known] = final[known]
 
     def _saddles(self):
-        """Every edge balance point inside its arc, with the wells on its two sides, and the
-        facets at its arc's two ends."""
+        """
+        Return every edge balance point inside its arc, with the wells on its two sides.
+
+        Also the facets at its arc's two ends.
+        """
         crease, inside, balance, _ = self._crease_geometry()
         chosen = np.flatnonzero(crease & inside)
         heights = np.einsum('ij,ij->i', self.verts[self.owner[chosen]], balance[chosen])
@@ -885,8 +942,12 @@ class _Builder:
         return result
 
     def arc_labels(self, v, k):
-        """Labels along exit arc k of region v: (fractions of the chart chord from corner k to
-        corner k + 1 where the label changes, labels of the pieces)."""
+        """
+        Return the labels along exit arc k of region v.
+
+        (fractions of the chart chord from corner k to corner k + 1 where the label changes, labels
+        of the pieces).
+        """
         key = (v, k)
         if key in self.arcs:
             return self.arcs[key]
@@ -915,8 +976,11 @@ class _Builder:
         return result
 
     def pull_back(self, arc):
-        """Labels along exit arc ``arc`` (global index) through which the flow passes into
-        the region across it."""
+        """
+        Return the labels along exit arc ``arc`` (global index) the flow passes through.
+
+        Through the arc, the flow passes into the region across it.
+        """
         v, w = int(self.owner[arc]), int(self.arc_vertex[arc])
         target = self.region_sectors(w)
         if len(target.changes) == 0:
@@ -1001,7 +1065,8 @@ class _Builder:
 
 @dataclass(frozen=True)
 class _RegionSectors:
-    """The sectors of one vertex region, by angle about p_v relative to the region's centre.
+    """
+    The sectors of one vertex region, by angle about p_v relative to the region's centre.
 
     lows : (k,) float ascending sector start angles (the first is the lowest angle of the region)
     labels : (k,) int final pose per sector;  areas : (k,) float steradians
@@ -1038,8 +1103,13 @@ def _merge_labels(fractions, labels):
 
 @njit(cache=True)
 def _ray_hits(chart, allowed, angles, farthest):
-    """For rays at ``angles``, the allowed edge hit farthest (or nearest) and the fraction
-    along it. chart : (n, 2);  allowed : (n,) bool;  angles : (r,)  ->  (r,) int, (r,) float"""
+    """
+    Return, for rays at ``angles``, the allowed edge hit farthest (or nearest).
+
+    Also the fraction along it.
+
+    chart : (n, 2);  allowed : (n,) bool;  angles : (r,)  ->  (r,) int, (r,) float
+    """
     n = chart.shape[0]
     best = np.zeros(len(angles), np.int64)
     fraction = np.full(len(angles), 0.5)
@@ -1101,8 +1171,12 @@ def _lift_point(frame, x, y):
 
 @njit(cache=True)
 def _sector_areas(chart, frame, reference, lows, highs, exit_k, entry_k, origin_inside):
-    """Area of each angular sector [low, high] of a vertex region: the spherical triangle from
-    p_v to the exit edge, less the one to the entry edge when p_v lies outside the region."""
+    """
+    Return the area of each angular sector [low, high] of a vertex region.
+
+    The spherical triangle from p_v to the exit edge, less the one to the entry edge when p_v
+    lies outside the region.
+    """
     low_exit = _ray_on_edges(chart, exit_k, lows + reference)
     high_exit = _ray_on_edges(chart, exit_k, highs + reference)
     low_entry = _ray_on_edges(chart, entry_k, lows + reference)
@@ -1122,8 +1196,12 @@ def _sector_areas(chart, frame, reference, lows, highs, exit_k, entry_k, origin_
 
 @njit(cache=True)
 def _pulled_back_fractions(ends, angles, frame_across, frame_own, start, end):
-    """Where rays at ``angles`` in the chart across an arc meet the arc (ends (2, 2) in that
-    chart), as fractions along the arc's chord in the owner's chart (start, end: (3,))."""
+    """
+    Return where rays at ``angles`` in the chart across an arc meet the arc.
+
+    The arc's ends are (2, 2) in that chart; the result is fractions along the arc's chord in
+    the owner's chart (start, end: (3,)).
+    """
     ax, ay = ends[0, 0], ends[0, 1]
     ex, ey = ends[1, 0] - ax, ends[1, 1] - ay
     s_local = frame_own @ start
@@ -1183,7 +1261,8 @@ def _edge_facet_map(owner, vertex, start, end):
 
 
 def _hull_topology(triangles, triangle_facet, n_points):
-    """Corners and arcs of the merged-facet hull's Gauss map.
+    """
+    Corners and arcs of the merged-facet hull's Gauss map.
 
     triangles : (t, 3) int counter-clockwise from outside;  triangle_facet : (t,) int
     A corner is a hull vertex where at least three merged facets meet; vertices inside a facet
