@@ -12,8 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Session isolation for every test directory of the workspace: each pytest run takes a DDS
-domain of its own, so that parallel runs on one machine never see each other's nodes.
+"""
+Session isolation for every test directory of the workspace.
+
+Each pytest run takes a DDS domain of its own, so that parallel runs on one machine never see
+each other's nodes.
 
 ROS_DOMAIN_ID decides: unset or 0 (the default domain, shared with every ROS process on the
 machine) stops the run with an error unless ``--ros-domain-id auto`` asks for a free one;
@@ -57,8 +60,12 @@ def _lock(domain_id):
 
 
 def take_domain(requested):
-    """The domain id for ``requested`` ('auto', an id as text, or None/'' for unset), locked;
-    raises pytest.UsageError naming the problem."""
+    """
+    Return the domain id for ``requested``, locked, and its lock file.
+
+    ``requested`` is 'auto', an id as text, or None/'' for unset; raise pytest.UsageError naming
+    the problem.
+    """
     if requested in (None, '', '0'):
         raise pytest.UsageError(
             'ROS_DOMAIN_ID is unset or 0, the default DDS domain every ROS process on this '
@@ -104,7 +111,6 @@ def pytest_report_header(config):
         f'ROS_DOMAIN_ID={domain_id} (locked: {LOCK_FILE.format(domain_id)})'
 
 
-
 def pytest_unconfigure(config):
     handle = _held.pop('handle', None)
     if handle is not None:
@@ -113,7 +119,7 @@ def pytest_unconfigure(config):
 
 @pytest.fixture(scope='session', autouse=True)
 def ros_domain_id():
-    """The DDS domain this session took (also in os.environ['ROS_DOMAIN_ID'])."""
+    """Return the DDS domain this session took (also in os.environ['ROS_DOMAIN_ID'])."""
     assert os.environ.get('ROS_DOMAIN_ID') == str(_held['domain_id']), \
         'ROS_DOMAIN_ID changed after the session took its domain'
     return _held['domain_id']

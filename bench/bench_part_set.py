@@ -1,4 +1,19 @@
-"""Part-set benchmark (not a test): the whole cell on part types it was not tuned on.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Part-set benchmark (not a test): the whole cell on part types it was not tuned on.
 
 Writes bench/part_set.py's parts (generated families and real CAD meshes, YAMLs with only mesh,
 units, mu, density and default_target_pose) to a parts directory, then for each part type:
@@ -48,7 +63,7 @@ def run_cell(part_type, parts_dir, parts, seed, out, namespace):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--parts', type=int, default=12, help='parts dropped per type')
     parser.add_argument('--only', default='', help='comma-separated part types')
     parser.add_argument('--parts-dir', default='out/bench/part_set/parts')

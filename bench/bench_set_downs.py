@@ -1,4 +1,19 @@
-"""Set-down benchmark (not a test): the executor's plans replayed in a bare PyBullet cell.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Set-down benchmark (not a test): the executor's plans replayed in a bare PyBullet cell.
 
 For each sample part, random starts (every stable pose but the target in turn, random yaw and
 spot in the pick zone) are planned as the cell's planner plans them (the cell gripper with the
@@ -29,8 +44,11 @@ from pivot_planner.ros_support import default_parts_dir
 
 
 def executor_defaults():
-    """The output place, regrasp spot [m] and yaw tolerance [rad] of the cell's parameter
-    file (pivot_bringup config/cell.yaml)."""
+    """
+    Return the output place, regrasp spot [m] and yaw tolerance [rad] of the cell.
+
+    As the cell's parameter file (pivot_bringup config/cell.yaml) sets them.
+    """
     values = node_parameters('executor')
     return ((values['place_x'], values['place_y']), (values['regrasp_x'], values['regrasp_y']),
             values['yaw_tolerance'])

@@ -1,4 +1,19 @@
-"""Throughput benchmark (not a test): predicted from the geometry against measured in the cell.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Throughput benchmark (not a test): predicted from the geometry against measured in the cell.
 
 For each sample part a stream of parts runs through the four-process cell (pivot-feeder-demo's
 DemoRun). Each part gets grasp cycles: one per pivot grasp of its plan, the last of which sets
@@ -85,7 +100,7 @@ def arm_times(states):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--parts', type=int, default=20)
     parser.add_argument('--out', default='out/bench/throughput')
     parser.add_argument('--report', default=None)

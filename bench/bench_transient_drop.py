@@ -1,5 +1,22 @@
-"""Transient-pose drop study (not a test): on which facets do parts really come to rest on a
-belt, and how deep are those facets' energy wells?
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Transient-pose drop study (not a test): where parts really come to rest on a belt.
+
+On which facets do parts really come to rest on a belt, and how deep are those facets'
+energy wells?
 
 Parts are dropped in PyBullet onto the workcell's belt (pivot_workcell_sim.belt.Belt: the treadmill
 box with SAT contacts, friction 0.8, time step 1/240 s, 100 solver iterations), from random
@@ -69,8 +86,11 @@ class BeltWorld:
         pybullet.stepSimulation(physicsClientId=self.client)
 
     def settle(self, max_seconds=3.0, calm=0.25):
-        """Step until the part has moved slower than 5 mm/s and 0.05 rad/s (relative to the
-        belt) for ``calm`` seconds."""
+        """
+        Step until the part has moved slower than 5 mm/s and 0.05 rad/s for ``calm`` seconds.
+
+        The speeds are relative to the belt.
+        """
         quiet = 0
         for _ in range(int(max_seconds / STEP)):
             self.step()
@@ -134,7 +154,7 @@ def study(name, mesh, drops, height, seed):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--drops', type=int, default=40)
     parser.add_argument('--height', type=float, default=0.01, help='drop height [m]')
     parser.add_argument('--shapes', default=None,

@@ -1,5 +1,21 @@
-"""Pose-probability benchmark (not a test): exact quasi-static basins against
-trimesh.poses.compute_stable_poses and against PyBullet drops.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Pose-probability benchmark (not a test): exact quasi-static basins against others.
+
+Against trimesh.poses.compute_stable_poses and against PyBullet drops.
 
 For each part: the exact probabilities (time), trimesh's sampled estimate (time, matched to our
 poses by normal), and for the library parts N gentle PyBullet releases (at rest, lowest point
@@ -29,7 +45,7 @@ DIFFERENTIAL = os.path.join(pybullet_data.getDataPath(), 'differential')
 
 
 def ellipsoid_hull(facets_wanted=5000, seed=3):
-    """A convex hull of random points on an ellipsoid: about 2 (k - 2) triangular facets."""
+    """Return a convex hull of random points on an ellipsoid: about 2 (k - 2) triangular facets."""
     points = np.random.default_rng(seed).normal(size=(facets_wanted // 2 + 2, 3))
     points /= np.linalg.norm(points, axis=1)[:, None]
     mesh = trimesh.convex.convex_hull(points * [10.0, 13.0, 17.0])
@@ -72,7 +88,7 @@ def tv(a, b):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--drops', type=int, default=2000)
     parser.add_argument('--out', default=None)
     args = parser.parse_args()
@@ -95,7 +111,8 @@ def main():
             runs.append(time.perf_counter() - begin)
         sampled, trimesh_seconds, trimesh_count = trimesh_probabilities(part, poses)
         timing.append(f'| {name} | {len(hull.facets)} | {len(poses)} | {min(runs):.3f} | '
-                      f'{trimesh_seconds:.2f} | {trimesh_count} | {tv(probability, sampled):.3f} |')
+                      f'{trimesh_seconds:.2f} | {trimesh_count} | '
+                      f'{tv(probability, sampled):.3f} |')
         print(timing[-1], flush=True)
         if physics:
             gentle = drop_frequencies(part, poses, args.drops, 1e-4, seed=1)

@@ -1,5 +1,23 @@
-"""Workcell benchmark (not a test): real-time factor of the headless sim with 10 parts on
-the moving belt, and the simulated cycle time of one pivot grasp, pick to place."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Workcell benchmark (not a test): the sim's real-time factor and a pivot's cycle time.
+
+The real-time factor of the headless sim with 10 parts on the moving belt, and the simulated
+cycle time of one pivot grasp, pick to place.
+"""
 
 import argparse
 import os

@@ -1,6 +1,23 @@
-"""A set of part types that none of the cell's tuning has seen: generated families and real CAD
-meshes, each written as a parts library (mesh + a YAML with only `mesh`, `units`, `mu`,
-`density` and `default_target_pose`, as a new user would write it).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A set of part types that none of the cell's tuning has seen.
+
+Generated families and real CAD meshes, each written as a parts library (mesh + a YAML with
+only `mesh`, `units`, `mu`, `density` and `default_target_pose`, as a new user would write
+it).
 
 Families (issue 16): thin plates 6-12 mm thick, crosses and L-brackets, rings and couplings,
 parts with through-holes and deep notches, prisms of 5-12 sides, tall parts; real meshes: parts
@@ -37,7 +54,7 @@ def _extrude(polygon, height):
 
 
 def _profiles():
-    """name -> (mesh in mm, mu, density [kg/m^3], what it is)."""
+    """Return name -> (mesh in mm, mu, density [kg/m^3], what it is)."""
     plates = {
         'plate_8': (trimesh.creation.box([45.0, 30.0, 8.0]), 0.5, 2700.0,
                     'thin aluminium plate 45 x 30 x 8 mm'),
@@ -75,7 +92,8 @@ def _profiles():
 
 REAL = {
     # name -> (pybullet_data differential mesh, mu, density, what it is)
-    'pinion': ('diff_pinion.stl', 0.5, 7800.0, 'bevel pinion of the differential (14.8k triangles)'),
+    'pinion': ('diff_pinion.stl', 0.5, 7800.0,
+               'bevel pinion of the differential (14.8k triangles)'),
     'spider_gear': ('diff_spider.stl', 0.5, 7800.0, 'spider gear of the differential'),
     'side_gear': ('diff_side.stl', 0.5, 7800.0, 'side gear of the differential'),
     'diff_arm': ('diff_arm.stl', 0.5, 2700.0, 'arm of the differential, 50 mm long'),
@@ -111,7 +129,7 @@ def write_part_set(directory, only=None):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('out')
     parser.add_argument('--only', default='', help='comma-separated part names')
     args = parser.parse_args()

@@ -1,4 +1,19 @@
-"""Rewrite the build-machine paths that the ROS 2 Jazzy wheels hard-code in CMake files.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Rewrite the build-machine paths that the ROS 2 Jazzy wheels hard-code in CMake files.
 
 The wheels' exported CMake targets name /opt/python/cp311-cp311/... as include directories;
 CMake refuses a target whose include directory does not exist, so interface packages fail

@@ -1,7 +1,25 @@
-"""Warm the caches a first run would otherwise fill on its hot path (run by setup.sh after a
-build): the planner's numba kernels (compiled once into the installed package's __pycache__,
-6-10 s on first use) and the convex decompositions of the bundled parts' collision shapes
-(CoACD, seconds to tens of seconds per non-convex part, cached on disk per mesh hash)."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Warm the caches a first run would otherwise fill on its hot path.
+
+Run by setup.sh after a build: the planner's numba kernels (compiled once into the installed
+package's __pycache__, 6-10 s on first use) and the convex decompositions of the bundled
+parts' collision shapes (CoACD, seconds to tens of seconds per non-convex part, cached on
+disk per mesh hash).
+"""
 
 import os
 import sys

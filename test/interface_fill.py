@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Deterministic, non-default values for every field of a ROS 2 message type (introspection)."""
 
 import importlib
@@ -26,9 +40,10 @@ def message_class(type_name):
 
 
 def fill(message_type, seed=1):
-    """An instance of ``message_type`` whose every field differs from its default."""
+    """Return an instance of ``message_type`` whose every field differs from its default."""
     message = message_type()
-    for index, (field, kind) in enumerate(sorted(message_type.get_fields_and_field_types().items())):
+    fields = sorted(message_type.get_fields_and_field_types().items())
+    for index, (field, kind) in enumerate(fields):
         key = seed * 31 + index
         # A bool has one value besides its default: a fixed pattern would leave half of them
         # at the default, where a field lost on the wire goes unnoticed.

@@ -1,5 +1,23 @@
-"""The other OS process of the interface round trip: publishes, serves and acts on every
-pivot_msgs interface with values from interface_fill, until terminated."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The other OS process of the interface round trip.
+
+It publishes, serves and acts on every pivot_msgs interface with values from interface_fill,
+until terminated.
+"""
 
 import importlib
 import sys

@@ -1,8 +1,25 @@
-"""A PyBullet table for pivot-grasp physics checks: the part rests on a stable pose, is hinged
-at two planned contacts (point-to-point constraints, pybullet.md model B), lifted, lowered and
-released. The part body (pivot_workcell_sim.part_body) collides as its convex hull, or as
-its convex decomposition when non-convex, with the mesh's exact mass, COM and principal
-inertia."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A PyBullet table for pivot-grasp physics checks.
+
+The part rests on a stable pose, is hinged at two planned contacts (point-to-point
+constraints, pybullet.md model B), lifted, lowered and released. The part body
+(pivot_workcell_sim.part_body) collides as its convex hull, or as its convex decomposition
+when non-convex, with the mesh's exact mass, COM and principal inertia.
+"""
 
 import numpy as np
 import pybullet as p

@@ -1,5 +1,23 @@
-"""An exception that escapes a callback is logged and the node spins on (run_node's
-spin_once_guarded); the executor's own callbacks and services catch theirs and answer."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test that an exception escaping a callback is logged and the node spins on.
+
+As run_node's spin_once_guarded does; the executor's own callbacks and services catch theirs
+and answer.
+"""
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor

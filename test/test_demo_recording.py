@@ -1,8 +1,26 @@
-"""pivot-feeder-demo --record (issue 18): a 3-part demo run of the real cell writes an MCAP
-file that mcap_ros2 reads back, every cell topic in it with its rosbag2-style schema, counts
-consistent with the demo's report (one feeder event per part with an outcome), decodable
-messages; and the same run's /diagnostics, as the recorder subscribed to them, carry each of
-the four nodes' status with the cell's namespace as hardware_id."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test pivot-feeder-demo --record (issue 18).
+
+A 3-part demo run of the real cell writes an MCAP file that mcap_ros2 reads back, every cell
+topic in it with its rosbag2-style schema, counts consistent with the demo's report (one
+feeder event per part with an outcome), decodable messages; and the same run's
+/diagnostics, as the recorder subscribed to them, carry each of the four nodes' status with
+the cell's namespace as hardware_id.
+"""
 
 from collections import Counter, defaultdict
 import re

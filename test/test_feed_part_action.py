@@ -1,7 +1,25 @@
-"""The executor's feed_part action: one detected part fed on request (feeding stopped), with
-feedback while it runs and the part's outcome as the result. The part is dropped resting on
-its stable pose 2, one pivot grasp from the target pose 0, and must be fed: the ground truth
-rests on pose 0 at the goal's yaw."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the executor's feed_part action.
+
+One detected part fed on request (feeding stopped), with feedback while it runs and the
+part's outcome as the result. The part is dropped resting on its stable pose 2, one pivot
+grasp from the target pose 0, and must be fed: the ground truth rests on pose 0 at the goal's
+yaw.
+"""
 
 import os
 import threading

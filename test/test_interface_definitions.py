@@ -1,7 +1,25 @@
-"""The generated pivot_msgs Python types against their .msg/.srv/.action files parsed here,
-independently of rosidl: the same fields in the same order with the same types, the same
-constants; every file is built (CMakeLists lists it); and the round trip's filled values set
-every field away from its default, so that a field lost on the wire would be noticed."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the generated pivot_msgs Python types against their interface files.
+
+Against their .msg/.srv/.action files parsed here, independently of rosidl: the same fields
+in the same order with the same types, the same constants; every file is built (CMakeLists
+lists it); and the round trip's filled values set every field away from its default, so that
+a field lost on the wire would be noticed.
+"""
 
 import pathlib
 import re
@@ -24,7 +42,7 @@ PRIMITIVES = {'bool': 'boolean', 'byte': 'octet', 'char': 'uint8', 'float32': 'f
 
 
 def _idl_type(text):
-    """The get_fields_and_field_types() spelling of a .msg field type."""
+    """Return the get_fields_and_field_types() spelling of a .msg field type."""
     array = re.fullmatch(r'(.+)\[(<=)?(\d*)\]', text)
     if array:
         inner, bounded, size = array.groups()
@@ -57,7 +75,7 @@ def _parse(lines):
 
 
 def _sections(relative):
-    """{generated class: section text lines} for one interface file."""
+    """Return {generated class: section text lines} for one interface file."""
     path = SOURCE / relative
     kind, name = path.suffix[1:], path.stem
     parts, current = [[]], None

@@ -1,8 +1,24 @@
-"""package.xml of each ament_python package declares what its code imports, with rosdep keys.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+package.xml of each ament_python package declares what its code imports, with rosdep keys.
 
 ROS-free: the imports are read from the sources with `ast`, the dependencies from package.xml.
 A module not in the table below fails the test, so a new import needs a decision here (and a
-dependency there)."""
+dependency there).
+"""
 
 import ast
 import os
@@ -83,8 +99,12 @@ def test_no_unresolvable_rosdep_keys(package):
 
 
 def test_the_executor_imports_no_simulator():
-    """A real workcell installs pivot_executor without PyBullet (issue 18): neither the
-    executor's code nor its package.xml may reach the simulator."""
+    """
+    Check that the executor imports no simulator.
+
+    A real workcell installs pivot_executor without PyBullet (issue 18): neither the executor's
+    code nor its package.xml may reach the simulator.
+    """
     modules = imported_modules('pivot_executor')
     assert not modules & {'pybullet', 'pybullet_data', 'coacd', 'pivot_workcell_sim'}, modules
     assert not declared('pivot_executor') & {'python3-pybullet-pip', 'pivot_workcell_sim'}

@@ -1,6 +1,22 @@
-"""Physics check of optimal pivot grasps in PyBullet: the part, hinged on the planned grasp
-axis and lifted, swings until gravity points along the goal normal f in the part frame, and
-set down it rests on face f.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Physics check of optimal pivot grasps in PyBullet.
+
+The part, hinged on the planned grasp axis and lifted, swings until gravity points along the
+goal normal f in the part frame, and set down it rests on face f.
 
 The hinge is two point-to-point constraints at the planned contacts (pybullet.md, model B);
 the part body (pivot_workcell_sim.part_body) collides as its convex hull, or as its convex
@@ -30,7 +46,8 @@ SMALL_HANG_GRASPS = {'notched_block': 0, 'chamfered_block': 8, 'motor_cover': 3}
 
 
 def simulate_pivot(part, poses, transition, density):
-    """Rest on the start pose, hinge at the planned contacts, lift, settle, set down, release.
+    """
+    Rest on the start pose, hinge at the planned contacts, lift, settle, set down, release.
 
     Returns the hang error [deg] (gravity in the part frame against the goal normal) and the
     gravity direction in the part frame at the end.

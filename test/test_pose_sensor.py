@@ -1,7 +1,24 @@
-"""The pose_sensor node on ground truth from PyBullet: exact detections without noise, the
-stable pose class right for every resting part of three types (checked against the contact
-points of the physics), parameter-true noise and fault statistics, field of view, moving and
-leaning parts, stable ids, latency."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the pose_sensor node on ground truth from PyBullet.
+
+Exact detections without noise, the stable pose class right for every resting part of three
+types (checked against the contact points of the physics), parameter-true noise and fault
+statistics, field of view, moving and leaning parts, stable ids, latency.
+"""
 
 import os
 import threading
@@ -38,7 +55,7 @@ def _library_part(part_type):
 
 
 def _resting_pose_from_contacts(client, handle, poses, ground):
-    """The stable pose whose support plane holds every contact point (independent truth)."""
+    """Return the stable pose whose support plane holds every contact point (independent truth)."""
     contacts = p.getContactPoints(handle.body_id, ground, physicsClientId=client)
     if len(contacts) < 3:
         return None
@@ -105,8 +122,12 @@ class SensorGraph:
     """The sensor node and a truth publisher / detection listener, spun in the background."""
 
     def __init__(self, parameters, namespace, publish_truth=True, states=()):
-        """``states``: the truth published from the start (set before the first publication,
-        so that no frame exposes an empty world)."""
+        """
+        Start the sensor node, the truth publisher and the detection listener.
+
+        ``states``: the truth published from the start (set before the first publication, so that
+        no frame exposes an empty world).
+        """
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.sensor = PoseSensorNode(context=self.context, namespace=namespace,
@@ -136,10 +157,13 @@ class SensorGraph:
             self.frames.append((time.time(), message))
 
     def expose_in_sim_time(self, count):
-        """``count`` frames of ``self.states`` on sim time (the sensor needs use_sim_time):
-        a clock ticks 10 ms of sim time each 5 ms of wall time from 100 s, and the truth is
+        """
+        Expose ``count`` frames of ``self.states`` on sim time (the sensor needs use_sim_time).
+
+        A clock ticks 10 ms of sim time each 5 ms of wall time from 100 s, and the truth is
         stamped 1 s + k ms for the k-th frame, published once the frame before has come. The
-        noise of a frame is drawn from (seed, exposure stamp): the same frames on every run."""
+        noise of a frame is drawn from (seed, exposure stamp): the same frames on every run.
+        """
         from rosgraph_msgs.msg import Clock
         clock = self.peer.create_publisher(Clock, '/clock', 10)
         ticks = [10000]
