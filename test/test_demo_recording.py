@@ -17,7 +17,8 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 NAMESPACE = '/recorded'
 PARTS = 3
 CELL_TOPICS = ('feeder_events', 'executor_state', 'part_detections', 'part_states',
-               'motion_status', 'joint_states', 'gripper_command', 'arm_command', 'clock')
+               'motion_status', 'joint_states', 'gripper_command',
+               'arm_controller/joint_trajectory', 'clock')
 NODES = ('pivot_planner', 'pose_sensor', 'workcell_sim', 'executor')
 
 

@@ -25,6 +25,7 @@ PROVIDERS = {
     'geometry_msgs': 'geometry_msgs', 'rcl_interfaces': 'rcl_interfaces',
     'std_msgs': 'std_msgs', 'visualization_msgs': 'visualization_msgs',
     'sensor_msgs': 'sensor_msgs', 'rosgraph_msgs': 'rosgraph_msgs',
+    'trajectory_msgs': 'trajectory_msgs',
     'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil', 'shapely': 'python3-shapely',
     'trimesh': 'python3-trimesh-pip', 'pybullet': 'python3-pybullet-pip',

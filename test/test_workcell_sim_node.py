@@ -1,5 +1,6 @@
-"""The workcell_sim node as its own process: clock, part states on the moving belt, arm and
-gripper commands with their status, spawn / remove / reset services and their errors."""
+"""The workcell_sim node as its own process: clock, part states on the moving belt, the arm
+as a joint trajectory controller (replay, replacement, stop, delayed start, refusals), gripper
+commands with their status, spawn / remove / reset services and their errors."""
 
 import math
 import os
@@ -7,6 +8,7 @@ import subprocess
 import threading
 import time
 
+from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Pose
 import numpy as np
 import pytest
@@ -15,8 +17,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from pivot_msgs.msg import ArmCommand, GripperCommand, MotionStatus, PartStateArray, Status
+from pivot_msgs.msg import GripperCommand, MotionStatus, PartStateArray, Status
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -24,6 +27,7 @@ from rcl_interfaces.srv import SetParameters
 pytestmark = pytest.mark.integration
 
 TIMEOUT = 60.0
+ARM = ('j1', 'j2', 'j3', 'j4')
 
 
 class SimClient:
@@ -43,7 +47,8 @@ class SimClient:
                             (JointState, 'joint_states')):
             self.node.create_subscription(kind, topic, lambda m, t=topic: self._keep(t, m), 10)
         self.node.create_subscription(MotionStatus, 'motion_status', self.status.append, 10)
-        self.arm = self.node.create_publisher(ArmCommand, 'arm_command', 10)
+        self.arm = self.node.create_publisher(JointTrajectory, 'arm_controller/joint_trajectory',
+                                              10)
         self.gripper = self.node.create_publisher(GripperCommand, 'gripper_command', 10)
         self.belt = self.node.create_publisher(Float64, 'belt_speed', 10)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -78,6 +83,22 @@ class SimClient:
                     return status
             time.sleep(0.01)
         raise AssertionError(f'no status for command {command_id}')
+
+    def arm_joints(self):
+        joints = self.latest['joint_states']
+        return np.array([dict(zip(joints.name, joints.position))[n] for n in ARM])
+
+    def send_trajectory(self, points, names=ARM, start=None):
+        """Points (time_from_start [s], j1..j4) in the order of ``names``."""
+        message = JointTrajectory(joint_names=list(names))
+        if start is not None:
+            message.header.stamp = rclpy.time.Time(nanoseconds=int(start * 1e9)).to_msg()
+        for t, positions in points:
+            by_name = dict(zip(ARM, positions))
+            message.points.append(JointTrajectoryPoint(
+                positions=[float(by_name[n]) for n in names],
+                time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))))
+        self.arm.publish(message)
 
     def close(self):
         self.executor.shutdown()
@@ -124,18 +145,18 @@ def test_spawn_and_remove_errors(sim):
         Status.SUCCESS
 
 
-def test_arm_and_gripper_commands_report_completion(sim):
-    sim.arm.publish(ArmCommand(command_id=11, mode=ArmCommand.CARTESIAN,
-                               tool_position=Point(x=0.75, y=-0.35, z=0.1), wrist_yaw=0.3,
-                               elbow_left=True, speed_scale=1.0))
-    assert sim.wait_status(11, MotionStatus.ARM).status.code == Status.SUCCESS
-    sim.arm.publish(ArmCommand(command_id=12, mode=ArmCommand.CARTESIAN,
-                               tool_position=Point(x=2.0, y=0.0, z=0.1), speed_scale=1.0))
-    status = sim.wait_status(12, MotionStatus.ARM)
-    assert status.status.code == Status.UNREACHABLE_POSE and 'reach' in status.status.message
-    sim.arm.publish(ArmCommand(command_id=13, mode=ArmCommand.JOINTS,
-                               joint_targets=[0.0, 0.0, 0.5, 0.0]))
-    assert sim.wait_status(13, MotionStatus.ARM).status.code == Status.UNREACHABLE_POSE
+def test_the_arm_replays_a_trajectory_and_gripper_commands_report(sim):
+    sim.wait_sim(0.2)
+    here = sim.arm_joints()
+    target = np.array([0.6, -1.2, 0.08, 1.5])
+    # Joint names in any order; the first point after the start: from the setpoint there.
+    sim.send_trajectory([(0.5, 0.5 * (here + target)), (1.0, target)],
+                        names=('j3', 'j1', 'j4', 'j2'))
+    sim.wait_sim(0.5)
+    halfway = sim.arm_joints()
+    assert np.abs(halfway - 0.5 * (here + target)).max() < 0.25, halfway
+    sim.wait_sim(0.8)
+    np.testing.assert_allclose(sim.arm_joints(), target, atol=0.01)
     sim.gripper.publish(GripperCommand(command_id=14, action=GripperCommand.CLOSE,
                                        squeeze_force=10.0))
     status = sim.wait_status(14, MotionStatus.GRIPPER)
@@ -209,20 +230,22 @@ def test_malformed_commands_are_refused_naming_the_field(sim):
                                      opening=math.nan), MotionStatus.GRIPPER, 'opening'),
         (sim.gripper, GripperCommand(command_id=22, action=9), MotionStatus.GRIPPER,
          'action'),
-        (sim.arm, ArmCommand(command_id=23, mode=ArmCommand.JOINTS,
-                             joint_targets=[0.0, math.nan, 0.05, 0.0]), MotionStatus.ARM,
-         'joint_targets[1]'),
-        (sim.arm, ArmCommand(command_id=24, mode=7, tool_position=Point(x=0.6, y=-0.3, z=0.1)),
-         MotionStatus.ARM, 'mode'),
-        (sim.arm, ArmCommand(command_id=25, tool_position=Point(x=0.6, y=-0.3, z=0.1),
-                             wrist_yaw=math.inf), MotionStatus.ARM, 'wrist_yaw'),
     ]
     for publisher, command, source, field in refused:
         publisher.publish(command)
         status = sim.wait_status(command.command_id, source)
         assert status.status.code == Status.INVALID_REQUEST, status.status.message
         assert field in status.status.message
-    sim.wait_sim(0.3)
+    # Refused trajectories (logged): the arm holds where it is.
+    target = [0.3, 0.3, 0.05, 0.3]
+    for names, points in [
+            (ARM, [(0.0, before[:4]), (0.5, [0.0, math.nan, 0.05, 0.0])]),
+            (ARM, [(0.0, before[:4]), (0.5, [0.0, 0.0, 0.5, 0.0])]),      # j3 past its limit
+            (ARM, [(0.5, before[:4]), (0.5, target)]),                     # time not increasing
+            (('j1', 'j2', 'j3', 'j9'), [(0.5, target)]),
+            (('j1', 'j2', 'j3', 'j3'), [(0.5, target)])]:
+        sim.send_trajectory(points, names)
+    sim.wait_sim(0.8)
     after = list(sim.latest['joint_states'].position)
     assert all(math.isfinite(value) for value in after), after
     np.testing.assert_allclose(after[:4], before[:4], atol=0.01)
@@ -249,14 +272,30 @@ def test_instance_ids_are_not_reused_after_a_reset(sim):
     assert not before & after, (before, after)
 
 
-def test_a_preempted_command_still_gets_its_status(sim):
-    # A slow motion away from where the arm is (the last one went to x 0.75, y -0.35).
-    sim.arm.publish(ArmCommand(command_id=31, tool_position=Point(x=0.45, y=-0.1, z=0.15),
-                               speed_scale=0.05))
-    time.sleep(0.2)
-    sim.arm.publish(ArmCommand(command_id=32, tool_position=Point(x=0.6, y=-0.3, z=0.1),
-                               speed_scale=1.0))
-    first = sim.wait_status(31, MotionStatus.ARM)
-    assert first.status.code == Status.MOTION_FAILED and 'preempted by command 32' in \
-        first.status.message
-    assert sim.wait_status(32, MotionStatus.ARM).status.code == Status.SUCCESS
+def test_a_new_trajectory_replaces_the_one_in_flight_and_an_empty_one_stops(sim):
+    far = np.array([-1.0, 1.5, 0.15, -2.0])
+    sim.send_trajectory([(5.0, far)])                  # slow
+    sim.wait_sim(0.5)
+    other = np.array([0.4, 0.8, 0.02, 0.5])
+    sim.send_trajectory([(0.0, sim.arm_joints()), (0.6, other)])
+    sim.wait_sim(1.2)
+    np.testing.assert_allclose(sim.arm_joints(), other, atol=0.01)
+    sim.send_trajectory([(4.0, far)])
+    sim.wait_sim(1.0)
+    sim.arm.publish(JointTrajectory(joint_names=list(ARM)))   # no points: stop
+    sim.wait_sim(0.3)
+    stopped = sim.arm_joints()
+    sim.wait_sim(1.0)
+    np.testing.assert_allclose(sim.arm_joints(), stopped, atol=0.005)
+    assert np.abs(stopped - other).max() > 0.2 and np.abs(stopped - far).max() > 0.2
+
+
+def test_a_trajectory_stamped_later_starts_then(sim):
+    sim.wait_sim(0.1)
+    here = sim.arm_joints()
+    target = here + np.array([0.3, -0.3, 0.03, 0.5])
+    sim.send_trajectory([(0.3, target)], start=sim.sim_time() + 1.0)
+    sim.wait_sim(0.8)
+    np.testing.assert_allclose(sim.arm_joints(), here, atol=0.005)
+    sim.wait_sim(1.0)
+    np.testing.assert_allclose(sim.arm_joints(), target, atol=0.01)

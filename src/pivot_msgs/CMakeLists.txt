@@ -22,7 +22,6 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PartDetectionArray.msg"
   "msg/PartState.msg"
   "msg/PartStateArray.msg"
-  "msg/ArmCommand.msg"
   "msg/GripperCommand.msg"
   "msg/MotionStatus.msg"
   "msg/ExecutorState.msg"

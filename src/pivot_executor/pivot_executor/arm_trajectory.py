@@ -64,10 +64,12 @@ class ArmTrajectory:
 
     @property
     def goal(self) -> np.ndarray:
+        """The last point's positions (4,)."""
         return self.positions[-1]
 
     @property
     def duration(self) -> float:
+        """The last point's time_from_start [s]."""
         return float(self.times[-1])
 
 

@@ -17,10 +17,10 @@ import threading
 import time
 from types import SimpleNamespace
 
-from geometry_msgs.msg import Point
+from builtin_interfaces.msg import Duration
 import numpy as np
 from pivot_msgs.action import FeedPart
-from pivot_msgs.msg import (ArmCommand, ExecutorState, FeederEvent, FeederStatistics,
+from pivot_msgs.msg import (ExecutorState, FeederEvent, FeederStatistics,
                             GripperCommand, MotionStatus, PartDetection, PartDetectionArray,
                             Plan, Status)
 from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, RemovePart,
@@ -31,6 +31,7 @@ from rclpy.task import Future
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from pivot_planner.core import (NoTransferGraspError, PivotPlannerError, list_definitions,
                                 load_library_part, read_definition, transfer_grasp)
@@ -41,7 +42,10 @@ from pivot_planner.diagnostics import RateMeter, dependency_faults, executor_hea
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
                                        publish_diagnostics, run_node)
 
+from .arm_trajectory import (JOINT_NAMES, GoalTolerance, check_arrival, joint_vector,
+                             plan_tool_motion)
 from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
+from .kinematics import ScaraGeometry, UnreachableError
 from .ledger_store import LedgerStoreError, open_ledger
 from .target_pose import final_set_down, set_down_yaw
 from .pivot_motion import (CARRY_SPEED, SETTLED_FOR, SETTLED_SPEED, SWING_SETTLE,
@@ -51,6 +55,8 @@ from .validation import (detection_problem, detections_problem, removed_problem,
                          target_problem)
 
 MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
+ARM_GEOMETRY = ScaraGeometry()
+ARM_TOLERANCE = GoalTolerance()   # when a trajectory's goal is reached, from joint_states
 # A service request can be lost (a response writer not yet matched right after discovery);
 # one unanswered this long [s of wall time: planning is computation] is asked again.
 PLAN_TIMEOUT = 10.0
@@ -198,7 +204,13 @@ class ExecutorNode(Node):
         self._camera_back_at = -math.inf   # when detections last came back after a silence
         self._camera_lost_at = None    # since when the camera is silent, while it is
 
-        self._arm = self.create_publisher(ArmCommand, 'arm_command', 10)
+        # Served by ros2_control's JointTrajectoryController named arm_controller (its
+        # ~/joint_trajectory topic), or the sim; completion comes from joint_states.
+        self._arm = self.create_publisher(JointTrajectory, 'arm_controller/joint_trajectory', 10)
+        self._arm_joints = None        # (positions, velocities or None) j1..j4 of joint_states
+        self._arm_motion = None        # the trajectory in flight: see _send_trajectory
+        self._arm_refused = None       # (command key, reason): an arm goal out of reach
+        self._arm_goal = None          # the last trajectory's last point
         self._gripper = self.create_publisher(GripperCommand, 'gripper_command', 10)
         self._belt = self.create_publisher(Float64, 'belt_speed', 10)
         self._events = self.create_publisher(FeederEvent, 'feeder_events', 50)
@@ -412,32 +424,57 @@ class ExecutorNode(Node):
                 # At the encoders' rate rather than the tick's: the set-down starts as soon
                 # as the swing has settled.
                 self._end_settle(self._now())
+            positions = joint_vector(message.name, message.position)
+            if positions is not None:
+                self._arm_joints = (positions, joint_vector(message.name, message.velocity))
+                stamp = message.header.stamp
+                self._check_arm_motion(stamp.sec + stamp.nanosec * 1e-9 + self._time_offset)
 
     @_callback
     def _on_motion_status(self, status):
-        """Advance the grasp sequence when the awaited command reports."""
+        """Advance the grasp sequence when the awaited gripper command reports."""
         with self._lock:
-            if self._waiting is None or self._waiting[0] != 'command':
-                return
-            pending = self._waiting[1]
-            key = (status.source, status.command_id)
-            if key not in pending:
-                return
-            pending.discard(key)
-            job = self._job
-            if status.status.code != Status.SUCCESS:
+            self._command_result((status.source, status.command_id),
+                                 status.status.code == Status.SUCCESS, status.status.message,
+                                 status.grasped_instance_id)
+
+    def _command_result(self, key, succeeded, message, grasped=0):
+        """The command ``key`` (source, command id) is done: go on with the grasp sequence if
+        it was awaited, or count the failed attempt."""
+        if self._waiting is None or self._waiting[0] != 'command':
+            return
+        pending = self._waiting[1]
+        if key not in pending:
+            return
+        pending.discard(key)
+        job = self._job
+        if not succeeded:
+            self._waiting = None
+            self._grasp_failed(f'motion failed: {message}')
+            return
+        if key == job.close_command:
+            if grasped != job.instance_id:
                 self._waiting = None
-                self._grasp_failed(f'motion failed: {status.status.message}')
+                self._grasp_failed('missed grasp: the jaws closed without the part')
                 return
-            if key == job.close_command:
-                if status.grasped_instance_id != job.instance_id:
-                    self._waiting = None
-                    self._grasp_failed('missed grasp: the jaws closed without the part')
-                    return
-                job.off_belt = True
-            if not pending:
-                # Send the next command now rather than on the next tick.
-                self._next_action(self._now())
+            job.off_belt = True
+        if not pending:
+            # Send the next command now rather than on the next tick.
+            self._next_action(self._now())
+
+    def _check_arm_motion(self, now):
+        """Whether the trajectory in flight has reached its goal (joint_states at ``now``
+        within the goal tolerance and still) or failed (not so past its end plus the goal
+        time): its command's result."""
+        motion = self._arm_motion
+        if motion is None or self._arm_joints is None:
+            return
+        positions, velocities = self._arm_joints
+        arrival = check_arrival(motion.goal, positions, velocities, now - motion.sent,
+                                motion.duration, ARM_TOLERANCE)
+        if arrival.done:
+            self._arm_motion = None
+            self._command_result(motion.key, arrival.reached, arrival.message)
 
     # -- the state machine -------------------------------------------------------------------
     @_callback
@@ -899,18 +936,19 @@ class ExecutorNode(Node):
                              now + MOTION_TIMEOUT)
         else:
             self._waiting = ('command', {self._send(action)}, now + MOTION_TIMEOUT)
+        if self._arm_refused is not None and self._waiting is not None:
+            # An arm goal out of reach: nothing was sent, the command has failed.
+            (key, reason), self._arm_refused = self._arm_refused, None
+            self._command_result(key, False, reason)
 
     def _send(self, action):
         """Publish one arm or gripper command; returns (source, command id) of its status."""
         kind = action[0]
         self._command_id += 1
         if kind == 'arm':
-            point, yaw, speed = action[1], action[2], action[3]
-            self._arm.publish(ArmCommand(
-                command_id=self._command_id, mode=ArmCommand.CARTESIAN,
-                tool_position=Point(x=float(point[0]), y=float(point[1]), z=float(point[2])),
-                wrist_yaw=float(yaw), elbow_left=True, speed_scale=float(speed)))
-            return MotionStatus.ARM, self._command_id
+            key = (MotionStatus.ARM, self._command_id)
+            self._send_trajectory(key, action[1], action[2], action[3])
+            return key
         if kind == 'open':
             self._gripper.publish(GripperCommand(command_id=self._command_id,
                                                  action=GripperCommand.OPEN,
@@ -922,6 +960,44 @@ class ExecutorNode(Node):
                                              squeeze_force=float(action[1]),
                                              bearing_damping=float(action[2] or 0.0)))
         return MotionStatus.GRIPPER, self._command_id
+
+    def _send_trajectory(self, key, point, jaw_yaw, speed):
+        """Publish the joint trajectory that puts the jaw centre at world ``point`` closing
+        along exactly ``jaw_yaw`` (the wrist turn of least travel: a held part turns with the
+        wrist; the jaw symmetry is chosen in _start_grasp), elbow left; it replaces the one in
+        flight. An unreachable goal is refused here (nothing is published), as is a motion
+        from joints not yet heard of."""
+        self._arm_motion = None
+        if self._arm_joints is None:
+            self._arm_refused = (key, 'no joint_states yet: the arm position is unknown')
+            return
+        measured = self._arm_joints[0]
+        previous = self._arm_goal
+        # From the setpoint the controller holds (the last goal, once reached): a motion
+        # from the measured joints would first jump by the tracking error.
+        start = previous if previous is not None and bool(
+            (np.abs(measured - previous) <= np.asarray(ARM_TOLERANCE.position)).all()) \
+            else measured
+        try:
+            trajectory = plan_tool_motion(ARM_GEOMETRY, point, jaw_yaw, start, float(speed))
+        except (UnreachableError, ValueError) as error:
+            self._arm_refused = (key, f'unreachable pose: {error}')
+            return
+        message = JointTrajectory(joint_names=list(JOINT_NAMES))   # stamp 0: start on receipt
+        for t, positions, velocities, accelerations in zip(
+                trajectory.times, trajectory.positions, trajectory.velocities,
+                trajectory.accelerations):
+            seconds = int(t)
+            message.points.append(JointTrajectoryPoint(
+                positions=positions.tolist(), velocities=velocities.tolist(),
+                accelerations=accelerations.tolist(),
+                time_from_start=Duration(sec=seconds,
+                                         nanosec=min(int(round((t - seconds) * 1e9)),
+                                                     999999999))))
+        self._arm.publish(message)
+        self._arm_goal = trajectory.goal
+        self._arm_motion = SimpleNamespace(key=key, goal=trajectory.goal,
+                                           duration=trajectory.duration, sent=self._now())
 
     def _grasp_failed(self, reason, replan=True):
         """Count a failed attempt; re-plan from the next detection, or recirculate."""

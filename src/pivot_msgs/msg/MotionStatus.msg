@@ -1,4 +1,6 @@
-# Completion or failure of an arm or gripper command.
+# Completion or failure of a gripper command. (The arm is driven through a joint trajectory
+# controller, trajectory_msgs/JointTrajectory; its completion is read from joint_states. ARM
+# stays reserved, not sent.)
 
 uint8 ARM = 0
 uint8 GRIPPER = 1

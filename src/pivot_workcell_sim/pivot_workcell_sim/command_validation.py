@@ -1,37 +1,76 @@
 """Checks of the commands and requests the workcell sim serves, before anything moves: a
-refused command is reported INVALID_REQUEST with the field and the problem, never raised."""
+refused command is reported INVALID_REQUEST with the field and the problem (a refused
+trajectory is logged as an error: JointTrajectory has no status), never raised."""
 
-from typing import Optional
+from typing import Optional, Sequence
 
-from pivot_executor.validation import (ANGLE_LIMIT, WORLD_EXTENT, InvalidInput, finite,
-                                       name_field, point_field, unit_quaternion)
+import numpy as np
 
-__all__ = ['arm_command_problem', 'gripper_command_problem', 'spawn_problem']
+from pivot_executor.validation import (WORLD_EXTENT, InvalidInput, finite, name_field,
+                                       unit_quaternion)
+
+__all__ = ['MAX_TRAJECTORY_POINTS', 'trajectory_problem', 'trajectory_arrays',
+           'gripper_command_problem', 'spawn_problem']
 
 
-ARM_MODES = {0: 'CARTESIAN', 1: 'JOINTS'}
+MAX_TRAJECTORY_POINTS = 10000   # a longer trajectory is refused (memory, replay cost)
 
 
-def arm_command_problem(command) -> Optional[str]:
-    """Why an ArmCommand is refused before it moves a joint (INVALID_REQUEST), or None."""
+def trajectory_problem(trajectory, joint_names: Sequence[str], lower: Sequence[float],
+                       upper: Sequence[float]) -> Optional[str]:
+    """Why a trajectory_msgs/JointTrajectory with points is refused (the arm holds where it
+    is), or None: the joint names must be ``joint_names`` (in any order, each once), at most
+    MAX_TRAJECTORY_POINTS points, each with a finite position per joint within [lower,
+    upper], velocities and accelerations empty or one finite value per joint, and
+    time_from_start increasing strictly from >= 0. (No points at all is valid: stop.)"""
     try:
-        if command.mode not in ARM_MODES:
-            raise InvalidInput('mode', f'mode must be CARTESIAN (0) or JOINTS (1), got '
-                                       f'{command.mode}')
-        finite('speed_scale', command.speed_scale)
-        if command.mode == 1:
-            targets = list(command.joint_targets)
-            if len(targets) != 4:
-                raise InvalidInput('joint_targets', f'joint_targets needs 4 values, got '
-                                                    f'{len(targets)}')
-            for index, value in enumerate(targets):
-                finite(f'joint_targets[{index}]', value)
-        else:
-            point_field('tool_position', command.tool_position)
-            finite('wrist_yaw', command.wrist_yaw, -ANGLE_LIMIT, ANGLE_LIMIT)
+        names = list(trajectory.joint_names)
+        if sorted(names) != sorted(joint_names) or len(set(names)) != len(names):
+            raise InvalidInput('joint_names', f'joint_names must be {list(joint_names)} in any '
+                                              f'order, each once, got {names}')
+        if len(trajectory.points) > MAX_TRAJECTORY_POINTS:
+            raise InvalidInput('points', f'at most {MAX_TRAJECTORY_POINTS} points, got '
+                                         f'{len(trajectory.points)}')
+        limits = {name: (low, high) for name, low, high in zip(joint_names, lower, upper)}
+        previous = None
+        for index, point in enumerate(trajectory.points):
+            field = f'points[{index}]'
+            if len(point.positions) != len(names):
+                raise InvalidInput(f'{field}.positions', f'{field}.positions needs '
+                                                         f'{len(names)} values, got '
+                                                         f'{len(point.positions)}')
+            for name, value in zip(names, point.positions):
+                low, high = limits[name]
+                finite(f'{field}.positions ({name})', value, low - 1e-9, high + 1e-9)
+            for kind in ('velocities', 'accelerations'):
+                values = list(getattr(point, kind))
+                if values and len(values) != len(names):
+                    raise InvalidInput(f'{field}.{kind}', f'{field}.{kind} needs 0 or '
+                                                          f'{len(names)} values, got '
+                                                          f'{len(values)}')
+                for name, value in zip(names, values):
+                    finite(f'{field}.{kind} ({name})', value)
+            stamp = point.time_from_start
+            time = stamp.sec + stamp.nanosec * 1e-9
+            if time < 0.0 or (previous is not None and time <= previous):
+                raise InvalidInput(f'{field}.time_from_start',
+                                   f'time_from_start must increase strictly from >= 0, got '
+                                   f'{time:.9f} s at {field} after {previous} s')
+            previous = time
     except InvalidInput as error:
         return str(error)
     return None
+
+
+def trajectory_arrays(trajectory, joint_names: Sequence[str]):
+    """(times (n,) [s], positions (n, len(joint_names)) in the order of ``joint_names``) of a
+    trajectory that passed trajectory_problem."""
+    order = [list(trajectory.joint_names).index(name) for name in joint_names]
+    times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+                      for p in trajectory.points], dtype=np.float64)
+    positions = np.array([[p.positions[i] for i in order] for p in trajectory.points],
+                         dtype=np.float64).reshape(len(times), len(joint_names))
+    return times, positions
 
 
 GRIPPER_ACTIONS = {0: 'OPEN', 1: 'CLOSE'}

@@ -18,14 +18,16 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 import pybullet
 
-from pivot_executor.kinematics import (ScaraGeometry, UnreachableError, inverse_kinematics,
-                                       jaw_yaw_choice, plan_joint_motion)
+from pivot_executor.arm_trajectory import ARM_BASE, turning_joints
+from pivot_executor.kinematics import (ScaraGeometry, inverse_kinematics, jaw_yaw_choice,
+                                       plan_joint_motion)
 from pivot_executor.validation import WORLD_EXTENT, InvalidInput, finite
 from pivot_planner.core.gripper import GripperModel, cell_gripper
 
 from .belt import SAT_FEATURES, Belt, BeltConfig
 from .gripper_urdf import gripper_urdf
 from .part_body import PartBody, create_part_body, hull_shape, part_pose, part_velocity
+from .trajectory_replay import TrajectoryReplay
 
 __all__ = ['WorkcellConfig', 'Workcell', 'MotionError', 'default_urdf']
 
@@ -63,7 +65,7 @@ class WorkcellConfig:
     contact_force_threshold: float = 0.5  # both pads above this: the part is held [N]
     table_friction: float = 0.6
     geometry: ScaraGeometry = ScaraGeometry()
-    base_position: Tuple[float, float] = (0.4, -0.45)   # SCARA base on the floor [m]
+    base_position: Tuple[float, float] = ARM_BASE      # SCARA base on the floor [m]
     belt: Optional[BeltConfig] = None                  # None: a table plane z = 0 only
     output_table: Tuple[Tuple[float, float], Tuple[float, float]] = ((0.3, -0.65),
                                                                       (1.0, -0.15))
@@ -158,7 +160,8 @@ class Workcell:
             if self._motion is not None:
                 motion, begin = self._motion
                 elapsed = self.time + self.config.time_step - begin
-                self._hold_arm(motion.sample(elapsed))
+                if elapsed >= 0.0:   # a trajectory that starts later holds the arm until then
+                    self._hold_arm(motion.sample(elapsed))
                 if elapsed >= motion.duration:
                     self._motion = None
             if self.belt is not None:
@@ -250,6 +253,38 @@ class Workcell:
         self._motion = (motion, self.time)
         return motion.duration
 
+    def follow_trajectory(self, times, positions, start: Optional[float] = None) -> float:
+        """Replay joint trajectory points as a joint trajectory controller does, replacing the
+        motion in flight: from sim time ``start`` (None: now) the arm's setpoint is the points
+        (times (n,) [s] strictly increasing from >= 0, positions (n, 4) j1..j4) linearly
+        interpolated, then the last point held; before the first point it moves linearly from
+        the current setpoint. Returns the sim time of the last point [s]. Raises InvalidInput
+        for points that are not finite, not increasing in time, or outside the joint limits
+        (the node checks the message first: command_validation.trajectory_problem)."""
+        times = np.asarray(times, dtype=np.float64).reshape(-1)
+        positions = np.asarray(positions, dtype=np.float64)
+        geometry = self.config.geometry
+        if times.size == 0 or positions.shape != (times.size, 4) or \
+                not np.isfinite(times).all() or not np.isfinite(positions).all():
+            raise InvalidInput('points', f'trajectory needs n >= 1 finite times and n x 4 '
+                                         f'finite positions, got {times.size} times and '
+                                         f'positions of shape {positions.shape}')
+        if times[0] < 0.0 or (np.diff(times) <= 0.0).any():
+            raise InvalidInput('time_from_start', 'time_from_start must increase strictly '
+                                                  'from >= 0')
+        if (positions < np.asarray(geometry.lower) - 1e-9).any() or \
+                (positions > np.asarray(geometry.upper) + 1e-9).any():
+            raise InvalidInput('positions', 'trajectory positions outside the joint limits')
+        begin = self.time if start is None else float(start)
+        replay = TrajectoryReplay.from_points(times, positions, begin, self._arm_target)
+        self._motion = (replay, begin)
+        return replay.end
+
+    def stop_arm(self):
+        """Stop the motion in flight and hold where the joints are (an empty trajectory)."""
+        self._motion = None
+        self._hold_arm(self.joint_positions())
+
     def arm_error(self, target) -> np.ndarray:
         return np.abs(self.joint_positions() - np.asarray(target))
 
@@ -293,16 +328,8 @@ class Workcell:
         exactly ``wrist_turn`` [rad] about the vertical (no jaw symmetry once held)."""
         for field, value in (('x', x), ('y', y), ('z', z), ('wrist_turn', wrist_turn)):
             finite(field, value)
-        palm_yaw = float(np.sum(self._arm_target[[0, 1, 3]])) + wrist_turn
-        joints = inverse_kinematics(self.config.geometry, x - self.base[0], y - self.base[1],
-                                    z, palm_yaw, elbow_left)
-        options = [joints[3] + 2 * math.pi * k for k in (-1, 0, 1)]
-        inside = [j for j in options if self.config.geometry.lower[3] <= j <=
-                  self.config.geometry.upper[3]]
-        if not inside:
-            raise UnreachableError(f'wrist cannot turn by {wrist_turn:.3f} rad here')
-        joints[3] = min(inside, key=lambda j: abs(j - self._arm_target[3]))
-        return joints
+        return turning_joints(self.config.geometry, (x - self.base[0], y - self.base[1], z),
+                              wrist_turn, self._arm_target, elbow_left)
 
     def move_tool(self, x, y, z, jaw_yaw, speed_scale: float = 1.0, elbow_left: bool = True
                   ) -> float:

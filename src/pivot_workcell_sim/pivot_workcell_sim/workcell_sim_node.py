@@ -1,8 +1,10 @@
 """workcell_sim node: the PyBullet feeding cell as a simulator node.
 
 Steps the ROS-free Workcell as fast as the CPU allows (or at `real_time_factor`), publishes
-/clock, joint_states and the ground truth of every part, and executes arm and gripper
-commands from topics, reporting each command's completion or failure on motion_status.
+/clock, joint_states and the ground truth of every part; it serves the arm as ros2_control's
+joint trajectory controller named arm_controller does (trajectory_msgs/JointTrajectory on
+arm_controller/joint_trajectory, replayed against sim time) and executes gripper commands,
+reporting each one's completion or failure on motion_status.
 Parts whose COG leaves the belt's downstream end, or falls to the floor, go to
 recirculation: they leave the world and the part_states.
 """
@@ -13,7 +15,7 @@ import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
 import numpy as np
-from pivot_msgs.msg import (ArmCommand, FeederEvent, GripperCommand, MotionStatus, PartState,
+from pivot_msgs.msg import (FeederEvent, GripperCommand, MotionStatus, PartState,
                             PartStateArray, Status)
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 import rclpy
@@ -23,6 +25,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory
 
 from pivot_planner.core import PivotPlannerError, load_definition_part, read_definition
 from pivot_planner.core.gripper import default_gripper_file, read_gripper
@@ -31,17 +34,17 @@ from pivot_planner.diagnostics import sim_health
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
                                        publish_diagnostics, run_node, spin_once_guarded)
 
+from pivot_executor.arm_trajectory import JOINT_NAMES as ARM_JOINTS
 from pivot_executor.feeding import REMOVED_PARTS_KEPT
-from pivot_executor.kinematics import UnreachableError
 from pivot_executor.validation import InvalidInput
 
 from .belt import BeltConfig
-from .command_validation import arm_command_problem, gripper_command_problem, spawn_problem
+from .command_validation import (gripper_command_problem, spawn_problem, trajectory_arrays,
+                                 trajectory_problem)
 from .instance_ids import InstanceIds
 from .workcell import Workcell, WorkcellConfig
 
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
-ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]
 OPEN_TIMEOUT = 0.5         # the jaws not at the commanded opening by then: blocked [s]
 
 
@@ -105,7 +108,9 @@ class WorkcellSimNode(Node):
         # runs far faster than the executor starts), and it must still get its outcome.
         self._removed = self.create_publisher(FeederEvent, 'removed_parts',
                                               latched_qos(REMOVED_PARTS_KEPT))
-        self.create_subscription(ArmCommand, 'arm_command', self._on_arm_command, 10)
+        # As ros2_control's JointTrajectoryController named arm_controller (~/joint_trajectory).
+        self.create_subscription(JointTrajectory, 'arm_controller/joint_trajectory',
+                                 self._on_trajectory, 10)
         self.create_subscription(GripperCommand, 'gripper_command', self._on_gripper_command, 10)
         self.create_subscription(Float64, 'belt_speed', self._on_belt_speed, 10)
         self.create_service(SpawnPart, 'spawn_part', self._spawn_part)
@@ -134,7 +139,6 @@ class WorkcellSimNode(Node):
         # Ids of the new world never repeat an earlier world's (sim restarts included).
         self._ids = InstanceIds(previous_run=self._ids.run if self._ids else None)
         self._definitions = {}
-        self._arm_command = None       # (command_id, target joints, deadline)
         self._gripper_command = None   # (command_id, action, done time)
         self._steps_since_state = 0
         self._steps_since_clock = 0
@@ -155,16 +159,6 @@ class WorkcellSimNode(Node):
         cell = self._cell
         cell.step()
         now = cell.time
-        if self._arm_command is not None and not cell.arm_busy:
-            command_id, target, deadline = self._arm_command
-            if cell.arm_reached(target):
-                self._arm_command = None
-                self._report(MotionStatus.ARM, command_id, Status.SUCCESS, 'reached')
-            elif now > deadline:
-                self._arm_command = None
-                error = cell.arm_error(target).round(4).tolist()
-                self._report(MotionStatus.ARM, command_id, Status.MOTION_FAILED,
-                             f'joints stopped {error} from the target')
         if self._gripper_command is not None:
             command_id, action, done_at = self._gripper_command
             if action == GripperCommand.CLOSE and not cell.gripper_busy:
@@ -263,42 +257,29 @@ class WorkcellSimNode(Node):
         self._status.publish(status)
 
     # -- commands ----------------------------------------------------------------------------
-    def _on_arm_command(self, command):
-        """Start a motion; the result comes on motion_status."""
-        cell = self._cell
-        problem = arm_command_problem(command)
-        if problem is not None:
-            self._report(MotionStatus.ARM, command.command_id, Status.INVALID_REQUEST, problem)
-            return
+    def _on_trajectory(self, trajectory):
+        """Replay a joint trajectory as a joint trajectory controller does: it replaces the
+        one in flight, starting at header.stamp (sim time; zero: on receipt); no points stop
+        the arm. A malformed one is refused with an error naming the problem, the arm holds
+        (JointTrajectory has no status: the commander watches joint_states)."""
         try:
-            if command.mode == ArmCommand.JOINTS:
-                target = np.array(command.joint_targets, dtype=np.float64)
-                geometry = cell.config.geometry
-                if (target < np.array(geometry.lower)).any() or \
-                        (target > np.array(geometry.upper)).any():
-                    raise UnreachableError(f'joint targets {target.round(4).tolist()} are '
-                                           f'outside the joint limits')
-            else:
-                # The commanded jaw yaw exactly (the wrist turn of least travel): which of
-                # the two equivalent jaw angles to use is the executor's choice, since a held
-                # part turns with the wrist.
-                p = command.tool_position
-                target = cell.exact_yaw_joints(p.x, p.y, p.z, command.wrist_yaw,
-                                               command.elbow_left)
-            scale = command.speed_scale if 0.0 < command.speed_scale <= 1.0 else 1.0
-            duration = cell.command_joints(target, scale)
-            self._preempt(MotionStatus.ARM, self._arm_command, command.command_id)
-            self._arm_command = (command.command_id, target,
-                                 cell.time + duration + ARRIVAL_TOLERANCE)
-        except UnreachableError as error:
-            self._report(MotionStatus.ARM, command.command_id, Status.UNREACHABLE_POSE,
-                         str(error))
+            cell = self._cell
+            geometry = cell.config.geometry
+            problem = trajectory_problem(trajectory, ARM_JOINTS, geometry.lower, geometry.upper)
+            if problem is not None:
+                self.get_logger().error(f'trajectory refused, the arm holds: {problem}')
+                return
+            if not trajectory.points:
+                cell.stop_arm()
+                return
+            times, positions = trajectory_arrays(trajectory, ARM_JOINTS)
+            stamp = trajectory.header.stamp
+            start = stamp.sec + stamp.nanosec * 1e-9 if stamp.sec or stamp.nanosec else None
+            cell.follow_trajectory(times, positions, start)
         except InvalidInput as error:
-            self._report(MotionStatus.ARM, command.command_id, Status.INVALID_REQUEST,
-                         str(error))
+            self.get_logger().error(f'trajectory refused, the arm holds: {error}')
         except Exception as error:
-            self._report(MotionStatus.ARM, command.command_id, Status.SIM_INTERNAL_ERROR,
-                         f'{type(error).__name__}: {error}')
+            self.get_logger().error(f'trajectory failed: {type(error).__name__}: {error}')
 
     def _on_gripper_command(self, command):
         """Open or close the jaws; the result comes on motion_status."""

@@ -1,39 +1,82 @@
-"""The checks of pivot_workcell_sim.command_validation: each malformed field of an arm or
-gripper command or a spawn request is named, and well-formed ones pass (no ROS graph)."""
+"""The checks of pivot_workcell_sim.command_validation: each malformed field of a joint
+trajectory, a gripper command or a spawn request is named, and well-formed ones pass (no ROS
+graph)."""
 
 import math
 
+from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Pose, Quaternion
+import numpy as np
 import pytest
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from pivot_msgs.msg import ArmCommand, GripperCommand
+from pivot_executor.kinematics import ScaraGeometry
+from pivot_msgs.msg import GripperCommand
 from pivot_msgs.srv import SpawnPart
-from pivot_workcell_sim.command_validation import (arm_command_problem, gripper_command_problem,
-                                                   spawn_problem)
+from pivot_workcell_sim.command_validation import (MAX_TRAJECTORY_POINTS, gripper_command_problem,
+                                                   spawn_problem, trajectory_arrays,
+                                                   trajectory_problem)
 
 NAN, INF = math.nan, math.inf
+JOINTS = ('j1', 'j2', 'j3', 'j4')
+GEOMETRY = ScaraGeometry()
 
-@pytest.mark.parametrize('fields, named', [
-    ({'mode': 7}, 'mode must be CARTESIAN (0) or JOINTS (1), got 7'),
-    ({'wrist_yaw': INF}, 'wrist_yaw must be finite'),
-    ({'wrist_yaw': 1e300}, 'wrist_yaw must be in'),
-    ({'tool_position': Point(x=NAN, y=0.0, z=0.1)}, 'tool_position.x must be finite'),
-    ({'speed_scale': NAN}, 'speed_scale must be finite'),
-    ({'mode': 1, 'joint_targets': [0.0, NAN, 0.1, 0.0]}, 'joint_targets[1] must be finite'),
-    ({'mode': 1, 'joint_targets': [0.0, 0.1]}, 'joint_targets needs 4 values, got 2'),
+
+def _trajectory(names=JOINTS,
+                points=((0.0, (0.0, 0.0, 0.0, 0.0)), (0.5, (0.3, -0.2, 0.1, 1.0)))):
+    return JointTrajectory(joint_names=list(names), points=[
+        JointTrajectoryPoint(positions=list(positions),
+                             time_from_start=Duration(sec=int(t), nanosec=int(round(
+                                 (t - int(t)) * 1e9))))
+        for t, positions in points])
+
+
+def _problem(trajectory):
+    return trajectory_problem(trajectory, JOINTS, GEOMETRY.lower, GEOMETRY.upper)
+
+
+@pytest.mark.parametrize('trajectory, named', [
+    (_trajectory(names=('j1', 'j2', 'j3')), "joint_names must be ['j1', 'j2', 'j3', 'j4']"),
+    (_trajectory(names=('j1', 'j2', 'j3', 'j3')), 'each once'),
+    (_trajectory(names=('j1', 'j2', 'j3', 'jx')), 'joint_names'),
+    (_trajectory(points=((0.0, (0.0, NAN, 0.0, 0.0)),)),
+     'points[0].positions (j2) must be finite'),
+    (_trajectory(points=((0.0, (0.0, 0.0, 0.5, 0.0)),)),
+     'points[0].positions (j3) must be in 0..0.2, got 0.5'),
+    (_trajectory(points=((0.0, (3.0, 0.0, 0.0, 0.0)),)), 'points[0].positions (j1)'),
+    (_trajectory(points=((0.0, (0.0, 0.0, 0.0)),)), 'points[0].positions needs 4 values'),
+    (_trajectory(points=((0.2, (0.0,) * 4), (0.2, (0.1, 0.0, 0.0, 0.0)))),
+     'points[1].time_from_start must increase strictly'),
+    (_trajectory(points=((0.3, (0.0,) * 4), (0.2, (0.1, 0.0, 0.0, 0.0)))),
+     'points[1].time_from_start'),
+    (_trajectory(points=[(0.001 * i, (0.0,) * 4) for i in range(MAX_TRAJECTORY_POINTS + 1)]),
+     f'at most {MAX_TRAJECTORY_POINTS} points'),
 ])
-def test_a_bad_arm_command_is_refused_naming_the_field(fields, named):
-    values = dict(command_id=1, tool_position=Point(x=0.5, y=-0.2, z=0.1))
-    values.update(fields)
-    problem = arm_command_problem(ArmCommand(**values))
+def test_a_bad_trajectory_is_refused_naming_the_problem(trajectory, named):
+    problem = _problem(trajectory)
     assert problem is not None and named in problem, problem
 
 
-def test_good_arm_commands_pass():
-    assert arm_command_problem(ArmCommand(tool_position=Point(x=0.5, y=-0.2, z=0.1),
-                                          wrist_yaw=-3.0)) is None
-    assert arm_command_problem(ArmCommand(mode=ArmCommand.JOINTS,
-                                          joint_targets=[0.1, -0.2, 0.05, 1.0])) is None
+def test_bad_velocities_and_accelerations_are_refused():
+    trajectory = _trajectory()
+    trajectory.points[1].velocities = [0.0, 0.0, INF, 0.0]
+    assert 'points[1].velocities (j3) must be finite' in _problem(trajectory)
+    trajectory.points[1].velocities = [0.0, 0.0]
+    assert 'points[1].velocities needs 0 or 4 values' in _problem(trajectory)
+    trajectory.points[1].velocities = []
+    trajectory.points[0].accelerations = [NAN, 0.0, 0.0, 0.0]
+    assert 'points[0].accelerations (j1)' in _problem(trajectory)
+
+
+def test_good_trajectories_pass_in_any_joint_order():
+    assert _problem(_trajectory()) is None
+    assert _problem(_trajectory(points=())) is None          # empty: stop
+    shuffled = _trajectory(names=('j4', 'j3', 'j1', 'j2'),
+                           points=((0.1, (1.0, 0.1, 0.3, -0.2)), (0.4, (2.0, 0.0, 0.0, 0.0))))
+    assert _problem(shuffled) is None
+    times, positions = trajectory_arrays(shuffled, JOINTS)
+    np.testing.assert_allclose(times, [0.1, 0.4])
+    np.testing.assert_array_equal(positions, [[0.3, -0.2, 0.1, 1.0], [0.0, 0.0, 0.0, 2.0]])
 
 
 @pytest.mark.parametrize('fields, named', [

@@ -37,6 +37,9 @@ def _joints(cell):
     (lambda c: c.exact_yaw_joints(0.6, -0.3, 0.1, INF), 'wrist_yaw'),
     (lambda c: c.turning_joints(NAN, -0.3, 0.1, 0.0), 'x'),
     (lambda c: c.command_close(NAN), 'squeeze_force'),
+    (lambda c: c.follow_trajectory([0.5], [[0.0, NAN, 0.05, 0.0]]), 'points'),
+    (lambda c: c.follow_trajectory([0.5, 0.5], [[0.0] * 4, [0.1] * 4]), 'time_from_start'),
+    (lambda c: c.follow_trajectory([0.5], [[0.0, 0.0, 0.3, 0.0]]), 'positions'),
 ])
 def test_a_bad_command_is_refused_and_the_joints_stay_finite(cell, command, field):
     before = _joints(cell)

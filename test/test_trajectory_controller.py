@@ -1,0 +1,280 @@
+"""The executor against a stand-in joint trajectory controller (issue 18): no PyBullet, only a
+node written here that does what ros2_control's JointTrajectoryController named arm_controller
+does for the executor: it takes trajectory_msgs/JointTrajectory on
+arm_controller/joint_trajectory, replays it kinematically (linear interpolation against its
+own /clock) into joint_states, and answers gripper commands; a camera stand-in shows one part
+at rest in the pick zone. The real planner plans its reorientation.
+
+The executor's trajectories must respect the arm's joint position, velocity and acceleration
+limits (kinematics.ScaraGeometry), start where the arm is, and end where the grasp needs the
+jaws: forward kinematics of the grasp motion's last point puts the jaw centre at the midpoint
+of the plan's contacts on the part as the camera sees it, closing along the grasp axis
+(computed here from the planner's answer, independently of the executor's waypoints)."""
+
+import math
+import threading
+import time
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, Quaternion
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from pivot_bringup.cell_launcher import Cell
+from pivot_executor.kinematics import ScaraGeometry
+from pivot_msgs.msg import (GripperCommand, MotionStatus, PartDetection, PartDetectionArray,
+                            Status)
+from pivot_msgs.srv import PlanReorientation
+from pivot_planner.core import load_library_part, read_definition
+from pivot_planner.core.orientation import matrix_to_quaternion, rest_rotation
+from pivot_planner.ros_support import default_parts_dir
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+NAMESPACE = '/stand_in'
+ARM = ('j1', 'j2', 'j3', 'j4')
+BASE = (0.4, -0.45)            # where the cell has the SCARA's joint 1 axis [m]
+GEOMETRY = ScaraGeometry()
+STEP = 0.005                   # stand-in controller period [s of sim time]
+PART = 'chamfered_block'
+INSTANCE = 7
+TIMEOUT = 180.0
+ARM_MOTIONS = 6                # approach, grasp, lift, carry, place, retreat
+
+
+def _seconds(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _tool(joints):
+    """Jaw centre (world) and jaw closing yaw of arm joints: SCARA forward kinematics."""
+    j1, j2, j3, j4 = joints
+    x = GEOMETRY.link1 * math.cos(j1) + GEOMETRY.link2 * math.cos(j1 + j2) + BASE[0]
+    y = GEOMETRY.link1 * math.sin(j1) + GEOMETRY.link2 * math.sin(j1 + j2) + BASE[1]
+    return np.array([x, y, GEOMETRY.tool_height - j3]), j1 + j2 + j4 + math.pi / 2
+
+
+class StandInController:
+    """The arm controller, gripper and camera of a cell, kinematic, on its own sim time."""
+
+    def __init__(self, detection):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('stand_in_controller', namespace=NAMESPACE,
+                                      context=self.context)
+        self.lock = threading.Lock()
+        self.time = 0.0
+        self.setpoint = np.array([0.0, 0.0, 0.0, 0.0])
+        self.replay = None             # (start, times, positions)
+        self.trajectories = []         # (receipt sim time, JointTrajectory, joints at receipt)
+        self.gripper_commands = []
+        self.detection = detection
+        self.held = False
+        self.clock = self.node.create_publisher(Clock, f'{NAMESPACE}/clock', 10)
+        self.joints = self.node.create_publisher(JointState, 'joint_states', 10)
+        self.status = self.node.create_publisher(MotionStatus, 'motion_status', 10)
+        self.camera = self.node.create_publisher(PartDetectionArray, 'part_detections', 10)
+        self.node.create_subscription(JointTrajectory, 'arm_controller/joint_trajectory',
+                                      self.on_trajectory, 10)
+        self.node.create_subscription(GripperCommand, 'gripper_command', self.on_gripper, 10)
+        self.plan_client = self.node.create_client(PlanReorientation, 'plan_reorientation')
+        self.node.create_timer(STEP / 2, self.step)      # twice real time
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def on_trajectory(self, message):
+        with self.lock:
+            self.trajectories.append((self.time, message, self.setpoint.copy()))
+            if not message.points:
+                self.replay = None
+                return
+            order = [list(message.joint_names).index(name) for name in ARM]
+            times = np.array([_seconds(p.time_from_start) for p in message.points])
+            positions = np.array([[p.positions[i] for i in order] for p in message.points])
+            if times[0] > 0.0:   # from the setpoint to the first point
+                times = np.concatenate([[0.0], times])
+                positions = np.vstack([self.setpoint, positions])
+            start = _seconds(message.header.stamp) or self.time
+            self.replay = (start, times, positions)
+
+    def on_gripper(self, command):
+        with self.lock:
+            self.gripper_commands.append(command)
+            if command.action == GripperCommand.CLOSE:
+                self.held = True
+            reply = MotionStatus(source=MotionStatus.GRIPPER, command_id=command.command_id,
+                                 done=True, status=Status(code=Status.SUCCESS, message='done'),
+                                 grasped_instance_id=INSTANCE
+                                 if command.action == GripperCommand.CLOSE else 0)
+            reply.header.stamp = self.stamp()
+        self.status.publish(reply)
+
+    def stamp(self):
+        return Time(sec=int(self.time), nanosec=int(round((self.time % 1.0) * 1e9)) % 10 ** 9)
+
+    def step(self):
+        with self.lock:
+            self.time += STEP
+            previous = self.setpoint.copy()
+            if self.replay is not None:
+                start, times, positions = self.replay
+                if self.time >= start:
+                    self.setpoint = np.array([np.interp(self.time - start, times, positions[:, j])
+                                              for j in range(4)])
+            velocity = (self.setpoint - previous) / STEP
+            stamp = self.stamp()
+            frame = round(self.time / STEP)
+            detections = PartDetectionArray()
+            detections.header.stamp = stamp
+            detections.header.frame_id = 'world'
+            if not self.held and self.detection is not None:
+                detections.detections = [self.detection]
+        self.clock.publish(Clock(clock=stamp))
+        if frame % 4 == 0:
+            joints = JointState(name=list(ARM), position=self.setpoint.tolist(),
+                                velocity=velocity.tolist())
+            joints.header.stamp = stamp
+            self.joints.publish(joints)
+        if frame % 20 == 0:
+            self.camera.publish(detections)
+
+    def close(self):
+        self.executor.shutdown()
+        self.thread.join(timeout=10)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def _resting_detection():
+    """The part at rest on its first stable pose other than the target, in the pick zone."""
+    parts_dir = default_parts_dir()
+    definition = read_definition(f'{parts_dir}/{PART}.yaml', parts_dir)
+    library = load_library_part(definition)
+    pose = next(p for p in library.poses if p.id != definition.default_target_pose)
+    rotation = rest_rotation(pose.normal, 0.4)
+    low = float((library.model.vertices @ rotation.T)[:, 2].min())
+    position = np.array([0.5, 0.02, -low])
+    x, y, z, w = matrix_to_quaternion(rotation)
+    detection = PartDetection(instance_id=INSTANCE, part_type=PART, stable_pose_id=pose.id,
+                              confidence=1.0,
+                              pose=Pose(position=Point(x=position[0], y=position[1],
+                                                       z=position[2]),
+                                        orientation=Quaternion(x=x, y=y, z=z, w=w)))
+    return detection, definition, position, rotation
+
+
+@pytest.fixture(scope='module')
+def fed_through_stand_in(tmp_path_factory):
+    detection, definition, position, rotation = _resting_detection()
+    cell = Cell(NAMESPACE, str(tmp_path_factory.mktemp('logs')),
+                roles=('planner', 'executor'), planner=['warm_up:=false'],
+                executor=['feeding:=true'])
+    controller = StandInController(detection)
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        while time.monotonic() < deadline:
+            with controller.lock:
+                arm = [t for t in controller.trajectories if t[1].points]
+            if len(arm) >= ARM_MOTIONS:
+                break
+            time.sleep(0.2)
+        time.sleep(1.0)   # the last one replayed
+        assert controller.plan_client.wait_for_service(timeout_sec=30.0)
+        plan = controller.plan_client.call(PlanReorientation.Request(
+            part_id=PART, start_kind=PlanReorientation.Request.START_ORIENTATION,
+            start_orientation=detection.pose.orientation,
+            goal_pose_id=definition.default_target_pose,
+            goal_yaw=definition.default_target_yaw, mu=0.0, max_steps=4,
+            allow_capturing=True), timeout_sec=60.0)
+        with controller.lock:
+            result = list(controller.trajectories), list(controller.gripper_commands), \
+                controller.setpoint.copy()
+    finally:
+        controller.close()
+        cell.close()
+    yield result, plan, position, rotation
+
+
+def test_the_executor_drives_the_stand_in_through_a_grasp(fed_through_stand_in):
+    (trajectories, grippers, _), plan, _, _ = fed_through_stand_in
+    arm = [t for t in trajectories if t[1].points]
+    assert len(arm) >= ARM_MOTIONS, (len(arm), [g.action for g in grippers])
+    assert [g.action for g in grippers][:3] == [GripperCommand.OPEN, GripperCommand.CLOSE,
+                                                GripperCommand.OPEN]
+    assert plan.status.code == Status.SUCCESS and plan.plan.steps, plan.status
+
+
+def test_trajectories_respect_the_joint_limits_and_start_where_the_arm_is(fed_through_stand_in):
+    (trajectories, _, _), _, _, _ = fed_through_stand_in
+    lower, upper = np.array(GEOMETRY.lower), np.array(GEOMETRY.upper)
+    vmax, amax = np.array(GEOMETRY.max_velocity), np.array(GEOMETRY.max_acceleration)
+    for _, message, at_receipt in (t for t in trajectories if t[1].points):
+        assert sorted(message.joint_names) == sorted(ARM)
+        order = [list(message.joint_names).index(name) for name in ARM]
+        times = np.array([_seconds(p.time_from_start) for p in message.points])
+        positions = np.array([[p.positions[i] for i in order] for p in message.points])
+        velocities = np.array([[p.velocities[i] for i in order] for p in message.points])
+        accelerations = np.array([[p.accelerations[i] for i in order]
+                                  for p in message.points])
+        assert times[0] == 0.0 and (np.diff(times) > 0).all()
+        assert (positions >= lower - 1e-9).all() and (positions <= upper + 1e-9).all()
+        # The arm stood still at its last goal: the motion starts there, at rest, and stops.
+        np.testing.assert_allclose(positions[0], at_receipt, atol=1e-6)
+        np.testing.assert_array_equal(velocities[[0, -1]], 0.0)
+        # The limits, in the points' own velocities and accelerations and in the motion that
+        # linear interpolation of the positions makes (finite differences).
+        assert (np.abs(velocities) <= vmax * (1 + 1e-6)).all()
+        assert (np.abs(accelerations) <= amax * (1 + 1e-6)).all()
+        if len(times) > 2:
+            chords = np.diff(positions, axis=0) / np.diff(times)[:, None]
+            assert (np.abs(chords) <= vmax * (1 + 1e-6)).all()
+            # Velocity of the profile changes at most amax per second between points.
+            dv = np.abs(np.diff(velocities, axis=0)) / np.diff(times)[:, None]
+            assert (dv <= amax * (1 + 1e-6)).all()
+            # Dense enough: no chord leaves the profile by more than about the 0.1 mm / 1 mrad
+            # interpolation tolerance (the points' velocities predict the midpoint).
+            middle = 0.5 * (positions[1:] + positions[:-1])
+            predicted = positions[:-1] + velocities[:-1] * np.diff(times)[:, None] / 2 + \
+                accelerations[:-1] * (np.diff(times)[:, None] / 2) ** 2 / 2
+            assert (np.abs(middle - predicted) <= np.array([1e-3, 1e-3, 1e-4, 1e-3]) * 1.01
+                    ).all()
+
+
+def test_the_grasp_puts_the_jaws_on_the_plans_contacts(fed_through_stand_in):
+    (trajectories, _, _), plan, position, rotation = fed_through_stand_in
+    arm = [t[1] for t in trajectories if t[1].points]
+    grasp = plan.plan.steps[0].grasp
+
+    def vector(v):
+        return np.array([v.x, v.y, v.z])
+
+    contacts = [position + rotation @ vector(c)
+                for c in (grasp.contact_positive, grasp.contact_negative)]
+    centre = 0.5 * (contacts[0] + contacts[1])
+    axis = rotation @ vector(grasp.axis)
+
+    def goal(message):
+        order = [list(message.joint_names).index(name) for name in ARM]
+        return np.array([message.points[-1].positions[i] for i in order])
+
+    approach, closing, lift = (_tool(goal(m)) for m in arm[:3])
+    np.testing.assert_allclose(closing[0], centre, atol=1e-6)
+    # Closing along the grasp axis (either way: parallel jaws).
+    assert abs(math.sin(closing[1] - math.atan2(axis[1], axis[0]))) < 1e-6
+    for above in (approach, lift):
+        np.testing.assert_allclose(above[0][:2], centre[:2], atol=1e-6)
+        assert above[0][2] > centre[2] + 0.01
+        assert math.cos(above[1] - closing[1]) == pytest.approx(1.0, abs=1e-9)
+    # Carried and set down at the regrasp spot or the output place (the cell's parameters).
+    carry, place = (_tool(goal(m)) for m in arm[3:5])
+    spots = [np.array([0.59, -0.22]), np.array([0.49, -0.22])]
+    assert min(np.linalg.norm(place[0][:2] - s) for s in spots) < 1e-6
+    np.testing.assert_allclose(carry[0][:2], place[0][:2], atol=1e-6)
+    assert carry[0][2] > place[0][2]
