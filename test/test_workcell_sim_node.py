@@ -5,6 +5,7 @@ commands with their status, spawn / remove / reset services and their errors."""
 import math
 import os
 import subprocess
+import tempfile
 import threading
 import time
 
@@ -32,10 +33,11 @@ ARM = ('j1', 'j2', 'j3', 'j4')
 
 class SimClient:
     def __init__(self, namespace):
-        executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_executor', 'lib',
+        executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_workcell_sim', 'lib',
                                   'pivot_workcell_sim', 'workcell_sim')
+        self.log = tempfile.NamedTemporaryFile(mode='w+', suffix='.log')
         self.process = subprocess.Popen([executable, '--ros-args', '-r', f'__ns:={namespace}',
-                                         '-p', 'seed:=4'], stdout=subprocess.DEVNULL,
+                                         '-p', 'seed:=4'], stdout=self.log,
                                         stderr=subprocess.STDOUT)
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
@@ -89,14 +91,15 @@ class SimClient:
         return np.array([dict(zip(joints.name, joints.position))[n] for n in ARM])
 
     def send_trajectory(self, points, names=ARM, start=None):
-        """Points (time_from_start [s], j1..j4) in the order of ``names``."""
+        """Points (time_from_start [s], j1..j4), sent in the order of ``names`` (a name not
+        of the arm takes the value at its index)."""
         message = JointTrajectory(joint_names=list(names))
         if start is not None:
             message.header.stamp = rclpy.time.Time(nanoseconds=int(start * 1e9)).to_msg()
         for t, positions in points:
             by_name = dict(zip(ARM, positions))
             message.points.append(JointTrajectoryPoint(
-                positions=[float(by_name[n]) for n in names],
+                positions=[float(by_name.get(n, positions[i])) for i, n in enumerate(names)],
                 time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))))
         self.arm.publish(message)
 
@@ -107,6 +110,7 @@ class SimClient:
         rclpy.shutdown(context=self.context)
         self.process.terminate()
         self.process.wait(timeout=20)
+        self.log.close()
 
 
 @pytest.fixture(scope='module')
@@ -191,7 +195,7 @@ def test_reset_world_restarts_time_and_empties_the_belt(sim):
 
 
 def test_frames_of_a_run_are_recorded(tmp_path):
-    executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_executor', 'lib',
+    executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_workcell_sim', 'lib',
                               'pivot_workcell_sim', 'workcell_sim')
     frames = tmp_path / 'frames'
     process = subprocess.Popen([executable, '--ros-args', '-r', '__ns:=/recording', '-p',
@@ -246,6 +250,14 @@ def test_malformed_commands_are_refused_naming_the_field(sim):
             (('j1', 'j2', 'j3', 'j3'), [(0.5, target)])]:
         sim.send_trajectory(points, names)
     sim.wait_sim(0.8)
+    with open(sim.log.name, encoding='utf-8') as stream:
+        log = stream.read()
+    for problem in ('points[1].positions (j2) must be finite',
+                    'points[1].positions (j3) must be in 0..0.2',
+                    'points[1].time_from_start must increase strictly',
+                    "joint_names must be ['j1', 'j2', 'j3', 'j4'] in any order, each once, got "
+                    "['j1', 'j2', 'j3', 'j9']", "got ['j1', 'j2', 'j3', 'j3']"):
+        assert 'trajectory refused, the arm holds: ' in log and problem in log, (problem, log)
     after = list(sim.latest['joint_states'].position)
     assert all(math.isfinite(value) for value in after), after
     np.testing.assert_allclose(after[:4], before[:4], atol=0.01)

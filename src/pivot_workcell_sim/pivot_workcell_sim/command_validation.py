@@ -14,6 +14,7 @@ __all__ = ['MAX_TRAJECTORY_POINTS', 'trajectory_problem', 'trajectory_arrays',
 
 
 MAX_TRAJECTORY_POINTS = 10000   # a longer trajectory is refused (memory, replay cost)
+LIMIT_SLACK = 1e-9              # rounding allowed past a joint limit [rad, m]
 
 
 def trajectory_problem(trajectory, joint_names: Sequence[str], lower: Sequence[float],
@@ -41,7 +42,11 @@ def trajectory_problem(trajectory, joint_names: Sequence[str], lower: Sequence[f
                                                          f'{len(point.positions)}')
             for name, value in zip(names, point.positions):
                 low, high = limits[name]
-                finite(f'{field}.positions ({name})', value, low - 1e-9, high + 1e-9)
+                label = f'{field}.positions ({name})'
+                value = finite(label, value)
+                if not low - LIMIT_SLACK <= value <= high + LIMIT_SLACK:
+                    raise InvalidInput(label, f'{label} must be in {low:g}..{high:g} (the joint '
+                                              f'limits), got {value:g}')
             for kind in ('velocities', 'accelerations'):
                 values = list(getattr(point, kind))
                 if values and len(values) != len(names):
@@ -54,8 +59,8 @@ def trajectory_problem(trajectory, joint_names: Sequence[str], lower: Sequence[f
             time = stamp.sec + stamp.nanosec * 1e-9
             if time < 0.0 or (previous is not None and time <= previous):
                 raise InvalidInput(f'{field}.time_from_start',
-                                   f'time_from_start must increase strictly from >= 0, got '
-                                   f'{time:.9f} s at {field} after {previous} s')
+                                   f'{field}.time_from_start must increase strictly from >= 0, '
+                                   f'got {time:.9f} s after {previous} s')
             previous = time
     except InvalidInput as error:
         return str(error)

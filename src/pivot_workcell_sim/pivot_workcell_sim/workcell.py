@@ -266,9 +266,9 @@ class Workcell:
         geometry = self.config.geometry
         if times.size == 0 or positions.shape != (times.size, 4) or \
                 not np.isfinite(times).all() or not np.isfinite(positions).all():
-            raise InvalidInput('points', f'trajectory needs n >= 1 finite times and n x 4 '
-                                         f'finite positions, got {times.size} times and '
-                                         f'positions of shape {positions.shape}')
+            raise InvalidInput('points', f'trajectory points need n >= 1 finite times and '
+                                         f'n x 4 finite positions, got {times.size} times '
+                                         f'and positions {positions.round(4).tolist()}')
         if times[0] < 0.0 or (np.diff(times) <= 0.0).any():
             raise InvalidInput('time_from_start', 'time_from_start must increase strictly '
                                                   'from >= 0')

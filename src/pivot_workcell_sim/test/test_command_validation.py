@@ -42,7 +42,7 @@ def _problem(trajectory):
     (_trajectory(points=((0.0, (0.0, NAN, 0.0, 0.0)),)),
      'points[0].positions (j2) must be finite'),
     (_trajectory(points=((0.0, (0.0, 0.0, 0.5, 0.0)),)),
-     'points[0].positions (j3) must be in 0..0.2, got 0.5'),
+     'points[0].positions (j3) must be in 0..0.2 (the joint limits), got 0.5'),
     (_trajectory(points=((0.0, (3.0, 0.0, 0.0, 0.0)),)), 'points[0].positions (j1)'),
     (_trajectory(points=((0.0, (0.0, 0.0, 0.0)),)), 'points[0].positions needs 4 values'),
     (_trajectory(points=((0.2, (0.0,) * 4), (0.2, (0.1, 0.0, 0.0, 0.0)))),
