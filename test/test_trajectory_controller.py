@@ -40,7 +40,8 @@ NAMESPACE = '/stand_in'
 ARM = ('j1', 'j2', 'j3', 'j4')
 BASE = (0.4, -0.45)            # where the cell has the SCARA's joint 1 axis [m]
 GEOMETRY = ScaraGeometry()
-STEP = 0.005                   # stand-in controller period [s of sim time]
+STEP_NS = 5_000_000            # stand-in controller period [ns of sim time]
+STEP = STEP_NS * 1e-9
 PART = 'chamfered_block'
 INSTANCE = 7
 TIMEOUT = 180.0
@@ -68,7 +69,7 @@ class StandInController:
         self.node = rclpy.create_node('stand_in_controller', namespace=NAMESPACE,
                                       context=self.context)
         self.lock = threading.Lock()
-        self.time = 0.0
+        self.time, self.steps = 0.0, 0
         self.setpoint = np.array([0.0, 0.0, 0.0, 0.0])
         self.replay = None             # (start, times, positions)
         self.trajectories = []         # (receipt sim time, JointTrajectory, joints at receipt)
@@ -117,11 +118,13 @@ class StandInController:
         self.status.publish(reply)
 
     def stamp(self):
-        return Time(sec=int(self.time), nanosec=int(round((self.time % 1.0) * 1e9)) % 10 ** 9)
+        nanoseconds = self.steps * STEP_NS
+        return Time(sec=nanoseconds // 10 ** 9, nanosec=nanoseconds % 10 ** 9)
 
     def step(self):
         with self.lock:
-            self.time += STEP
+            self.steps += 1
+            self.time = self.steps * STEP_NS * 1e-9
             previous = self.setpoint.copy()
             if self.replay is not None:
                 start, times, positions = self.replay
@@ -130,7 +133,7 @@ class StandInController:
                                               for j in range(4)])
             velocity = (self.setpoint - previous) / STEP
             stamp = self.stamp()
-            frame = round(self.time / STEP)
+            frame = self.steps
             detections = PartDetectionArray()
             detections.header.stamp = stamp
             detections.header.frame_id = 'world'
@@ -225,8 +228,11 @@ def test_trajectories_respect_the_joint_limits_and_start_where_the_arm_is(fed_th
                                   for p in message.points])
         assert times[0] == 0.0 and (np.diff(times) > 0).all()
         assert (positions >= lower - 1e-9).all() and (positions <= upper + 1e-9).all()
-        # The arm stood still at its last goal: the motion starts there, at rest, and stops.
-        np.testing.assert_allclose(positions[0], at_receipt, atol=1e-6)
+        # The arm stood at its last goal: the motion starts there, at rest, and stops (the
+        # executor judges the goal reached from joint_states at the last point's time on its
+        # clock: the replay, begun on receipt, may still be a few ms short of it).
+        assert (np.abs(positions[0] - at_receipt) <= [2e-3, 2e-3, 5e-4, 2e-3]).all(), \
+            (positions[0], at_receipt)
         np.testing.assert_array_equal(velocities[[0, -1]], 0.0)
         # The limits, in the points' own velocities and accelerations and in the motion that
         # linear interpolation of the positions makes (finite differences).

@@ -185,13 +185,16 @@ def check_arrival(goal, positions, velocities, elapsed: float, duration: float,
                   tolerance: GoalTolerance = GoalTolerance()) -> Arrival:
     """Whether joints at ``positions`` moving at ``velocities`` (j1..j4; None: unknown,
     taken as still) have reached ``goal``, the last point of a trajectory of ``duration`` [s]
-    started ``elapsed`` [s] ago: reached when within the position tolerance and still;
-    failed once elapsed exceeds duration + goal_time without that."""
+    started ``elapsed`` [s] ago: reached when past its end, within the position tolerance and
+    still;
+    failed once elapsed exceeds duration + goal_time without that. Not reached before the
+    last point's time (as a joint trajectory controller judges its goal): a decelerating arm
+    is within the tolerances a little before its end."""
     error = np.abs(np.asarray(positions, dtype=np.float64) - np.asarray(goal, dtype=np.float64))
     still = velocities is None or bool(
         (np.abs(np.asarray(velocities, dtype=np.float64)) <=
          np.asarray(tolerance.stopped_velocity)).all())
-    if bool((error <= np.asarray(tolerance.position)).all()) and still:
+    if elapsed >= duration and bool((error <= np.asarray(tolerance.position)).all()) and still:
         return Arrival(True, True, 'reached')
     if elapsed > duration + tolerance.goal_time:
         return Arrival(True, False, f'joints stopped {error.round(4).tolist()} from the target')

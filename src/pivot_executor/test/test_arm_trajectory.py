@@ -124,9 +124,10 @@ def test_arrival_reached_only_within_tolerance_and_still():
     goal = np.array([0.5, 1.0, 0.1, -0.2])
     tolerance = GoalTolerance()
     near = goal + np.array(tolerance.position) * 0.9
-    assert check_arrival(goal, near, np.zeros(4), 0.5, 1.0).reached
-    assert check_arrival(goal, near, None, 0.5, 1.0).reached
-    moving = check_arrival(goal, near, [0.0, 0.5, 0.0, 0.0], 0.5, 1.0)
+    assert check_arrival(goal, near, np.zeros(4), 1.0, 1.0).reached
+    assert check_arrival(goal, near, None, 1.2, 1.0).reached
+    assert not check_arrival(goal, near, np.zeros(4), 0.99, 1.0).done   # before its end
+    moving = check_arrival(goal, near, [0.0, 0.5, 0.0, 0.0], 1.1, 1.0)
     assert not moving.done
     off = goal + np.array([0.0, 0.0, 0.004, 0.0])
     assert not check_arrival(goal, off, np.zeros(4), 1.0 + tolerance.goal_time, 1.0).done
