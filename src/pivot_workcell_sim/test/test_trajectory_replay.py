@@ -36,13 +36,13 @@ def _run_until(cell, time):
 
 
 def test_the_arm_follows_replaces_and_stops(cell):
-    start = cell.time
+    start, here = cell.time, cell.joint_positions()
     target = np.array([0.5, -0.8, 0.1, 1.0])
-    end = cell.follow_trajectory([0.0, 1.0], [cell.joint_positions(), target])
+    end = cell.follow_trajectory([0.0, 1.0], [here, target])
     assert end == pytest.approx(start + 1.0)
     _run_until(cell, start + 0.5)
     # Halfway along (a position-controlled joint lags its setpoint a little).
-    halfway = 0.5 * (target + np.array(cell._motion[0].positions[0]))
+    halfway = 0.5 * (target + here)
     assert np.abs(cell.joint_positions() - halfway).max() < 0.05
     _run_until(cell, end + 0.3)
     assert cell.arm_reached(target) and not cell.arm_busy
