@@ -61,6 +61,9 @@ PENDING = (
     'test/test_executor_restart.py',
     'test/test_supervisor_cli.py',
     'test/test_workcell_sim_node.py',
+    # Written on other branches while the lint branch ran; headers given, docstrings not yet.
+    'src/pivot_executor/test/test_supervisor_output.py',
+    'test/test_set_downs_replay.py',
 )
 
 

@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Set-downs of the sample parts replayed in a bare PyBullet cell, without ROS: the executor's
 decisions (pivot_executor.target_pose: set_down_yaw for the last set-down, final_set_down on
 the part seen at rest, a transfer for a part in the target's class off its yaw) driving the
@@ -91,7 +105,9 @@ def equivalent_yaws_on(group, poses, target_pose, target_yaw, pose_id):
 
 
 def nearest_pose(poses, rotation):
-    """The stable pose whose normal is nearest the part's down direction, and its tilt."""
+    """
+    Return the stable pose whose normal is nearest the part's down direction, and its tilt.
+    """
     down = rotation.T @ DOWN
     cosines = [float(np.asarray(p.normal) @ down) for p in poses]
     best = int(np.argmax(cosines))
@@ -207,7 +223,9 @@ def replay(library, part_type, start, start_yaw, target_yaw, spot=(0.45, 0.0),
 
 
 def check_set_downs(library, part_type, record):
-    """The assertions of the module docstring on a replay's last set-downs."""
+    """
+    Return the assertions of the module docstring on a replay's last set-downs.
+    """
     info = library.part(part_type)
     poses = info.poses
     group = library.symmetry(part_type)

@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """What pivot-feeder-ctl prints for each response, on hand-built pivot_msgs messages (no cell,
 no DDS): the README's example lines from the numbers behind them (its matrix from the
 planner's library), every column of a transition matrix, empty and NaN fields, malformed
@@ -27,7 +41,9 @@ UNREACHABLE = 4294967295     # TransitionMatrix.msg's constant, written out
 
 
 def _readme_session():
-    """The README's example session of the line supervisor: {command: printed lines}."""
+    """
+    Return the README's example session of the line supervisor: {command: printed lines}.
+    """
     with open(README, encoding='utf-8') as stream:
         text = stream.read()
     block = text[text.index('## Line supervisor'):]
@@ -132,7 +148,9 @@ def test_statistics_with_reasons_and_counts_of_different_lengths_are_refused():
 
 
 def _matrix(part_id, mu, m, cells, lengths):
-    """cells[(i, j)] = (accessible, feasible, required_mu); lengths: m*m plan lengths."""
+    """
+    Return cells[(i, j)] = (accessible, feasible, required_mu); lengths: m*m plan lengths.
+    """
     entries = []
     for i in range(m):
         for j in range(m):
