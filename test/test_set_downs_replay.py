@@ -22,7 +22,7 @@ picks per part, capturing grasps, from the observed orientation).
 Judged against PyBullet's ground truth of the part after release, with the target's
 equivalents found by brute force over the part's symmetry group (every T g, T the target's
 orientation): the part rests on a pose of the target's class within the cell's stated 3 deg
-and at the target yaw within its 5 deg (README, Tests) modulo the symmetry; the yaw the last
+and at the target yaw within its 5 deg (docs/testing.md) modulo the symmetry; the yaw the last
 set-down asked for is one of the target's equivalents on the goal pose, the one nearest the
 yaw the part would land at; the executor's verdict on the ground truth agrees with the brute
 force; and the planned pose is reached before every grasp.
