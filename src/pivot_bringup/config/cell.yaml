@@ -33,6 +33,7 @@
 /**/workcell_sim:
   ros__parameters:
     use_sim_time: false              # the sim is the clock: it publishes /clock
+    autostart: true                  # configure + activate at start; false: wait for the supervisor
     pads: ""                         # pads of the gripper's set for the run; '' = its mounted ones
     seed: 0                          # random drop orientations
     gui: false                       # PyBullet GUI instead of headless
@@ -48,6 +49,7 @@
 /**/pose_sensor:
   ros__parameters:
     use_sim_time: true               # cell override: frames on the sim's clock
+    autostart: true                  # configure + activate at start; false: wait for the supervisor
     # Cell override: the camera sees the belt's pick zone and the output table.
     fov_x_min: 0.2                   # field of view, world frame [m]
     fov_x_max: 1.0
@@ -69,6 +71,7 @@
 /**/executor:
   ros__parameters:
     use_sim_time: true               # cell override: motions and timeouts on the sim's clock
+    autostart: true                  # configure + activate at start; false: wait for the supervisor
     pick_zone_x_min: 0.42            # pick zone on the belt, near the output [m]
     pick_zone_x_max: 0.58
     belt_half_width: 0.1             # the belt and pick zone span |y| up to this [m]

@@ -7,6 +7,12 @@ part pivot, carry it while the wrist turns for the final yaw, set it down, relea
 each grasp it checks the next detection; on a mismatch it re-plans from what it sees, and
 after max_attempts failures it sends the part to recirculation with the reason. Every
 part ends with exactly one feeder event.
+
+A managed node (pivot_planner.managed_node): configure loads the gripper, the parts and the
+ledger and creates the topics, services and the feed_part action; activate starts the picks
+(the 20 Hz tick); deactivate pauses them: the belt stops, no new command goes out, the state
+is kept (ledger, targets, the part in hand and its grasp sequence); cleanup ends every part
+still open with its outcome and closes the ledger. See the package README.
 """
 
 from collections import OrderedDict
@@ -26,18 +32,19 @@ from pivot_msgs.msg import (ArmCommand, ExecutorState, FeederEvent, FeederStatis
 from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, RemovePart,
                             SetTargetPose)
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.node import Node
 from rclpy.task import Future
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from pivot_planner.core import (NoTransferGraspError, PivotPlannerError, list_definitions,
-                                load_library_part, read_definition, transfer_grasp)
+from pivot_planner.core import (NoTransferGraspError, PivotPlannerError, check_library_dir,
+                                list_definitions, load_library_part, read_definition,
+                                transfer_grasp)
 from pivot_planner.core.gripper import default_gripper_file, read_gripper, transfer_grasp_limits
 from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.core.symmetry import part_symmetry
 from pivot_planner.diagnostics import RateMeter, dependency_faults, executor_health
+from pivot_planner.managed_node import ManagedNode
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
                                        publish_diagnostics, run_node)
 
@@ -59,6 +66,10 @@ PLAN_CACHE_SIZE = 256   # plans kept (least recently used dropped)
 # (the sim restarted, or reset_world).
 WORLD_RESET_JUMP = 0.5
 VANISHED_AFTER = 3.0    # [s of camera watch] a part not handled and not seen has left the cell
+# Read at configure (the gripper, the parts, the ledger): refused while configured.
+CONFIGURE_TIME = ('parts_dir', 'gripper_file', 'pads', 'ledger_file')
+CLEANUP_REASON = 'feeding cancelled: the executor was cleaned up (lifecycle) before the ' \
+                 'part was fed'
 
 
 def _callback(method):
@@ -93,11 +104,11 @@ def _service(method):
     return guarded
 
 
-class ExecutorNode(Node):
+class ExecutorNode(ManagedNode):
     """Feeding logic over topics; see the package README."""
 
     def __init__(self, **kwargs):
-        super().__init__('executor', **kwargs)
+        super().__init__('executor', configure_time=CONFIGURE_TIME, **kwargs)
 
         def number(name, default, low, high, description):
             declare_bounded(self, name, default, low, high, description)
@@ -147,8 +158,7 @@ class ExecutorNode(Node):
                'time] is a FAULT (executor_state, /diagnostics) until it is back')
         self.declare_parameter('ledger_file', '', ParameterDescriptor(
             description="SQLite file of the ledger (every part's outcome, the statistics), "
-                        "read at start-up so that they survive a restart; '' = memory only",
-            read_only=True))
+                        "read at configure so that they survive a restart; '' = memory only"))
         self.declare_parameter('feeding', False, ParameterDescriptor(
             description='start feeding at once (else wait for feeder_control START)'))
         self.declare_parameter('gripper_file', default_gripper_file(), ParameterDescriptor(
@@ -156,15 +166,22 @@ class ExecutorNode(Node):
         self.declare_parameter('pads', '', ParameterDescriptor(
             description="the pads of the gripper's set mounted for this run; '' = the "
                         "description's mounted pads"))
-        try:
-            gripper = read_gripper(self.get_parameter('gripper_file').value)
-            pads = self.get_parameter('pads').value
-            self._gripper_model = gripper.with_pads(pads) if pads else gripper
-        except PivotPlannerError as error:   # no jaws to drive
-            self.get_logger().fatal(str(error))
-            raise SystemExit(2) from None
-
         self._lock = threading.RLock()
+        self.ledger = None             # a FeedingLedger, while configured
+        self._events = None
+        self._tick_timer = None        # the picks, while active
+        # Health on the wall clock (pivot_planner.diagnostics): a stopped sim clock is a fault.
+        publish_diagnostics(self, self.managed_health(self._health, self._paused_values))
+        self.start_managed()
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def _configure(self):
+        """The gripper, the parts, the ledger, the topics, services and action. No gripper
+        to drive or no parts library fails the configure (PivotPlannerError)."""
+        gripper = read_gripper(self.get_parameter('gripper_file').value)
+        pads = self.get_parameter('pads').value
+        self._gripper_model = gripper.with_pads(pads) if pads else gripper
+        check_library_dir(self.get_parameter('parts_dir').value)
         self._parts = self._load_parts()
         # A target is a pose class and a yaw modulo the part's symmetry (target_pose).
         self._symmetries = {part_type: part_symmetry(info.model)
@@ -198,9 +215,10 @@ class ExecutorNode(Node):
         self._camera_back_at = -math.inf   # when detections last came back after a silence
         self._camera_lost_at = None    # since when the camera is silent, while it is
 
-        self._arm = self.create_publisher(ArmCommand, 'arm_command', 10)
-        self._gripper = self.create_publisher(GripperCommand, 'gripper_command', 10)
-        self._belt = self.create_publisher(Float64, 'belt_speed', 10)
+        # The motion commands are managed publishers: nothing moves while inactive.
+        self._arm = self.create_lifecycle_publisher(ArmCommand, 'arm_command', 10)
+        self._gripper = self.create_lifecycle_publisher(GripperCommand, 'gripper_command', 10)
+        self._belt = self.create_lifecycle_publisher(Float64, 'belt_speed', 10)
         self._events = self.create_publisher(FeederEvent, 'feeder_events', 50)
         self._state = self.create_publisher(ExecutorState, 'executor_state', 10)
         self.create_subscription(PartDetectionArray, 'part_detections', self._on_detections, 10)
@@ -224,14 +242,81 @@ class ExecutorNode(Node):
         self._action = ActionServer(self, FeedPart, 'feed_part', self._feed_part,
                                     goal_callback=self._check_goal,
                                     cancel_callback=lambda _: CancelResponse.ACCEPT)
-        self.create_timer(0.05, self._tick)
-        # Health on the wall clock (pivot_planner.diagnostics): a stopped sim clock is a fault.
         self._started_wall = time.monotonic()
         self._heard = {'clock': None, 'joint_states': None, 'part_detections': None}
         self._clock_seen = None         # the sim time the health check saw last
         self._camera_rate, self._joints_rate = RateMeter(), RateMeter()
         self._faults, self._last_fault = (), ''
-        publish_diagnostics(self, self._health)
+
+    def _activate(self):
+        """The picks start (again). The waits of the part in hand start again now: a command
+        sent before the pause gets MOTION_TIMEOUT from here, and if its status came while
+        inactive the grasp sequence goes on with the next command."""
+        with self._lock:
+            self._check_world()
+            now = self._now()
+            self._started_wall = time.monotonic()    # dependency timeouts count from here
+            self._heard = dict.fromkeys(self._heard)
+            for job in (self._job, self._verifying):
+                if job is not None:
+                    job.since = now
+            if self._waiting is not None and self._waiting[0] == 'command':
+                if self._waiting[1]:
+                    self._waiting = ('command', self._waiting[1], now + MOTION_TIMEOUT)
+                elif self._job is not None:
+                    self._next_action(now)
+            self._tick_timer = self.create_timer(0.05, self._tick)
+
+    def _deactivate(self):
+        """Picks pause: the belt stops, the tick stops, no command goes out. A motion already
+        sent ends as the controller runs it (it is not recalled); a part in the jaws stays
+        there, its job and grasp sequence kept for the activation."""
+        with self._lock:
+            self.destroy_timer(self._tick_timer)
+            self._tick_timer = None
+            self._belt.publish(Float64(data=0.0))
+            self._faults = ()   # no dependency is needed while paused (_activate watches anew)
+            if self._job is not None:
+                self.get_logger().info(f'part {self._job.instance_id} kept in hand (phase '
+                                       f'{self._phase}): its grasp goes on at activation')
+            self._publish_state()
+
+    def _release(self):
+        """Every part still open ends now, recirculated with the reason, and is taken off the
+        belt (remove_part: a part the ledger has closed must not come back as a new arrival);
+        pending feed_part goals are aborted; the ledger is closed."""
+        with self._lock:
+            if self.ledger is None:
+                return
+            if self._events is not None:
+                for job in (self._job, self._verifying):
+                    if job is not None:
+                        self._finish(RECIRCULATED, CLEANUP_REASON, code=Status.CANCELLED,
+                                     job=job if job is self._verifying else None)
+                now = self._now()
+                for record in self.ledger.open_parts():
+                    self._close_unhandled(record, CLEANUP_REASON, now)
+                    if self._remove_client.service_is_ready():
+                        self._remove_client.call_async(
+                            RemovePart.Request(instance_id=record.instance_id))
+                for done, goal_handle, _ in self._actions_goals.values():
+                    if not done.done():
+                        goal_handle.abort()
+                        done.set_result('released')
+            if self.ledger.store is not None:
+                self.ledger.store.close()
+            self.ledger, self._events = None, None
+            self._job, self._verifying, self._queue, self._waiting = None, None, [], None
+
+    def _paused_values(self):
+        """/diagnostics while inactive: what the executor keeps."""
+        with self._lock:
+            job = self._job
+            return (('parts_in_flight', str(len(self.ledger.open_parts()))),
+                    ('fed', str(self.ledger.count(FED))),
+                    ('recirculated', str(self.ledger.count(RECIRCULATED))),
+                    ('failed', str(self.ledger.count(FAILED))),
+                    ('part_in_hand', str(job.instance_id) if job is not None else 'none'))
 
     # -- set-up ------------------------------------------------------------------------------
     def _load_parts(self):
@@ -359,8 +444,8 @@ class ExecutorNode(Node):
                         self._in_pick_zone(detection):
                     self.ledger.arrive(detection.instance_id, detection.part_type, now)
             # What the camera sees now decides what the arm does next (take a part on, plan,
-            # confirm a set-down): at once, rather than at the next tick.
-            if self._sim_start is not None and (
+            # confirm a set-down): at once, rather than at the next tick (while active).
+            if self._is_active and self._sim_start is not None and (
                     self._job is None or self._verifying is not None or
                     (self._waiting is None and not self._queue)):
                 self._drive_safely(now)
@@ -407,7 +492,7 @@ class ExecutorNode(Node):
                 stamp = message.header.stamp
                 self._swinging_at = max(self._swinging_at, stamp.sec + stamp.nanosec * 1e-9 +
                                         self._time_offset)
-            if self._job is not None and self._waiting is not None and \
+            if self._is_active and self._job is not None and self._waiting is not None and \
                     self._waiting[0] == 'settle':
                 # At the encoders' rate rather than the tick's: the set-down starts as soon
                 # as the swing has settled.
@@ -435,8 +520,9 @@ class ExecutorNode(Node):
                     self._grasp_failed('missed grasp: the jaws closed without the part')
                     return
                 job.off_belt = True
-            if not pending:
-                # Send the next command now rather than on the next tick.
+            if not pending and self._is_active:
+                # Send the next command now rather than on the next tick (while inactive
+                # the activation does: _activate).
                 self._next_action(self._now())
 
     # -- the state machine -------------------------------------------------------------------
@@ -1008,7 +1094,8 @@ class ExecutorNode(Node):
     def _publish_state(self):
         job = self._job
         state = ExecutorState(phase=ExecutorState.FAULT if self._faults else self._phase,
-                              message='; '.join(self._faults), feeding=self._feeding,
+                              message='; '.join(self._faults) if self._is_active else
+                              'inactive (lifecycle): picks paused', feeding=self._feeding,
                               active_instance_id=job.instance_id if job else 0,
                               current_step=job.step if job else 0,
                               total_steps=len(job.plan.steps) if job and job.plan else 0)
@@ -1099,7 +1186,11 @@ class ExecutorNode(Node):
 
     def _check_goal(self, goal):
         """Accept a feed_part goal only with a target the part type has (a bad one would
-        stay the type's target for later parts)."""
+        stay the type's target for later parts), and only while active."""
+        if not self._is_active:
+            self.get_logger().warning(f'feed_part goal for part {goal.instance_id} rejected: '
+                                      f'the executor is not active')
+            return GoalResponse.REJECT
         with self._lock:
             problem = target_problem(goal.part_type, goal.target_pose_id, goal.target_yaw,
                                      self._pose_counts)
@@ -1122,6 +1213,9 @@ class ExecutorNode(Node):
             self._targets[goal.part_type] = (goal.target_pose_id, goal.target_yaw)
             self._actions_goals[goal.instance_id] = (done, goal_handle, self._now())
         await done
+        if done.result() == 'released':   # cleanup aborted it (_release)
+            return FeedPart.Result(status=Status(code=Status.CANCELLED,
+                                                 message=CLEANUP_REASON))
         with self._lock:
             self._actions_goals.pop(goal.instance_id, None)
             record = self.ledger.records.get(goal.instance_id)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Dict, Optional, Sequence, Tuple
 
 __all__ = ['OK', 'WARN', 'ERROR', 'DIAGNOSTICS_PERIOD', 'NodeHealth', 'RateMeter', 'dependency_faults',
-           'executor_health', 'planner_health', 'sensor_health', 'sim_health']
+           'executor_health', 'managed_health', 'planner_health', 'sensor_health', 'sim_health']
 
 OK, WARN, ERROR = 0, 1, 2    # diagnostic_msgs/DiagnosticStatus levels
 DIAGNOSTICS_PERIOD = 1.0     # [s of wall time] between two DiagnosticArrays of a node
@@ -139,3 +139,23 @@ def sim_health(real_time_factor: float, wanted_factor: float, parts: int,
         return NodeHealth(WARN, f'real-time factor {real_time_factor:.2f} below the wanted '
                                 f'{wanted_factor:.2f}', values)
     return NodeHealth(OK, f'real-time factor {real_time_factor:.2f}, {parts} parts', values)
+
+
+def managed_health(state: str, active_health, configure_failure: str = '',
+                   inactive_values: Tuple[Tuple[str, str], ...] = ()) -> NodeHealth:
+    """A managed node's status in lifecycle state ``state`` (its label), which every report
+    carries as the value lifecycle_state. Active: ``active_health()``, the node's own rules.
+    Otherwise the node does not feed on purpose, which is OK, except after a failed configure
+    (ERROR with ``configure_failure``, the reason); an inactive node adds
+    ``inactive_values`` (what it keeps: the ledger's counts, the world's parts)."""
+    values = (('lifecycle_state', state),)
+    if state == 'active':
+        health = active_health()
+        return NodeHealth(health.level, health.message, health.values + values)
+    if state == 'unconfigured' and configure_failure:
+        return NodeHealth(ERROR, f'unconfigured: configure failed: {configure_failure}',
+                          values + (('configure_failure', configure_failure),))
+    message = {'unconfigured': 'unconfigured: waiting for configure',
+               'inactive': 'inactive: configured, feeding paused',
+               'finalized': 'finalized: shut down'}.get(state, f'{state}: in transition')
+    return NodeHealth(OK, message, values + tuple(inactive_values))

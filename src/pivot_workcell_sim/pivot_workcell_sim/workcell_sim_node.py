@@ -5,6 +5,13 @@ Steps the ROS-free Workcell as fast as the CPU allows (or at `real_time_factor`)
 commands from topics, reporting each command's completion or failure on motion_status.
 Parts whose COG leaves the belt's downstream end, or falls to the floor, go to
 recirculation: they leave the world and the part_states.
+
+A managed node (pivot_planner.managed_node): configure builds the world (gripper, belt, an
+empty table) and creates the topics and services; activate starts stepping it; deactivate
+pauses it (no step, no motion: sim time, /clock, joint_states and part_states stop, a part in
+the jaws stays there; commands and spawns are still taken and run on activation); cleanup
+closes the world (its parts are gone: the executor ends their jobs when the new world's
+clock starts again at 0, as after reset_world).
 """
 
 import math
@@ -17,17 +24,18 @@ from pivot_msgs.msg import (ArmCommand, FeederEvent, GripperCommand, MotionStatu
                             PartStateArray, Status)
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 import rclpy
-from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from pivot_planner.core import PivotPlannerError, load_definition_part, read_definition
+from pivot_planner.core import (PivotPlannerError, check_library_dir, load_definition_part,
+                                read_definition)
 from pivot_planner.core.gripper import default_gripper_file, read_gripper
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
 from pivot_planner.diagnostics import sim_health
+from pivot_planner.managed_node import ManagedNode
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
                                        publish_diagnostics, run_node, spin_once_guarded)
 
@@ -43,13 +51,16 @@ from .workcell import Workcell, WorkcellConfig
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
 ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]
 OPEN_TIMEOUT = 0.5         # the jaws not at the commanded opening by then: blocked [s]
+PAUSED_SPIN = 0.05         # [s of wall time] the longest wait for a callback while not active
+# Read at configure (the world is built from them): refused while configured.
+CONFIGURE_TIME = ('parts_dir', 'gripper_file', 'pads', 'gui')
 
 
-class WorkcellSimNode(Node):
+class WorkcellSimNode(ManagedNode):
     """The simulated cell; see the package README for topics, services and parameters."""
 
     def __init__(self, **kwargs):
-        super().__init__('workcell_sim', **kwargs)
+        super().__init__('workcell_sim', configure_time=CONFIGURE_TIME, **kwargs)
 
         def number(name, default, low, high, description):
             declare_bounded(self, name, default, low, high, description)
@@ -83,22 +94,30 @@ class WorkcellSimNode(Node):
         self._next_frame = 0.0
         self._frame_index = 0
         self._cell = None
-        try:
-            self._gripper_model = read_gripper(self.get_parameter('gripper_file').value)
-            pads = self.get_parameter('pads').value
-            if pads:
-                self._gripper_model = self._gripper_model.with_pads(pads)
-        except PivotPlannerError as error:   # no jaws to build: nothing to simulate
-            self.get_logger().fatal(str(error))
-            raise SystemExit(2) from None
+        self._ids = None
+        self._pace = None
+        publish_diagnostics(self, self.managed_health(self._health, self._paused_values))
+        self.start_managed()
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def _configure(self):
+        """The gripper, the world, the topics and services. A bad gripper file or parts_dir
+        fails the configure: no jaws to build, or no parts to spawn."""
+        check_library_dir(self.get_parameter('parts_dir').value)
+        self._gripper_model = read_gripper(self.get_parameter('gripper_file').value)
+        pads = self.get_parameter('pads').value
+        if pads:
+            self._gripper_model = self._gripper_model.with_pads(pads)
         self.get_logger().info(f'gripper {self._gripper_model.name}: pads '
                                f'{self._gripper_model.mounted}')
-        self._ids = None
         self._build_world()
         # Not self._clock: that is rclpy's Node clock (set_parameters reads it).
-        self._clock_publisher = self.create_publisher(Clock, '/clock', 10)
-        self._joints = self.create_publisher(JointState, 'joint_states', 10)
-        self._states = self.create_publisher(PartStateArray, 'part_states', 10)
+        # The periodic outputs publish only while active (the world steps only then, too).
+        self._clock_publisher = self.create_lifecycle_publisher(Clock, '/clock', 10)
+        self._joints = self.create_lifecycle_publisher(JointState, 'joint_states', 10)
+        self._states = self.create_lifecycle_publisher(PartStateArray, 'part_states', 10)
+        # Not managed: a command's status and a part's recirculation must get out in every
+        # configured state (a command refused while paused still gets its status).
         self._status = self.create_publisher(MotionStatus, 'motion_status', 10)
         # Parts the world itself sends to recirculation (off the belt's end, onto the floor).
         # Latched: a part can fall off before the executor's subscription has matched (the sim
@@ -111,8 +130,19 @@ class WorkcellSimNode(Node):
         self.create_service(SpawnPart, 'spawn_part', self._spawn_part)
         self.create_service(RemovePart, 'remove_part', self._remove_part)
         self.create_service(ResetWorld, 'reset_world', self._reset_world)
+
+    def _activate(self):
         self._pace = (time.monotonic(), self._cell.time)   # (wall, sim) at the last report
-        publish_diagnostics(self, self._health)
+
+    def _release(self):
+        if self._cell is not None:
+            self._cell.close()
+        self._cell = None
+        self._definitions = {}
+
+    def _paused_values(self):
+        """/diagnostics while inactive: the paused world."""
+        return (('parts', str(len(self._cell.parts))), ('sim_time', f'{self._cell.time:.3g}'))
 
     def _health(self):
         """/diagnostics: the real-time factor achieved since the last report, the parts."""
@@ -412,11 +442,21 @@ class WorkcellSimNode(Node):
         return response
 
     def run(self, executor):
-        """Step the world, serving callbacks between steps."""
-        factor = self.get_parameter('real_time_factor').value
-        begin_wall, begin_sim = time.monotonic(), self._cell.time
+        """Step the world while active, serving callbacks between steps (only callbacks while
+        not active: the lifecycle services among them)."""
+        paced = None   # (factor, wall, sim) when stepping began
         while rclpy.ok(context=executor.context):
+            if not self._is_active:
+                paced = None
+                spin_once_guarded(self, executor, timeout_sec=PAUSED_SPIN)
+                continue
+            factor = self.get_parameter('real_time_factor').value
+            if paced is None or paced[0] != factor:   # activated, or a new factor set
+                paced = (factor, time.monotonic(), self._cell.time)
+            factor, begin_wall, begin_sim = paced
             spin_once_guarded(self, executor, timeout_sec=0.0)
+            if not self._is_active:
+                continue   # that callback was a deactivate, or a cleanup
             try:
                 self.step()
             except Exception:

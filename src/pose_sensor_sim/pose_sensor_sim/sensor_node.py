@@ -4,6 +4,10 @@ Subscribes to the simulator's ground truth (part_states), takes a frame at `rate
 sim time, and publishes the parts in its field of view, with noise and faults, `latency`
 seconds after exposure (part_detections). Stable poses come from the planner's parts
 library, through the ROS-free planner core.
+
+A managed node (pivot_planner.managed_node): configure loads the stable poses and creates the
+topics, activate starts the camera's frames, deactivate stops them (frames not yet published
+are dropped: a camera that is off delivers nothing), cleanup forgets the library.
 """
 
 from collections import deque
@@ -13,13 +17,13 @@ import time
 from geometry_msgs.msg import Point, Pose, Quaternion
 import numpy as np
 from pivot_msgs.msg import PartDetection, PartDetectionArray, PartStateArray
-from rclpy.node import Node
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 
 from pivot_planner.core import (PivotPlannerError, check_library_dir, list_definitions,
                                 load_library_part, read_definition)
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
 from pivot_planner.diagnostics import RateMeter, sensor_health
+from pivot_planner.managed_node import ManagedNode
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, publish_diagnostics,
                                        run_node)
 
@@ -48,11 +52,11 @@ CAMERA_FIELDS = {'fov_x_min': 'x_min', 'fov_x_max': 'x_max', 'fov_y_min': 'y_min
                  'fov_y_max': 'y_max'}
 
 
-class PoseSensorNode(Node):
+class PoseSensorNode(ManagedNode):
     """Publishes part_detections from part_states; see the package README."""
 
     def __init__(self, **kwargs):
-        super().__init__('pose_sensor', **kwargs)
+        super().__init__('pose_sensor', configure_time=('parts_dir',), **kwargs)
         for name, (default, low, high, description) in CAMERA_PARAMETERS.items():
             declare_bounded(self, name, default, low, high, description)
         declare_bounded(self, 'rate', 10.0, 0.5, 200.0,
@@ -62,24 +66,47 @@ class PoseSensorNode(Node):
             description='seed of the noise and faults',
             integer_range=[IntegerRange(from_value=0, to_value=2 ** 31 - 1, step=1)]))
         self.declare_parameter('parts_dir', default_parts_dir(), ParameterDescriptor(
-            description="the planner's parts library, for the stable poses; read-only: set "
-                        "at start-up only", read_only=True))
+            description="the planner's parts library, for the stable poses; read at "
+                        "configure"))
         self.declare_parameter('frame_id', 'world', ParameterDescriptor(
             description='frame of the published poses'))
+        self._camera = None
+        self._normals = {}
+        self._timer = None             # the frames, while active
+        self._pending = deque()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._frames = RateMeter()     # published frames, on sim time
+        self._truth_heard_at = None    # [wall s] last part_states
+        publish_diagnostics(self, self.managed_health(self._health))
+        self.start_managed()
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def _configure(self):
+        """The camera model, the library's stable poses, the topics."""
         self._camera = self._camera_model({})
-        # Refused at start-up (run_node: one line, exit 1): a camera that knows no parts.
+        # Refused (configure FAILURE; with autostart, one line and exit 1): a camera that
+        # knows no parts.
         check_library_dir(self.get_parameter('parts_dir').value)
         self._normals = self._load_stable_poses(self.get_parameter('parts_dir').value)
         self._latest = None
         self._last_exposure = None
         self._pending = deque()
-        self._publisher = self.create_publisher(PartDetectionArray, 'part_detections', 10)
+        self._publisher = self.create_lifecycle_publisher(PartDetectionArray,
+                                                          'part_detections', 10)
         self.create_subscription(PartStateArray, 'part_states', self._on_part_states, 10)
+
+    def _activate(self):
         self._timer = self.create_timer(1.0 / self.get_parameter('rate').value, self._on_frame)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._frames = RateMeter()     # published frames, on sim time
-        self._truth_heard_at = None    # [wall s] last part_states
-        publish_diagnostics(self, self._health)
+
+    def _deactivate(self):
+        self.destroy_timer(self._timer)
+        self._timer = None
+        self._pending.clear()
+
+    def _release(self):
+        self._normals = {}
+        self._latest = None
+        self._pending.clear()
 
     def _health(self):
         """/diagnostics: the frame rate [per s of sim time] and the ground truth's age."""
@@ -122,7 +149,7 @@ class PoseSensorNode(Node):
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         self._camera = camera
-        if 'rate' in overrides:
+        if 'rate' in overrides and self._timer is not None:
             self._timer.cancel()
             self.destroy_timer(self._timer)
             self._timer = self.create_timer(1.0 / overrides['rate'], self._on_frame)
