@@ -68,7 +68,9 @@ def test_node_keeps_rclpy_attributes(context, node_class):
     try:
         assert shadowed(node, plain) == []
         # What broke the sim: a parameter set goes through rclpy's own attributes.
-        name = sorted(node._parameters)[0]
+        # (autostart, read at construction only, is read-only.)
+        name = sorted(name for name in node._parameters
+                      if not node.describe_parameter(name).read_only)[0]
         result = node.set_parameters([node.get_parameter(name)])
         assert result[0].successful, result[0].reason
     finally:

@@ -32,7 +32,7 @@ PROVIDERS = {
     # No rosdep key exists for CoACD: scripts/requirements-core.txt installs it with pip, on
     # the wheels and on a system ROS alike (the sim falls back to PyBullet's V-HACD without it).
     'coacd': None,
-    'diagnostic_msgs': 'diagnostic_msgs',
+    'diagnostic_msgs': 'diagnostic_msgs', 'lifecycle_msgs': 'lifecycle_msgs',
     # mcap-ros2-support's MCAP writer (pivot_bringup.recorder): pip only, like coacd.
     'mcap': None,
 }

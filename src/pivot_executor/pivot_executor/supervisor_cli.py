@@ -5,12 +5,20 @@
   pivot-feeder-ctl [--namespace NS] start | stop | reset
   pivot-feeder-ctl [--namespace NS] stats
   pivot-feeder-ctl [--namespace NS] matrix PART [--mu MU]
+  pivot-feeder-ctl [--namespace NS] lifecycle NODE configure|activate|deactivate|cleanup|
+                                                   shutdown|get
+
+The lifecycle command drives a managed node (workcell_sim, pose_sensor, executor) through
+lifecycle_msgs/srv/ChangeState on NODE/change_state and prints the state it is in after
+(GetState on NODE/get_state); a refused transition prints the state it stayed in and exits 1.
 """
 
 import argparse
 import sys
 import threading
 
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 from pivot_msgs.msg import Status, TransitionMatrix
 from pivot_msgs.srv import (FeederControl, GetStatistics, GetTransitionMatrix, ListParts,
                             SetTargetPose)
@@ -18,6 +26,18 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 TIMEOUT = 30.0
+# The lifecycle command's transitions; shutdown is the one of the node's current state.
+TRANSITIONS = {
+    'configure': Transition.TRANSITION_CONFIGURE,
+    'activate': Transition.TRANSITION_ACTIVATE,
+    'deactivate': Transition.TRANSITION_DEACTIVATE,
+    'cleanup': Transition.TRANSITION_CLEANUP,
+}
+SHUTDOWN_FROM = {
+    'unconfigured': Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
+    'inactive': Transition.TRANSITION_INACTIVE_SHUTDOWN,
+    'active': Transition.TRANSITION_ACTIVE_SHUTDOWN,
+}
 
 
 class SupervisorError(RuntimeError):
@@ -48,6 +68,39 @@ class Supervisor:
                                   f'(status {response.status.code})')
         return response
 
+    def _request(self, kind, name, timeout, **fields):
+        """A call to a service without a Status field (lifecycle_msgs)."""
+        client = self.node.create_client(kind, name)
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise SupervisorError(f'service {self.node.get_namespace().rstrip("/")}/{name} '
+                                  f'is not available (is the node managed, and running?)')
+        response = client.call(kind.Request(**fields), timeout_sec=timeout)
+        if response is None:
+            raise SupervisorError(f'service {name} did not answer within {timeout:.0f} s')
+        return response
+
+    def lifecycle_state(self, node, timeout=TIMEOUT):
+        """The managed node's current state label (GetState)."""
+        return self._request(GetState, f'{node}/get_state', timeout).current_state.label
+
+    def lifecycle(self, node, command, timeout=TIMEOUT):
+        """Run one transition (or 'get'); the state after it. A refused transition raises
+        SupervisorError naming the state the node is in."""
+        state = self.lifecycle_state(node, timeout)
+        if command == 'get':
+            return state
+        transition = SHUTDOWN_FROM.get(state) if command == 'shutdown' else \
+            TRANSITIONS[command]
+        if transition is None:
+            raise SupervisorError(f'{node}: cannot shut down from state {state}')
+        response = self._request(ChangeState, f'{node}/change_state', timeout,
+                                 transition=Transition(id=transition))
+        after = self.lifecycle_state(node, timeout)
+        if not response.success:
+            raise SupervisorError(f'{node}: {command} refused or failed in state {state}; '
+                                  f'the node is {after} (its log has the reason)')
+        return after
+
     def close(self):
         self.executor.shutdown()
         self.thread.join(timeout=10)
@@ -72,6 +125,10 @@ def _parser():
     matrix = commands.add_parser('matrix', help='the transition matrix of a part')
     matrix.add_argument('part')
     matrix.add_argument('--mu', type=float, default=0.0, help='friction; 0: the part\'s')
+    lifecycle = commands.add_parser('lifecycle', help='drive a managed node\'s lifecycle')
+    lifecycle.add_argument('node', help='the node\'s name in the namespace: workcell_sim, '
+                                        'pose_sensor, executor')
+    lifecycle.add_argument('transition', choices=(*TRANSITIONS, 'shutdown', 'get'))
     return parser
 
 
@@ -128,6 +185,9 @@ def run(argv=None):
             _print_matrix(supervisor.call(GetTransitionMatrix, 'get_transition_matrix',
                                           timeout=120.0, part_id=args.part,
                                           mu=args.mu).matrix)
+        elif args.command == 'lifecycle':
+            state = supervisor.lifecycle(args.node, args.transition)
+            print(f'{args.node}: {state}')
         return 0
     finally:
         supervisor.close()
