@@ -113,13 +113,14 @@ class Watcher:
             time.sleep(0.05)
         pytest.fail(f'timed out waiting for {what}')
 
-    def health(self, name, state):
-        """The node's /diagnostics status once it reports lifecycle_state ``state``."""
+    def health(self, name, state, level=None):
+        """The node's /diagnostics status once it reports lifecycle_state ``state`` (and
+        ``level``, if given)."""
         def reported():
             with self.lock:
                 status = self.diagnostics.get(name)
             if status is not None and dict((kv.key, kv.value) for kv in status.values).get(
-                    'lifecycle_state') == state:
+                    'lifecycle_state') == state and level in (None, status.level):
                 return status
             return None
         return self.wait(reported, f'{name} on /diagnostics in state {state}')
@@ -153,7 +154,9 @@ def _seconds(stamp):
 
 def test_sim_lifecycle(tmp_path):
     namespace = '/life_sim'
-    cell = Cell(namespace, str(tmp_path / 'logs'), roles=('sim',), sim=['autostart:=false'])
+    # The belt stands: the part stays in the world for the test's whole run.
+    cell = Cell(namespace, str(tmp_path / 'logs'), roles=('sim',),
+                sim=['autostart:=false', 'belt_speed:=0.0'])
     watcher = Watcher(namespace, ((Clock, cell.clock_topic), (JointState, 'joint_states'),
                                   (PartStateArray, 'part_states')))
     health_name = f'{namespace}/workcell_sim'
@@ -207,8 +210,8 @@ def test_sim_lifecycle(tmp_path):
         failed = ctl(namespace, 'workcell_sim', 'configure')
         assert failed.returncode == 1 and 'the node is unconfigured' in failed.stderr, \
             failed.stderr
-        status = watcher.health(health_name, 'unconfigured')
-        assert status.level == b'\x02' and "'/no/such/dir' is not a directory" in status.message
+        status = watcher.health(health_name, 'unconfigured', level=b'\x02')
+        assert "'/no/such/dir' is not a directory" in status.message
         assert watcher.set_string('workcell_sim', 'parts_dir', good).successful
         transition(namespace, 'workcell_sim', 'configure', 'inactive')
         transition(namespace, 'workcell_sim', 'shutdown', 'finalized')
@@ -249,8 +252,8 @@ def test_sensor_lifecycle(tmp_path):
     try:
         failed = ctl(namespace, 'pose_sensor', 'configure')
         assert failed.returncode == 1 and 'unconfigured' in failed.stderr, failed.stderr
-        status = watcher.health(health_name, 'unconfigured')
-        assert status.level == b'\x02' and 'is not a directory' in status.message
+        status = watcher.health(health_name, 'unconfigured', level=b'\x02')
+        assert 'is not a directory' in status.message
         from ament_index_python.packages import get_package_share_directory
         library = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
         assert watcher.set_string('pose_sensor', 'parts_dir', library).successful
@@ -307,8 +310,8 @@ def test_executor_lifecycle(tmp_path):
         assert watcher.set_string('executor', 'gripper_file', '/no/gripper.yaml').successful
         failed = ctl(namespace, 'executor', 'configure')
         assert failed.returncode == 1 and 'the node is unconfigured' in failed.stderr
-        status = watcher.health(health_name, 'unconfigured')
-        assert status.level == b'\x02' and '/no/gripper.yaml' in status.message
+        status = watcher.health(health_name, 'unconfigured', level=b'\x02')
+        assert '/no/gripper.yaml' in status.message
         from pivot_planner.core.gripper import default_gripper_file
         assert watcher.set_string('executor', 'gripper_file', default_gripper_file()).successful
         transition(namespace, 'executor', 'configure', 'inactive')

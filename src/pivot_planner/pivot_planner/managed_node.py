@@ -161,8 +161,7 @@ class ManagedNode(LifecycleNode):
 
     def _release_all(self):
         ok = self._run_hook('cleanup', self._release)
-        self._destroy_configured_entities()
-        return ok
+        return self._run_hook('cleanup (entities)', self._destroy_configured_entities) and ok
 
     # -- entities ----------------------------------------------------------------------------
     def _entities(self):
@@ -190,9 +189,12 @@ class ManagedNode(LifecycleNode):
             self.destroy_service(service)
         for timer in now['timers'] - before['timers']:
             self.destroy_timer(timer)
-        for waitable in now['waitables'] - before['waitables']:
-            waitable.destroy()    # an action server
-            self.remove_waitable(waitable)
+        # What is left: action servers (the QoS event handlers of the publishers and
+        # subscriptions went with them).
+        for waitable in set(self.waitables) - before['waitables']:
+            waitable.destroy()
+            if waitable in set(self.waitables):
+                self.remove_waitable(waitable)
         self._unmanaged_entities = None
 
     # -- parameters and health ---------------------------------------------------------------
