@@ -17,7 +17,6 @@ get_state services, and each state shows in what the node does:
 Every /diagnostics report of a managed node carries its lifecycle_state.
 """
 
-import os
 import subprocess
 import threading
 import time
@@ -36,8 +35,9 @@ from pivot_bringup.cell_launcher import Cell, executable
 from pivot_msgs.msg import (ExecutorState, FeederEvent, PartDetectionArray, PartState,
                             PartStateArray)
 from pivot_msgs.srv import GetStatistics, SpawnPart
+from pivot_planner.ros_support import default_parts_dir
 
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+pytestmark = pytest.mark.integration
 
 TIMEOUT = 60.0
 QUIET = 1.5      # [s of wall time] a topic silent this long is not published
@@ -152,6 +152,60 @@ def _seconds(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def _entities(node):
+    return {kind: len(list(getattr(node, kind))) for kind in
+            ('publishers', 'subscriptions', 'clients', 'services', 'timers', 'waitables')}
+
+
+@pytest.fixture(scope='module')
+def context():
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=0)
+    yield context
+    rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('node_class', ['pivot_workcell_sim.workcell_sim_node.WorkcellSimNode',
+                                        'pose_sensor_sim.sensor_node.PoseSensorNode',
+                                        'pivot_executor.executor_node.ExecutorNode'])
+def test_transitions_in_process(context, node_class):
+    """Cleanup gives back every entity configure and activate made (the node has what it had
+    unconfigured); a configure on a missing parts_dir answers FAILURE and builds nothing;
+    shutdown works from every primary state."""
+    import importlib
+    from rclpy.lifecycle import TransitionCallbackReturn
+    from rclpy.parameter import Parameter as Value
+    from pivot_planner.managed_node import lifecycle_state
+    module, name = node_class.rsplit('.', 1)
+    make = getattr(importlib.import_module(module), name)
+    success = TransitionCallbackReturn.SUCCESS
+    for shutdown_from in ('unconfigured', 'inactive', 'active'):
+        node = make(context=context, namespace='/in_process',
+                    parameter_overrides=[Value('autostart', value=False)])
+        try:
+            unconfigured = _entities(node)
+            assert node.set_parameters([Value('parts_dir', value='/no/such/dir')])[0].successful
+            assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+            assert lifecycle_state(node) == 'unconfigured' and _entities(node) == unconfigured
+            node.set_parameters([Value('parts_dir', value=default_parts_dir())])
+            assert node.trigger_configure() == success
+            configured = _entities(node)
+            assert configured['publishers'] > unconfigured['publishers']
+            assert node.trigger_activate() == success
+            assert node.trigger_deactivate() == success and _entities(node) == configured
+            assert node.trigger_cleanup() == success and _entities(node) == unconfigured
+            if shutdown_from != 'unconfigured':
+                assert node.trigger_configure() == success
+            if shutdown_from == 'active':
+                assert node.trigger_activate() == success
+            assert lifecycle_state(node) == shutdown_from
+            assert node.trigger_shutdown() == success
+            assert lifecycle_state(node) == 'finalized' and _entities(node) == unconfigured
+        finally:
+            node.destroy_node()
+
+
+@pytest.mark.slow
 def test_sim_lifecycle(tmp_path):
     namespace = '/life_sim'
     # The belt stands: the part stays in the world for the test's whole run.
@@ -223,6 +277,7 @@ def test_sim_lifecycle(tmp_path):
     assert 'Traceback' not in log, log
 
 
+@pytest.mark.slow
 def test_sensor_lifecycle(tmp_path):
     namespace = '/life_sensor'
     cell = Cell(namespace, str(tmp_path / 'logs'), roles=('sensor',),
@@ -254,9 +309,7 @@ def test_sensor_lifecycle(tmp_path):
         assert failed.returncode == 1 and 'unconfigured' in failed.stderr, failed.stderr
         status = watcher.health(health_name, 'unconfigured', level=b'\x02')
         assert 'is not a directory' in status.message
-        from ament_index_python.packages import get_package_share_directory
-        library = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
-        assert watcher.set_string('pose_sensor', 'parts_dir', library).successful
+        assert watcher.set_string('pose_sensor', 'parts_dir', default_parts_dir()).successful
         transition(namespace, 'pose_sensor', 'configure', 'inactive')
         assert watcher.silent('part_detections', 2.0)
         assert watcher.arrivals('part_detections') == 0
@@ -296,6 +349,7 @@ def _statistics(watcher):
     return response.statistics
 
 
+@pytest.mark.slow
 def test_executor_lifecycle(tmp_path):
     namespace = '/life_executor'
     cell = Cell(namespace, str(tmp_path / 'logs'),
@@ -353,8 +407,10 @@ def test_executor_lifecycle(tmp_path):
         assert held(), 'the part in the jaws was lost during the pause'
         assert not [e for e in watcher.events if e.instance_id == second.instance_id]
         transition(namespace, 'executor', 'activate', 'active')
-        watcher.wait(lambda: [e for e in watcher.events if e.instance_id ==
-                              second.instance_id], 'the second part ends', timeout=180)
+        [event] = watcher.wait(lambda: [e for e in watcher.events if e.instance_id ==
+                                        second.instance_id], 'the second part ends',
+                               timeout=180)
+        assert event.outcome == FeederEvent.FED or event.reason.message, event
 
         # Cleanup ends an open part with its event and the reason, and takes it away.
         transition(namespace, 'executor', 'deactivate', 'inactive')

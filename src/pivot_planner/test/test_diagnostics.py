@@ -3,9 +3,9 @@ executor's dependency faults and the level each node reports, table-driven."""
 
 import pytest
 
-from pivot_planner.diagnostics import (ERROR, OK, WARN, RateMeter, dependency_faults,
-                                       executor_health, planner_health, sensor_health,
-                                       sim_health)
+from pivot_planner.diagnostics import (ERROR, OK, WARN, NodeHealth, RateMeter,
+                                       dependency_faults, executor_health, managed_health,
+                                       planner_health, sensor_health, sim_health)
 
 
 def test_rate_meter_counts_the_window_only():
@@ -74,3 +74,22 @@ def test_sim_levels(achieved, wanted, level):
     health = sim_health(achieved, wanted, 3, 12.0)
     assert health.level == level
     assert dict(health.values)['parts'] == '3'
+
+
+@pytest.mark.parametrize('state, failure, extra, level, message', [
+    ('active', '', (), WARN, 'the node\'s own'),
+    ('inactive', '', (('parts', '2'),), OK, 'inactive: configured, feeding paused'),
+    ('unconfigured', '', (), OK, 'unconfigured: waiting for configure'),
+    ('unconfigured', "parts_dir '/x' is not a directory", (), ERROR,
+     "unconfigured: configure failed: parts_dir '/x' is not a directory"),
+    ('finalized', '', (), OK, 'finalized: shut down'),
+    ('configuring', '', (), OK, 'configuring: in transition'),
+])
+def test_managed_levels_carry_the_lifecycle_state(state, failure, extra, level, message):
+    def own():
+        return NodeHealth(WARN, "the node's own", (('rate', '1'),))
+    health = managed_health(state, own if state == 'active' else None, failure, extra)
+    values = dict(health.values)
+    assert (health.level, health.message, values['lifecycle_state']) == (level, message, state)
+    assert set(dict(extra)) <= set(values)
+    assert ('rate' in values) == (state == 'active')
