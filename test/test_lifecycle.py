@@ -160,7 +160,7 @@ def _entities(node):
 @pytest.fixture(scope='module')
 def context():
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=0)
+    rclpy.init(context=context)
     yield context
     rclpy.shutdown(context=context)
 
