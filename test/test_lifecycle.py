@@ -22,6 +22,8 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
 from geometry_msgs.msg import Point, Pose
 import pytest
 import rclpy
@@ -216,6 +218,11 @@ def test_sim_lifecycle(tmp_path):
     health_name = f'{namespace}/workcell_sim'
     try:
         transition(namespace, 'workcell_sim', 'get', 'unconfigured')
+        # A transition the state does not have is answered (not left hanging), one line.
+        refused = ctl(namespace, 'workcell_sim', 'activate')
+        assert refused.returncode == 1 and refused.stderr.count('\n') == 1, refused.stderr
+        assert 'activate refused or failed in state unconfigured' in refused.stderr
+        assert 'from unconfigured: configure, shutdown' in refused.stderr, refused.stderr
         assert watcher.health(health_name, 'unconfigured').level == b'\x00'
         assert watcher.silent(cell.clock_topic) and watcher.arrivals('joint_states') == 0
 
@@ -270,6 +277,8 @@ def test_sim_lifecycle(tmp_path):
         transition(namespace, 'workcell_sim', 'configure', 'inactive')
         transition(namespace, 'workcell_sim', 'shutdown', 'finalized')
         assert watcher.silent(cell.clock_topic)
+        again = ctl(namespace, 'workcell_sim', 'shutdown')
+        assert again.returncode == 1 and 'cannot shut down from state finalized' in again.stderr
     finally:
         watcher.close()
         cell.close()
@@ -352,8 +361,10 @@ def _statistics(watcher):
 @pytest.mark.slow
 def test_executor_lifecycle(tmp_path):
     namespace = '/life_executor'
+    # The sim at real time: a grasp's hold lasts long enough (seconds) to pause in it.
     cell = Cell(namespace, str(tmp_path / 'logs'),
-                executor=['autostart:=false', 'feeding:=true'], sim=['belt_speed:=0.0'])
+                executor=['autostart:=false', 'feeding:=true'],
+                sim=['belt_speed:=0.0', 'real_time_factor:=1.0'])
     watcher = Watcher(namespace, ((JointState, 'joint_states'),
                                   (PartStateArray, 'part_states'),
                                   (ExecutorState, 'executor_state')))
@@ -399,7 +410,11 @@ def test_executor_lifecycle(tmp_path):
             truth = watcher.newest('part_states')
             return any(p.instance_id == second.instance_id and p.grasped for p in truth.parts)
         watcher.wait(held, 'the second part in the jaws', timeout=180)
-        transition(namespace, 'executor', 'deactivate', 'inactive')
+        # In-process, not the CLI: the pause must come while the part is held.
+        assert watcher.call(ChangeState, 'executor/change_state', transition=Transition(
+            id=Transition.TRANSITION_DEACTIVATE)).success
+        assert held(), 'the part was set down before the pause began: no hold to test'
+        transition(namespace, 'executor', 'get', 'inactive')
         time.sleep(4.0)        # the motion under way ends; nothing else is sent
         settled = _arm(watcher)
         time.sleep(2.0)

@@ -168,7 +168,11 @@ class ExecutorNode(ManagedNode):
                         "description's mounted pads"))
         self._lock = threading.RLock()
         self.ledger = None             # a FeedingLedger, while configured
-        self._events = None
+        # The outcome channel lives in every state: cleanup's own outcomes must get out
+        # (a publisher destroyed right after a publish can lose the message).
+        self._events = self.create_publisher(FeederEvent, 'feeder_events', 50)
+        self._remove_client = self.create_client(RemovePart, 'remove_part')
+        self._configured = False       # _configure completed, until _release
         self._tick_timer = None        # the picks, while active
         # Health on the wall clock (pivot_planner.diagnostics): a stopped sim clock is a fault.
         publish_diagnostics(self, self.managed_health(self._health, self._paused_values))
@@ -219,7 +223,6 @@ class ExecutorNode(ManagedNode):
         self._arm = self.create_lifecycle_publisher(ArmCommand, 'arm_command', 10)
         self._gripper = self.create_lifecycle_publisher(GripperCommand, 'gripper_command', 10)
         self._belt = self.create_lifecycle_publisher(Float64, 'belt_speed', 10)
-        self._events = self.create_publisher(FeederEvent, 'feeder_events', 50)
         self._state = self.create_publisher(ExecutorState, 'executor_state', 10)
         self.create_subscription(PartDetectionArray, 'part_detections', self._on_detections, 10)
         self.create_subscription(MotionStatus, 'motion_status', self._on_motion_status, 50)
@@ -235,7 +238,6 @@ class ExecutorNode(ManagedNode):
         self._transfers = {}           # (part type, pose id, mu, least axis height) ->
                                        # Grasp, or the reason there is none
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
-        self._remove_client = self.create_client(RemovePart, 'remove_part')
         self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
         self.create_service(FeederControl, 'feeder_control', self._feeder_control)
         self.create_service(GetStatistics, 'get_statistics', self._get_statistics)
@@ -247,6 +249,7 @@ class ExecutorNode(ManagedNode):
         self._clock_seen = None         # the sim time the health check saw last
         self._camera_rate, self._joints_rate = RateMeter(), RateMeter()
         self._faults, self._last_fault = (), ''
+        self._configured = True
 
     def _activate(self):
         """The picks start (again). The waits of the part in hand start again now: a command
@@ -288,7 +291,7 @@ class ExecutorNode(ManagedNode):
         with self._lock:
             if self.ledger is None:
                 return
-            if self._events is not None:
+            if self._configured:
                 for job in (self._job, self._verifying):
                     if job is not None:
                         self._finish(RECIRCULATED, CLEANUP_REASON, code=Status.CANCELLED,
@@ -305,7 +308,7 @@ class ExecutorNode(ManagedNode):
                         done.set_result('released')
             if self.ledger.store is not None:
                 self.ledger.store.close()
-            self.ledger, self._events = None, None
+            self.ledger, self._configured = None, False
             self._job, self._verifying, self._queue, self._waiting = None, None, [], None
 
     def _paused_values(self):

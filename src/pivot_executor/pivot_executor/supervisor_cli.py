@@ -18,7 +18,7 @@ import sys
 import threading
 
 from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetState
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from pivot_msgs.msg import Status, TransitionMatrix
 from pivot_msgs.srv import (FeederControl, GetStatistics, GetTransitionMatrix, ListParts,
                             SetTargetPose)
@@ -97,8 +97,12 @@ class Supervisor:
                                  transition=Transition(id=transition))
         after = self.lifecycle_state(node, timeout)
         if not response.success:
+            available = self._request(GetAvailableTransitions,
+                                      f'{node}/get_available_transitions', timeout)
+            labels = sorted({t.transition.label for t in available.available_transitions})
             raise SupervisorError(f'{node}: {command} refused or failed in state {state}; '
-                                  f'the node is {after} (its log has the reason)')
+                                  f'the node is {after} (its log has the reason; from '
+                                  f'{after}: {", ".join(labels) or "none"})')
         return after
 
     def close(self):

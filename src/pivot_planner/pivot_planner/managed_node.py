@@ -63,6 +63,25 @@ class ManagedNode(LifecycleNode):
         self._is_active = False         # between _activate and _deactivate
         self._unmanaged_entities = None  # the node's own entities, before configure
         self.add_on_set_parameters_callback(self._refuse_configure_time_change)
+        self._answer_every_change_state()
+
+    def _answer_every_change_state(self):
+        """rclpy's change_state service raises on a transition the current state does not
+        have (activate while unconfigured): the client would never get an answer. Answer
+        success false instead, with the reason in the log."""
+        service = self._service_change_state
+        serve = service.callback
+
+        def answer(request, response):
+            try:
+                return serve(request, response)
+            except Exception as error:  # a service must answer
+                transition = request.transition.label or request.transition.id
+                self.get_logger().error(f'change_state refused: transition {transition} in '
+                                        f'state {lifecycle_state(self)}: {error}')
+                response.success = False
+                return response
+        service.callback = answer
 
     # -- start-up ----------------------------------------------------------------------------
     def start_managed(self):
