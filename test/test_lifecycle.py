@@ -415,6 +415,9 @@ def test_executor_lifecycle(tmp_path):
             id=Transition.TRANSITION_DEACTIVATE)).success
         assert held(), 'the part was set down before the pause began: no hold to test'
         transition(namespace, 'executor', 'get', 'inactive')
+        state = watcher.wait(lambda: watcher.newest('executor_state'), 'executor_state')
+        assert state.message == 'inactive (lifecycle): picks paused', state
+        assert state.active_instance_id == second.instance_id
         time.sleep(4.0)        # the motion under way ends; nothing else is sent
         settled = _arm(watcher)
         time.sleep(2.0)
@@ -441,7 +444,14 @@ def test_executor_lifecycle(tmp_path):
         ids = [e.instance_id for e in watcher.events]
         assert sorted(ids) == sorted({first.instance_id, second.instance_id,
                                       third.instance_id}), 'one event per part'
+        # Configured again, the ledger is the one before the cleanup.
+        transition(namespace, 'executor', 'configure', 'inactive')
+        statistics = _statistics(watcher)
+        assert (statistics.arrived, statistics.fed + statistics.recirculated +
+                statistics.failed) == (3, 3)
         transition(namespace, 'executor', 'shutdown', 'finalized')
+        time.sleep(1.0)
+        assert len(watcher.events) == 3, 'a part got a second outcome'
     finally:
         watcher.close()
         cell.close()

@@ -168,6 +168,7 @@ class ExecutorNode(ManagedNode):
                         "description's mounted pads"))
         self._lock = threading.RLock()
         self.ledger = None             # a FeedingLedger, while configured
+        self._memory_ledger = None     # the ledger without a file, kept over a cleanup
         # The outcome channel lives in every state: cleanup's own outcomes must get out
         # (a publisher destroyed right after a publish can lose the message).
         self._events = self.create_publisher(FeederEvent, 'feeder_events', 50)
@@ -287,7 +288,8 @@ class ExecutorNode(ManagedNode):
     def _release(self):
         """Every part still open ends now, recirculated with the reason, and is taken off the
         belt (remove_part: a part the ledger has closed must not come back as a new arrival);
-        pending feed_part goals are aborted; the ledger is closed."""
+        pending feed_part goals are aborted; the ledger's file is closed (a memory ledger is
+        kept for the next configure: the records are what makes each outcome once)."""
         with self._lock:
             if self.ledger is None:
                 return
@@ -307,7 +309,8 @@ class ExecutorNode(ManagedNode):
                         goal_handle.abort()
                         done.set_result('released')
             if self.ledger.store is not None:
-                self.ledger.store.close()
+                self.ledger.store.close()   # read again at the next configure
+            self._memory_ledger = self.ledger if self.ledger.store is None else None
             self.ledger, self._configured = None, False
             self._job, self._verifying, self._queue, self._waiting = None, None, [], None
 
@@ -341,7 +344,9 @@ class ExecutorNode(ManagedNode):
     def _open_ledger(self):
         path = self.get_parameter('ledger_file').value
         if not path:
-            return FeedingLedger()
+            # After a cleanup, the same records: the sim's latched removed_parts repeats its
+            # history to the new subscription, and a closed part must not close twice.
+            return self._memory_ledger or FeedingLedger()
         try:
             ledger = open_ledger(path)
         except LedgerStoreError as error:
