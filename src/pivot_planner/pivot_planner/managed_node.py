@@ -93,9 +93,13 @@ class ManagedNode(LifecycleNode):
                                    'supervisor (change_state configure)')
             return
         if self.trigger_configure() != SUCCESS:
-            raise PivotPlannerError(f'configure failed: {self._configure_failure}')
-        if self.trigger_activate() != SUCCESS:
-            raise PivotPlannerError('activate failed (see the log)')
+            reason = f'configure failed: {self._configure_failure}'
+        elif self.trigger_activate() != SUCCESS:
+            reason = 'activate failed (see the log)'
+        else:
+            return
+        self.destroy_node()   # the constructor does not return it: nobody else would
+        raise PivotPlannerError(reason)
 
     # -- hooks (subclasses) ------------------------------------------------------------------
     def _configure(self):

@@ -93,7 +93,8 @@ def test_the_fingers_and_the_stroke_are_the_models(cell):
 @pytest.mark.parametrize('node_name', ['workcell_sim', 'executor'])
 def test_the_nodes_mount_the_runs_pads_and_refuse_unknown_ones(node_name):
     """The `pads` parameter builds the sim's jaws (and the executor's model of them) with
-    those pads for the run; pads not in the set stop the node with one clear line."""
+    those pads for the run; pads not in the set fail its configure, which with autostart
+    stops the node with one clear line (run_node: a PivotPlannerError, exit 1)."""
     import rclpy
     from rclpy.parameter import Parameter
     if node_name == 'workcell_sim':
@@ -114,7 +115,8 @@ def test_the_nodes_mount_the_runs_pads_and_refuse_unknown_ones(node_name):
                 np.testing.assert_allclose(shape[3], [0.006, CELL.pad_thickness, 0.006])
         finally:
             node.destroy_node()
-        with pytest.raises(SystemExit):
+        from pivot_planner.core import PivotPlannerError
+        with pytest.raises(PivotPlannerError, match='configure failed: .*7mm'):
             NodeClass(context=context, namespace='/gripper_test',
                       parameter_overrides=[Parameter('pads', value='7mm')])
     finally:
