@@ -112,7 +112,8 @@ def test_the_nodes_mount_the_runs_pads_and_refuse_unknown_ones(node_name):
     """
     Build the sim's jaws (and the executor's model of them) from the `pads` parameter.
 
-    The jaws get those pads for the run; pads not in the set stop the node with one clear line.
+    The jaws get those pads for the run; pads not in the set fail its configure, which with
+    autostart stops the node with one clear line (run_node: a PivotPlannerError, exit 1).
     """
     import rclpy
     from rclpy.parameter import Parameter
@@ -134,7 +135,8 @@ def test_the_nodes_mount_the_runs_pads_and_refuse_unknown_ones(node_name):
                 np.testing.assert_allclose(shape[3], [0.006, CELL.pad_thickness, 0.006])
         finally:
             node.destroy_node()
-        with pytest.raises(SystemExit):
+        from pivot_planner.core import PivotPlannerError
+        with pytest.raises(PivotPlannerError, match='configure failed: .*7mm'):
             NodeClass(context=context, namespace='/gripper_test',
                       parameter_overrides=[Parameter('pads', value='7mm')])
     finally:
