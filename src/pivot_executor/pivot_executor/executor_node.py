@@ -39,7 +39,7 @@ from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.core.symmetry import part_symmetry
 from pivot_planner.diagnostics import RateMeter, dependency_faults, executor_health
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
-                                       publish_diagnostics, run_node)
+                                       publish_diagnostics, run_node, service_qos)
 
 from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
 from .ledger_store import LedgerStoreError, open_ledger
@@ -216,11 +216,18 @@ class ExecutorNode(Node):
         self._plan_cache = OrderedDict()  # plan key -> (sim time, Plan): see _request_plan
         self._transfers = {}           # (part type, pose id, mu, least axis height) ->
                                        # Grasp, or the reason there is none
-        self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
-        self._remove_client = self.create_client(RemovePart, 'remove_part')
-        self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
-        self.create_service(FeederControl, 'feeder_control', self._feeder_control)
-        self.create_service(GetStatistics, 'get_statistics', self._get_statistics)
+        # Deep request / reply queues (service_qos): a shared planner's replies to every
+        # client reach each client, and rclpy's default of 10 lost them under load.
+        self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation',
+                                               qos_profile=service_qos())
+        self._remove_client = self.create_client(RemovePart, 'remove_part',
+                                                 qos_profile=service_qos())
+        self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose,
+                            qos_profile=service_qos())
+        self.create_service(FeederControl, 'feeder_control', self._feeder_control,
+                            qos_profile=service_qos())
+        self.create_service(GetStatistics, 'get_statistics', self._get_statistics,
+                            qos_profile=service_qos())
         self._action = ActionServer(self, FeedPart, 'feed_part', self._feed_part,
                                     goal_callback=self._check_goal,
                                     cancel_callback=lambda _: CancelResponse.ACCEPT)

@@ -29,7 +29,8 @@ from .diagnostics import RateMeter, planner_health
 from .marker_mesh import decimate
 from .computations import PlannerBusyError, StillComputingError
 from .planning_service import PartsLibrary, PlannerSettings
-from .ros_support import default_parts_dir, latched_qos, publish_diagnostics, run_node
+from .ros_support import (default_parts_dir, latched_qos, publish_diagnostics, run_node,
+                          service_qos)
 
 LATCHED = latched_qos()
 # Stable pose markers: the first (most stable) poses, and the triangles of all of them
@@ -59,16 +60,18 @@ class PlannerNode(Node):
             raise SystemExit(2) from None
         self._library = PartsLibrary(settings)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        # Every request in its own thread: a cached answer never waits for a new matrix.
+        # Every request in its own thread: a cached answer never waits for a new matrix. The
+        # request queues hold a burst of many clients (service_qos; rclpy's default lost
+        # requests beyond 10 waiting).
         services = ReentrantCallbackGroup()
-        self.create_service(ListParts, 'list_parts', self._list_parts, callback_group=services)
-        self.create_service(LoadPart, 'load_part', self._load_part, callback_group=services)
-        self.create_service(GetStablePoses, 'get_stable_poses', self._get_stable_poses,
-                            callback_group=services)
-        self.create_service(GetTransitionMatrix, 'get_transition_matrix',
-                            self._get_transition_matrix, callback_group=services)
-        self.create_service(PlanReorientation, 'plan_reorientation', self._plan_reorientation,
-                            callback_group=services)
+        for kind, name, callback in (
+                (ListParts, 'list_parts', self._list_parts),
+                (LoadPart, 'load_part', self._load_part),
+                (GetStablePoses, 'get_stable_poses', self._get_stable_poses),
+                (GetTransitionMatrix, 'get_transition_matrix', self._get_transition_matrix),
+                (PlanReorientation, 'plan_reorientation', self._plan_reorientation)):
+            self.create_service(kind, name, callback, qos_profile=service_qos(),
+                                callback_group=services)
         self._pose_markers = self.create_publisher(MarkerArray, 'stable_pose_markers', LATCHED)
         self._plan_markers = self.create_publisher(MarkerArray, 'plan_markers', LATCHED)
         self._report_library()

@@ -16,8 +16,17 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from .core import PivotPlannerError
 from .diagnostics import DIAGNOSTICS_PERIOD, ERROR
 
-__all__ = ['default_parts_dir', 'declare_bounded', 'diagnostic_array', 'latched_qos',
-           'publish_diagnostics', 'run_node', 'spin_once_guarded']
+__all__ = ['SERVICE_QUEUE_DEPTH', 'default_parts_dir', 'declare_bounded', 'diagnostic_array',
+           'latched_qos', 'publish_diagnostics', 'run_node', 'service_qos', 'spin_once_guarded']
+
+# Requests a service server keeps waiting for its executor, replies it keeps for
+# retransmission, and replies a client keeps until its executor takes them. rclpy's default,
+# qos_profile_services_default, keeps 10 of each, and with more concurrent clients than that
+# requests went unanswered (issue 19: 102 of 1,000 with 50 clients): the server's queue
+# overwrote the oldest requests of a burst, and each client's reply queue, which rmw_fastrtps
+# fills with the replies to every client of the service (the client drops the others'),
+# overwrote its own reply with the others' before its executor took it.
+SERVICE_QUEUE_DEPTH = 1000
 
 
 def default_parts_dir() -> str:
@@ -41,6 +50,14 @@ def latched_qos(depth: int = 1) -> QoSProfile:
     ``depth`` messages (publisher and subscriber must both use it)."""
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def service_qos(depth: int = SERVICE_QUEUE_DEPTH) -> QoSProfile:
+    """The QoS of a service server or client: reliable, volatile, keep the last ``depth``
+    requests or replies (rclpy's default keeps 10: see SERVICE_QUEUE_DEPTH). Pass it as the
+    qos_profile of create_service, and of create_client where many clients share a server."""
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 def diagnostic_array(node, health):

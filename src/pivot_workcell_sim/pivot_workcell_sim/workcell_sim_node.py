@@ -29,7 +29,8 @@ from pivot_planner.core.gripper import default_gripper_file, read_gripper
 from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_matrix
 from pivot_planner.diagnostics import sim_health
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
-                                       publish_diagnostics, run_node, spin_once_guarded)
+                                       publish_diagnostics, run_node, service_qos,
+                                       spin_once_guarded)
 
 from pivot_executor.feeding import REMOVED_PARTS_KEPT
 from pivot_executor.kinematics import UnreachableError
@@ -108,9 +109,12 @@ class WorkcellSimNode(Node):
         self.create_subscription(ArmCommand, 'arm_command', self._on_arm_command, 10)
         self.create_subscription(GripperCommand, 'gripper_command', self._on_gripper_command, 10)
         self.create_subscription(Float64, 'belt_speed', self._on_belt_speed, 10)
-        self.create_service(SpawnPart, 'spawn_part', self._spawn_part)
-        self.create_service(RemovePart, 'remove_part', self._remove_part)
-        self.create_service(ResetWorld, 'reset_world', self._reset_world)
+        # Deep request queues (service_qos): rclpy's default of 10 lost requests under load.
+        self.create_service(SpawnPart, 'spawn_part', self._spawn_part, qos_profile=service_qos())
+        self.create_service(RemovePart, 'remove_part', self._remove_part,
+                            qos_profile=service_qos())
+        self.create_service(ResetWorld, 'reset_world', self._reset_world,
+                            qos_profile=service_qos())
         self._pace = (time.monotonic(), self._cell.time)   # (wall, sim) at the last report
         publish_diagnostics(self, self._health)
 
