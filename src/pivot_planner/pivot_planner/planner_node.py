@@ -76,6 +76,9 @@ class PlannerNode(Node):
         self._plan_markers = self.create_publisher(MarkerArray, 'plan_markers', LATCHED)
         self._report_library()
         self._plan_requests = RateMeter()
+        # What plan_markers (latched) holds now: a repeated plan is not published again.
+        self._plan_markers_lock = threading.Lock()
+        self._plan_markers_shown = None
         publish_diagnostics(self, self._health)
         if self.get_parameter('warm_up').value:
             threading.Thread(target=self._warm_up, args=(self.library,), daemon=True).start()
@@ -382,7 +385,16 @@ class PlannerNode(Node):
         self._pose_markers.publish(markers)
 
     def _publish_plan_markers(self, part, result):
-        """Grasp points of the requested plan, each step's part shown in its start pose."""
+        """Grasp points of the requested plan, each step's part shown in its start pose; not
+        again when the latched topic shows that plan already (a third of a cached plan
+        request's time went into its markers)."""
+        shown = (id(part), self.get_parameter('marker_frame').value, result.part_id,
+                 tuple((step.from_id, *step.step_grasp.contact_positive,
+                        *step.step_grasp.contact_negative) for step in result.plan.steps))
+        with self._plan_markers_lock:
+            if shown == self._plan_markers_shown:
+                return
+            self._plan_markers_shown = shown
         markers = MarkerArray()
         spacing = 1.5 * part.model.size
         for index, step in enumerate(result.plan.steps):

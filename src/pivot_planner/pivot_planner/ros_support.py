@@ -121,6 +121,9 @@ def run_node(make_node, args=None, make_executor=SingleThreadedExecutor, spin=No
             spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # noqa: BLE001 - a wait on a context shut down by SIGTERM: no error
+        if rclpy.ok(context=executor.context):
+            raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
