@@ -152,6 +152,7 @@ class Row:
                                       context=self.context)
         self.lock = threading.Lock()
         self.events, self.spawned, self.truth, self.phase = [], [], {}, None
+        self.spawned_at = 0.0
         self.node.create_subscription(FeederEvent, 'feeder_events', self._on_event, 100)
         self.node.create_subscription(PartStateArray, 'part_states', self._on_truth, 10)
         self.node.create_subscription(ExecutorState, 'executor_state', self._on_phase, 10)
@@ -172,9 +173,8 @@ class Row:
             self.events.append((time.monotonic(), event))
 
     def _on_truth(self, message):
-        with self.lock:
-            for state in message.parts:
-                self.truth[state.instance_id] = state
+        with self.lock:   # the parts in the world now (a reset world has none of the old)
+            self.truth = {state.instance_id: state for state in message.parts}
 
     def _on_phase(self, message):
         self.phase = message
@@ -244,9 +244,13 @@ class Row:
         if len(self.spawned) >= PARTS or len(open_parts) >= QUEUE:
             return
         with self.lock:
-            states = [self.truth.get(i) for i in open_parts]
-        if any(s is None or abs(part_cog(self.part, s.pose)[0] - DROP_X) <= self.pitch
-               for s in states):
+            truth = dict(self.truth)
+        if self.spawned and self.spawned[-1] not in closed and self.spawned[-1] not in truth \
+                and time.monotonic() - self.spawned_at < 5.0:
+            return   # the last part not yet in the world's state
+        # Open parts that left the world (a reset, a restarted sim) do not block the drop.
+        if any(abs(part_cog(self.part, truth[i].pose)[0] - DROP_X) <= self.pitch
+               for i in open_parts if i in truth):
             return
         if not self.spawn.service_is_ready():
             return
@@ -258,6 +262,7 @@ class Row:
             time.sleep(0.01)
         if future.done() and future.result().status.code == Status.SUCCESS:
             self.spawned.append(future.result().instance_id)
+            self.spawned_at = time.monotonic()
         elif not future.done():
             self.spawn.remove_pending_request(future)
 

@@ -17,6 +17,7 @@ from pivot_msgs.msg import (ArmCommand, FeederEvent, GripperCommand, MotionStatu
                             PartStateArray, Status)
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
@@ -44,6 +45,7 @@ from .workcell import Workcell, WorkcellConfig
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
 ARRIVAL_TOLERANCE = 0.3    # time after a motion's end to reach the target [s]
 OPEN_TIMEOUT = 0.5         # the jaws not at the commanded opening by then: blocked [s]
+RESET_ACK_WAIT = 2.0       # reset_world waits this long for its parts' events to be taken [s]
 
 
 class WorkcellSimNode(Node):
@@ -403,6 +405,18 @@ class WorkcellSimNode(Node):
     def _reset_world(self, request, response):
         """Rebuild the world: no parts, arm home, sim time 0, reseeded."""
         try:
+            # The old world's parts go to recirculation with an event each, on the old world's
+            # history before it is dropped: a part the executor had not yet seen would
+            # otherwise vanish with no outcome (the fault benchmark lost one so).
+            for instance_id, (part_type, _) in list(self._cell.parts.items()):
+                event = FeederEvent(instance_id=instance_id, part_type=part_type,
+                                    outcome=FeederEvent.RECIRCULATED,
+                                    reason=Status(code=Status.NO_DETECTION,
+                                                  message='world reset: removed from the sim'))
+                event.header.stamp = self._now()
+                self._removed.publish(event)
+            if self._cell.parts:
+                self._removed.wait_for_all_acked(Duration(seconds=RESET_ACK_WAIT))
             self._build_world(seed=request.seed)
             # The latched history is of the old world's parts: a new subscriber must not
             # take it for this one's.
