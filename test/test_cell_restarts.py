@@ -3,7 +3,8 @@
 - the pose sensor killed and restarted: the belt holds while the camera is silent and moves
   again when detections return (it once ran on, and parts passed the belt end unseen);
 - the world reset (as a restarted sim does): the executor closes the open job with that
-  reason, and the new world's parts get new ids.
+  reason, and the new world's parts get new ids; a part the executor has not yet seen gets
+  its outcome from the sim's removed_parts event.
 """
 
 import threading
@@ -143,3 +144,24 @@ def test_a_reset_world_closes_the_open_job_with_the_reason(cell):
                        random_orientation=True).instance_id
     assert new != part
     watcher.wait(lambda: watcher.phase.active_instance_id == new, 'the new part was not taken on')
+
+
+def test_a_reset_world_gives_each_unseen_part_its_outcome(cell):
+    cell, watcher, _ = cell
+    # Far upstream of the camera (its view starts at x = 0.2): the executor has not seen it
+    # when the world is reset, and the sim's event is all it gets (it once had none).
+    watcher.wait(lambda: watcher.phase is not None and
+                 watcher.node.count_subscribers(f'{NAMESPACE}/removed_parts') > 0,
+                 'the executor is not up')
+    part = watcher.call(SpawnPart, 'spawn_part', part_type='notched_block',
+                        pose=Pose(position=Point(x=-0.45, y=0.0)),
+                        random_orientation=True).instance_id
+    watcher.wait(lambda: part in watcher.states, 'the part never appeared')
+    assert watcher.x(part) < 0.1
+    assert watcher.call(ResetWorld, 'reset_world', seed=3).status.code == Status.SUCCESS
+    watcher.wait(lambda: any(e.instance_id == part for e in watcher.events),
+                 'no event for the unseen part of the old world')
+    events = [e for e in watcher.events if e.instance_id == part]
+    assert len(events) == 1
+    assert events[0].outcome == FeederEvent.RECIRCULATED
+    assert 'world reset' in events[0].reason.message
