@@ -28,7 +28,7 @@ TIMEOUT = 60.0
 
 class SimClient:
     def __init__(self, namespace):
-        executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_executor', 'lib',
+        executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_workcell_sim', 'lib',
                                   'pivot_workcell_sim', 'workcell_sim')
         self.process = subprocess.Popen([executable, '--ros-args', '-r', f'__ns:={namespace}',
                                          '-p', 'seed:=4'], stdout=subprocess.DEVNULL,
@@ -170,7 +170,7 @@ def test_reset_world_restarts_time_and_empties_the_belt(sim):
 
 
 def test_frames_of_a_run_are_recorded(tmp_path):
-    executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_executor', 'lib',
+    executable = os.path.join(os.environ['PIVOT_WS'], 'install', 'pivot_workcell_sim', 'lib',
                               'pivot_workcell_sim', 'workcell_sim')
     frames = tmp_path / 'frames'
     process = subprocess.Popen([executable, '--ros-args', '-r', '__ns:=/recording', '-p',
