@@ -476,10 +476,10 @@ def table(rows, commit):
              '|---|---:|---|---:|---|---|---:|---|']
     for r in rows:
         reasons = '; '.join(f'{n} x {m}' for m, n in r['reasons'].items())
-        unaccounted = len(r['unaccounted']) + (PARTS - r['spawned'])
+        unaccounted = len(r['unaccounted'])
         detail = [f'ids {r["unaccounted"]}'] if r['unaccounted'] else []
         if r['spawned'] < PARTS:
-            detail.append(f'only {r["spawned"]} spawned')
+            detail.append(f'only {r["spawned"]} spawned (the stream waits for the open ones)')
         if r['phantom']:
             detail.append(f'events for unspawned ids {r["phantom"]}')
         crashes = ', '.join(f'{k} (exit {v})' for k, v in r['crashes'].items()) or '0'

@@ -35,6 +35,12 @@ def arm_command_problem(command) -> Optional[str]:
 
 
 GRIPPER_ACTIONS = {0: 'OPEN', 1: 'CLOSE'}
+# Bounds of a well-formed gripper command, far beyond any gripper of the cell: a value past
+# them is malformed and refused (the fault benchmark's opening of 1e300 was taken as a command
+# and preempted the executor's).
+OPENING_LIMIT = 1.0       # [m]
+SQUEEZE_LIMIT = 1e4       # [N], either sign (<= 0: the gripper's default)
+DAMPING_LIMIT = 1e3       # [N m s/rad], either sign (<= 0: the gripper's configured one)
 
 
 def gripper_command_problem(command) -> Optional[str]:
@@ -44,10 +50,10 @@ def gripper_command_problem(command) -> Optional[str]:
             raise InvalidInput('action', f'action must be OPEN (0) or CLOSE (1), got '
                                          f'{command.action}')
         if command.action == 0:
-            finite('opening', command.opening)
+            finite('opening', command.opening, 0.0, OPENING_LIMIT)
         else:
-            finite('squeeze_force', command.squeeze_force)
-            finite('bearing_damping', command.bearing_damping)
+            finite('squeeze_force', command.squeeze_force, -SQUEEZE_LIMIT, SQUEEZE_LIMIT)
+            finite('bearing_damping', command.bearing_damping, -DAMPING_LIMIT, DAMPING_LIMIT)
     except InvalidInput as error:
         return str(error)
     return None

@@ -41,6 +41,10 @@ def test_good_arm_commands_pass():
     ({'action': GripperCommand.CLOSE, 'squeeze_force': -INF}, 'squeeze_force must be finite'),
     ({'action': GripperCommand.CLOSE, 'bearing_damping': NAN}, 'bearing_damping'),
     ({'action': 5}, 'action must be OPEN (0) or CLOSE (1), got 5'),
+    ({'action': GripperCommand.OPEN, 'opening': 1e300}, 'opening must be in 0..1'),
+    ({'action': GripperCommand.OPEN, 'opening': -0.01}, 'opening must be in 0..1'),
+    ({'action': GripperCommand.CLOSE, 'squeeze_force': -1e300}, 'squeeze_force must be in'),
+    ({'action': GripperCommand.CLOSE, 'bearing_damping': 1e300}, 'bearing_damping must be in'),
 ])
 def test_a_bad_gripper_command_is_refused_naming_the_field(fields, named):
     problem = gripper_command_problem(GripperCommand(**fields))
