@@ -47,7 +47,7 @@ from pivot_planner.core.symmetry import part_symmetry
 from pivot_planner.diagnostics import RateMeter, dependency_faults, executor_health
 from pivot_planner.managed_node import ManagedNode
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
-                                       publish_diagnostics, run_node)
+                                       publish_diagnostics, run_node, service_qos)
 
 from .arm_trajectory import (JOINT_NAMES, GoalTolerance, check_arrival, joint_vector,
                              plan_tool_motion)
@@ -178,7 +178,8 @@ class ExecutorNode(ManagedNode):
         # The outcome channel lives in every state: cleanup's own outcomes must get out
         # (a publisher destroyed right after a publish can lose the message).
         self._events = self.create_publisher(FeederEvent, 'feeder_events', 50)
-        self._remove_client = self.create_client(RemovePart, 'remove_part')
+        self._remove_client = self.create_client(RemovePart, 'remove_part',
+                                                 qos_profile=service_qos())
         self._configured = False       # _configure completed, until _release
         self._tick_timer = None        # the picks, while active
         # Health on the wall clock (pivot_planner.diagnostics): a stopped sim clock is a fault.
@@ -251,10 +252,16 @@ class ExecutorNode(ManagedNode):
         self._plan_cache = OrderedDict()  # plan key -> (sim time, Plan): see _request_plan
         self._transfers = {}           # (part type, pose id, mu, least axis height) ->
                                        # Grasp, or the reason there is none
-        self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
-        self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
-        self.create_service(FeederControl, 'feeder_control', self._feeder_control)
-        self.create_service(GetStatistics, 'get_statistics', self._get_statistics)
+        # Deep request / reply queues (service_qos): a shared planner's replies to every
+        # client reach each client, and rclpy's default of 10 lost them under load.
+        self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation',
+                                               qos_profile=service_qos())
+        self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose,
+                            qos_profile=service_qos())
+        self.create_service(FeederControl, 'feeder_control', self._feeder_control,
+                            qos_profile=service_qos())
+        self.create_service(GetStatistics, 'get_statistics', self._get_statistics,
+                            qos_profile=service_qos())
         self._action = ActionServer(self, FeedPart, 'feed_part', self._feed_part,
                                     goal_callback=self._check_goal,
                                     cancel_callback=lambda _: CancelResponse.ACCEPT)

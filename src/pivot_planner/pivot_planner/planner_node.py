@@ -29,7 +29,8 @@ from .diagnostics import RateMeter, planner_health
 from .marker_mesh import decimate
 from .computations import PlannerBusyError, StillComputingError
 from .planning_service import PartsLibrary, PlannerSettings
-from .ros_support import default_parts_dir, latched_qos, publish_diagnostics, run_node
+from .ros_support import (default_parts_dir, latched_qos, publish_diagnostics, run_node,
+                          service_qos)
 
 LATCHED = latched_qos()
 # Stable pose markers: the first (most stable) poses, and the triangles of all of them
@@ -59,20 +60,25 @@ class PlannerNode(Node):
             raise SystemExit(2) from None
         self._library = PartsLibrary(settings)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        # Every request in its own thread: a cached answer never waits for a new matrix.
+        # Every request in its own thread: a cached answer never waits for a new matrix. The
+        # request queues hold a burst of many clients (service_qos; rclpy's default lost
+        # requests beyond 10 waiting).
         services = ReentrantCallbackGroup()
-        self.create_service(ListParts, 'list_parts', self._list_parts, callback_group=services)
-        self.create_service(LoadPart, 'load_part', self._load_part, callback_group=services)
-        self.create_service(GetStablePoses, 'get_stable_poses', self._get_stable_poses,
-                            callback_group=services)
-        self.create_service(GetTransitionMatrix, 'get_transition_matrix',
-                            self._get_transition_matrix, callback_group=services)
-        self.create_service(PlanReorientation, 'plan_reorientation', self._plan_reorientation,
-                            callback_group=services)
+        for kind, name, callback in (
+                (ListParts, 'list_parts', self._list_parts),
+                (LoadPart, 'load_part', self._load_part),
+                (GetStablePoses, 'get_stable_poses', self._get_stable_poses),
+                (GetTransitionMatrix, 'get_transition_matrix', self._get_transition_matrix),
+                (PlanReorientation, 'plan_reorientation', self._plan_reorientation)):
+            self.create_service(kind, name, callback, qos_profile=service_qos(),
+                                callback_group=services)
         self._pose_markers = self.create_publisher(MarkerArray, 'stable_pose_markers', LATCHED)
         self._plan_markers = self.create_publisher(MarkerArray, 'plan_markers', LATCHED)
         self._report_library()
         self._plan_requests = RateMeter()
+        # What plan_markers (latched) holds now: a repeated plan is not published again.
+        self._plan_markers_lock = threading.Lock()
+        self._plan_markers_shown = None
         publish_diagnostics(self, self._health)
         if self.get_parameter('warm_up').value:
             threading.Thread(target=self._warm_up, args=(self.library,), daemon=True).start()
@@ -379,7 +385,16 @@ class PlannerNode(Node):
         self._pose_markers.publish(markers)
 
     def _publish_plan_markers(self, part, result):
-        """Grasp points of the requested plan, each step's part shown in its start pose."""
+        """Grasp points of the requested plan, each step's part shown in its start pose; not
+        again when the latched topic shows that plan already (a third of a cached plan
+        request's time went into its markers)."""
+        shown = (id(part), self.get_parameter('marker_frame').value, result.part_id,
+                 tuple((step.from_id, *step.step_grasp.contact_positive,
+                        *step.step_grasp.contact_negative) for step in result.plan.steps))
+        with self._plan_markers_lock:
+            if shown == self._plan_markers_shown:
+                return
+            self._plan_markers_shown = shown
         markers = MarkerArray()
         spacing = 1.5 * part.model.size
         for index, step in enumerate(result.plan.steps):

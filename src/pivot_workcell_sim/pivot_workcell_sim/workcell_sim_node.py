@@ -26,6 +26,7 @@ from pivot_msgs.msg import (FeederEvent, GripperCommand, MotionStatus, PartState
                             PartStateArray, Status)
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 import rclpy
+from rclpy.duration import Duration
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -40,7 +41,8 @@ from pivot_planner.core.orientation import matrix_to_quaternion, quaternion_to_m
 from pivot_planner.diagnostics import sim_health
 from pivot_planner.managed_node import ManagedNode
 from pivot_planner.ros_support import (declare_bounded, default_parts_dir, latched_qos,
-                                       publish_diagnostics, run_node, spin_once_guarded)
+                                       publish_diagnostics, run_node, service_qos,
+                                       spin_once_guarded)
 
 from pivot_executor.arm_trajectory import JOINT_NAMES as ARM_JOINTS
 from pivot_executor.feeding import REMOVED_PARTS_KEPT
@@ -57,6 +59,7 @@ OPEN_TIMEOUT = 0.5         # the jaws not at the commanded opening by then: bloc
 PAUSED_SPIN = 0.05         # [s of wall time] the longest wait for a callback while not active
 # Read at configure (the world is built from them): refused while configured.
 CONFIGURE_TIME = ('parts_dir', 'gripper_file', 'pads', 'gui')
+RESET_ACK_WAIT = 2.0       # reset_world waits this long for its parts' events to be taken [s]
 
 
 class WorkcellSimNode(ManagedNode):
@@ -132,9 +135,12 @@ class WorkcellSimNode(ManagedNode):
                                  self._on_trajectory, 10)
         self.create_subscription(GripperCommand, 'gripper_command', self._on_gripper_command, 10)
         self.create_subscription(Float64, 'belt_speed', self._on_belt_speed, 10)
-        self.create_service(SpawnPart, 'spawn_part', self._spawn_part)
-        self.create_service(RemovePart, 'remove_part', self._remove_part)
-        self.create_service(ResetWorld, 'reset_world', self._reset_world)
+        # Deep request queues (service_qos): rclpy's default of 10 lost requests under load.
+        self.create_service(SpawnPart, 'spawn_part', self._spawn_part, qos_profile=service_qos())
+        self.create_service(RemovePart, 'remove_part', self._remove_part,
+                            qos_profile=service_qos())
+        self.create_service(ResetWorld, 'reset_world', self._reset_world,
+                            qos_profile=service_qos())
 
     def _activate(self):
         self._pace = (time.monotonic(), self._cell.time)   # (wall, sim) at the last report
@@ -410,6 +416,18 @@ class WorkcellSimNode(ManagedNode):
     def _reset_world(self, request, response):
         """Rebuild the world: no parts, arm home, sim time 0, reseeded."""
         try:
+            # The old world's parts go to recirculation with an event each, on the old world's
+            # history before it is dropped: a part the executor had not yet seen would
+            # otherwise vanish with no outcome (the fault benchmark lost one so).
+            for instance_id, (part_type, _) in list(self._cell.parts.items()):
+                event = FeederEvent(instance_id=instance_id, part_type=part_type,
+                                    outcome=FeederEvent.RECIRCULATED,
+                                    reason=Status(code=Status.NO_DETECTION,
+                                                  message='world reset: removed from the sim'))
+                event.header.stamp = self._now()
+                self._removed.publish(event)
+            if self._cell.parts:
+                self._removed.wait_for_all_acked(Duration(seconds=RESET_ACK_WAIT))
             self._build_world(seed=request.seed)
             # The latched history is of the old world's parts: a new subscriber must not
             # take it for this one's.
