@@ -1,6 +1,23 @@
-"""Checks of the commands and requests the workcell sim serves, before anything moves: a
-refused command is reported INVALID_REQUEST with the field and the problem (a refused
-trajectory is logged as an error: JointTrajectory has no status), never raised."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Checks of the commands and requests the workcell sim serves, before anything moves.
+
+A refused command is reported INVALID_REQUEST with the field and the problem (a refused
+trajectory is logged as an error: JointTrajectory has no status), never raised.
+"""
 
 from typing import Optional, Sequence
 
@@ -19,11 +36,15 @@ LIMIT_SLACK = 1e-9              # rounding allowed past a joint limit [rad, m]
 
 def trajectory_problem(trajectory, joint_names: Sequence[str], lower: Sequence[float],
                        upper: Sequence[float]) -> Optional[str]:
-    """Why a trajectory_msgs/JointTrajectory with points is refused (the arm holds where it
-    is), or None: the joint names must be ``joint_names`` (in any order, each once), at most
-    MAX_TRAJECTORY_POINTS points, each with a finite position per joint within [lower,
-    upper], velocities and accelerations empty or one finite value per joint, and
-    time_from_start increasing strictly from >= 0. (No points at all is valid: stop.)"""
+    """
+    Return why a trajectory_msgs/JointTrajectory is refused, or None.
+
+    A refused trajectory leaves the arm holding where it is. The joint names must be
+    ``joint_names`` (in any order, each once), at most MAX_TRAJECTORY_POINTS points, each with a
+    finite position per joint within [lower, upper], velocities and accelerations empty or one
+    finite value per joint, and time_from_start increasing strictly from >= 0. (No points at
+    all is valid: stop.)
+    """
     try:
         names = list(trajectory.joint_names)
         if sorted(names) != sorted(joint_names) or len(set(names)) != len(names):
@@ -68,8 +89,12 @@ def trajectory_problem(trajectory, joint_names: Sequence[str], lower: Sequence[f
 
 
 def trajectory_arrays(trajectory, joint_names: Sequence[str]):
-    """(times (n,) [s], positions (n, len(joint_names)) in the order of ``joint_names``) of a
-    trajectory that passed trajectory_problem."""
+    """
+    Return the times and positions of a trajectory that passed trajectory_problem.
+
+    The result is (times (n,) [s], positions (n, len(joint_names)) in the order of
+    ``joint_names``).
+    """
     order = [list(trajectory.joint_names).index(name) for name in joint_names]
     times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
                       for p in trajectory.points], dtype=np.float64)
@@ -82,7 +107,7 @@ GRIPPER_ACTIONS = {0: 'OPEN', 1: 'CLOSE'}
 
 
 def gripper_command_problem(command) -> Optional[str]:
-    """Why a GripperCommand is refused (INVALID_REQUEST), or None."""
+    """Return why a GripperCommand is refused (INVALID_REQUEST), or None."""
     try:
         if command.action not in GRIPPER_ACTIONS:
             raise InvalidInput('action', f'action must be OPEN (0) or CLOSE (1), got '
@@ -98,8 +123,12 @@ def gripper_command_problem(command) -> Optional[str]:
 
 
 def spawn_problem(request) -> Optional[str]:
-    """Why a SpawnPart request is refused (INVALID_REQUEST), or None: the drop point must be a
-    finite point of the cell and, unless drawn at random, the orientation a quaternion."""
+    """
+    Return why a SpawnPart request is refused (INVALID_REQUEST), or None.
+
+    The drop point must be a finite point of the cell and, unless drawn at random, the
+    orientation a quaternion.
+    """
     try:
         name_field('part_type', request.part_type)
         for axis in 'xy':

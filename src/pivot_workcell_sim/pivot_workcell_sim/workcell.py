@@ -1,4 +1,19 @@
-"""The simulated workcell: a SCARA arm with a pivoting gripper over a table, in PyBullet.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The simulated workcell: a SCARA arm with a pivoting gripper over a table, in PyBullet.
 
 Physics follows the recipes of pybullet.md: inertia from the URDF, the default joint motors
 freed on the passive pad bearings (with a little bearing damping so the swing settles), a
@@ -45,7 +60,7 @@ class MotionError(RuntimeError):
 
 
 def default_urdf() -> str:
-    """The SCARA URDF installed with the package (or in the source tree)."""
+    """Return the SCARA URDF installed with the package (or in the source tree)."""
     here = os.path.dirname(os.path.abspath(__file__))
     for candidate in (os.path.join(here, '..', '..', 'urdf', 'scara_pivot_gripper.urdf'),):
         if os.path.exists(candidate):
@@ -68,11 +83,12 @@ class WorkcellConfig:
     base_position: Tuple[float, float] = ARM_BASE      # SCARA base on the floor [m]
     belt: Optional[BeltConfig] = None                  # None: a table plane z = 0 only
     output_table: Tuple[Tuple[float, float], Tuple[float, float]] = ((0.3, -0.65),
-                                                                      (1.0, -0.15))
+                                                                     (1.0, -0.15))
 
 
 class Workcell:
-    """One PyBullet world: the arm, a table plane at z = 0, and parts.
+    """
+    One PyBullet world: the arm, a table plane at z = 0, and parts.
 
     Motions are stepped synchronously here; the node and the executor drive the same
     methods from topics.
@@ -80,8 +96,12 @@ class Workcell:
 
     def __init__(self, config: WorkcellConfig = WorkcellConfig(), gui: bool = False,
                  urdf: Optional[str] = None, gripper: Optional[GripperModel] = None):
-        """``urdf``: the template (default_urdf) whose gripper is built as ``gripper``
-        describes it (None: the cell's, with its mounted pads)."""
+        """
+        Connect a PyBullet world and build the arm, the table and the gripper in it.
+
+        ``urdf``: the template (default_urdf) whose gripper is built as ``gripper`` describes it
+        (None: the cell's, with its mounted pads).
+        """
         self.config = config
         self.gripper = gripper or cell_gripper()
         self.client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
@@ -200,8 +220,12 @@ class Workcell:
         return self._closing is not None
 
     def add_part(self, instance_id, part_type, part, density, mu, position, rotation):
-        """Add a part body; raises InvalidInput for a position outside the cell or a rotation
-        that is not one (a NaN or a far-away body would wreck the physics)."""
+        """
+        Add a part body.
+
+        Raises InvalidInput for a position outside the cell or a rotation that is not one (a NaN
+        or a far-away body would wreck the physics).
+        """
         for axis, value in zip('xyz', np.asarray(position, dtype=np.float64).reshape(3)):
             finite(f'position.{axis}', value, -WORLD_EXTENT, WORLD_EXTENT)
         rotation = np.asarray(rotation, dtype=np.float64)
@@ -219,7 +243,7 @@ class Workcell:
         self._call(pybullet.removeBody, body.body_id)
 
     def part_state(self, instance_id):
-        """(position, rotation world <- part, linear velocity, angular velocity)."""
+        """Return (position, rotation world <- part, linear velocity, angular velocity)."""
         _, body = self.parts[instance_id]
         position, rotation = part_pose(body)
         linear, angular = part_velocity(body)
@@ -227,7 +251,7 @@ class Workcell:
 
     # -- arm ---------------------------------------------------------------------------------
     def joint_state(self, name):
-        """(position, velocity, applied effort) of a URDF joint."""
+        """Return (position, velocity, applied effort) of a URDF joint."""
         state = self._call(pybullet.getJointState, self.robot, self.joints[name])
         return float(state[0]), float(state[1]), float(state[3])
 
@@ -241,9 +265,12 @@ class Workcell:
                    forces=list(ARM_FORCES), positionGains=[0.3] * 4, velocityGains=[1.0] * 4)
 
     def command_joints(self, target, speed_scale: float = 1.0) -> float:
-        """Start a synchronised trapezoidal motion to ``target``; returns its duration [s].
-        Raises InvalidInput for a target that is not 4 finite joint values (the arm would be
-        driven to NaN and never report), ValueError for a speed_scale outside (0, 1]."""
+        """
+        Start a synchronised trapezoidal motion to ``target``; returns its duration [s].
+
+        Raises InvalidInput for a target that is not 4 finite joint values (the arm would be driven
+        to NaN and never report), ValueError for a speed_scale outside (0, 1].
+        """
         target = np.asarray(target, dtype=np.float64).reshape(-1)
         if target.shape != (4,) or not np.isfinite(target).all():
             raise InvalidInput('joint_targets', f'joint_targets must be 4 finite values, got '
@@ -254,13 +281,16 @@ class Workcell:
         return motion.duration
 
     def follow_trajectory(self, times, positions, start: Optional[float] = None) -> float:
-        """Replay joint trajectory points as a joint trajectory controller does, replacing the
-        motion in flight: from sim time ``start`` (None: now) the arm's setpoint is the points
-        (times (n,) [s] strictly increasing from >= 0, positions (n, 4) j1..j4) linearly
-        interpolated, then the last point held; before the first point it moves linearly from
-        the current setpoint. Returns the sim time of the last point [s]. Raises InvalidInput
-        for points that are not finite, not increasing in time, or outside the joint limits
-        (the node checks the message first: command_validation.trajectory_problem)."""
+        """
+        Replay joint trajectory points as a joint trajectory controller does.
+
+        The replay replaces the motion in flight: from sim time ``start`` (None: now) the arm's
+        setpoint is the points (times (n,) [s] strictly increasing from >= 0, positions (n, 4)
+        j1..j4) linearly interpolated, then the last point held; before the first point it moves
+        linearly from the current setpoint. Returns the sim time of the last point [s]. Raises
+        InvalidInput for points that are not finite, not increasing in time, or outside the
+        joint limits (the node checks the message first: command_validation.trajectory_problem).
+        """
         times = np.asarray(times, dtype=np.float64).reshape(-1)
         positions = np.asarray(positions, dtype=np.float64)
         geometry = self.config.geometry
@@ -293,8 +323,11 @@ class Workcell:
         return bool(error[:2].max() <= 0.01 and error[2] <= 0.003 and error[3] <= 0.02)
 
     def move_joints(self, target, speed_scale: float = 1.0, settle: float = 0.1) -> float:
-        """Drive the arm to ``target`` and wait; returns the motion time [s]. Raises
-        MotionError if the joints lag behind."""
+        """
+        Drive the arm to ``target`` and wait; returns the motion time [s].
+
+        Raises MotionError if the joints lag behind.
+        """
         duration = self.command_joints(target, speed_scale)
         while self.arm_busy:
             self.step()
@@ -305,8 +338,11 @@ class Workcell:
         return duration
 
     def tool_joints(self, x, y, z, jaw_yaw, elbow_left: bool = True) -> np.ndarray:
-        """Joint values putting the jaw centre at world (x, y, z) closing along ``jaw_yaw``;
-        of the two equivalent jaw angles the one with the least wrist travel."""
+        """
+        Return joint values putting the jaw centre at world (x, y, z) closing along ``jaw_yaw``.
+
+        Of the two equivalent jaw angles, the one with the least wrist travel.
+        """
         joints = inverse_kinematics(self.config.geometry, x - self.base[0], y - self.base[1],
                                     z, 0.0, elbow_left)
         # The palm's y axis is the closing direction: palm yaw = jaw_yaw - pi/2.
@@ -315,8 +351,12 @@ class Workcell:
         return joints
 
     def exact_yaw_joints(self, x, y, z, jaw_yaw, elbow_left: bool = True) -> np.ndarray:
-        """Joint values with the jaws closing along exactly ``jaw_yaw`` (no pi symmetry: a
-        held part turns with the wrist), the wrist turn of least travel."""
+        """
+        Return joint values with the jaws closing along exactly ``jaw_yaw``.
+
+        No pi symmetry: a held part turns with the wrist. The wrist turn is the one of least
+        travel.
+        """
         finite('wrist_yaw', jaw_yaw)
         palm_yaw = jaw_yaw - math.pi / 2
         current = float(np.sum(self._arm_target[[0, 1, 3]]))
@@ -324,8 +364,12 @@ class Workcell:
         return self.turning_joints(x, y, z, turn, elbow_left)
 
     def turning_joints(self, x, y, z, wrist_turn, elbow_left: bool = True) -> np.ndarray:
-        """Joint values putting the jaw centre at (x, y, z) with the held part turned by
-        exactly ``wrist_turn`` [rad] about the vertical (no jaw symmetry once held)."""
+        """
+        Return joint values putting the jaw centre at (x, y, z), the held part turned.
+
+        The held part is turned by exactly ``wrist_turn`` [rad] about the vertical (no jaw
+        symmetry once held).
+        """
         for field, value in (('x', x), ('y', y), ('z', z), ('wrist_turn', wrist_turn)):
             finite(field, value)
         return turning_joints(self.config.geometry, (x - self.base[0], y - self.base[1], z),
@@ -343,8 +387,11 @@ class Workcell:
                                 speed_scale)
 
     def swing_rate(self) -> float:
-        """How fast a held part turns in the jaws [rad/s]: the mean of the two pad bearings,
-        which turn about mirrored axes."""
+        """
+        Return how fast a held part turns in the jaws [rad/s].
+
+        The mean of the two pad bearings, which turn about mirrored axes.
+        """
         return 0.5 * (self.joint_state('jp_l')[1] - self.joint_state('jp_r')[1])
 
     def tool_point(self) -> np.ndarray:
@@ -359,10 +406,13 @@ class Workcell:
 
     # -- gripper -----------------------------------------------------------------------------
     def open_gripper(self, opening: float, wait: bool = True, timeout: float = 0.5):
-        """Open the jaws to ``opening`` [m] (at most the gripper's max_opening); with
-        ``wait``, step until the fingers are there (or ``timeout`` [s] has passed). Raises
-        InvalidInput for a non-finite opening (a NaN finger target turns every joint of the
-        arm NaN)."""
+        """
+        Open the jaws to ``opening`` [m] (at most the gripper's max_opening).
+
+        With ``wait``, step until the fingers are there (or ``timeout`` [s] has passed). Raises
+        InvalidInput for a non-finite opening (a NaN finger target turns every joint of the arm
+        NaN).
+        """
         finite('opening', opening)
         self._closing = None
         half = min(max(opening / 2.0, 0.0), self.gripper.max_opening / 2)
@@ -384,22 +434,24 @@ class Workcell:
 
     @property
     def gripper_open(self) -> bool:
-        """The fingers have reached the last commanded opening (within 1 mm)."""
+        """Tell whether the fingers have reached the last commanded opening (within 1 mm)."""
         return abs(self.gripper_opening - self._opening_target) <= 1e-3
 
     def set_pad_friction(self, coefficient: Optional[float] = None):
-        """Set the pads' friction coefficient (None: the configured one), e.g. to make a grasp
-        slip."""
+        """Set the pads' friction coefficient (None: the configured one), e.g. for a slip."""
         value = self.config.pad_friction if coefficient is None else float(coefficient)
         for pad in self.pads:
             self._call(pybullet.changeDynamics, self.robot, pad, lateralFriction=value)
 
     def command_close(self, force: Optional[float] = None, timeout: float = 1.0,
                       bearing_damping: Optional[float] = None):
-        """Start squeezing with ``force`` [N] (limited by the gripper), the pad bearings
-        damped at ``bearing_damping`` [N m s/rad] (None: the gripper's own damping);
-        gripper_result is the part both pads press on once the grasp has settled, None if the
-        jaws met nothing."""
+        """
+        Start squeezing with ``force`` [N] (limited by the gripper).
+
+        The pad bearings are damped at ``bearing_damping`` [N m s/rad] (None: the gripper's own
+        damping); gripper_result is the part both pads press on once the grasp has settled, None
+        if the jaws met nothing.
+        """
         if force is not None:
             finite('squeeze_force', force)
         if bearing_damping is not None and not 0.0 <= bearing_damping < math.inf:
@@ -416,15 +468,14 @@ class Workcell:
 
     def close_gripper(self, force: Optional[float] = None, timeout: float = 1.0,
                       bearing_damping: Optional[float] = None) -> Optional[int]:
-        """Squeeze and wait (as command_close); returns the held part's instance id or
-        None."""
+        """Squeeze and wait (as command_close); returns the held part's instance id or None."""
         self.command_close(force, timeout, bearing_damping)
         while self.gripper_busy:
             self.step()
         return self.gripper_result
 
     def held_part(self) -> Optional[int]:
-        """The part both pads press on with more than the contact threshold, or None."""
+        """Return the part both pads press on with more than the contact threshold, or None."""
         for instance_id, (_, body) in self.parts.items():
             forces = []
             for pad in self.pads:
@@ -435,8 +486,11 @@ class Workcell:
         return None
 
     def render(self, width=640, height=480):
-        """An RGB image (height, width, 3) uint8 of the cell from a fixed camera (works
-        headless: PyBullet's software renderer)."""
+        """
+        Render an RGB image (height, width, 3) uint8 of the cell from a fixed camera.
+
+        Works headless: PyBullet's software renderer.
+        """
         view = self._call(pybullet.computeViewMatrix, cameraEyePosition=[1.3, 0.6, 0.8],
                           cameraTargetPosition=[0.45, -0.2, 0.0], cameraUpVector=[0, 0, 1])
         projection = self._call(pybullet.computeProjectionMatrixFOV, fov=50.0,

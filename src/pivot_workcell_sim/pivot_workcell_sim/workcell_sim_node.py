@@ -1,4 +1,19 @@
-"""workcell_sim node: the PyBullet feeding cell as a simulator node.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+workcell_sim node: the PyBullet feeding cell as a simulator node.
 
 Steps the ROS-free Workcell as fast as the CPU allows (or at `real_time_factor`), publishes
 /clock, joint_states and the ground truth of every part; it serves the arm as ros2_control's
@@ -104,8 +119,12 @@ class WorkcellSimNode(ManagedNode):
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _configure(self):
-        """The gripper, the world, the topics and services. A bad gripper file or parts_dir
-        fails the configure: no jaws to build, or no parts to spawn."""
+        """
+        Build the gripper, the world, the topics and services.
+
+        A bad gripper file or parts_dir fails the configure: no jaws to build, or no parts to
+        spawn.
+        """
         check_library_dir(self.get_parameter('parts_dir').value)
         self._gripper_model = read_gripper(self.get_parameter('gripper_file').value)
         pads = self.get_parameter('pads').value
@@ -185,7 +204,7 @@ class WorkcellSimNode(ManagedNode):
         return self._definitions[part_type]
 
     def step(self):
-        """One physics step, command bookkeeping, recirculation, and the periodic topics."""
+        """Run one physics step, command bookkeeping, recirculation, and the periodic topics."""
         cell = self._cell
         cell.step()
         now = cell.time
@@ -288,10 +307,13 @@ class WorkcellSimNode(ManagedNode):
 
     # -- commands ----------------------------------------------------------------------------
     def _on_trajectory(self, trajectory):
-        """Replay a joint trajectory as a joint trajectory controller does: it replaces the
-        one in flight, starting at header.stamp (sim time; zero: on receipt); no points stop
-        the arm. A malformed one is refused with an error naming the problem, the arm holds
-        (JointTrajectory has no status: the commander watches joint_states)."""
+        """
+        Replay a joint trajectory as a joint trajectory controller does.
+
+        It replaces the one in flight, starting at header.stamp (sim time; zero: on receipt); no
+        points stop the arm. A malformed one is refused with an error naming the problem, the arm
+        holds (JointTrajectory has no status: the commander watches joint_states).
+        """
         try:
             cell = self._cell
             geometry = cell.config.geometry
@@ -347,11 +369,14 @@ class WorkcellSimNode(ManagedNode):
             cell.open_gripper(command.opening, wait=False)
             self._preempt(MotionStatus.GRIPPER, self._gripper_command, command.command_id)
             self._gripper_command = (command.command_id, command.action,
-                                    cell.time + OPEN_TIMEOUT)
+                                     cell.time + OPEN_TIMEOUT)
 
     def _preempt(self, source, pending, command_id):
-        """A command still running when the next one starts gets its status now: every
-        command gets one."""
+        """
+        Report a command still running when the next one starts as preempted.
+
+        It gets its status now: every command gets one.
+        """
         if pending is not None:
             self._report(source, pending[0], Status.MOTION_FAILED,
                          f'preempted by command {command_id} before it was done')
@@ -423,8 +448,11 @@ class WorkcellSimNode(ManagedNode):
         return response
 
     def run(self, executor):
-        """Step the world while active, serving callbacks between steps (only callbacks while
-        not active: the lifecycle services among them)."""
+        """
+        Step the world while active, serving callbacks between steps.
+
+        While not active, only serve callbacks (the lifecycle services among them).
+        """
         paced = None   # (factor, wall, sim) when stepping began
         while rclpy.ok(context=executor.context):
             if not self._is_active:
@@ -454,6 +482,7 @@ class WorkcellSimNode(ManagedNode):
 
 def main(args=None):
     run_node(WorkcellSimNode, args, spin=lambda node, executor: node.run(executor))
+
 
 if __name__ == '__main__':
     main()
