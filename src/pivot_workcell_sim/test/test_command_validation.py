@@ -1,6 +1,23 @@
-"""The checks of pivot_workcell_sim.command_validation: each malformed field of a joint
-trajectory, a gripper command or a spawn request is named, and well-formed ones pass (no ROS
-graph)."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The checks of pivot_workcell_sim.command_validation (no ROS graph).
+
+Each malformed field of a joint trajectory, a gripper command or a spawn request is named, and
+well-formed ones pass.
+"""
 
 import math
 

@@ -1,6 +1,23 @@
-"""Pivot grasps executed by the simulated SCARA and pivoting gripper: the part ends on the
-planned face with the planned yaw; a grasp needing more friction than the simulation has
-slips or drops."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Pivot grasps executed by the simulated SCARA and pivoting gripper.
+
+The part ends on the planned face with the planned yaw; a grasp needing more friction than the
+simulation has slips or drops.
+"""
 
 import math
 import os
@@ -76,10 +93,14 @@ def test_non_convex_part_pivot_ends_on_the_planned_face():
 
 
 def test_small_hang_grasp_of_the_known_limitation_lands_on_its_face():
-    """The README's known limitation: notched_block 4 -> 2 hangs the COG 6.25 mm below the
-    axis, 8 % of the part's 78 mm size, and might slip while the part still drags on the
-    table. With the squeeze and bearing dampers set for the part (pivot_motion) the pads hold
-    it: the part swings onto face 2 at the planned yaw, the axis stays put in the part."""
+    """
+    Check that the small-hang grasp of the README's known limitation lands on its face.
+
+    The README's known limitation: notched_block 4 -> 2 hangs the COG 6.25 mm below the axis,
+    8 % of the part's 78 mm size, and might slip while the part still drags on the table. With
+    the squeeze and bearing dampers set for the part (pivot_motion) the pads hold it: the part
+    swings onto face 2 at the planned yaw, the axis stays put in the part.
+    """
     part = load_part(os.path.join(PARTS, 'notched_block.stl'), scale=0.001)
     arc, poses, result = _run(part, 2700.0, 0.5, 4, 2, goal_yaw=1.0, start_yaw=0.0)
     assert arc.grasp.hang_distance == pytest.approx(0.00625, abs=1e-6)
@@ -96,7 +117,11 @@ def test_small_hang_grasp_of_the_known_limitation_lands_on_its_face():
 
 
 def test_grasp_needing_more_friction_than_simulated_slips_and_is_reported():
-    """Chamfered block 2 -> 5 contacts the 45-degree chamfer: it needs mu = 1."""
+    """
+    Check that a grasp needing more friction than simulated slips and is reported.
+
+    Chamfered block 2 -> 5 contacts the 45-degree chamfer: it needs mu = 1.
+    """
     part = load_part(os.path.join(PARTS, 'chamfered_block.stl'), scale=0.001)
     arc, poses, slippery = _run(part, 1050.0, 0.3, 2, 5, goal_yaw=0.5)
     assert arc.required_mu == pytest.approx(1.0, abs=1e-9)

@@ -1,7 +1,25 @@
-"""The Workcell follows joint trajectories as a joint trajectory controller does: the setpoint
-is the points linearly interpolated against sim time, from the current setpoint before the
-first point, the last point held after; a later start holds until then; a new trajectory
-replaces the one in flight; stop_arm holds where the joints are (PyBullet, the real arm)."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The Workcell follows joint trajectories as a joint trajectory controller does.
+
+The setpoint is the points linearly interpolated against sim time, from the current setpoint
+before the first point, the last point held after; a later start holds until then; a new
+trajectory replaces the one in flight; stop_arm holds where the joints are (PyBullet, the real
+arm).
+"""
 
 import numpy as np
 import pytest

@@ -1,8 +1,25 @@
-"""Transfer grasps executed by the simulated SCARA and pivoting gripper: a thin plate lying in
-its pose is picked by the transfer grasp (axis at least the cell's least axis height up, so
-the 12 mm pads stay off the table), turned about the vertical and set down in the same pose
-at the commanded yaw. This is the executor's yaw correction and its grasp for a part that
-arrives in the target pose."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Transfer grasps executed by the simulated SCARA and pivoting gripper.
+
+A thin plate lying in its pose is picked by the transfer grasp (axis at least the cell's least
+axis height up, so the 12 mm pads stay off the table), turned about the vertical and set down in
+the same pose at the commanded yaw. This is the executor's yaw correction and its grasp for a
+part that arrives in the target pose.
+"""
 
 import math
 

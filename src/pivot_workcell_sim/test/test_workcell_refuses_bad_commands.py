@@ -1,5 +1,22 @@
-"""The Workcell refuses a non-finite or out-of-cell command, naming the field, and its joints
-stay what they were: a NaN opening once turned every joint of the arm NaN."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The Workcell refuses a non-finite or out-of-cell command, naming the field.
+
+Its joints stay what they were: a NaN opening once turned every joint of the arm NaN.
+"""
 
 import math
 import os
