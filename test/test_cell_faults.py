@@ -1,4 +1,19 @@
-"""The cell under faults and sharing: every part is still accounted for exactly once.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The cell under faults and sharing: every part is still accounted for exactly once.
 
 - two cells in separate namespaces share one planner, each feeding its own stream on its own
   sim clock, and each feeds every part;
@@ -35,7 +50,8 @@ DROP_X = -0.2       # [m] where the stream drops its parts on the belt
 
 
 class Feeder:
-    """Spawns a singulated stream of parts into one cell and collects its feeder events.
+    """
+    Spawns a singulated stream of parts into one cell and collects its feeder events.
 
     The next part is dropped once every waiting part's COG has ridden the demo's pitch (twice
     the part's bounding radius plus JAW_ROOM) from the drop point: parts dropped closer can
@@ -43,8 +59,12 @@ class Feeder:
     """
 
     def __init__(self, context, namespace, part_type, count, rest_on=None):
-        """``rest_on``: the stable pose id each part in turn is dropped resting on (yaw 0;
-        default: uniformly random orientations)."""
+        """
+        Create the stream's node, subscribed to the cell's feeder events and part states.
+
+        ``rest_on``: the stable pose id each part in turn is dropped resting on (yaw 0; default:
+        uniformly random orientations).
+        """
         self.node = rclpy.create_node('stream', namespace=namespace, context=context)
         self.events = []
         self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 100)
@@ -72,12 +92,12 @@ class Feeder:
             self.poses[state.instance_id] = state.pose
 
     def centre(self, instance_id):
-        """World COG (3,) of a part from its last ground-truth pose, or None."""
+        """Return the world COG (3,) of a part from its last ground-truth pose, or None."""
         pose = self.poses.get(instance_id)
         return None if pose is None else part_cog(self.part, pose)
 
     def drop_point(self, open_parts):
-        """Where to drop the next part (x, y), or None while the drop point is not clear."""
+        """Return where to drop the next part (x, y), or None while the drop point is not clear."""
         pitch = supply_pitch(self.part)
         centres = [self.centre(i) for i in open_parts]
         if any(c is None or c[0] < DROP_X + pitch for c in centres):
@@ -85,7 +105,7 @@ class Feeder:
         return DROP_X, 0.0
 
     def feed(self):
-        """Keep at most two parts waiting; returns when all have an event or at the limit."""
+        """Keep at most two parts waiting; return when all have an event or at the limit."""
         open_parts = [i for i in self.spawned if i not in {e.instance_id for e in self.events}]
         if len(self.spawned) < self.count and len(open_parts) < 2:
             point = self.drop_point(open_parts)
@@ -114,10 +134,12 @@ class Feeder:
         return fed, recirculated
 
 
-
 class PickZoneFeeder(Feeder):
-    """Drops the next part straight into the pick zone once the parts before it have left the
-    belt (for the output): a part is waiting whenever a set-down is refused."""
+    """
+    Drops the next part straight into the pick zone once the parts before it have left the belt.
+
+    Leaving the belt clear for the output: a part is waiting whenever a set-down is refused.
+    """
 
     PICK_X = 0.5             # [m] inside the executor's default pick zone, x 0.42 to 0.58
     BELT_HALF_WIDTH = 0.1    # [m]
@@ -130,9 +152,14 @@ class PickZoneFeeder(Feeder):
             return None
         return self.PICK_X, 0.0
 
+
 class ClockWatch:
-    """What one cell's nodes see as time: its sim clock topic and its executor's state stamps
-    (the executor's use_sim_time clock), both of which must only move forward."""
+    """
+    What one cell's nodes see as time.
+
+    Its sim clock topic and its executor's state stamps (the executor's use_sim_time clock), both
+    of which must only move forward.
+    """
 
     def __init__(self, context, namespace):
         self.node = rclpy.create_node('clock_watch', namespace=namespace, context=context)
@@ -182,8 +209,11 @@ def ros():
 
 
 def _feed_one_stream(ros, namespace, part_type, count, feeder_type=Feeder):
-    """Feed ``count`` parts into the cell in ``namespace``; each has its one outcome: (fed,
-    recirculated)."""
+    """
+    Feed ``count`` parts into the cell in ``namespace``; return (fed, recirculated).
+
+    Each part has its one outcome.
+    """
     context, add = ros
     feeder = feeder_type(context, namespace, part_type, count)
     add(feeder.node)

@@ -1,13 +1,30 @@
-"""The whole cell on streams of 20 parts of each of three types, through the real nodes and
-topics (four processes over DDS): a convex part (chamfered_block), a non-convex one
-(notched_block) and a real CAD mesh from pybullet_data (motor_cover, differential/
-diff_motor_cover.stl). Every part is accounted for exactly once: fed with the ground truth
-within 3 degrees of the target pose and 5 degrees of the target yaw, or recirculated with a
-reason; none is lost or duplicated, and the fed parts are the arrivals minus the recirculated
-ones. The README's runs feed every part (20 of 20, and 60 of 60 of each type in the
-throughput bench; one motor cover in 60 and one chamfered block in 200 recirculated in other
-runs): at least 19 of 20 must be fed, the one part of margin for the physics. Also a run in
-which grasps slip (fault injection in the sim)."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The whole cell on streams of 20 parts of each of three types, through the real nodes.
+
+The real nodes and topics run as four processes over DDS; the types are a convex part
+(chamfered_block), a non-convex one (notched_block) and a real CAD mesh from pybullet_data
+(motor_cover, differential/diff_motor_cover.stl). Every part is accounted for exactly once: fed
+with the ground truth within 3 degrees of the target pose and 5 degrees of the target yaw, or
+recirculated with a reason; none is lost or duplicated, and the fed parts are the arrivals minus
+the recirculated ones. The README's runs feed every part (20 of 20, and 60 of 60 of each type in
+the throughput bench; one motor cover in 60 and one chamfered block in 200 recirculated in other
+runs): at least 19 of 20 must be fed, the one part of margin for the physics. Also a run in which
+grasps slip (fault injection in the sim).
+"""
 
 import argparse
 

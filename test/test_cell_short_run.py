@@ -1,8 +1,26 @@
-"""A short run of the real nodes (planner, pose sensor, workcell sim, executor) as separate
-processes over DDS: parts dropped on the belt are fed into the target pose or recirculated
-with a reason, each exactly once, and the ground truth confirms the fed ones (pose and yaw).
-The four parts dropped onto the belt, singulated like the demo's supply, are all fed (the
-README's runs feed every notched block); the fifth misses the belt."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A short run of the real nodes as separate processes over DDS.
+
+The nodes are the planner, the pose sensor, the workcell sim and the executor. Parts dropped on the
+belt are fed into the target pose or recirculated with a reason, each exactly once, and the ground
+truth confirms the fed ones (pose and yaw). The four parts dropped onto the belt, singulated like
+the demo's supply, are all fed (the README's runs feed every notched block); the fifth misses the
+belt.
+"""
 
 import os
 import threading

@@ -1,12 +1,28 @@
-"""The line supervisor's handles on one running cell, in order on one cell start (starts are
-slow): the executor's state while idle, a cancelled feed_part goal, a non-default target pose
-set with `pivot-feeder-ctl target` on an executor that may not plan capturing grasps, STOP,
-`pivot-feeder-ctl reset` (RESET_STATISTICS), a part that leaves the pick zone unhandled, and
-reset_world.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
 
-Independent truth: the notched block's opposite caps, poses 0 and 1, have no single pivot
-grasp (their normals are anti-parallel: a = s x f = 0), so without capturing grasps the plan
-for a part resting on pose 0 to pose 1 has exactly two (with them, one); the fed pose and yaw are checked on
+"""
+The line supervisor's handles on one running cell.
+
+They run in order on one cell start (starts are slow): the executor's state while idle, a cancelled
+feed_part goal, a non-default target pose set with `pivot-feeder-ctl target` on an executor that
+may not plan capturing grasps, STOP, `pivot-feeder-ctl reset` (RESET_STATISTICS), a part that
+leaves the pick zone unhandled, and reset_world.
+
+Independent truth: the notched block's opposite caps, poses 0 and 1, have no single pivot grasp
+(their normals are anti-parallel: a = s x f = 0), so without capturing grasps the plan for a part
+resting on pose 0 to pose 1 has exactly two (with them, one); the fed pose and yaw are checked on
 the sim's ground truth; the statistics against the events this test saw.
 """
 
@@ -43,8 +59,7 @@ START_POSE = 2
 
 
 class Line:
-    """The cell, a listener of its topics and clients of its services, spun in the
-    background."""
+    """The cell, a listener of its topics and clients of its services, spun in the background."""
 
     def __init__(self, log_dir):
         # The belt stands still (feeding is off, and the parts are dropped in the pick zone);
@@ -110,8 +125,11 @@ class Line:
         return result.stdout.strip()
 
     def drop(self, pose_id, x=0.5, y=0.0):
-        """A notched block dropped resting on ``pose_id`` in the pick zone; its id once the
-        camera sees it at rest on that pose."""
+        """
+        Drop a notched block resting on ``pose_id`` in the pick zone.
+
+        Return its id once the camera sees it at rest on that pose.
+        """
         qx, qy, qz, qw = matrix_to_quaternion(rest_rotation(self.part.poses[pose_id].normal))
         response = self.spawn.call(SpawnPart.Request(
             part_type='notched_block', pose=Pose(

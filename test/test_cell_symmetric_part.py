@@ -1,12 +1,29 @@
-"""A symmetric part in the whole cell (the real nodes as separate processes over DDS): a
-square prism (30 x 30 x 12 mm, D4) from a user's own parts directory, its target the face
-down at yaw 0. Its two flat faces are one pose class and its yaw repeats every quarter turn,
-so a prism dropped on the flipped face is already in the target: one transfer feeds it. On
-the cell's pads (too large for its 6 mm axis height on a flat face) no pivot grasp flips it,
-so without symmetry such a drop had no plan at all and was recirculated. Six prisms are
-dropped in two waves, three on the flipped face at yaws 19 to 31 deg off the nearest quarter
-turn of the target yaw, three at random: all are fed, the flipped ones with one grasp each,
-and the ground truth is the target modulo the symmetry."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A symmetric part in the whole cell (the real nodes as separate processes over DDS).
+
+The part is a square prism (30 x 30 x 12 mm, D4) from a user's own parts directory, its target the
+face down at yaw 0. Its two flat faces are one pose class and its yaw repeats every quarter turn,
+so a prism dropped on the flipped face is already in the target: one transfer feeds it. On the
+cell's pads (too large for its 6 mm axis height on a flat face) no pivot grasp flips it, so without
+symmetry such a drop had no plan at all and was recirculated. Six prisms are dropped in two waves,
+three on the flipped face at yaws 19 to 31 deg off the nearest quarter turn of the target yaw,
+three at random: all are fed, the flipped ones with one grasp each, and the ground truth is the
+target modulo the symmetry.
+"""
 
 import math
 import os

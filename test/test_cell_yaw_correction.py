@@ -1,11 +1,28 @@
-"""Yaw correction in the whole cell (the real nodes as separate processes over DDS) with a
-user's own part, a thin plate (60 x 40 x 10 mm) from its own parts directory: dropped into
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Yaw correction in the whole cell (the real nodes as separate processes over DDS).
+
+The part is a user's own, a thin plate (60 x 40 x 10 mm) from its own parts directory: dropped into
 the pick zone lying flat, in its target pose but 69 deg off the target yaw, it is picked by a
-transfer grasp (axis at the cell's least axis height, above the pads' reach: a transfer
-through the COG would put the 12 mm pads into the belt), turned and set down. Once that
-transfer is under way the line supervisor moves the target yaw by 34 deg, so the camera finds
-the set-down off the new yaw: the executor corrects it with a second transfer instead of counting a
-failed attempt, and the plate is fed at the new yaw."""
+transfer grasp (axis at the cell's least axis height, above the pads' reach: a transfer through the
+COG would put the 12 mm pads into the belt), turned and set down. Once that transfer is under way
+the line supervisor moves the target yaw by 34 deg, so the camera finds the set-down off the new
+yaw: the executor corrects it with a second transfer instead of counting a failed attempt, and the
+plate is fed at the new yaw.
+"""
 
 import math
 import os
@@ -35,7 +52,7 @@ START_YAW, FIRST_YAW, SECOND_YAW = 1.2, 0.0, 0.6   # [rad]
 
 
 def _plate_library(directory):
-    """A parts directory with the plate only; returns it and the plate's flat pose."""
+    """Make a parts directory with the plate only; return it and the plate's flat pose."""
     os.makedirs(directory)
     trimesh.creation.box([60.0, 40.0, 10.0]).export(os.path.join(directory, 'plate.stl'))
     definition_file = os.path.join(directory, 'plate.yaml')
@@ -89,7 +106,7 @@ def test_a_part_off_the_target_yaw_is_turned_by_transfers_and_fed(tmp_path):
         response = spawn.call(SpawnPart.Request(
             part_type='plate', pose=Pose(position=Point(x=0.5, y=0.0),
                                          orientation=Quaternion(x=x, y=y, z=z, w=w))),
-            timeout_sec=30)
+                              timeout_sec=30)
         assert response.status.code == Status.SUCCESS, response.status.message
         plate = response.instance_id
         assert control.call(FeederControl.Request(command=FeederControl.Request.START),

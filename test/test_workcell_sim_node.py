@@ -1,6 +1,24 @@
-"""The workcell_sim node as its own process: clock, part states on the moving belt, the arm
-as a joint trajectory controller (replay, replacement, stop, delayed start, refusals), gripper
-commands with their status, spawn / remove / reset services and their errors."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The workcell_sim node as its own process.
+
+Checked: the clock, part states on the moving belt, the arm as a joint trajectory controller
+(replay, replacement, stop, delayed start, refusals), gripper commands with their status, spawn /
+remove / reset services and their errors.
+"""
 
 import math
 import os
@@ -91,8 +109,12 @@ class SimClient:
         return np.array([dict(zip(joints.name, joints.position))[n] for n in ARM])
 
     def send_trajectory(self, points, names=ARM, start=None):
-        """Points (time_from_start [s], j1..j4), sent in the order of ``names`` (a name not
-        of the arm takes the value at its index)."""
+        """
+        Publish a joint trajectory of points (time_from_start [s], j1..j4).
+
+        The positions are sent in the order of ``names`` (a name not of the arm takes the value
+        at its index); ``start`` [s] is the header stamp (None: zero, start on receipt).
+        """
         message = JointTrajectory(joint_names=list(names))
         if start is not None:
             message.header.stamp = rclpy.time.Time(nanoseconds=int(start * 1e9)).to_msg()
