@@ -49,7 +49,6 @@ PENDING = (
     'test/test_supervisor_cli.py',
     # Written on other branches while the lint branch ran; headers given, docstrings not yet.
     'src/pivot_executor/test/test_supervisor_output.py',
-    'test/test_set_downs_replay.py',
 )
 
 

@@ -12,11 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Set-downs of the sample parts replayed in a bare PyBullet cell, without ROS: the executor's
-decisions (pivot_executor.target_pose: set_down_yaw for the last set-down, final_set_down on
-the part seen at rest, a transfer for a part in the target's class off its yaw) driving the
-sim's synchronous pivot cycle (pivot_workcell_sim.pivot_cycle) on a Workcell with its belt,
-with the plans the cell's planner makes (the library with the cell's gripper, the pads it
+"""
+Set-downs of the sample parts replayed in a bare PyBullet cell, without ROS.
+
+The executor's decisions (pivot_executor.target_pose: set_down_yaw for the last set-down,
+final_set_down on the part seen at rest, a transfer for a part in the target's class off its yaw)
+drive the sim's synchronous pivot cycle (pivot_workcell_sim.pivot_cycle) on a Workcell with its
+belt, with the plans the cell's planner makes (the library with the cell's gripper, the pads it
 picks per part, capturing grasps, from the observed orientation).
 
 Judged against PyBullet's ground truth of the part after release, with the target's
@@ -62,9 +64,12 @@ EXACT = 1e-9
 
 @pytest.fixture(scope='module')
 def library():
-    """The cell planner's library: the bundled parts, the cell's gripper, pads per part (no
-    request timeout: on a loaded machine capture regions may take longer than a request
-    waits, and a test waits for them)."""
+    """
+    Return the cell planner's library: the bundled parts, the cell's gripper, pads per part.
+
+    No request timeout: on a loaded machine capture regions may take longer than a request
+    waits, and a test waits for them.
+    """
     return PartsLibrary(PlannerSettings(parts_dir=default_parts_dir(), gripper=cell_gripper(),
                                         request_timeout=None))
 
@@ -74,16 +79,23 @@ def _wrap(angle):
 
 
 def equivalents(group, normal, yaw):
-    """Every orientation (world <- part) that is the target (pose ``normal``, ``yaw``) up to
-    the symmetry: T g for each g of the group, T = rest_rotation(normal, yaw)."""
+    """
+    Return every orientation (world <- part) that is the target up to the symmetry.
+
+    The target is pose ``normal`` at ``yaw``; the orientations are T g for each g of the group,
+    T = rest_rotation(normal, yaw).
+    """
     target = rest_rotation(normal, yaw)
     return [target @ g for g in group.rotations]
 
 
 def error_to_target(rotation, targets):
-    """(tilt, yaw error) [rad] of ``rotation`` from the nearest of ``targets`` (by the angle
-    of the residual world rotation R E^T): the tilt of the residual's vertical, and its turn
-    about the vertical (signed, measured minus target)."""
+    """
+    Return (tilt, yaw error) [rad] of ``rotation`` from the nearest of ``targets``.
+
+    Nearest by the angle of the residual world rotation R E^T; the tilt of the residual's
+    vertical, and its turn about the vertical (signed, measured minus target).
+    """
     best = None
     for target in targets:
         residual = rotation @ target.T
@@ -96,8 +108,11 @@ def error_to_target(rotation, targets):
 
 
 def equivalent_yaws_on(group, poses, target_pose, target_yaw, pose_id):
-    """[rad] the yaws at which resting on ``pose_id`` is the target, by brute force: the
-    equivalents T g whose down direction is that pose's normal."""
+    """
+    Return the yaws [rad] at which resting on ``pose_id`` is the target, by brute force.
+
+    They are the yaws of the equivalents T g whose down direction is that pose's normal.
+    """
     normal = np.asarray(poses[pose_id].normal)
     return [yaw_about_vertical(e, normal) for e in
             equivalents(group, poses[target_pose].normal, target_yaw)
@@ -105,9 +120,7 @@ def equivalent_yaws_on(group, poses, target_pose, target_yaw, pose_id):
 
 
 def nearest_pose(poses, rotation):
-    """
-    Return the stable pose whose normal is nearest the part's down direction, and its tilt.
-    """
+    """Return the stable pose whose normal is nearest the part's down direction, and its tilt."""
     down = rotation.T @ DOWN
     cosines = [float(np.asarray(p.normal) @ down) for p in poses]
     best = int(np.argmax(cosines))
@@ -138,11 +151,14 @@ class Replay:
 
 def replay(library, part_type, start, start_yaw, target_yaw, spot=(0.45, 0.0),
            new_target_yaw=None):
-    """The executor's sequence on one part dropped on pose ``start`` at ``start_yaw``: plan
-    from the part's observed orientation, run the plan's grasps (each from the pose it
-    planned), set down the last at set_down_yaw, judge it with final_set_down and correct a
-    part in the target's class off its yaw by a transfer (twice at most). ``new_target_yaw``:
-    the line supervisor moves the target yaw to it once the first last set-down is made."""
+    """
+    Replay the executor's sequence on one part dropped on pose ``start`` at ``start_yaw``.
+
+    Plan from the part's observed orientation, run the plan's grasps (each from the pose it
+    planned), set down the last at set_down_yaw, judge it with final_set_down and correct a part
+    in the target's class off its yaw by a transfer (twice at most). ``new_target_yaw``: the
+    line supervisor moves the target yaw to it once the first last set-down is made.
+    """
     info = library.part(part_type)
     definition = info.definition
     group = library.symmetry(part_type)
@@ -223,9 +239,7 @@ def replay(library, part_type, start, start_yaw, target_yaw, spot=(0.45, 0.0),
 
 
 def check_set_downs(library, part_type, record):
-    """
-    Return the assertions of the module docstring on a replay's last set-downs.
-    """
+    """Assert the claims of the module docstring on a replay's last set-downs."""
     info = library.part(part_type)
     poses = info.poses
     group = library.symmetry(part_type)
@@ -284,9 +298,13 @@ def test_a_replayed_set_down_ends_on_the_target_up_to_symmetry(library, part_typ
 
 
 def test_a_set_down_off_a_moved_target_yaw_is_corrected_by_a_transfer(library):
-    """The line supervisor moves the target yaw by 0.5 rad while the part is being set down
-    (test_cell_yaw_correction over DDS): the executor finds it in the target's class off the
-    new yaw by that much, turns it by a transfer, and it is fed at the new yaw."""
+    """
+    Check that a set-down off a target yaw moved meanwhile is corrected by a transfer.
+
+    The line supervisor moves the target yaw by 0.5 rad while the part is being set down
+    (test_cell_yaw_correction over DDS): the executor finds it in the target's class off the new
+    yaw by that much, turns it by a transfer, and it is fed at the new yaw.
+    """
     record = replay(library, 'notched_block', 2, 2.0, 0.6, new_target_yaw=1.1)
     first, last = record.set_downs[0], record.set_downs[-1]
     steps = len(record.plan_poses) - 1
@@ -302,8 +320,12 @@ def test_a_set_down_off_a_moved_target_yaw_is_corrected_by_a_transfer(library):
 
 @pytest.fixture(scope='module')
 def prism_library(tmp_path_factory):
-    """A user's parts directory with the square prism of test_cell_symmetric_part (30 x 30 x
-    12 mm, D4): its two flat faces are one class, its yaw repeats every quarter turn."""
+    """
+    Return the library of a user's parts directory with the square prism alone.
+
+    The prism of test_cell_symmetric_part (30 x 30 x 12 mm, D4): its two flat faces are one
+    class, its yaw repeats every quarter turn.
+    """
     directory = tmp_path_factory.mktemp('parts')
     trimesh.creation.box([30.0, 30.0, 12.0]).export(str(directory / 'prism.stl'))
     (directory / 'prism.yaml').write_text('mesh: prism.stl\nunits: 0.001\nmu: 0.5\n'
