@@ -9,17 +9,21 @@ from dataclasses import dataclass, field, fields, replace
 import math
 import os
 import threading
+import time
 from typing import Dict, Optional, Tuple
 
 import numpy as np
 
 from .computations import MISSING, Computations, PlannerBusyError, StillComputingError
+from .result_store import ResultStore, part_digest, result_key
 from .core import (DEFAULT_TRANSIENT_DEPTH, CaptureGrasp, CaptureRegions, GaussMap, GripperLimits,
                    InvalidArgumentError, LibraryPart, PartDefinition, PartFileError,
                    PartTooLargeError, PivotPlannerError, TransitionMatrix, TumblingError,
                    UnknownPartError, UnreachableGoalError, augmented_matrix,
                    capture_regions, capturing_grasps, gauss_map, list_definitions,
-                   load_library_part, read_definition, shortest_plan, transition_matrix, tumble)
+                   load_library_part, read_definition, shortest_plan, stable_poses,
+                   transition_matrix, tumble)
+from .core.capturing_grasps import DEFAULT_RESOLUTION
 from .core.feedability import (BLOCKING_LIMITS, Feedability, block_reason, blocking_limit,
                                feedability)
 from .core.gripper import GripperModel, gripper_limits, transfer_grasp_limits
@@ -27,6 +31,7 @@ from .core.pad_choice import PadChoice, choose_pads
 from .core.transfer_grasps import transfer_reachable
 from .core.symmetric_target import class_lengths, equivalent_yaw
 from .core.symmetry import PoseClasses, SymmetryGroup, part_symmetry, pose_classes
+from .core.tolerances import DEFAULT_TOLERANCES
 from .core.orientation import (DOWN, check_yaw, classify_orientation, pivot_rotation,
                                quaternion_to_matrix, rest_rotation, yaw_about_vertical)
 from .core.transition_graph import UNREACHABLE, Plan, check_mu, plan_lengths
@@ -67,6 +72,9 @@ class PlannerSettings:
     # it (the matrix recomputed with each limit lifted in turn) only when that is expected to
     # take at most this long.
     block_attribution_budget: float = 2.0
+    # The result store file (result_store; '' = none): results computed once are read from
+    # it by a restarted planner, another cell on the same file and pivot-plan precompute.
+    result_store: str = ''
 
 
 LoadedPart = LibraryPart   # a validated library part, in metres, with its stable poses
@@ -121,8 +129,14 @@ class PartsLibrary:
     results (part, Gauss map, capturing grasps) are kept for the library's parts only.
     """
 
-    def __init__(self, settings: PlannerSettings):
+    def __init__(self, settings: PlannerSettings, store: Optional[ResultStore] = None):
+        """``store``: the result store to read and write (default: settings.result_store's,
+        opened here; ResultStoreError if it is another application's database)."""
         self.settings = settings
+        if store is None and settings.result_store:
+            store = ResultStore(settings.result_store)
+        self.store = store
+        self._digests: Dict[int, Tuple[object, str]] = {}   # id(model) -> (model, digest)
         self._lock = threading.Lock()
         self._parts: Dict[str, PartStatus] = {}
         self._matrices: 'OrderedDict[Tuple[str, float], TransitionMatrix]' = OrderedDict()
@@ -197,7 +211,9 @@ class PartsLibrary:
                 except PivotPlannerError as error:
                     raise PartFileError(f'{definition.definition_file}: "pads": {error}') \
                         from None
-            part = load_library_part(definition)
+            part = load_library_part(definition, poses_of=lambda model, **kw: self._stored(
+                'poses', model, None, self._pose_params(definition),
+                lambda: stable_poses(model, **kw)))
             if len(part.poses) > self.settings.max_stable_poses:
                 raise PartTooLargeError(
                     f'{part_id}: {len(part.poses)} stable poses, more than the '
@@ -239,8 +255,10 @@ class PartsLibrary:
     def tumbling(self, part_id: str) -> Tumbling:
         """The part's Gauss map and capture regions, computed once."""
         part = self.part(part_id)
-        return self._once(self._tumbling, part_id, part, lambda: self._make_tumbling(
-            part, self.settings.transient_depth), 'the Gauss map and capture regions')
+        depth = self.settings.transient_depth
+        return self._once(self._tumbling, part_id, part, lambda: self._persisted(
+            'tumbling', part, {'transient_depth': depth},
+            lambda: self._make_tumbling(part, depth)), 'the Gauss map and capture regions')
 
     @staticmethod
     def _make_tumbling(part, transient_depth=0.0):
@@ -267,21 +285,25 @@ class PartsLibrary:
         part = self.part(part_id)
         regions = self.tumbling(part_id).regions
         limits = self.limits(part_id)
-        return self._once(self._captures, part_id, part, lambda: capturing_grasps(
-            part.model, part.poses, regions, limits=limits), 'the capturing grasps')
+        return self._once(self._captures, part_id, part, lambda: self._persisted(
+            'captures', part, {'transient_depth': self.settings.transient_depth,
+                               'limits': limits, 'resolution': DEFAULT_RESOLUTION},
+            lambda: capturing_grasps(part.model, part.poses, regions, limits=limits)),
+            'the capturing grasps')
 
     def symmetry(self, part_id: str) -> SymmetryGroup:
         """The part's rotational symmetry group (core.symmetry), computed once."""
         part = self.part(part_id)
-        return self._once(self._symmetries, part_id, part,
-                          lambda: part_symmetry(part.model), 'the symmetry group')
+        return self._once(self._symmetries, part_id, part, lambda: self._persisted(
+            'symmetry', part, {}, lambda: part_symmetry(part.model)), 'the symmetry group')
 
     def pose_classes(self, part_id: str) -> PoseClasses:
         """The part's stable poses grouped by its symmetry, computed once."""
         part = self.part(part_id)
         group = self.symmetry(part_id)
-        return self._once(self._pose_classes, part_id, part,
-                          lambda: pose_classes(group, part.poses), 'the pose classes')
+        return self._once(self._pose_classes, part_id, part, lambda: self._persisted(
+            'pose_classes', part, {}, lambda: pose_classes(group, part.poses)),
+            'the pose classes')
 
     def goal_class(self, part_id: str, goal_pose: int) -> Tuple[int, ...]:
         """The poses equivalent to ``goal_pose`` (its class), ascending."""
@@ -297,9 +319,9 @@ class PartsLibrary:
         if gripper is None:
             return None
         part = self.part(part_id)
-        return self._once(self._pad_choices, part_id, part,
-                          lambda: self._choose_pads(part_id, part, gripper),
-                          'the pad choice', timeout)
+        return self._once(self._pad_choices, part_id, part, lambda: self._persisted(
+            'pad_choice', part, self._choice_params(part),
+            lambda: self._choose_pads(part_id, part, gripper)), 'the pad choice', timeout)
 
     def _choose_pads(self, part_id, part, gripper):
         if self.settings.pads is not None:
@@ -320,8 +342,10 @@ class PartsLibrary:
         matrices = {}
 
         def lengths_for(mounted):
-            matrix = transition_matrix(part.model, part.poses, part.definition.mu,
-                                       limits=self._limits_of(mounted))
+            limits = self._limits_of(mounted)
+            matrix = self._persisted('matrix', part, {'mu': part.definition.mu, 'limits': limits},
+                                     lambda: transition_matrix(part.model, part.poses,
+                                                               part.definition.mu, limits=limits))
             matrices[mounted.mounted] = matrix
             # A part already in the target class still needs a transfer grasp to the output.
             return transfer_reachable(part.model, part.poses,
@@ -377,6 +401,51 @@ class PartsLibrary:
                                          lambda: store.get(part_id, MISSING), compute,
                                          f'{describe} of {part_id!r}', timeout)
 
+    # -- the result store --------------------------------------------------------------------
+    @staticmethod
+    def _pose_params(definition: PartDefinition) -> dict:
+        """What the stable poses depend on besides the part as loaded (and so every result
+        that numbers them)."""
+        return {'min_margin': definition.min_margin * definition.units,
+                'tolerances': DEFAULT_TOLERANCES}
+
+    def _choice_params(self, part: LoadedPart) -> dict:
+        """What the pad choice depends on (and the feedability report, made with it)."""
+        settings, definition = self.settings, part.definition
+        return {'transient_depth': settings.transient_depth,
+                'min_well_depth': settings.min_well_depth, 'gripper': settings.gripper,
+                'pads': settings.pads, 'definition_pads': definition.pads,
+                'steps': settings.pad_choice_steps, 'mu': definition.mu,
+                'target': definition.default_target_pose, 'limits': settings.limits}
+
+    def _persisted(self, kind, part: LoadedPart, params: dict, make):
+        """``make()``'s result for the part, read from the store when it holds it."""
+        return self._stored(kind, part.model, part, {**self._pose_params(part.definition),
+                                                     **params}, make)
+
+    def _stored(self, kind, model, part, params, make):
+        store = self.store
+        if store is None:
+            return make()
+        with self._lock:
+            known = self._digests.get(id(model))
+        if known is None or known[0] is not model:
+            known = (model, part_digest(model))
+            with self._lock:
+                self._digests[id(model)] = known
+        digest = known[1]
+        key = result_key(kind, digest, params)
+        refs = {'model': model}
+        if part is not None:
+            refs['poses'] = part.poses
+            refs.update((f'pose{pose.id}', pose) for pose in part.poses)
+        value = store.load(key, refs, MISSING)
+        if value is MISSING:
+            started = time.perf_counter()
+            value = make()
+            store.save(key, kind, digest, params, value, refs, time.perf_counter() - started)
+        return value
+
     # -- feedability -------------------------------------------------------------------------
     def feedability(self, part_id: str, timeout=MISSING) -> Feedability:
         """The part's feedability report (core.feedability) to its default target pose's
@@ -386,7 +455,10 @@ class PartsLibrary:
         part = self.part(part_id)
 
         def compute():
-            value = self._make_feedability(part_id, part)
+            value = self._persisted(
+                'feedability', part, {**self._choice_params(part),
+                                      'budget': self.settings.block_attribution_budget},
+                lambda: self._make_feedability(part_id, part))
             with self._lock:
                 if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:
                     self._feedability[part_id] = value
@@ -462,7 +534,10 @@ class PartsLibrary:
             return self._matrices[key]
 
         def compute():
-            result = transition_matrix(part.model, part.poses, mu, limits=self.limits(part_id))
+            limits = self.limits(part_id)
+            result = self._persisted('matrix', part, {'mu': mu, 'limits': limits},
+                                     lambda: transition_matrix(part.model, part.poses, mu,
+                                                               limits=limits))
             with self._lock:
                 if self._parts.get(part_id) is not None and \
                         self._parts[part_id].loaded is part:

@@ -197,9 +197,11 @@ class LibraryPart:
 
 
 def load_library_part(definition: PartDefinition,
-                      tolerances: Tolerances = DEFAULT_TOLERANCES) -> LibraryPart:
+                      tolerances: Tolerances = DEFAULT_TOLERANCES,
+                      poses_of=stable_poses) -> LibraryPart:
     """The part of a definition in metres and its stable poses (the definition's min_margin,
-    given in mesh units, scaled alike); what every node of the cell works with."""
+    given in mesh units, scaled alike); what every node of the cell works with. ``poses_of``
+    computes the poses as stable_poses does (the planner's result store reads them)."""
     try:
         model = load_definition_part(definition, to_metres=True, tolerances=tolerances,
                                      size_range=METRE_SIZE_RANGE)
@@ -209,8 +211,8 @@ def load_library_part(definition: PartDefinition,
             f'unit) makes the part {error.size:.3g} m across, outside the '
             f'{METRE_SIZE_RANGE[0]:g}..{METRE_SIZE_RANGE[1]:g} m a cell feeds; a mesh in mm '
             f'has "units: 0.001"', error.size) from None
-    poses = stable_poses(model, min_margin=definition.min_margin * definition.units,
-                         tolerances=tolerances)
+    poses = poses_of(model, min_margin=definition.min_margin * definition.units,
+                     tolerances=tolerances)
     if definition.default_target_pose >= len(poses):
         raise PartFileError(
             f'{definition.definition_file}: "default_target_pose: '
