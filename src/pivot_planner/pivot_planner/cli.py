@@ -28,7 +28,7 @@ from .core.symmetry import part_symmetry, pose_classes
 from .core.transfer_grasps import transfer_reachable
 from .core.transition_graph import UNREACHABLE, check_mu
 from .planning_service import PlannerSettings
-from . import feedability_report, report
+from . import feedability_report, precompute, report
 
 
 def _triple(text):
@@ -112,6 +112,7 @@ def _parser():
     path.add_argument('--from', dest='start', type=int, required=True)
     path.add_argument('--to', dest='goal', type=int, required=True)
     feedability_report.add_parser(commands, common)
+    precompute.add_parser(commands)
     return parser
 
 
@@ -231,6 +232,8 @@ def _write(path, document, gripper=None):
 
 def run(argv=None):
     args = _parser().parse_args(argv)
+    if args.command == 'precompute':
+        return precompute.run(args)
     _check_figure(getattr(args, 'figure', None))
     begin = time.perf_counter()
     part, poses = _load(args)
