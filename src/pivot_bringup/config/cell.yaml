@@ -28,6 +28,10 @@
     min_well_depth: 0.001            # plans avoid passing poses in shallower wells [m]
     transient_depth: 0.02            # wells shallower than this x bounding radius: transient
     warm_up: true                    # prepare every library part at start-up
+    prepare_first: ""                # part types prepared first (comma-separated)
+    # Cell override: computed results kept across restarts and shared by the cells of a
+    # machine (pivot-plan precompute fills it); '' = none.
+    result_store: "~/.cache/pivot_feeder/results.sqlite"
     marker_frame: world
 
 /**/workcell_sim:

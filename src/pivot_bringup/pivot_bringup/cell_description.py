@@ -44,6 +44,8 @@ CELL_OVERRIDES = {
         'use_sim_time': True,
     },
     'executor': {'use_sim_time': True},
+    # A cell keeps the planner's results across restarts (a bare node writes no file).
+    'pivot_planner': {'result_store': '~/.cache/pivot_feeder/results.sqlite'},
 }
 # Declared parameters the file leaves out: their defaults are install locations the node
 # finds itself (share/pivot_planner/...), or unset (fault injection).

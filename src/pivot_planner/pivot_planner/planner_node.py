@@ -29,6 +29,8 @@ from .diagnostics import RateMeter, planner_health
 from .marker_mesh import decimate
 from .computations import PlannerBusyError, StillComputingError
 from .planning_service import PartsLibrary, PlannerSettings
+from .readiness import Preparation
+from .result_store import ResultStore
 from .ros_support import default_parts_dir, latched_qos, publish_diagnostics, run_node
 
 LATCHED = latched_qos()
@@ -57,7 +59,15 @@ class PlannerNode(Node):
         except PivotPlannerError as error:   # a bad gripper description: nothing to plan with
             self.get_logger().fatal(str(error))
             raise SystemExit(2) from None
-        self._library = PartsLibrary(settings)
+        # Refused at start-up too: another application's database as the store (a file it
+        # cannot write is a warning: results in memory).
+        path = self.get_parameter('result_store').value
+        self._store = ResultStore(path, warn=self.get_logger().warning) if path else None
+        if self._store is not None:
+            self.get_logger().info(f'result store {self._store.path}: '
+                                   f'{self._store.count()} results')
+        self._library = PartsLibrary(settings, store=self._store)
+        self._preparation = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # Every request in its own thread: a cached answer never waits for a new matrix.
         services = ReentrantCallbackGroup()
@@ -74,29 +84,31 @@ class PlannerNode(Node):
         self._report_library()
         self._plan_requests = RateMeter()
         publish_diagnostics(self, self._health)
-        if self.get_parameter('warm_up').value:
-            threading.Thread(target=self._warm_up, args=(self.library,), daemon=True).start()
+        self._start_preparation(self._library)
 
-    def _warm_up(self, library):
-        """Prepare every library part in the background (a capturing plan's first request
-        would otherwise take seconds); the warm-up waits as long as that takes."""
-        try:
-            ids = library.part_ids()
-        except PivotPlannerError:
-            return   # already reported
-        for part_id in ids:
-            try:
-                library.warm_up(part_id)
-            except PivotPlannerError as error:
-                self.get_logger().warning(f'warm-up of {part_id!r}: {error}')
-            except Exception as error:  # a background thread must not die silently
-                self.get_logger().error(f'warm-up of {part_id!r}: '
-                                        f'{type(error).__name__}: {error}')
-        self.get_logger().info(f'warmed up: {", ".join(ids) or "no parts"}')
-        for part_id in ids:
-            choice = library.known_pad_choice(part_id)
-            if choice is not None:
-                self.get_logger().info(f'{part_id}: {choice.describe()}')
+    def _start_preparation(self, library):
+        """Prepare the library's parts in the background (a capturing plan's first request
+        would otherwise take seconds), the prepare_first part types first, then those requests
+        name (readiness); none when warm_up is off."""
+        if self._preparation is not None:
+            self._preparation.stop()
+            self._preparation = None
+        if not self.get_parameter('warm_up').value:
+            return
+        first = [p.strip() for p in self.get_parameter('prepare_first').value.split(',')
+                 if p.strip()]
+        logger = self.get_logger()
+
+        def log(level, message):
+            getattr(logger, level)(message)
+
+        self._preparation = Preparation(library, first, log).start()
+
+    def _requested(self, part_id):
+        """A request names the part type: it is prepared next (readiness)."""
+        preparation = self._preparation
+        if preparation is not None and isinstance(part_id, str):
+            preparation.promote(part_id)
 
     def _health(self):
         """/diagnostics: the parts prepared (plan caches warm), load failures, request rate."""
@@ -170,6 +182,14 @@ class PlannerNode(Node):
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0, step=0.0)]))
         self.declare_parameter('warm_up', True, ParameterDescriptor(
             description='prepare every library part at start-up, in the background'))
+        self.declare_parameter('prepare_first', '', ParameterDescriptor(
+            description='part types (comma-separated) prepared before the others: those the '
+                        'cell feeds; then those requests name, then the rest'))
+        self.declare_parameter('result_store', '', ParameterDescriptor(
+            description="SQLite file of computed results, read at start-up and shared with "
+                        "other planners and pivot-plan precompute ('~' expanded); '' = none; "
+                        "read-only: set at start-up only",
+            read_only=True))
         self.declare_parameter('marker_frame', 'world', ParameterDescriptor(
             description='frame_id of the published markers'))
 
@@ -178,7 +198,7 @@ class PlannerNode(Node):
             'parts_dir', 'default_mu', 'max_jaw_opening', 'fingertip_radius', 'min_axis_height',
             'min_hang_distance', 'min_start_lever', 'cache_size', 'classification_tolerance',
             'min_well_depth', 'gripper_file', 'pads', 'request_timeout', 'max_computations',
-            'max_stable_poses', 'transient_depth')}
+            'max_stable_poses', 'transient_depth', 'result_store')}
         values.update(overrides or {})
 
         def limit(name):
@@ -202,7 +222,7 @@ class PlannerNode(Node):
             max_stable_poses=values['max_stable_poses'],
             classification_tolerance=values['classification_tolerance'],
             min_well_depth=values['min_well_depth'],
-            transient_depth=values['transient_depth'])
+            transient_depth=values['transient_depth'], result_store=values['result_store'])
 
     def _on_set_parameters(self, parameters):
         """Validate a parameter change; a new library (empty caches) on success."""
@@ -211,9 +231,13 @@ class PlannerNode(Node):
             settings = self._settings(overrides)
         except PivotPlannerError as error:
             return SetParametersResult(successful=False, reason=str(error))
-        if set(overrides) - {'marker_frame', 'use_sim_time', 'warm_up'}:
+        if 'prepare_first' in overrides:
+            for part_id in str(overrides['prepare_first']).split(','):
+                self._requested(part_id.strip())
+        if set(overrides) - {'marker_frame', 'use_sim_time', 'warm_up', 'prepare_first'}:
             with self._library_lock:
-                self._library = PartsLibrary(settings)
+                self._library = PartsLibrary(settings, store=self._store)
+            self._start_preparation(self._library)
             self.get_logger().info(f'parameters changed ({", ".join(sorted(overrides))}): '
                                    f'caches cleared')
         return SetParametersResult(successful=True)
@@ -277,6 +301,8 @@ class PlannerNode(Node):
 
     def _load_part(self, request, response):
         """Load or reload one part; the core's error text on failure."""
+        self._requested(request.part_id)
+
         def work(response):
             library = self.library
             entry = library.reload(request.part_id) if request.reload else \
@@ -306,6 +332,8 @@ class PlannerNode(Node):
 
     def _get_stable_poses(self, request, response):
         """The part's stable poses in id order."""
+        self._requested(request.part_id)
+
         def work(response):
             part = self.library.part(request.part_id)
             probabilities = self.library.tumbling(request.part_id).probabilities
@@ -315,6 +343,8 @@ class PlannerNode(Node):
 
     def _get_transition_matrix(self, request, response):
         """The m x m matrix at the requested friction (<= 0: the part's default)."""
+        self._requested(request.part_id)
+
         def work(response):
             matrix = self.library.matrix(request.part_id, request.mu)
             response.matrix = convert.transition_matrix_message(request.part_id, matrix,
@@ -324,6 +354,7 @@ class PlannerNode(Node):
     def _plan_reorientation(self, request, response):
         """Plan from a pose id or an observed orientation to the goal pose and yaw."""
         self._plan_requests.tick(time.monotonic())
+        self._requested(request.part_id)
 
         def work(response):
             library = self.library
