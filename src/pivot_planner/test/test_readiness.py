@@ -1,0 +1,71 @@
+"""The planner's preparation order (readiness, ROS-free): the part types with a target first,
+then those requests name, then the rest; a request never waits for another part's
+preparation."""
+
+import os
+import shutil
+import threading
+import time
+
+from pivot_planner.core.gripper import cell_gripper
+from pivot_planner.planning_service import PartsLibrary, PlannerSettings
+from pivot_planner.readiness import Preparation
+from test_result_store import write_parts
+
+
+def library_of(tmp_path, **kwargs):
+    parts = write_parts(str(tmp_path / 'parts'))
+    shutil.copy(os.path.join(parts, 'box.yaml'), os.path.join(parts, 'zbox.yaml'))
+    return PartsLibrary(PlannerSettings(parts_dir=parts, gripper=cell_gripper(),
+                                        request_timeout=120.0, **kwargs))
+
+
+def gate(library, part_id):
+    """Hold ``part_id``'s Gauss map computation (the first step of its preparation) until the
+    returned event is set; the second event is set once it is being held."""
+    release, held = threading.Event(), threading.Event()
+    make = library._make_tumbling
+
+    def held_make(part, depth=0.0):
+        if part.definition.part_id == part_id:
+            held.set()
+            assert release.wait(300.0)
+        return make(part, depth)
+
+    library._make_tumbling = held_make
+    return release, held
+
+
+def test_targets_first_then_requested_then_the_rest(tmp_path):
+    library = library_of(tmp_path)
+    assert Preparation(library).queue() == ['box', 'pyramid', 'zbox']      # by name
+    preparation = Preparation(library, first=['zbox', 'nonexistent'])
+    assert preparation.queue() == ['zbox', 'box', 'pyramid']
+    preparation.promote('pyramid')
+    preparation.promote('zbox')               # already first: stays where it is
+    assert preparation.queue() == ['zbox', 'pyramid', 'box']
+
+
+def test_a_request_for_b_is_answered_while_a_is_being_prepared(tmp_path):
+    library = library_of(tmp_path)
+    release, held = gate(library, 'box')
+    preparation = Preparation(library).start()
+    try:
+        assert held.wait(120.0), 'the preparation of box did not start'
+        assert preparation.current == 'box'
+        preparation.promote('zbox')           # a request names it: it is prepared next
+        assert preparation.queue() == ['zbox', 'pyramid']
+        began = time.monotonic()
+        result = library.plan('zbox', 0, 0.0, start_pose=1)
+        answered = time.monotonic() - began
+        # Answered while box is still held in its preparation: it waited for nothing of it.
+        assert preparation.current == 'box' and not release.is_set()
+        assert result.plan.poses[0] == 1 and result.plan.poses[-1] in \
+            library.goal_class('zbox', 0)
+        assert not library.prepared('box')
+    finally:
+        release.set()
+    assert preparation.join(300.0)
+    assert preparation.done == ['box', 'zbox', 'pyramid']
+    assert all(library.prepared(p) for p in ('box', 'zbox', 'pyramid'))
+    print(f'zbox answered in {answered:.2f} s while box was being prepared')
