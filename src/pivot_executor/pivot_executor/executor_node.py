@@ -23,9 +23,10 @@ from pivot_msgs.action import FeedPart
 from pivot_msgs.msg import (ArmCommand, ExecutorState, FeederEvent, FeederStatistics,
                             GripperCommand, MotionStatus, PartDetection, PartDetectionArray,
                             Plan, Status)
-from pivot_msgs.srv import (FeederControl, GetStatistics, PlanReorientation, RemovePart,
-                            SetTargetPose)
+from pivot_msgs.srv import (FeederControl, GetStablePoses, GetStatistics, PlanReorientation,
+                            RemovePart, SetTargetPose)
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
@@ -54,6 +55,7 @@ MOTION_TIMEOUT = 8.0   # [s] a command without a status by then has failed
 # A service request can be lost (a response writer not yet matched right after discovery);
 # one unanswered this long [s of wall time: planning is computation] is asked again.
 PLAN_TIMEOUT = 10.0
+TARGET_CHECK_WAIT = 60.0   # [s] set_target_pose waits this long for each planner answer
 PLAN_CACHE_SIZE = 256   # plans kept (least recently used dropped)
 # Sim time never goes back in one world: a jump back by more than this [s] is a new world
 # (the sim restarted, or reset_world).
@@ -218,6 +220,7 @@ class ExecutorNode(Node):
                                        # Grasp, or the reason there is none
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
         self._remove_client = self.create_client(RemovePart, 'remove_part')
+        self._poses_client = self.create_client(GetStablePoses, 'get_stable_poses')
         self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
         self.create_service(FeederControl, 'feeder_control', self._feeder_control)
         self.create_service(GetStatistics, 'get_statistics', self._get_statistics)
@@ -1044,20 +1047,91 @@ class ExecutorNode(Node):
                 self._camera_rate.rate(wall), self._joints_rate.rate(wall), self._last_fault)
 
     # -- line supervisor -------------------------------------------------------------------------
-    @_service
-    def _set_target_pose(self, request, response):
-        """The stable pose and yaw parts of a type are fed into."""
-        with self._lock:
-            problem = target_problem(request.part_type, request.target_pose_id,
-                                     request.target_yaw, self._pose_counts)
+    async def _set_target_pose(self, request, response):
+        """The stable pose and yaw parts of a type are fed into. A target that no start
+        pose a dropped part lands on can reach (as the planner plans, with this executor's
+        mu, max_steps and allow_capturing) is refused UNREACHABLE_GOAL with the planner's
+        reasons; when the planner cannot tell (not available, busy), the target is set and
+        the message says it was not checked."""
+        try:
+            with self._lock:
+                self._check_world()
+                problem = target_problem(request.part_type, request.target_pose_id,
+                                         request.target_yaw, self._pose_counts)
             if request.part_type not in self._parts:
                 response.status = Status(code=Status.UNKNOWN_PART, message=problem)
-            elif problem is not None:
+                return response
+            if problem is not None:
                 response.status = Status(code=Status.INVALID_REQUEST, message=problem)
-            else:
+                return response
+            refusal, note = await self._target_refusal(request.part_type,
+                                                       request.target_pose_id)
+            if refusal is not None:
+                response.status = Status(code=Status.UNREACHABLE_GOAL, message=refusal)
+                self.get_logger().warning(f'set_target_pose refused: {refusal}')
+                return response
+            with self._lock:
                 self._targets[request.part_type] = (request.target_pose_id, request.target_yaw)
-                response.status = Status(code=Status.SUCCESS, message='target set')
+            response.status = Status(code=Status.SUCCESS,
+                                     message='target set' + (f'; {note}' if note else ''))
+        except Exception as error:  # a service must answer
+            self.get_logger().error(f'_set_target_pose: {type(error).__name__}: {error}')
+            response.status = Status(code=Status.FEEDER_INTERNAL_ERROR,
+                                     message=f'{type(error).__name__}: {error}')
         return response
+
+    async def _target_refusal(self, part_type, target):
+        """(why no start reaches ``target``, or None; a note when it was not checked): asks
+        the planner for the drop probabilities, then for a plan from each start pose a part
+        lands on, most likely first, until one is found."""
+        wait = TARGET_CHECK_WAIT
+        if not (self._poses_client.service_is_ready() and self._plan_client.service_is_ready()):
+            return None, 'reachability not checked: the planner is not available'
+        poses = await self._answer_within(self._poses_client.call_async(
+            GetStablePoses.Request(part_id=part_type)), wait)
+        if poses is None or poses.status.code != Status.SUCCESS:
+            why = 'no answer' if poses is None else poses.status.message
+            return None, f'reachability not checked: stable poses: {why}'
+        starts = sorted((p for p in poses.stable_poses if p.probability > 0.0),
+                        key=lambda p: -p.probability)
+        reasons = []
+        for pose in starts:
+            answer = await self._answer_within(self._plan_client.call_async(
+                PlanReorientation.Request(
+                    part_id=part_type, start_kind=PlanReorientation.Request.START_POSE_ID,
+                    start_pose_id=pose.id, goal_pose_id=target, goal_yaw=0.0,
+                    mu=float(self.get_parameter('mu').value),
+                    max_steps=int(self.get_parameter('max_steps').value),
+                    allow_capturing=bool(self.get_parameter('allow_capturing').value))), wait)
+            if answer is None:
+                return None, f'reachability not checked: no plan answer in {wait:g} s'
+            if answer.status.code == Status.SUCCESS:
+                return None, ''
+            if answer.status.code != Status.UNREACHABLE_GOAL:
+                return None, f'reachability not checked: {answer.status.message}'
+            reasons.append(f'from pose {pose.id} ({100.0 * pose.probability:.1f} % of drops): '
+                           f'{answer.status.message}')
+        if not starts:
+            return None, 'reachability not checked: no drop probabilities'
+        return (f'no start pose reaches target pose {target} of {part_type!r}: '
+                + '; '.join(reasons)), ''
+
+    async def _answer_within(self, future, timeout):
+        """The future's result, or None after ``timeout`` s of wall time (a steady timer:
+        the sim clock may stand still)."""
+        done = Future()
+
+        def finish(value):
+            if not done.done():
+                done.set_result(value)
+
+        timer = self.create_timer(timeout, lambda: finish(None),
+                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+        future.add_done_callback(lambda f: finish(f.result()))
+        try:
+            return await done
+        finally:
+            self.destroy_timer(timer)
 
     @_service
     def _feeder_control(self, request, response):
