@@ -22,7 +22,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from pivot_msgs.msg import FeederEvent, PartStateArray
-from pivot_msgs.srv import FeederControl, GetStatistics, ListParts, SetTargetPose, SpawnPart
+from pivot_msgs.srv import (FeederControl, GetStatistics, ListParts, LoadPart, SetTargetPose,
+                            SpawnPart)
 
 from pivot_planner.core import (PivotPlannerError, check_library_dir, load_library_part,
                                 read_definition)
@@ -233,6 +234,10 @@ class DemoRun:
         """Start feeding once the planner has prepared the part type (its warm-up), as a
         line starts once its cell is up; the first part would otherwise wait seconds."""
         parts = self._client(ListParts, 'list_parts')
+        # A request naming the part type moves it to the front of the planner's preparation
+        # (pivot_planner.readiness): the cell is ready for the part it feeds first, however
+        # many part types the library holds. Its answer is not needed.
+        self._client(LoadPart, 'load_part').call_async(LoadPart.Request(part_id=part_type))
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             response = parts.call(ListParts.Request())
