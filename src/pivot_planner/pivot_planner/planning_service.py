@@ -211,9 +211,12 @@ class PartsLibrary:
                 except PivotPlannerError as error:
                     raise PartFileError(f'{definition.definition_file}: "pads": {error}') \
                         from None
-            part = load_library_part(definition, poses_of=lambda model, **kw: self._stored(
-                'poses', model, None, self._pose_params(definition),
-                lambda: stable_poses(model, **kw)))
+            if self.store is None:
+                part = load_library_part(definition)
+            else:
+                part = load_library_part(definition, poses_of=lambda model, **kw: self._stored(
+                    'poses', model, None, self._pose_params(definition),
+                    lambda: stable_poses(model, **kw)))
             if len(part.poses) > self.settings.max_stable_poses:
                 raise PartTooLargeError(
                     f'{part_id}: {len(part.poses)} stable poses, more than the '
