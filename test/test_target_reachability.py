@@ -4,6 +4,7 @@ and without a planner the target is set with a note that it was not checked."""
 
 import subprocess
 import threading
+import time
 
 import pytest
 import rclpy
@@ -11,7 +12,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from pivot_bringup.cell_launcher import executable
 from pivot_msgs.msg import Status
-from pivot_msgs.srv import SetTargetPose
+from pivot_msgs.srv import GetStablePoses, PlanReorientation, SetTargetPose
 
 pytestmark = pytest.mark.integration
 
@@ -60,9 +61,17 @@ def test_an_unreachable_target_is_refused_with_the_reason(tmp_path):
     peer = None
     try:
         peer = Peer(namespace)
+        for kind, name in ((PlanReorientation, 'plan_reorientation'),
+                           (GetStablePoses, 'get_stable_poses')):
+            assert peer.node.create_client(kind, name).wait_for_service(timeout_sec=TIMEOUT)
         # The chamfered block's pose 2 is transient (its well is 0.4 mm deep): a part set
-        # down on it rolls on, so no plan ends there.
+        # down on it rolls on, so no plan ends there. (Asked again while the executor has not
+        # yet discovered the planner: then the target is set unchecked.)
+        deadline = time.monotonic() + TIMEOUT
         status = peer.target('chamfered_block', 2)
+        while 'planner is not available' in status.message and time.monotonic() < deadline:
+            time.sleep(0.5)
+            status = peer.target('chamfered_block', 2)
         assert status.code == Status.UNREACHABLE_GOAL, status.message
         assert 'no start pose reaches target pose 2' in status.message
         assert 'transient' in status.message and 'from pose 1 (' in status.message

@@ -26,6 +26,7 @@ from pivot_msgs.msg import (ArmCommand, ExecutorState, FeederEvent, FeederStatis
 from pivot_msgs.srv import (FeederControl, GetStablePoses, GetStatistics, PlanReorientation,
                             RemovePart, SetTargetPose)
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
@@ -220,8 +221,16 @@ class ExecutorNode(Node):
                                        # Grasp, or the reason there is none
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
         self._remove_client = self.create_client(RemovePart, 'remove_part')
-        self._poses_client = self.create_client(GetStablePoses, 'get_stable_poses')
-        self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
+        # set_target_pose awaits the planner: its service, clients and timeout timers are in a
+        # reentrant group, so that the answers are taken while it waits (in the default,
+        # mutually exclusive group they never would be) and the cell's loop goes on.
+        self._target_group = ReentrantCallbackGroup()
+        self._poses_client = self.create_client(GetStablePoses, 'get_stable_poses',
+                                                callback_group=self._target_group)
+        self._target_plan_client = self.create_client(PlanReorientation, 'plan_reorientation',
+                                                      callback_group=self._target_group)
+        self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose,
+                            callback_group=self._target_group)
         self.create_service(FeederControl, 'feeder_control', self._feeder_control)
         self.create_service(GetStatistics, 'get_statistics', self._get_statistics)
         self._action = ActionServer(self, FeedPart, 'feed_part', self._feed_part,
@@ -1085,7 +1094,8 @@ class ExecutorNode(Node):
         the planner for the drop probabilities, then for a plan from each start pose a part
         lands on, most likely first, until one is found."""
         wait = TARGET_CHECK_WAIT
-        if not (self._poses_client.service_is_ready() and self._plan_client.service_is_ready()):
+        if not (self._poses_client.service_is_ready() and
+                self._target_plan_client.service_is_ready()):
             return None, 'reachability not checked: the planner is not available'
         poses = await self._answer_within(self._poses_client.call_async(
             GetStablePoses.Request(part_id=part_type)), wait)
@@ -1096,7 +1106,7 @@ class ExecutorNode(Node):
                         key=lambda p: -p.probability)
         reasons = []
         for pose in starts:
-            answer = await self._answer_within(self._plan_client.call_async(
+            answer = await self._answer_within(self._target_plan_client.call_async(
                 PlanReorientation.Request(
                     part_id=part_type, start_kind=PlanReorientation.Request.START_POSE_ID,
                     start_pose_id=pose.id, goal_pose_id=target, goal_yaw=0.0,
@@ -1126,6 +1136,7 @@ class ExecutorNode(Node):
                 done.set_result(value)
 
         timer = self.create_timer(timeout, lambda: finish(None),
+                                  callback_group=self._target_group,
                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
         future.add_done_callback(lambda f: finish(f.result()))
         try:
