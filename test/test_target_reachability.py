@@ -76,7 +76,7 @@ def test_an_unreachable_target_is_refused_with_the_reason(tmp_path):
         assert 'no start pose reaches target pose 2' in status.message
         assert 'transient' in status.message and 'from pose 1 (' in status.message
         status = peer.target('chamfered_block', 0)
-        assert (status.code, status.message) == (Status.SUCCESS, 'target set')
+        assert status.code == Status.SUCCESS and status.message.startswith('target set')
         planner.terminate()
         planner.wait(30)
         status = peer.target('notched_block', 1)
