@@ -95,8 +95,8 @@ def _installed(program):
 
 def precompute(parts, store, jobs, summary):
     began = time.perf_counter()
-    done = subprocess.run([_installed('pivot-plan'), 'precompute', parts, '-j', str(jobs), '--store', store,
-                           '--json', summary], capture_output=True, text=True)
+    done = subprocess.run([_installed('pivot-plan'), 'precompute', parts, '-j', str(jobs),
+                           '--store', store, '--json', summary], capture_output=True, text=True)
     seconds = time.perf_counter() - began
     if done.returncode not in (0, 1):
         raise RuntimeError(f'precompute failed ({done.returncode}): {done.stderr[-2000:]}')

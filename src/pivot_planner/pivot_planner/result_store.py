@@ -87,8 +87,8 @@ def code_version() -> str:
         files = sorted(os.path.join(here, 'core', name)
                        for name in os.listdir(os.path.join(here, 'core'))
                        if name.endswith('.py'))
-        files += [os.path.join(here, name) for name in ('planning_service.py',
-                                                         'result_codec.py', 'result_store.py')]
+        files += [os.path.join(here, name)
+                  for name in ('planning_service.py', 'result_codec.py', 'result_store.py')]
         digest = hashlib.sha256(f'format {FORMAT} schema {SCHEMA_VERSION}'.encode())
         for path in files:
             with open(path, 'rb') as stream:
