@@ -210,10 +210,19 @@ class ResultStore:
 
     @staticmethod
     def _identify(connection):
-        application = connection.execute('PRAGMA application_id').fetchone()[0]
-        version = connection.execute('PRAGMA user_version').fetchone()[0]
-        tables = {row[0] for row in connection.execute(
-            "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        """(application_id, user_version, tables), read in one transaction: another process
+        may be making the store between two of the reads."""
+        own = not connection.in_transaction
+        if own:
+            connection.execute('BEGIN')
+        try:
+            application = connection.execute('PRAGMA application_id').fetchone()[0]
+            version = connection.execute('PRAGMA user_version').fetchone()[0]
+            tables = {row[0] for row in connection.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        finally:
+            if own:
+                connection.execute('COMMIT')
         return application, version, tables
 
     # -- results ---------------------------------------------------------------------------
