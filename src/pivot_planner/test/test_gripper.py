@@ -163,10 +163,12 @@ def test_score_counts_the_start_poses_that_reach_the_target_within_the_plan_leng
 
 def test_ties_go_to_fewer_grasps_then_to_the_larger_pads():
     p = [0.5, 0.3, 0.2]
-    by_pad = {'6mm': [0, 1, 1], '9mm': [0, 1, 2], '12mm': [0, 1, UNREACHABLE]}
+    by_pad = {'4mm': [0, 1, 1], '6mm': [0, 1, 1], '9mm': [0, 1, 2],
+              '12mm': [0, 1, UNREACHABLE]}
     choice = choose_pads(CELL, p, lambda g: by_pad[g.mounted], 4)
-    assert choice.pad == '6mm'          # 12mm feeds less; 6mm needs fewer grasps than 9mm
-    assert choice.scores[2] == PadScore('12mm', pytest.approx(0.8), pytest.approx(0.375))
+    # 12mm feeds less; 4mm and 6mm need fewer grasps than 9mm, and of those 6mm is larger.
+    assert choice.pad == '6mm'
+    assert choice.scores[3] == PadScore('12mm', pytest.approx(0.8), pytest.approx(0.375))
     same = choose_pads(CELL, p, lambda g: [0, 1, 1], 4)
     assert same.pad == '12mm' and same.named_by is None
     assert 'pads 12mm (picked: 100.0 % of drops fed' in same.describe()
