@@ -42,8 +42,6 @@ PENDING = (
     'src/pivot_planner/pivot_planner/computations.py',
     # The test files named for the cell, the executor, the supervisor, the workcell sim and
     # the planner node (no lifecycle or trajectory tests exist yet).
-    'src/pivot_bringup/test/test_cell_description.py',
-    'src/pivot_bringup/test/test_cell_parameters.py',
     'src/pivot_planner/test/test_planner_node.py',
     'src/pivot_planner/test/test_planner_node_robustness.py',
     'src/pivot_workcell_sim/test/test_pivot_in_workcell.py',
@@ -56,10 +54,6 @@ PENDING = (
     'test/test_cell_supervision.py',
     'test/test_cell_symmetric_part.py',
     'test/test_cell_yaw_correction.py',
-    'test/test_executor_fault.py',
-    'test/test_executor_hostile_inputs.py',
-    'test/test_executor_restart.py',
-    'test/test_supervisor_cli.py',
     'test/test_workcell_sim_node.py',
     # Written on other branches while the lint branch ran; headers given, docstrings not yet.
     'src/pivot_executor/test/test_supervisor_output.py',

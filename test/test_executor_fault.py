@@ -1,7 +1,25 @@
-"""ExecutorState.FAULT (issue 18): the executor started alone reports FAULT with the missing
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the executor's FAULT state: entered, named and left as its dependencies come and go.
+
+ExecutorState.FAULT (issue 18): the executor started alone reports FAULT with the missing
 dependencies named (no clock, no joint_states, camera silent, planner service absent) in
 executor_state and as ERROR on /diagnostics; once the rest of the cell is up it leaves FAULT;
-with the pose sensor stopped it is in FAULT again, for the camera alone."""
+with the pose sensor stopped it is in FAULT again, for the camera alone.
+"""
 
 import threading
 import time

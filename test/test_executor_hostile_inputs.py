@@ -1,6 +1,24 @@
-"""The executor as its own process against a hostile peer: garbage detections (zero, NaN and
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the executor as its own process against a hostile peer.
+
+The executor as its own process against a hostile peer: garbage detections (zero, NaN and
 infinite quaternions, NaN positions, unknown types, pose ids out of range, huge names, huge
-frames) neither kill it nor create parts; feed_part goals with a bad target are rejected."""
+frames) neither kill it nor create parts; feed_part goals with a bad target are rejected.
+"""
 
 import math
 import subprocess

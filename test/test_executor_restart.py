@@ -1,6 +1,24 @@
-"""The executor killed (SIGKILL) and restarted on the same ledger file: its statistics and
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test that the executor's ledger survives a SIGKILL and a restart.
+
+The executor killed (SIGKILL) and restarted on the same ledger file: its statistics and
 every part's outcome survive, and a part closed before the kill gets no second event when
-the sim's latched removed_parts repeats its history."""
+the sim's latched removed_parts repeats its history.
+"""
 
 import subprocess
 import threading

@@ -1,4 +1,21 @@
-"""The managed nodes (issue 18): workcell_sim, pose_sensor and executor started with
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the lifecycle of the managed nodes, driven by the line supervisor.
+
+The managed nodes (issue 18): workcell_sim, pose_sensor and executor started with
 autostart:=false wait unconfigured; the line supervisor (pivot-feeder-ctl lifecycle) drives
 configure / activate / deactivate / cleanup / shutdown through each node's change_state and
 get_state services, and each state shows in what the node does:
@@ -100,7 +117,7 @@ class Watcher:
             return self.latest.get(topic)
 
     def silent(self, topic, seconds=QUIET):
-        """True if nothing arrives on ``topic`` for ``seconds`` (after a short drain)."""
+        """Tell whether nothing arrives on ``topic`` for ``seconds`` (after a short drain)."""
         time.sleep(0.3)
         before = self.arrivals(topic)
         time.sleep(seconds)
@@ -116,8 +133,12 @@ class Watcher:
         pytest.fail(f'timed out waiting for {what}')
 
     def health(self, name, state, level=None):
-        """The node's /diagnostics status once it reports lifecycle_state ``state`` (and
-        ``level``, if given)."""
+        """
+        Wait for the node's /diagnostics status in lifecycle_state ``state``; return it.
+
+        The node's /diagnostics status once it reports lifecycle_state ``state`` (and
+        ``level``, if given).
+        """
         def reported():
             with self.lock:
                 status = self.diagnostics.get(name)
@@ -171,9 +192,13 @@ def context():
                                         'pose_sensor_sim.sensor_node.PoseSensorNode',
                                         'pivot_executor.executor_node.ExecutorNode'])
 def test_transitions_in_process(context, node_class):
-    """Cleanup gives back every entity configure and activate made (the node has what it had
+    """
+    Check cleanup, a failed configure and shutdown on each managed node, in-process.
+
+    Cleanup gives back every entity configure and activate made (the node has what it had
     unconfigured); a configure on a missing parts_dir answers FAILURE and builds nothing;
-    shutdown works from every primary state."""
+    shutdown works from every primary state.
+    """
     import importlib
     from rclpy.lifecycle import TransitionCallbackReturn
     from rclpy.parameter import Parameter as Value

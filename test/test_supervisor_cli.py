@@ -1,7 +1,25 @@
-"""pivot-feeder-ctl against a running cell: every command reaches its service and prints its
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test pivot-feeder-ctl against a running cell.
+
+pivot-feeder-ctl against a running cell: every command reaches its service and prints its
 answer, and an error status of the executor and of the planner exits 1 with one line. What
 each answer prints (every field, NaN, empty, every status name) is tested on hand-built
-messages without a cell: src/pivot_executor/test/test_supervisor_output.py."""
+messages without a cell: src/pivot_executor/test/test_supervisor_output.py.
+"""
 
 import subprocess
 

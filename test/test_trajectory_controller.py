@@ -1,4 +1,21 @@
-"""The executor against a stand-in joint trajectory controller (issue 18): no PyBullet, only a
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the executor against a stand-in joint trajectory controller.
+
+The executor against a stand-in joint trajectory controller (issue 18): no PyBullet, only a
 node written here that does what ros2_control's JointTrajectoryController named arm_controller
 does for the executor: it takes trajectory_msgs/JointTrajectory on
 arm_controller/joint_trajectory, replays it kinematically (linear interpolation against its
@@ -9,7 +26,8 @@ The executor's trajectories must respect the arm's joint position, velocity and 
 limits (kinematics.ScaraGeometry), start where the arm is, and end where the grasp needs the
 jaws: forward kinematics of the grasp motion's last point puts the jaw centre at the midpoint
 of the plan's contacts on the part as the camera sees it, closing along the grasp axis
-(computed here from the planner's answer, independently of the executor's waypoints)."""
+(computed here from the planner's answer, independently of the executor's waypoints).
+"""
 
 import math
 import threading
@@ -156,7 +174,7 @@ class StandInController:
 
 
 def _resting_detection():
-    """The part at rest on its first stable pose other than the target, in the pick zone."""
+    """Return a detection of the part resting, in the pick zone, on its first non-target pose."""
     parts_dir = default_parts_dir()
     definition = read_definition(f'{parts_dir}/{PART}.yaml', parts_dir)
     library = load_library_part(definition)

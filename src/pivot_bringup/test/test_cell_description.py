@@ -1,6 +1,24 @@
-"""The cell description both launchers build from, the cell's parameter file and the launch
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test the cell description, the cell's parameter file and the launch files.
+
+The cell description both launchers build from, the cell's parameter file and the launch
 files (ROS-free: launch is not installed here, so the launch files are read as Python source
-with ast, and their description-building helper is called from cell_description)."""
+with ast, and their description-building helper is called from cell_description).
+"""
 
 import ast
 import glob
@@ -60,7 +78,7 @@ def test_a_bad_parameter_file_is_refused_naming_the_problem(tmp_path, text, mess
 
 
 def test_package_configs_are_gone_or_exactly_the_cell_section():
-    """No per-package node parameter file may drift from cell.yaml."""
+    """Check that no per-package node parameter file drifts from cell.yaml."""
     sections = read_parameter_file(SOURCE_FILE)
     names = {node.name for node in NODES}
     for path in glob.glob(os.path.join(SRC_DIR, '*', 'config', '*.yaml')):
@@ -158,7 +176,7 @@ def test_the_launch_files_are_installed():
 
 
 def test_the_launch_description_of_a_namespaced_cell():
-    """What cell.launch.py namespace:=cell1 part_type:=notched_block hands launch_ros."""
+    """Check what cell.launch.py namespace:=cell1 part_type:=notched_block hands launch_ros."""
     assert set(LAUNCH_ARGUMENTS) == {'namespace', 'part_type', 'parts_dir', 'params_file',
                                      'roles'}
     defaults = {name: default for name, (default, _) in LAUNCH_ARGUMENTS.items()}
@@ -180,7 +198,7 @@ def test_the_launch_description_of_a_namespaced_cell():
 
 
 def _planner_marker_topics():
-    """The topics planner_node publishes MarkerArray on, read from its source."""
+    """Return the topics planner_node publishes MarkerArray on, read from its source."""
     path = os.path.join(SRC_DIR, 'pivot_planner', 'pivot_planner', 'planner_node.py')
     with open(path, encoding='utf-8') as stream:
         tree = ast.parse(stream.read())

@@ -1,4 +1,19 @@
-"""The cell's parameter file against the code, and against the running node.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The cell's parameter file against the code, and against the running node.
 
 1. Every parameter each node declares (recorded from its declare_parameter calls while the real
    node is constructed in-process) is in config/cell.yaml at the code's default, with the
@@ -36,8 +51,12 @@ CONSTRUCTION_OVERRIDES = {'pivot_planner': [Parameter('warm_up', value=False)]}
 
 
 def _declared(make_node, context, overrides=()):
-    """{name: default value} of every declare_parameter call while ``make_node`` builds the
-    node (a Parameter.Type as the default: declared without a value)."""
+    """
+    Record the parameters ``make_node`` declares while it builds the node.
+
+    Returns {name: default value} of every declare_parameter call while ``make_node`` builds
+    the node (a Parameter.Type as the default: declared without a value).
+    """
     declared = {}
     original = Node.declare_parameter
 
