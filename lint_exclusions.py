@@ -35,7 +35,6 @@ PENDING = (
     'src/pivot_workcell_sim/pivot_workcell_sim/workcell_sim_node.py',
     'src/pivot_workcell_sim/pivot_workcell_sim/workcell.py',
     'src/pivot_workcell_sim/pivot_workcell_sim/command_validation.py',
-    'src/pose_sensor_sim/pose_sensor_sim/*node*.py',
     'src/pivot_planner/pivot_planner/planner_node.py',
     'src/pivot_planner/pivot_planner/planning_service.py',
     'src/pivot_planner/pivot_planner/cli.py',

@@ -59,7 +59,7 @@ class RateMeter:
         self._times = deque()
 
     def tick(self, now: float):
-        """One event at ``now``."""
+        """Record one event at ``now``."""
         self._times.append(float(now))
         self._drop(now)
 
@@ -76,7 +76,9 @@ class RateMeter:
 def dependency_faults(now: float, started_at: float, heard_at: Dict[str, Optional[float]],
                       timeout: float, planner_ready: bool) -> Tuple[str, ...]:
     """
-    Why the executor cannot feed, one reason per missing or stuck dependency (empty: none).
+    Return why the executor cannot feed: one reason per missing or stuck dependency.
+
+    Empty when nothing is missing.
 
     ``heard_at`` maps each input ('clock', 'joint_states', 'part_detections') to the wall
     time it last arrived (None: never). An input not heard for ``timeout`` s (counted from
@@ -178,11 +180,15 @@ def sim_health(real_time_factor: float, wanted_factor: float, parts: int,
 
 def managed_health(state: str, active_health, configure_failure: str = '',
                    inactive_values: Tuple[Tuple[str, str], ...] = ()) -> NodeHealth:
-    """A managed node's status in lifecycle state ``state`` (its label), which every report
-    carries as the value lifecycle_state. Active: ``active_health()``, the node's own rules.
+    """
+    Return a managed node's status in lifecycle state ``state`` (its label).
+
+    Every report carries the state as the value lifecycle_state. Active: ``active_health()``,
+    the node's own rules.
     Otherwise the node does not feed on purpose, which is OK, except after a failed configure
     (ERROR with ``configure_failure``, the reason); an inactive node adds
-    ``inactive_values`` (what it keeps: the ledger's counts, the world's parts)."""
+    ``inactive_values`` (what it keeps: the ledger's counts, the world's parts).
+    """
     values = (('lifecycle_state', state),)
     if state == 'active':
         health = active_health()

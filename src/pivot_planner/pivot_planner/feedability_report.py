@@ -67,8 +67,12 @@ def add_parser(commands, common):
 
 
 def _gripper(args, part, poses, probabilities, classes, target, mu, transient, shallow_of):
-    """(limits in part units, PadChoice or None, the JSON of the gripper, shallow poses,
-    the transfer grasps' limits or None)."""
+    """
+    Return the gripper's side of the report.
+
+    (limits in part units, PadChoice or None, the JSON of the gripper, shallow poses, the
+    transfer grasps' limits or None).
+    """
     from .cli import ideal_fingers
     definition = args.definition
     if ideal_fingers(args):

@@ -1,4 +1,19 @@
-"""The cell's managed nodes (rclpy.lifecycle): the transitions every node shares.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The cell's managed nodes (rclpy.lifecycle): the transitions every node shares.
 
 A ManagedNode declares its parameters in its constructor and nothing else; the subclass
 hooks do the work of each transition:
@@ -39,13 +54,18 @@ FAILURE = TransitionCallbackReturn.FAILURE
 
 
 def lifecycle_state(node) -> str:
-    """The node's lifecycle state label: unconfigured, inactive, active, finalized, or a
-    transition state (configuring, ...) while one runs."""
+    """
+    Return the node's lifecycle state label.
+
+    One of unconfigured, inactive, active, finalized, or a transition state (configuring, ...)
+    while one runs.
+    """
     return node._state_machine.current_state[1]
 
 
 class ManagedNode(LifecycleNode):
-    """A cell node under the lifecycle; see the module docstring for the hooks.
+    """
+    A cell node under the lifecycle; see the module docstring for the hooks.
 
     ``configure_time``: parameters read at configure. A change of one is refused unless
     the node is unconfigured (the reason says to clean it up first): a value the running node
@@ -66,9 +86,13 @@ class ManagedNode(LifecycleNode):
         self._answer_every_change_state()
 
     def _answer_every_change_state(self):
-        """rclpy's change_state service raises on a transition the current state does not
+        """
+        Make change_state answer success false to a transition the state does not have.
+
+        rclpy's change_state service raises on a transition the current state does not
         have (activate while unconfigured): the client would never get an answer. Answer
-        success false instead, with the reason in the log."""
+        success false instead, with the reason in the log.
+        """
         service = self._service_change_state
         serve = service.callback
 
@@ -85,9 +109,12 @@ class ManagedNode(LifecycleNode):
 
     # -- start-up ----------------------------------------------------------------------------
     def start_managed(self):
-        """The end of the subclass constructor: with autostart, configure and activate. A
-        configure that fails raises PivotPlannerError with its reason (run_node: one line,
-        exit 1), since no supervisor is there to try again."""
+        """
+        End the subclass constructor: with autostart, configure and activate.
+
+        A configure that fails raises PivotPlannerError with its reason (run_node: one line,
+        exit 1), since no supervisor is there to try again.
+        """
         if not self.get_parameter('autostart').value:
             self.get_logger().info('autostart false: unconfigured, waiting for the line '
                                    'supervisor (change_state configure)')
@@ -168,7 +195,7 @@ class ManagedNode(LifecycleNode):
         return super().on_shutdown(state)
 
     def on_error(self, state):
-        """A transition raised: release everything, back to unconfigured."""
+        """Release everything after a transition raised: back to unconfigured."""
         self._is_active = False
         self._release_all()
         return SUCCESS
@@ -193,8 +220,12 @@ class ManagedNode(LifecycleNode):
                 'timers': set(self.timers), 'waitables': set(self.waitables)}
 
     def _destroy_configured_entities(self):
-        """Destroy what exists now and did not before the configure (made by _configure, by
-        _activate, or later: a publisher re-created by reset_world)."""
+        """
+        Destroy what exists now and did not before the configure.
+
+        That is what _configure and _activate made, or what came later (a publisher re-created
+        by reset_world).
+        """
         before = self._unmanaged_entities
         if before is None:
             return
@@ -235,9 +266,13 @@ class ManagedNode(LifecycleNode):
         return SetParametersResult(successful=True)
 
     def managed_health(self, health, inactive_values=None):
-        """A health callable for publish_diagnostics: ``health()`` while active; in the other
-        states what the state is (and why a configure failed), with ``inactive_values()``
-        while configured but inactive. Every report carries the lifecycle state."""
+        """
+        Return a health callable for publish_diagnostics that knows the lifecycle state.
+
+        It reports ``health()`` while active; in the other states what the state is (and why a
+        configure failed), with ``inactive_values()`` while configured but inactive. Every
+        report carries the lifecycle state.
+        """
         def report():
             state = lifecycle_state(self)
             return managed_health(state, health if state == 'active' else None,

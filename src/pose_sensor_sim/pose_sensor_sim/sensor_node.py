@@ -1,4 +1,19 @@
-"""pose_sensor node: a simulated overhead camera publishing part detections.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+pose_sensor node: a simulated overhead camera publishing part detections.
 
 Subscribes to the simulator's ground truth (part_states), takes a frame at `rate` Hz of
 sim time, and publishes the parts in its field of view, with noise and faults, `latency`
@@ -82,7 +97,7 @@ class PoseSensorNode(ManagedNode):
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _configure(self):
-        """The camera model, the library's stable poses, the topics."""
+        """Make the camera model, load the library's stable poses, create the topics."""
         self._camera = self._camera_model({})
         # Refused (configure FAILURE; with autostart, one line and exit 1): a camera that
         # knows no parts.
@@ -123,8 +138,11 @@ class PoseSensorNode(ManagedNode):
                               for name, value in values.items()})
 
     def _load_stable_poses(self, parts_dir):
-        """Stable poses and COG per part type; a part that fails to load is logged and its
-        detections are reported NOT_AT_REST."""
+        """
+        Load the stable poses and COG of each part type.
+
+        A part that fails to load is logged and its detections are reported NOT_AT_REST.
+        """
         normals = {}
         try:
             definitions = list_definitions(parts_dir)
@@ -214,6 +232,7 @@ class PoseSensorNode(ManagedNode):
 
 def main(args=None):
     run_node(PoseSensorNode, args)
+
 
 if __name__ == '__main__':
     main()

@@ -92,8 +92,7 @@ def transfer_reachable(part: PartModel, poses, lengths, mu: float, limits: Gripp
 
 
 def has_transfer_grasp(part: PartModel, pose, mu: float, limits: GripperLimits) -> bool:
-    """Whether a transfer grasp under ``limits`` (transfer_limits) moves ``pose`` to the
-    output."""
+    """Tell whether a transfer grasp under ``limits`` (transfer_limits) takes ``pose`` to the output."""
     try:
         transfer_grasp(part, pose, mu, limits)
     except NoTransferGraspError:
