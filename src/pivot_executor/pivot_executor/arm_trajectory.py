@@ -1,4 +1,19 @@
-"""Joint-space trajectories for a joint trajectory controller, and their completion check.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Joint-space trajectories for a joint trajectory controller, and their completion check.
 
 A real SCARA is driven through ros2_control's JointTrajectoryController: the executor sends
 ``trajectory_msgs/JointTrajectory`` on ``arm_controller/joint_trajectory`` and follows
@@ -36,7 +51,8 @@ SAMPLING_TOLERANCE = (1e-3, 1e-3, 1e-4, 1e-3)
 
 @dataclass(frozen=True)
 class GoalTolerance:
-    """When a trajectory's goal counts as reached, as a controller's goal constraints.
+    """
+    When a trajectory's goal counts as reached, as a controller's goal constraints.
 
     position [rad, rad, m, rad]: |joint - last point| at most this (the sim's former check);
     stopped_velocity [rad/s, rad/s, m/s, rad/s]: |velocity| at most this (the arm is still);
@@ -51,7 +67,8 @@ class GoalTolerance:
 
 @dataclass(frozen=True)
 class ArmTrajectory:
-    """A sampled joint motion, as a JointTrajectory message carries it.
+    """
+    A sampled joint motion, as a JointTrajectory message carries it.
 
     times : (n,) float, time_from_start of each point, strictly increasing from 0 [s]
     positions, velocities, accelerations : (n, 4) float, joints j1..j4 [rad, m and per s, s^2]
@@ -64,12 +81,12 @@ class ArmTrajectory:
 
     @property
     def goal(self) -> np.ndarray:
-        """The last point's positions (4,)."""
+        """Return the last point's positions (4,)."""
         return self.positions[-1]
 
     @property
     def duration(self) -> float:
-        """The last point's time_from_start [s]."""
+        """Return the last point's time_from_start [s]."""
         return float(self.times[-1])
 
 
@@ -124,7 +141,8 @@ def _phase_times(begin: float, end: float, step: float) -> np.ndarray:
 
 
 def sample_motion(motion, tolerance: Sequence[float] = SAMPLING_TOLERANCE) -> ArmTrajectory:
-    """The trapezoidal ``motion`` (kinematics.JointTrajectory) as trajectory points.
+    """
+    Return the trapezoidal ``motion`` (kinematics.JointTrajectory) as trajectory points.
 
     The path parameter is quadratic in the acceleration and deceleration phases and linear in
     between; a quadratic with acceleration a deviates at most a h^2 / 8 from its chord over h,

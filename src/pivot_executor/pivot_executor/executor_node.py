@@ -1,4 +1,19 @@
-"""executor node: feeds parts with pivot grasps, acting only on the sensor's detections.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+executor node: feeds parts with pivot grasps, acting only on the sensor's detections.
 
 For each part that comes to rest in the pick zone it asks the planner for a plan from the
 observed orientation, then drives the simulator (or a real cell with the same topics)
@@ -187,8 +202,11 @@ class ExecutorNode(ManagedNode):
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _configure(self):
-        """The gripper, the parts, the ledger, the topics, services and action. No gripper
-        to drive or no parts library fails the configure (PivotPlannerError)."""
+        """
+        Return the gripper, the parts, the ledger, the topics, services and action.
+
+        No gripper to drive or no parts library fails the configure (PivotPlannerError).
+        """
         gripper = read_gripper(self.get_parameter('gripper_file').value)
         pads = self.get_parameter('pads').value
         self._gripper_model = gripper.with_pads(pads) if pads else gripper
@@ -266,9 +284,13 @@ class ExecutorNode(ManagedNode):
         self._configured = True
 
     def _activate(self):
-        """The picks start (again). The waits of the part in hand start again now: a command
-        sent before the pause gets MOTION_TIMEOUT from here, and if its status came while
-        inactive the grasp sequence goes on with the next command."""
+        """
+        Return the picks start (again).
+
+        The waits of the part in hand start again now: a command sent before the pause gets
+        MOTION_TIMEOUT from here, and if its status came while inactive the grasp sequence goes on
+        with the next command.
+        """
         with self._lock:
             self._check_world()
             now = self._now()
@@ -285,9 +307,12 @@ class ExecutorNode(ManagedNode):
             self._tick_timer = self.create_timer(0.05, self._tick)
 
     def _deactivate(self):
-        """Picks pause: the belt stops, the tick stops, no command goes out. A motion already
-        sent ends as the controller runs it (it is not recalled); a part in the jaws stays
-        there, its job and grasp sequence kept for the activation."""
+        """
+        Pick pause: the belt stops, the tick stops, no command goes out.
+
+        A motion already sent ends as the controller runs it (it is not recalled); a part in the
+        jaws stays there, its job and grasp sequence kept for the activation.
+        """
         with self._lock:
             self.destroy_timer(self._tick_timer)
             self._tick_timer = None
@@ -442,8 +467,11 @@ class ExecutorNode(ManagedNode):
     # -- inputs ------------------------------------------------------------------------------
     @_callback
     def _on_detections(self, message):
-        """Remember the newest detection of every part; new parts are recorded as arrived.
-        Malformed detections are dropped with a warning before they touch any state."""
+        """
+        Remember the newest detection of every part; new parts are recorded as arrived.
+
+        Malformed detections are dropped with a warning before they touch any state.
+        """
         with self._lock:
             now = self._now()
             problem = detections_problem(message.detections)
@@ -591,7 +619,7 @@ class ExecutorNode(ManagedNode):
             self._internal_error(error)
 
     def _internal_error(self, error):
-        """The parts in hand end as failed with the error; the loop goes on."""
+        """Return the parts in hand end as failed with the error; the loop goes on."""
         self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
         try:
             if self._job is not None:
@@ -753,13 +781,13 @@ class ExecutorNode(ManagedNode):
             self._next_action(now)
 
     def _set_down_failure(self, job, detection):
-        """Why the part's last set-down went wrong, seen at rest; None: it is fed."""
+        """Return why the part's last set-down went wrong, seen at rest; None: it is fed."""
         if not job.final:
             return f'expected pose {job.expected_pose}, saw {detection.stable_pose_id}'
         return self._final_outcome(detection).failure
 
     def _final_outcome(self, detection):
-        """The part seen at rest against its type's target, up to its symmetry."""
+        """Return the part seen at rest against its type's target, up to its symmetry."""
         target, yaw = self._targets[detection.part_type]
         _, rotation = self._pose(detection)
         return final_set_down(self._symmetries[detection.part_type],
@@ -809,10 +837,13 @@ class ExecutorNode(ManagedNode):
         self._set_down_went_wrong(seen[1], failure, now)
 
     def _set_down_went_wrong(self, detection, failure, now):
-        """The part being fed was seen at rest, not as its last set-down should have left it.
-        In the target pose but off the target yaw it is turned by a transfer (pick, turn
-        about the vertical, place), up to max_yaw_corrections times, not counted as a failed
-        attempt; anything else is one."""
+        """
+        Return the part being fed was seen at rest, not as its last set-down should have left it.
+
+        In the target pose but off the target yaw it is turned by a transfer (pick, turn about the
+        vertical, place), up to max_yaw_corrections times, not counted as a failed attempt;
+        anything else is one.
+        """
         job = self._job
         if job.final and self._final_outcome(detection).correctable and \
                 job.record.yaw_corrections < self.get_parameter('max_yaw_corrections').value:
@@ -1008,7 +1039,7 @@ class ExecutorNode(ManagedNode):
         return None
 
     def _next_action(self, now):
-        """The awaited step is done: start the next action of the grasp, if any."""
+        """Return the awaited step is done: start the next action of the grasp, if any."""
         self._waiting = None
         if self._queue:
             self._run_action(self._queue.pop(0), now)
@@ -1218,7 +1249,7 @@ class ExecutorNode(ManagedNode):
     # -- line supervisor -------------------------------------------------------------------------
     @_service
     def _set_target_pose(self, request, response):
-        """The stable pose and yaw parts of a type are fed into."""
+        """Return the stable pose and yaw parts of a type are fed into."""
         with self._lock:
             problem = target_problem(request.part_type, request.target_pose_id,
                                      request.target_yaw, self._pose_counts)
@@ -1252,7 +1283,7 @@ class ExecutorNode(ManagedNode):
 
     @_service
     def _get_statistics(self, request, response):
-        """Counts, grasps, parts per minute of sim time, real-time factor."""
+        """Counts grasps, parts per minute of sim time, real-time factor."""
         with self._lock:
             now = self._now()
             ledger = self.ledger
@@ -1286,10 +1317,12 @@ class ExecutorNode(ManagedNode):
         return GoalResponse.ACCEPT
 
     async def _feed_part(self, goal_handle):
-        """Action: feed one detected part into the given target; result when it has ended.
+        """
+        Action: feed one detected part into the given target; result when it has ended.
 
         A coroutine: it waits on a future that the tick sets (_serve_action_goals), so one
-        thread serves the action and the feeding loop alike."""
+        thread serves the action and the feeding loop alike.
+        """
         goal = goal_handle.request
         self.get_logger().info(f'feed_part goal: part {goal.instance_id} ({goal.part_type}) to '
                                f'pose {goal.target_pose_id}')
@@ -1342,7 +1375,9 @@ class ExecutorNode(ManagedNode):
                                 f'{now - given:.1f} s')
 
     def _brings_wanted_part(self, now):
-        """A feed_part goal's part lies upstream of the pick zone: the belt must bring it."""
+        """
+        Return a feed_part goal's part lies upstream of the pick zone: the belt must bring it.
+        """
         zone_start = self.get_parameter('pick_zone_x_min').value
         for instance_id in self._actions_goals:
             seen = self._detections.get(instance_id)

@@ -1,3 +1,17 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Kinematics of a 4-DoF SCARA arm: closed-form inverse kinematics with elbow choice and
 time-optimal synchronised trapezoidal joint motions within velocity and acceleration limits.
 
@@ -21,7 +35,8 @@ class UnreachableError(ValueError):
 
 @dataclass(frozen=True)
 class ScaraGeometry:
-    """Link lengths and limits of a mid-size SCARA (0.6 m reach, 0.2 m stroke).
+    """
+    Link lengths and limits of a mid-size SCARA (0.6 m reach, 0.2 m stroke).
 
     Limits are ordered (j1, j2, j3, j4); units rad, rad, m, rad (and per second).
     """
@@ -44,7 +59,7 @@ def forward_kinematics(geometry: ScaraGeometry, joints) -> np.ndarray:
 
 
 def _wrap_into(angle, low, high):
-    """angle + 2 k pi inside [low, high], the one nearest 0, or None."""
+    """Return angle + 2 k pi inside [low, high], the one nearest 0, or None."""
     candidates = [angle + 2.0 * math.pi * k for k in range(-3, 4)]
     inside = [a for a in candidates if low <= a <= high]
     return min(inside, key=abs) if inside else None
@@ -52,7 +67,8 @@ def _wrap_into(angle, low, high):
 
 def inverse_kinematics(geometry: ScaraGeometry, x: float, y: float, z: float, yaw: float,
                        elbow_left: bool = True) -> np.ndarray:
-    """Joint values reaching tool position (x, y, z) with tool yaw ``yaw``.
+    """
+    Joint values reaching tool position (x, y, z) with tool yaw ``yaw``.
 
     Raises UnreachableError naming the pose when it is outside reach or joint limits.
     """
@@ -96,7 +112,8 @@ def jaw_yaw_choice(geometry: ScaraGeometry, current_j4: float, j1: float, j2: fl
 
 @dataclass(frozen=True)
 class JointTrajectory:
-    """Synchronised trapezoidal motion from ``start`` to ``goal`` taking ``duration`` seconds.
+    """
+    Synchronised trapezoidal motion from ``start`` to ``goal`` taking ``duration`` seconds.
 
     start, goal : (4,) float
     """

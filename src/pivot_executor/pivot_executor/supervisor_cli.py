@@ -1,4 +1,19 @@
-"""pivot-feeder-ctl: the line supervisor's command line over the cell's services.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+pivot-feeder-ctl: the line supervisor's command line over the cell's services.
 
   pivot-feeder-ctl [--namespace NS] parts
   pivot-feeder-ctl [--namespace NS] target PART POSE [--yaw RAD]
@@ -50,7 +65,9 @@ class SupervisorError(RuntimeError):
 
 
 def status_name(code: int) -> str:
-    """The name of a pivot_msgs/Status code (e.g. 101: 'UNKNOWN_PART'), or 'unknown code'."""
+    """
+    Return the name of a pivot_msgs/Status code (e.g. 101: 'UNKNOWN_PART'), or 'unknown code'.
+    """
     constants = ((name, getattr(Status, name)) for name in dir(Status)
                  if name.isupper() and name != 'CODE__DEFAULT')   # not SLOT_TYPES, ...
     names = {value: name for name, value in constants if isinstance(value, int)}
@@ -58,13 +75,13 @@ def status_name(code: int) -> str:
 
 
 def status_error(name: str, status) -> str:
-    """The one line an error ``status`` (pivot_msgs/Status) of service ``name`` prints."""
+    """Return the one line an error ``status`` (pivot_msgs/Status) of service ``name`` prints."""
     return f'{name}: {status.message or "no message"} (status {status.code} ' \
         f'{status_name(status.code)})'
 
 
 def checked(name: str, response):
-    """``response`` of service ``name`` if its status is SUCCESS; else SupervisorError."""
+    """Return ``response`` of service ``name`` if its status is SUCCESS; else SupervisorError."""
     if response.status.code != Status.SUCCESS:
         raise SupervisorError(status_error(name, response.status))
     return response
@@ -92,7 +109,7 @@ class Supervisor:
         return checked(name, response)
 
     def _request(self, kind, name, timeout, **fields):
-        """A call to a service without a Status field (lifecycle_msgs)."""
+        """Return a call to a service without a Status field (lifecycle_msgs)."""
         client = self.node.create_client(kind, name)
         if not client.wait_for_service(timeout_sec=timeout):
             raise SupervisorError(f'service {self.node.get_namespace().rstrip("/")}/{name} '
@@ -103,12 +120,15 @@ class Supervisor:
         return response
 
     def lifecycle_state(self, node, timeout=TIMEOUT):
-        """The managed node's current state label (GetState)."""
+        """Return the managed node's current state label (GetState)."""
         return self._request(GetState, f'{node}/get_state', timeout).current_state.label
 
     def lifecycle(self, node, command, timeout=TIMEOUT):
-        """Run one transition (or 'get'); the state after it. A refused transition raises
-        SupervisorError naming the state the node is in."""
+        """
+        Run one transition (or 'get'); the state after it.
+
+        A refused transition raises SupervisorError naming the state the node is in.
+        """
         state = self.lifecycle_state(node, timeout)
         if command == 'get':
             return state
@@ -160,7 +180,7 @@ def _parser():
 
 
 def parts_text(parts) -> str:
-    """The part types (pivot_msgs/PartInfo), one line each."""
+    """Return the part types (pivot_msgs/PartInfo), one line each."""
     if not parts:
         return 'no part types in the planner\'s library'
     lines = []

@@ -41,9 +41,7 @@ UNREACHABLE = 4294967295     # TransitionMatrix.msg's constant, written out
 
 
 def _readme_session():
-    """
-    Return the README's example session of the line supervisor: {command: printed lines}.
-    """
+    """Return the README's example session of the line supervisor: {command: printed lines}."""
     with open(README, encoding='utf-8') as stream:
         text = stream.read()
     block = text[text.index('## Line supervisor'):]
@@ -148,9 +146,7 @@ def test_statistics_with_reasons_and_counts_of_different_lengths_are_refused():
 
 
 def _matrix(part_id, mu, m, cells, lengths):
-    """
-    Return cells[(i, j)] = (accessible, feasible, required_mu); lengths: m*m plan lengths.
-    """
+    """Return cells[(i, j)] = (accessible, feasible, required_mu); lengths: m*m plan lengths."""
     entries = []
     for i in range(m):
         for j in range(m):

@@ -92,7 +92,11 @@ def transfer_reachable(part: PartModel, poses, lengths, mu: float, limits: Gripp
 
 
 def has_transfer_grasp(part: PartModel, pose, mu: float, limits: GripperLimits) -> bool:
-    """Tell whether a transfer grasp under ``limits`` (transfer_limits) takes ``pose`` to the output."""
+    """
+    Tell whether a transfer grasp under ``limits`` takes ``pose`` to the output.
+
+    ``limits``: the transfer grasps' limits (transfer_limits).
+    """
     try:
         transfer_grasp(part, pose, mu, limits)
     except NoTransferGraspError:
