@@ -31,7 +31,6 @@ WORKSPACE = Path(__file__).resolve().parent
 PENDING = (
     'src/pivot_executor/pivot_executor/executor_node.py',
     'src/pivot_executor/pivot_executor/supervisor_cli.py',
-    'src/pivot_executor/pivot_executor/kinematics.py',
     'src/pivot_workcell_sim/pivot_workcell_sim/workcell_sim_node.py',
     'src/pivot_workcell_sim/pivot_workcell_sim/workcell.py',
     'src/pivot_workcell_sim/pivot_workcell_sim/command_validation.py',
@@ -55,7 +54,6 @@ PENDING = (
     'test/test_cell_yaw_correction.py',
     'test/test_workcell_sim_node.py',
     # Written on other branches while the lint branch ran; headers given, docstrings not yet.
-    'src/pivot_executor/test/test_supervisor_output.py',
     'test/test_set_downs_replay.py',
 )
 

@@ -81,21 +81,25 @@ class ArmTrajectory:
 
     @property
     def goal(self) -> np.ndarray:
-        """Return the last point's positions (4,)."""
+        """Positions (4,) of the last point."""
         return self.positions[-1]
 
     @property
     def duration(self) -> float:
-        """Return the last point's time_from_start [s]."""
+        """time_from_start of the last point [s]."""
         return float(self.times[-1])
 
 
 def turning_joints(geometry: ScaraGeometry, local, wrist_turn: float, current,
                    elbow_left: bool = True) -> np.ndarray:
-    """Joint values putting the jaw centre at ``local`` (x, y, z in the arm's base frame)
+    """
+    Return the joints that put the jaw centre at ``local`` with the palm turned by ``wrist_turn``.
+
+    Joint values putting the jaw centre at ``local`` (x, y, z in the arm's base frame)
     with the palm turned by exactly ``wrist_turn`` [rad] from its yaw at ``current`` (a held
     part turns with the wrist: no jaw symmetry); of the wrist angles 2 pi apart, the one
-    nearest the current wrist angle."""
+    nearest the current wrist angle.
+    """
     current = np.asarray(current, dtype=np.float64)
     palm_yaw = float(current[0] + current[1] + current[3]) + wrist_turn
     joints = inverse_kinematics(geometry, local[0], local[1], local[2], palm_yaw, elbow_left)
@@ -110,7 +114,10 @@ def turning_joints(geometry: ScaraGeometry, local, wrist_turn: float, current,
 def tool_goal_joints(geometry: ScaraGeometry, point, jaw_yaw: float, current,
                      elbow_left: bool = True, parallel_jaw: bool = False,
                      base: Sequence[float] = ARM_BASE) -> np.ndarray:
-    """Joint values putting the jaw centre at world ``point`` (x, y, z) [m] with the jaws
+    """
+    Return the joints that put the jaw centre at ``point`` with the jaws along ``jaw_yaw``.
+
+    Joint values putting the jaw centre at world ``point`` (x, y, z) [m] with the jaws
     closing along ``jaw_yaw`` [rad], from joints ``current``.
 
     parallel_jaw: psi and psi + pi grasp alike (nothing held); the one of least wrist travel
@@ -133,7 +140,7 @@ def tool_goal_joints(geometry: ScaraGeometry, point, jaw_yaw: float, current,
 
 
 def _phase_times(begin: float, end: float, step: float) -> np.ndarray:
-    """Times from begin to end (both included) at most ``step`` apart."""
+    """Return times from begin to end (both included) at most ``step`` apart."""
     if end <= begin:
         return np.array([begin])
     count = max(int(math.ceil((end - begin) / step - 1e-9)), 1)
@@ -179,10 +186,13 @@ def plan_tool_motion(geometry: ScaraGeometry, point, jaw_yaw: float, current,
                      speed_scale: float = 1.0, elbow_left: bool = True,
                      parallel_jaw: bool = False,
                      base: Sequence[float] = ARM_BASE) -> ArmTrajectory:
-    """The trajectory from joints ``current`` to the tool goal (tool_goal_joints) within
-    speed_scale times the joint limits. Raises UnreachableError for a goal out of reach,
-    ValueError for a speed_scale outside (0, 1] or a ``current`` that is not 4 finite
-    values."""
+    """
+    Plan the trajectory from joints ``current`` to the tool goal (tool_goal_joints).
+
+    It stays within speed_scale times the joint limits. Raises UnreachableError for a goal
+    out of reach, ValueError for a speed_scale outside (0, 1] or a ``current`` that is not 4
+    finite values.
+    """
     current = np.asarray(current, dtype=np.float64).reshape(-1)
     if current.shape != (4,) or not np.isfinite(current).all():
         raise ValueError(f'current joints must be 4 finite values, got {current.tolist()}')
@@ -201,13 +211,16 @@ class Arrival:
 
 def check_arrival(goal, positions, velocities, elapsed: float, duration: float,
                   tolerance: GoalTolerance = GoalTolerance()) -> Arrival:
-    """Whether joints at ``positions`` moving at ``velocities`` (j1..j4; None: unknown,
-    taken as still) have reached ``goal``, the last point of a trajectory of ``duration`` [s]
-    started ``elapsed`` [s] ago: reached when past its end, within the position tolerance and
-    still;
-    failed once elapsed exceeds duration + goal_time without that. Not reached before the
-    last point's time (as a joint trajectory controller judges its goal): a decelerating arm
-    is within the tolerances a little before its end."""
+    """
+    Tell whether the joints have reached ``goal``, the last point of a trajectory.
+
+    Joints at ``positions`` moving at ``velocities`` (j1..j4; None: unknown, taken as still),
+    against ``goal``, the last point of a trajectory of ``duration`` [s] started ``elapsed``
+    [s] ago: reached when past its end, within the position tolerance and still; failed once
+    elapsed exceeds duration + goal_time without that. Not reached before the last point's
+    time (as a joint trajectory controller judges its goal): a decelerating arm is within the
+    tolerances a little before its end.
+    """
     error = np.abs(np.asarray(positions, dtype=np.float64) - np.asarray(goal, dtype=np.float64))
     still = velocities is None or bool(
         (np.abs(np.asarray(velocities, dtype=np.float64)) <=
@@ -220,8 +233,11 @@ def check_arrival(goal, positions, velocities, elapsed: float, duration: float,
 
 
 def joint_vector(names: Sequence[str], values: Sequence[float]) -> Optional[np.ndarray]:
-    """The arm's joints j1..j4 from a joint_states-like (names, values), or None if one is
-    missing or not finite."""
+    """
+    Return the arm's joints j1..j4 from a joint_states-like (names, values).
+
+    None if one is missing or not finite.
+    """
     by_name = dict(zip(names, values))
     if not all(name in by_name for name in JOINT_NAMES):
         return None

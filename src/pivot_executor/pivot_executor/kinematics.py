@@ -12,8 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Kinematics of a 4-DoF SCARA arm: closed-form inverse kinematics with elbow choice and
-time-optimal synchronised trapezoidal joint motions within velocity and acceleration limits.
+"""
+Kinematics of a 4-DoF SCARA arm: inverse kinematics and trapezoidal joint motions.
+
+Closed-form inverse kinematics with elbow choice, and time-optimal synchronised trapezoidal
+joint motions within velocity and acceleration limits.
 
 Joints: j1 shoulder [rad] and j2 elbow [rad] about the vertical, j3 vertical stroke [m]
 (positive down, as on real SCARAs), j4 wrist [rad]. Tool yaw = j1 + j2 + j4.
@@ -68,7 +71,7 @@ def _wrap_into(angle, low, high):
 def inverse_kinematics(geometry: ScaraGeometry, x: float, y: float, z: float, yaw: float,
                        elbow_left: bool = True) -> np.ndarray:
     """
-    Joint values reaching tool position (x, y, z) with tool yaw ``yaw``.
+    Return the joint values reaching tool position (x, y, z) with tool yaw ``yaw``.
 
     Raises UnreachableError naming the pose when it is outside reach or joint limits.
     """
@@ -97,8 +100,12 @@ def inverse_kinematics(geometry: ScaraGeometry, x: float, y: float, z: float, ya
 
 def jaw_yaw_choice(geometry: ScaraGeometry, current_j4: float, j1: float, j2: float,
                    jaw_yaw: float) -> float:
-    """Wrist angle for a parallel-jaw yaw: psi and psi + pi give the same grasp; return the
-    j4 within limits with the least travel from ``current_j4``."""
+    """
+    Return the wrist angle for a parallel-jaw yaw.
+
+    psi and psi + pi give the same grasp; return the j4 within limits with the least travel
+    from ``current_j4``.
+    """
     options = []
     for flip in (0.0, math.pi):
         for k in range(-3, 4):
@@ -142,8 +149,12 @@ class JointTrajectory:
 
 
 def plan_joint_motion(geometry: ScaraGeometry, start, goal, speed_scale: float = 1.0):
-    """Time-optimal synchronised trapezoidal motion: every joint starts and stops together and
-    none exceeds speed_scale times its velocity and acceleration limit."""
+    """
+    Plan the time-optimal synchronised trapezoidal motion from ``start`` to ``goal``.
+
+    Every joint starts and stops together and none exceeds speed_scale times its velocity and
+    acceleration limit.
+    """
     if not 0.0 < speed_scale <= 1.0:
         raise ValueError(f'speed_scale must be in (0, 1], got {speed_scale!r}')
     start = np.asarray(start, dtype=np.float64)

@@ -12,8 +12,12 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""arm_trajectory: tool goals to sampled joint trajectories (checked against the analytic
-trapezoid and forward kinematics), the jaw-yaw choices, and the goal-reached check."""
+"""
+Test arm_trajectory: tool goals to joint trajectories, jaw-yaw choices, the goal check.
+
+arm_trajectory: tool goals to sampled joint trajectories (checked against the analytic
+trapezoid and forward kinematics), the jaw-yaw choices, and the goal-reached check.
+"""
 
 import math
 

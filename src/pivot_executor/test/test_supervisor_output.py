@@ -12,10 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What pivot-feeder-ctl prints for each response, on hand-built pivot_msgs messages (no cell,
+"""
+Test what pivot-feeder-ctl prints for each response, on hand-built pivot_msgs messages.
+
+What pivot-feeder-ctl prints for each response, on hand-built pivot_msgs messages (no cell,
 no DDS): the README's example lines from the numbers behind them (its matrix from the
 planner's library), every column of a transition matrix, empty and NaN fields, malformed
-messages, and error statuses with the status name as pivot_msgs/Status.msg defines it."""
+messages, and error statuses with the status name as pivot_msgs/Status.msg defines it.
+"""
 
 import math
 import os
@@ -80,8 +84,12 @@ def test_the_readme_s_parts_and_statistics_lines_from_their_numbers():
 
 
 def test_the_readme_s_matrix_is_the_one_the_cell_s_planner_library_answers():
-    """The README's matrix of notched_block at mu 0.5, from the library the planner node
-    serves (the cell's gripper and pads) through the message the node sends."""
+    """
+    Check the README's matrix of notched_block at mu 0.5 against the planner's library.
+
+    The README's matrix of notched_block at mu 0.5, from the library the planner node
+    serves (the cell's gripper and pads) through the message the node sends.
+    """
     library = PartsLibrary(PlannerSettings(parts_dir=default_parts_dir(), gripper=cell_gripper(),
                                            request_timeout=None))   # however loaded the CPU
     matrix = library.matrix('notched_block', 0.5)
@@ -91,8 +99,12 @@ def test_the_readme_s_matrix_is_the_one_the_cell_s_planner_library_answers():
 
 
 def test_the_readme_s_error_line_is_the_executor_s_refusal_with_the_status_name():
-    """The executor answers set_target_pose for an unknown part type with UNKNOWN_PART and
-    target_problem's message (executor_node._set_target_pose)."""
+    """
+    Check the README's error line: the executor's refusal of an unknown part type.
+
+    The executor answers set_target_pose for an unknown part type with UNKNOWN_PART and
+    target_problem's message (executor_node._set_target_pose).
+    """
     pose_counts = {'chamfered_block': 7, 'motor_cover': 6, 'notched_block': 6}
     status = Status(code=Status.UNKNOWN_PART,
                     message=target_problem('nope', 1, 0.0, pose_counts))
