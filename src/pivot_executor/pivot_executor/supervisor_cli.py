@@ -65,9 +65,7 @@ class SupervisorError(RuntimeError):
 
 
 def status_name(code: int) -> str:
-    """
-    Return the name of a pivot_msgs/Status code (e.g. 101: 'UNKNOWN_PART'), or 'unknown code'.
-    """
+    """Return the name of a pivot_msgs/Status code (101: 'UNKNOWN_PART'), or 'unknown code'."""
     constants = ((name, getattr(Status, name)) for name in dir(Status)
                  if name.isupper() and name != 'CODE__DEFAULT')   # not SLOT_TYPES, ...
     names = {value: name for name, value in constants if isinstance(value, int)}
@@ -109,7 +107,7 @@ class Supervisor:
         return checked(name, response)
 
     def _request(self, kind, name, timeout, **fields):
-        """Return a call to a service without a Status field (lifecycle_msgs)."""
+        """Call a service without a Status field (lifecycle_msgs); return its response."""
         client = self.node.create_client(kind, name)
         if not client.wait_for_service(timeout_sec=timeout):
             raise SupervisorError(f'service {self.node.get_namespace().rstrip("/")}/{name} '
@@ -125,7 +123,7 @@ class Supervisor:
 
     def lifecycle(self, node, command, timeout=TIMEOUT):
         """
-        Run one transition (or 'get'); the state after it.
+        Run one transition (or 'get') and return the state after it.
 
         A refused transition raises SupervisorError naming the state the node is in.
         """
@@ -201,8 +199,11 @@ def feeding_text(feeding: bool) -> str:
 
 
 def statistics_text(s) -> str:
-    """The cell's statistics (pivot_msgs/FeederStatistics); grasps per part are per part
-    that left the pick zone (fed or recirculated)."""
+    """
+    Return the cell's statistics (pivot_msgs/FeederStatistics) as printed lines.
+
+    Grasps per part are per part that left the pick zone (fed or recirculated).
+    """
     if len(s.recirculation_reasons) != len(s.recirculation_counts):
         raise SupervisorError(f'get_statistics: {len(s.recirculation_reasons)} recirculation '
                               f'reasons but {len(s.recirculation_counts)} counts')
@@ -217,8 +218,11 @@ def statistics_text(s) -> str:
 
 
 def matrix_text(matrix) -> str:
-    """The transition matrix (pivot_msgs/TransitionMatrix): required friction per pair, and
-    the fewest grasps from each pose to each other."""
+    """
+    Return the transition matrix (pivot_msgs/TransitionMatrix) as printed lines.
+
+    Required friction per pair, and the fewest grasps from each pose to each other.
+    """
     m = matrix.m
     if len(matrix.entries) != m * m or len(matrix.plan_lengths) != m * m:
         raise SupervisorError(f'get_transition_matrix: {m} stable poses need {m * m} entries '
