@@ -29,7 +29,6 @@ WORKSPACE = Path(__file__).resolve().parent
 
 # Paths relative to the workspace root (fnmatch patterns: '*' matches any characters).
 PENDING = (
-    'src/pivot_executor/pivot_executor/executor_node.py',
     'src/pivot_workcell_sim/pivot_workcell_sim/workcell_sim_node.py',
     'src/pivot_workcell_sim/pivot_workcell_sim/workcell.py',
     'src/pivot_workcell_sim/pivot_workcell_sim/command_validation.py',

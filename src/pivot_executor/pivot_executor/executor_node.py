@@ -94,9 +94,13 @@ CLEANUP_REASON = 'feeding cancelled: the executor was cleaned up (lifecycle) bef
 
 
 def _callback(method):
-    """A subscription, timer or future callback: under the lock, after the check for a new
+    """
+    Wrap a subscription, timer or future callback: under the lock, errors contained.
+
+    A subscription, timer or future callback: under the lock, after the check for a new
     world; an exception it lets out ends the parts in hand as failed (_internal_error)
-    instead of the node."""
+    instead of the node.
+    """
     @functools.wraps(method)
     def guarded(self, *args):
         with self._lock:
@@ -109,8 +113,12 @@ def _callback(method):
 
 
 def _service(method):
-    """A service callback: as _callback, but an exception is answered with
-    FEEDER_INTERNAL_ERROR (a client must never wait for an answer that does not come)."""
+    """
+    Wrap a service callback as _callback does, answering an exception with a status.
+
+    A service callback: as _callback, but an exception is answered with
+    FEEDER_INTERNAL_ERROR (a client must never wait for an answer that does not come).
+    """
     @functools.wraps(method)
     def guarded(self, request, response):
         with self._lock:
@@ -203,7 +211,7 @@ class ExecutorNode(ManagedNode):
     # -- lifecycle ---------------------------------------------------------------------------
     def _configure(self):
         """
-        Return the gripper, the parts, the ledger, the topics, services and action.
+        Load the gripper, the parts and the ledger; create the topics, services and action.
 
         No gripper to drive or no parts library fails the configure (PivotPlannerError).
         """
@@ -227,11 +235,13 @@ class ExecutorNode(ManagedNode):
         self._feeding = bool(self.get_parameter('feeding').value)
         self._phase = ExecutorState.IDLE
         self._job = None               # the part being fed (SimpleNamespace)
-        self._verifying = None         # the part last set down at the output, until the
-                                       # camera has seen it there at rest (see _hand_off)
+        # The part last set down at the output, until the camera has seen it there at rest
+        # (see _hand_off).
+        self._verifying = None
         self._queue = []               # remaining actions of the current grasp
-        self._waiting = None           # ('command', {(source, id)}, deadline), ('settle',
-                                       # since, latest) or ('verified',): see _run_action
+        # ('command', {(source, id)}, deadline), ('settle', since, latest) or ('verified',):
+        # see _run_action.
+        self._waiting = None
         self._command_id = 0
         self._actions_goals = {}       # instance id -> (Future, goal handle, sim time given)
         self._wall_start = None
@@ -267,8 +277,8 @@ class ExecutorNode(ManagedNode):
         self._swinging_at = 0.0        # sim time the pads' encoders last showed a swing
         self._settled_speed = SETTLED_SPEED   # [rad/s] the current grasp's settle rule
         self._plan_cache = OrderedDict()  # plan key -> (sim time, Plan): see _request_plan
-        self._transfers = {}           # (part type, pose id, mu, least axis height) ->
-                                       # Grasp, or the reason there is none
+        # (part type, pose id, mu, least axis height) -> Grasp, or the reason there is none.
+        self._transfers = {}
         self._plan_client = self.create_client(PlanReorientation, 'plan_reorientation')
         self.create_service(SetTargetPose, 'set_target_pose', self._set_target_pose)
         self.create_service(FeederControl, 'feeder_control', self._feeder_control)
@@ -285,7 +295,7 @@ class ExecutorNode(ManagedNode):
 
     def _activate(self):
         """
-        Return the picks start (again).
+        Start the picks (again).
 
         The waits of the part in hand start again now: a command sent before the pause gets
         MOTION_TIMEOUT from here, and if its status came while inactive the grasp sequence goes on
@@ -324,10 +334,14 @@ class ExecutorNode(ManagedNode):
             self._publish_state()
 
     def _release(self):
-        """Every part still open ends now, recirculated with the reason, and is taken off the
+        """
+        End every open part, abort pending goals and close the ledger's file.
+
+        Every part still open ends now, recirculated with the reason, and is taken off the
         belt (remove_part: a part the ledger has closed must not come back as a new arrival);
         pending feed_part goals are aborted; the ledger's file is closed (a memory ledger is
-        kept for the next configure: the records are what makes each outcome once)."""
+        kept for the next configure: the records are what makes each outcome once).
+        """
         with self._lock:
             if self.ledger is None:
                 return
@@ -398,9 +412,13 @@ class ExecutorNode(ManagedNode):
         return self.get_clock().now().nanoseconds * 1e-9 + self._time_offset
 
     def _check_world(self):
-        """Notice a new world (sim time jumped back: the sim restarted, or reset_world) before
-        a callback acts: the parts of the old world are gone, their open jobs end with that
-        reason, and the new world's parts (new ids) are taken as they come."""
+        """
+        Notice a new world (sim time jumped back) before a callback acts.
+
+        Sim time jumps back when the sim restarted, or on reset_world: the parts of the old
+        world are gone, their open jobs end with that reason, and the new world's parts (new
+        ids) are taken as they come.
+        """
         sim_time = self.get_clock().now().nanoseconds * 1e-9
         last, self._last_sim_time = self._last_sim_time, sim_time
         if last is None or sim_time >= last - WORLD_RESET_JUMP:
@@ -438,8 +456,12 @@ class ExecutorNode(ManagedNode):
             now - self._camera_heard_at <= self.get_parameter('camera_timeout').value
 
     def _watched(self, now, since):
-        """How long the camera has watched since ``since`` [s]: a wait for a sighting does not
-        run out while the camera is silent, and starts again when it is back."""
+        """
+        Return how long the camera has watched since ``since`` [s].
+
+        A wait for a sighting does not run out while the camera is silent, and starts again
+        when it is back.
+        """
         if not self._camera_live(now):
             return 0.0
         return now - max(since, self._camera_back_at)
@@ -456,8 +478,11 @@ class ExecutorNode(ManagedNode):
         self._camera_heard_at = now
 
     def _watch_camera(self, now):
-        """Hold the belt (_set_belt) while the camera is silent: parts it carried unseen
-        would pass the pick zone and the belt's end."""
+        """
+        Hold the belt (_set_belt) while the camera is silent.
+
+        Parts it carried unseen would pass the pick zone and the belt's end.
+        """
         if self._camera_heard_at is not None and self._camera_lost_at is None and \
                 not self._camera_live(now):
             self._camera_lost_at = self._camera_heard_at
@@ -501,8 +526,12 @@ class ExecutorNode(ManagedNode):
 
     @_callback
     def _on_removed(self, event):
-        """The cell sent a part to recirculation by itself (off the belt's end, or onto the
-        floor): it gets its one outcome here, even if the camera never saw it."""
+        """
+        Give a part the cell sent to recirculation by itself its one outcome.
+
+        The cell sent a part to recirculation by itself (off the belt's end, or onto the
+        floor): it gets its one outcome here, even if the camera never saw it.
+        """
         with self._lock:
             now = self._now()
             problem = removed_problem(event)
@@ -561,8 +590,12 @@ class ExecutorNode(ManagedNode):
                                  status.grasped_instance_id)
 
     def _command_result(self, key, succeeded, message, grasped=0):
-        """The command ``key`` (source, command id) is done: go on with the grasp sequence if
-        it was awaited, or count the failed attempt."""
+        """
+        Go on with the grasp sequence once the command ``key`` is done, or count the failure.
+
+        The command ``key`` (source, command id) is done: go on with the grasp sequence if
+        it was awaited, or count the failed attempt.
+        """
         if self._waiting is None or self._waiting[0] != 'command':
             return
         pending = self._waiting[1]
@@ -586,9 +619,13 @@ class ExecutorNode(ManagedNode):
             self._next_action(self._now())
 
     def _check_arm_motion(self, now):
-        """Whether the trajectory in flight has reached its goal (joint_states at ``now``
+        """
+        Return the result of the trajectory in flight: reached its goal, failed, or neither.
+
+        Whether the trajectory in flight has reached its goal (joint_states at ``now``
         within the goal tolerance and still) or failed (not so past its end plus the goal
-        time): its command's result."""
+        time): its command's result.
+        """
         motion = self._arm_motion
         if motion is None or self._arm_joints is None:
             return
@@ -619,7 +656,7 @@ class ExecutorNode(ManagedNode):
             self._internal_error(error)
 
     def _internal_error(self, error):
-        """Return the parts in hand end as failed with the error; the loop goes on."""
+        """End the parts in hand as failed with the error; the loop goes on."""
         self.get_logger().error(f'internal error: {type(error).__name__}: {error}')
         try:
             if self._job is not None:
@@ -632,9 +669,13 @@ class ExecutorNode(ManagedNode):
             self._job, self._verifying, self._queue, self._waiting = None, None, [], None
 
     def _drive(self, now):
-        """Confirm the last set-down, and take a part on, start its (cached) plan and send
+        """
+        Confirm the last set-down, take a part on, start its plan, send its first command.
+
+        Confirm the last set-down, and take a part on, start its (cached) plan and send
         the first command in one go rather than one tick each: a tick is 0.05 s of sim time.
-        (_advance also watches the settle and the command deadlines: once every tick.)"""
+        (_advance also watches the settle and the command deadlines: once every tick.)
+        """
         if self._verifying is not None:
             self._check_verifying(now)
         for attempt in range(4):
@@ -665,15 +706,19 @@ class ExecutorNode(ManagedNode):
                     self._on_belt(detection, centre))
 
     def _waiting_parts(self, now):
-        """Detections (seen in the last second) of parts in the pick zone without an outcome."""
+        """Return the detections (last second) of parts in the pick zone without an outcome."""
         return [d for seen, d in self._detections.values()
                 if now - seen < 1.0 and self._in_pick_zone(d) and
                 self.ledger.records.get(d.instance_id) is not None and
                 self.ledger.records[d.instance_id].outcome is None]
 
     def _run_belt_behind(self, job, now):
-        """While the part being fed is off the belt (in the jaws, or set down beside it), the
-        belt brings the next part into the pick zone and stops when one is there."""
+        """
+        Run the belt while the part being fed is off it, until a part is in the pick zone.
+
+        While the part being fed is off the belt (in the jaws, or set down beside it), the
+        belt brings the next part into the pick zone and stops when one is there.
+        """
         waiting = any(d.instance_id != job.instance_id for d in self._waiting_parts(now))
         run = self._feeding and job.off_belt and not waiting
         self._set_belt(self.get_parameter('belt_speed').value if run else 0.0)
@@ -774,8 +819,12 @@ class ExecutorNode(ManagedNode):
         self._request_plan(detection, target, yaw)
 
     def _end_settle(self, now):
-        """End the wait for the swing once it has settled (or the wait is over), and send
-        the set-down."""
+        """
+        End the wait for the swing once it has settled (or the wait is over); send the set-down.
+
+        End the wait for the swing once it has settled (or the wait is over), and send
+        the set-down.
+        """
         _, since, latest = self._waiting
         if now >= latest or now - max(since, self._swinging_at) >= SETTLED_FOR:
             self._next_action(now)
@@ -797,17 +846,25 @@ class ExecutorNode(ManagedNode):
                               self.get_parameter('yaw_tolerance').value)
 
     def _hand_off(self, job):
-        """After the last set-down the arm moves on to the next part while the camera
+        """
+        Move the arm on to the next part while the camera confirms this one.
+
+        After the last set-down the arm moves on to the next part while the camera
         confirms this one (_check_verifying). The next part's jaws close only once it has:
-        on a failed set-down the arm comes back, and the output place must be free."""
+        on a failed set-down the arm comes back, and the output place must be free.
+        """
         self._verifying = job
         self._job = None
         self._queue = []
         self._waiting = None
 
     def _check_verifying(self, now):
-        """The outcome of the part set down at the output, once the camera sees it at rest;
-        a failed set-down takes the arm back from the next part (not yet grasped)."""
+        """
+        Give the part set down at the output its outcome once the camera sees it at rest.
+
+        The outcome of the part set down at the output, once the camera sees it at rest;
+        a failed set-down takes the arm back from the next part (not yet grasped).
+        """
         job = self._verifying
         seen = self._detections.get(job.instance_id)
         if seen is None or seen[0] < job.since or \
@@ -838,7 +895,7 @@ class ExecutorNode(ManagedNode):
 
     def _set_down_went_wrong(self, detection, failure, now):
         """
-        Return the part being fed was seen at rest, not as its last set-down should have left it.
+        Handle the part being fed seen at rest, not as its last set-down should have left it.
 
         In the target pose but off the target yaw it is turned by a transfer (pick, turn about the
         vertical, place), up to max_yaw_corrections times, not counted as a failed attempt;
@@ -905,7 +962,7 @@ class ExecutorNode(ManagedNode):
                 return
             code = response.status.code
             if code == Status.NOT_AT_REST or (code == Status.SUCCESS and
-                                               not response.start_at_rest):
+                                              not response.start_at_rest):
                 # Moving or leaning: plan again once the part is seen at rest.
                 job.since = self._now()
                 return
@@ -1006,8 +1063,12 @@ class ExecutorNode(ManagedNode):
         job.since = now
 
     def _transfer_grasp(self, part_type, pose_id):
-        """The transfer grasp (pivot_planner.core.transfer_grasp) that keeps a part of
-        ``part_type`` in pose ``pose_id``, or the reason there is none (str); computed once."""
+        """
+        Return the transfer grasp for a part of ``part_type`` in pose ``pose_id`` (cached).
+
+        The transfer grasp (pivot_planner.core.transfer_grasp) that keeps a part of
+        ``part_type`` in pose ``pose_id``, or the reason there is none (str); computed once.
+        """
         info = self._parts[part_type]
         mu = self.get_parameter('mu').value or info.definition.mu
         key = (part_type, pose_id, mu)
@@ -1022,9 +1083,13 @@ class ExecutorNode(ManagedNode):
         return self._transfers[key]
 
     def _part_in_the_jaws_way(self, instance_id, grasp_point, jaw_yaw, opening):
-        """Another part on the table (seen in the last second, without an outcome) that a
+        """
+        Return another part a finger of the opened jaws would come down on, or None.
+
+        Another part on the table (seen in the last second, without an outcome) that a
         finger of the jaws opened to ``opening`` would come down on at ``grasp_point``, or
-        None."""
+        None.
+        """
         now = self._now()
         for other, (seen, detection) in self._detections.items():
             info = self._parts.get(detection.part_type)
@@ -1039,7 +1104,7 @@ class ExecutorNode(ManagedNode):
         return None
 
     def _next_action(self, now):
-        """Return the awaited step is done: start the next action of the grasp, if any."""
+        """Start the next action of the grasp, if any, once the awaited step is done."""
         self._waiting = None
         if self._queue:
             self._run_action(self._queue.pop(0), now)
@@ -1088,11 +1153,15 @@ class ExecutorNode(ManagedNode):
         return MotionStatus.GRIPPER, self._command_id
 
     def _send_trajectory(self, key, point, jaw_yaw, speed):
-        """Publish the joint trajectory that puts the jaw centre at world ``point`` closing
+        """
+        Publish the joint trajectory that puts the jaw centre at ``point`` along ``jaw_yaw``.
+
+        Publish the joint trajectory that puts the jaw centre at world ``point`` closing
         along exactly ``jaw_yaw`` (the wrist turn of least travel: a held part turns with the
         wrist; the jaw symmetry is chosen in _start_grasp), elbow left; it replaces the one in
         flight. An unreachable goal is refused here (nothing is published), as is a motion
-        from joints not yet heard of."""
+        from joints not yet heard of.
+        """
         self._arm_motion = None
         if self._arm_joints is None:
             self._arm_refused = (key, 'no joint_states yet: the arm position is unknown')
@@ -1145,8 +1214,11 @@ class ExecutorNode(ManagedNode):
                           Status.GRASP_LOST)
 
     def _give_up(self, reason, code):
-        """Recirculate the part being fed, once the arm is clear: a job must not end with
-        the jaws where a motion stopped, in the belt's way."""
+        """
+        Recirculate the part being fed, once the arm is clear.
+
+        A job must not end with the jaws where a motion stopped, in the belt's way.
+        """
         if self._queue:
             self._job.give_up = (reason, code)
         else:
@@ -1157,8 +1229,12 @@ class ExecutorNode(ManagedNode):
                          self.get_parameter('place_y').value, 0.15])
 
     def _finish(self, outcome, reason, code=None, job=None):
-        """Record the part's one outcome, publish its event, take it out of the cell: the
-        part being fed, or ``job``, the one awaiting confirmation at the output."""
+        """
+        Record the part's one outcome, publish its event, take it out of the cell.
+
+        The part is the one being fed, or ``job``, the one awaiting confirmation at the
+        output.
+        """
         verifying = job is not None
         job = job if verifying else self._job
         now = self._now()
@@ -1191,8 +1267,12 @@ class ExecutorNode(ManagedNode):
         self._waiting = None
 
     def _account_vanished(self, now):
-        """A part not handled that the camera has not seen for VANISHED_AFTER s of its watch
-        left the cell on the belt."""
+        """
+        Account the parts the camera has lost for VANISHED_AFTER s as gone on the belt.
+
+        A part not handled that the camera has not seen for VANISHED_AFTER s of its watch
+        left the cell on the belt.
+        """
         handled = {job.instance_id for job in (self._job, self._verifying) if job is not None}
         for record in self.ledger.open_parts():
             if record.instance_id in handled:
@@ -1283,7 +1363,7 @@ class ExecutorNode(ManagedNode):
 
     @_service
     def _get_statistics(self, request, response):
-        """Counts grasps, parts per minute of sim time, real-time factor."""
+        """Answer the statistics: grasps, parts per minute of sim time, real-time factor."""
         with self._lock:
             now = self._now()
             ledger = self.ledger
@@ -1301,8 +1381,12 @@ class ExecutorNode(ManagedNode):
         return response
 
     def _check_goal(self, goal):
-        """Accept a feed_part goal only with a target the part type has (a bad one would
-        stay the type's target for later parts), and only while active."""
+        """
+        Accept a feed_part goal only with a target the part type has, and only while active.
+
+        Accept a feed_part goal only with a target the part type has (a bad one would
+        stay the type's target for later parts), and only while active.
+        """
         if not self._is_active:
             self.get_logger().warning(f'feed_part goal for part {goal.instance_id} rejected: '
                                       f'the executor is not active')
@@ -1318,7 +1402,7 @@ class ExecutorNode(ManagedNode):
 
     async def _feed_part(self, goal_handle):
         """
-        Action: feed one detected part into the given target; result when it has ended.
+        Feed one detected part into the given target (action); the result once it has ended.
 
         A coroutine: it waits on a future that the tick sets (_serve_action_goals), so one
         thread serves the action and the feeding loop alike.
@@ -1354,9 +1438,13 @@ class ExecutorNode(ManagedNode):
                               outcome=outcome, grasps=record.grasps))
 
     def _serve_action_goals(self, now):
-        """Feedback for the goal whose part is being fed; end cancelled goals, goals whose
+        """
+        Give feedback to the goal being fed; end the goals that are over.
+
+        Feedback for the goal whose part is being fed; end cancelled goals, goals whose
         part has its outcome, and goals whose part does not come into the pick zone within
-        rest_timeout (it is not in the cell, or lies beyond the pick zone)."""
+        rest_timeout (it is not in the cell, or lies beyond the pick zone).
+        """
         for instance_id, (done, goal_handle, given) in list(self._actions_goals.items()):
             if done.done():
                 continue
@@ -1375,9 +1463,7 @@ class ExecutorNode(ManagedNode):
                                 f'{now - given:.1f} s')
 
     def _brings_wanted_part(self, now):
-        """
-        Return a feed_part goal's part lies upstream of the pick zone: the belt must bring it.
-        """
+        """Tell whether a feed_part goal's part lies upstream of the pick zone (belt brings it)."""
         zone_start = self.get_parameter('pick_zone_x_min').value
         for instance_id in self._actions_goals:
             seen = self._detections.get(instance_id)
