@@ -29,26 +29,13 @@ WORKSPACE = Path(__file__).resolve().parent
 
 # Paths relative to the workspace root (fnmatch patterns: '*' matches any characters).
 PENDING = (
-    'src/pivot_executor/pivot_executor/executor_node.py',
-    'src/pivot_executor/pivot_executor/supervisor_cli.py',
-    'src/pivot_executor/pivot_executor/kinematics.py',
-    'src/pose_sensor_sim/pose_sensor_sim/*node*.py',
     'src/pivot_planner/pivot_planner/planner_node.py',
     'src/pivot_planner/pivot_planner/planning_service.py',
     'src/pivot_planner/pivot_planner/cli.py',
     'src/pivot_planner/pivot_planner/computations.py',
-    # The test files named for the cell, the executor, the supervisor, the workcell sim and
-    # the planner node (no lifecycle or trajectory tests exist yet).
-    'src/pivot_bringup/test/test_cell_description.py',
-    'src/pivot_bringup/test/test_cell_parameters.py',
+    # The planner node's tests.
     'src/pivot_planner/test/test_planner_node.py',
     'src/pivot_planner/test/test_planner_node_robustness.py',
-    'test/test_executor_fault.py',
-    'test/test_executor_hostile_inputs.py',
-    'test/test_executor_restart.py',
-    'test/test_supervisor_cli.py',
-    # Written on other branches while the lint branch ran; headers given, docstrings not yet.
-    'src/pivot_executor/test/test_supervisor_output.py',
 )
 
 

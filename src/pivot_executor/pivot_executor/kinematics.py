@@ -1,5 +1,22 @@
-"""Kinematics of a 4-DoF SCARA arm: closed-form inverse kinematics with elbow choice and
-time-optimal synchronised trapezoidal joint motions within velocity and acceleration limits.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Kinematics of a 4-DoF SCARA arm: inverse kinematics and trapezoidal joint motions.
+
+Closed-form inverse kinematics with elbow choice, and time-optimal synchronised trapezoidal
+joint motions within velocity and acceleration limits.
 
 Joints: j1 shoulder [rad] and j2 elbow [rad] about the vertical, j3 vertical stroke [m]
 (positive down, as on real SCARAs), j4 wrist [rad]. Tool yaw = j1 + j2 + j4.
@@ -21,7 +38,8 @@ class UnreachableError(ValueError):
 
 @dataclass(frozen=True)
 class ScaraGeometry:
-    """Link lengths and limits of a mid-size SCARA (0.6 m reach, 0.2 m stroke).
+    """
+    Link lengths and limits of a mid-size SCARA (0.6 m reach, 0.2 m stroke).
 
     Limits are ordered (j1, j2, j3, j4); units rad, rad, m, rad (and per second).
     """
@@ -44,7 +62,7 @@ def forward_kinematics(geometry: ScaraGeometry, joints) -> np.ndarray:
 
 
 def _wrap_into(angle, low, high):
-    """angle + 2 k pi inside [low, high], the one nearest 0, or None."""
+    """Return angle + 2 k pi inside [low, high], the one nearest 0, or None."""
     candidates = [angle + 2.0 * math.pi * k for k in range(-3, 4)]
     inside = [a for a in candidates if low <= a <= high]
     return min(inside, key=abs) if inside else None
@@ -52,7 +70,8 @@ def _wrap_into(angle, low, high):
 
 def inverse_kinematics(geometry: ScaraGeometry, x: float, y: float, z: float, yaw: float,
                        elbow_left: bool = True) -> np.ndarray:
-    """Joint values reaching tool position (x, y, z) with tool yaw ``yaw``.
+    """
+    Return the joint values reaching tool position (x, y, z) with tool yaw ``yaw``.
 
     Raises UnreachableError naming the pose when it is outside reach or joint limits.
     """
@@ -81,8 +100,12 @@ def inverse_kinematics(geometry: ScaraGeometry, x: float, y: float, z: float, ya
 
 def jaw_yaw_choice(geometry: ScaraGeometry, current_j4: float, j1: float, j2: float,
                    jaw_yaw: float) -> float:
-    """Wrist angle for a parallel-jaw yaw: psi and psi + pi give the same grasp; return the
-    j4 within limits with the least travel from ``current_j4``."""
+    """
+    Return the wrist angle for a parallel-jaw yaw.
+
+    psi and psi + pi give the same grasp; return the j4 within limits with the least travel
+    from ``current_j4``.
+    """
     options = []
     for flip in (0.0, math.pi):
         for k in range(-3, 4):
@@ -96,7 +119,8 @@ def jaw_yaw_choice(geometry: ScaraGeometry, current_j4: float, j1: float, j2: fl
 
 @dataclass(frozen=True)
 class JointTrajectory:
-    """Synchronised trapezoidal motion from ``start`` to ``goal`` taking ``duration`` seconds.
+    """
+    Synchronised trapezoidal motion from ``start`` to ``goal`` taking ``duration`` seconds.
 
     start, goal : (4,) float
     """
@@ -125,8 +149,12 @@ class JointTrajectory:
 
 
 def plan_joint_motion(geometry: ScaraGeometry, start, goal, speed_scale: float = 1.0):
-    """Time-optimal synchronised trapezoidal motion: every joint starts and stops together and
-    none exceeds speed_scale times its velocity and acceleration limit."""
+    """
+    Plan the time-optimal synchronised trapezoidal motion from ``start`` to ``goal``.
+
+    Every joint starts and stops together and none exceeds speed_scale times its velocity and
+    acceleration limit.
+    """
     if not 0.0 < speed_scale <= 1.0:
         raise ValueError(f'speed_scale must be in (0, 1], got {speed_scale!r}')
     start = np.asarray(start, dtype=np.float64)
