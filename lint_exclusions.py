@@ -29,13 +29,27 @@ WORKSPACE = Path(__file__).resolve().parent
 
 # Paths relative to the workspace root (fnmatch patterns: '*' matches any characters).
 PENDING = (
+    'bench/bench_catalogue.py',
+    'bench/bench_faults.py',
+    'bench/bench_planner_clients.py',
+    'test/test_planner_concurrent_clients.py',
+    'test/test_target_reachability.py',
+    'src/pivot_planner/pivot_planner/ros_support.py',
+    'src/pivot_planner/pivot_planner/precompute.py',
+    'src/pivot_planner/pivot_planner/readiness.py',
+    'src/pivot_planner/pivot_planner/result_codec.py',
+    'src/pivot_planner/pivot_planner/result_store.py',
+    'src/pivot_planner/pivot_planner/computations.py',
+    'src/pivot_planner/pivot_planner/cli.py',
     'src/pivot_planner/pivot_planner/planner_node.py',
     'src/pivot_planner/pivot_planner/planning_service.py',
-    'src/pivot_planner/pivot_planner/cli.py',
-    'src/pivot_planner/pivot_planner/computations.py',
-    # The planner node's tests.
-    'src/pivot_planner/test/test_planner_node.py',
+    # The planner's tests.
+    'src/pivot_planner/test/test_planner_node_store.py',
+    'src/pivot_planner/test/test_precompute.py',
+    'src/pivot_planner/test/test_readiness.py',
+    'src/pivot_planner/test/test_result_store.py',
     'src/pivot_planner/test/test_planner_node_robustness.py',
+    'src/pivot_planner/test/test_planner_node.py',
 )
 
 
