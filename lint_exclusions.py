@@ -29,11 +29,6 @@ WORKSPACE = Path(__file__).resolve().parent
 
 # Paths relative to the workspace root (fnmatch patterns: '*' matches any characters).
 PENDING = (
-    'bench/bench_catalogue.py',
-    'bench/bench_faults.py',
-    'bench/bench_planner_clients.py',
-    'test/test_planner_concurrent_clients.py',
-    'test/test_target_reachability.py',
     'src/pivot_planner/pivot_planner/ros_support.py',
     'src/pivot_planner/pivot_planner/precompute.py',
     'src/pivot_planner/pivot_planner/readiness.py',

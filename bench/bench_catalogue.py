@@ -1,4 +1,19 @@
-"""Catalogue benchmark (not a test): the result store for a library of N generated part types.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Catalogue benchmark (not a test): the result store for a library of N generated part types.
 
 1. Writes N part types (seeded random dimensions of the part set's families: plates, blocks,
    L-brackets, T-profiles, holed blocks, crosses, prisms of 5-9 sides) plus the three bundled
@@ -40,7 +55,7 @@ def _polygon(sides, radius):
 
 
 def generated_part(rng, index):
-    """(name, mesh in mm, mu): one random part type of a family chosen by ``index``."""
+    """Return (name, mesh in mm, mu): one random part type of a family chosen by ``index``."""
     u = lambda low, high: float(rng.uniform(low, high))   # noqa: E731
     family = ('plate', 'block', 'l_bracket', 't_profile', 'holed_block', 'cross',
               'prism')[index % 7]

@@ -1,4 +1,19 @@
-"""Fault benchmark (not a test): each fault on a 12-part stream through the whole cell.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Fault benchmark (not a test): each fault on a 12-part stream through the whole cell.
 
 For every row a fresh four-process cell (cell_launcher.Cell, config/cell.yaml) feeds a
 singulated stream of notched blocks, dropped as the demo drops them (upstream of the pick
@@ -76,15 +91,22 @@ INT_BITS = {'int8': 8, 'int16': 16, 'int32': 32, 'int64': 64,
 
 
 def get_message(type_name):
-    """The message class of 'pkg/msg/Name' or 'pkg/Name' (rosidl_runtime_py's, which the
-    wheels lack)."""
+    """
+    Return the message class of 'pkg/msg/Name' or 'pkg/Name'.
+
+    (rosidl_runtime_py's, which the wheels lack.)
+    """
     parts = type_name.split('/')
     return getattr(importlib.import_module(f'{parts[0]}.msg'), parts[-1])
 
 
 def hostile_value(type_name, rng):
-    """A malformed value of the rosidl field type ``type_name`` ('double', 'uint32',
-    'string<=8', 'sequence<pivot_msgs/PartDetection>', 'double[9]', 'geometry_msgs/Pose')."""
+    """
+    Return a malformed value of the rosidl field type ``type_name``.
+
+    ``type_name`` as rosidl spells it: 'double', 'uint32', 'string<=8',
+    'sequence<pivot_msgs/PartDetection>', 'double[9]', 'geometry_msgs/Pose'.
+    """
     match = re.fullmatch(r'sequence<(.+?)(?:, (\d+))?>', type_name)
     if match:
         count = int(rng.integers(1, 4)) if match.group(2) is None else int(match.group(2))
@@ -118,7 +140,7 @@ def hostile_value(type_name, rng):
 
 
 def hostile_message(kind, rng):
-    """A ``kind`` message with every field malformed (hostile_value)."""
+    """Build a ``kind`` message with every field malformed (hostile_value)."""
     message = kind()
     for name, type_name in message.get_fields_and_field_types().items():
         setattr(message, name, hostile_value(type_name, rng))
@@ -181,7 +203,7 @@ class Row:
 
     # -- helpers -----------------------------------------------------------------------------
     def call(self, kind, name, request, timeout=10.0):
-        """``request`` to the service ``name``; the response, or None if unanswered."""
+        """Send ``request`` to the service ``name``; return the response, or None if unanswered."""
         if name not in self.clients:
             self.clients[name] = self.node.create_client(kind, name)
         client = self.clients[name]

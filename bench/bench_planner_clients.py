@@ -1,5 +1,21 @@
-"""Planner node under concurrent clients (not a test): answered / lost plan requests and the
-latency of a cached plan.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Planner node under concurrent clients (not a test): answered / lost requests, cached latency.
+
+Measures the answered / lost plan requests and the latency of a cached plan.
 
 Starts the installed planner_node as its own process, then N clients, spread over a few
 worker processes (one rclpy context and node per process, one service client and one
@@ -45,7 +61,7 @@ def _request():
 
 
 def _call(client, request, timeout):
-    """One request: its latency [s], or None if unanswered within ``timeout``."""
+    """Make one request; return its latency [s], or None if unanswered within ``timeout``."""
     done = threading.Event()
     begin = time.perf_counter()
     future = client.call_async(request)
@@ -57,8 +73,11 @@ def _call(client, request, timeout):
 
 
 def worker(index, clients, calls, timeout, start_at, depth, queue):
-    """A worker process: ``clients`` clients in one node, each calling from its own thread;
-    puts (latencies [s] of the answered calls, lost, warm-up retries) on ``queue``."""
+    """
+    Run one worker process: ``clients`` clients in one node, each calling from its own thread.
+
+    Puts (latencies [s] of the answered calls, lost, warm-up retries) on ``queue``.
+    """
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
     from pivot_msgs.srv import PlanReorientation
@@ -118,8 +137,8 @@ def measure(clients, calls, timeout, processes, depth):
     start_at = time.time() + 10.0 + 0.3 * clients
     context = multiprocessing.get_context('spawn')
     queue = context.Queue()
-    workers = [context.Process(target=worker, args=(i, share, calls, timeout, start_at, depth,
-                                                          queue))
+    workers = [context.Process(target=worker,
+                               args=(i, share, calls, timeout, start_at, depth, queue))
                for i, share in enumerate(shares)]
     for process in workers:
         process.start()

@@ -1,4 +1,19 @@
-"""The planner node answers every request of many concurrent clients (issue 19, item 9).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planner node answers every request of many concurrent clients (issue 19, item 9).
 
 30 clients in one peer process, each calling plan_reorientation (a cached plan) 20 times with
 one request outstanding: every request is answered. With rclpy's default service QoS (keep
@@ -33,7 +48,7 @@ def request():
 
 
 def call(client, timeout):
-    """The response to one request, or None when unanswered within ``timeout`` s."""
+    """Make one request; return the response, or None when unanswered within ``timeout`` s."""
     answered = threading.Event()
     future = client.call_async(request())
     future.add_done_callback(lambda _: answered.set())

@@ -1,6 +1,24 @@
-"""set_target_pose against the planner (both nodes their own processes): a target that no start
-pose can reach is refused UNREACHABLE_GOAL with the planner's reason, a reachable one is set,
-and without a planner the target is set with a note that it was not checked."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+set_target_pose against the planner (both nodes their own processes).
+
+A target that no start pose can reach is refused UNREACHABLE_GOAL with the planner's reason, a
+reachable one is set, and without a planner the target is set with a note that it was not
+checked.
+"""
 
 import subprocess
 import threading
