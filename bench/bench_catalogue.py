@@ -183,7 +183,7 @@ def node_first_answer(parts, store, part_id, start, namespace):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--n', type=int, default=200, help='generated part types')
     parser.add_argument('-j', '--jobs', type=int, default=2)
     parser.add_argument('--out', default='out/bench/catalogue')

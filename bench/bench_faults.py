@@ -515,7 +515,7 @@ def table(rows, commit):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--faults', nargs='+', default=list(FAULTS), choices=list(FAULTS),
                         metavar='FAULT', help=f'rows to run (default all: {", ".join(FAULTS)})')
     parser.add_argument('--out', default='out/bench/faults')

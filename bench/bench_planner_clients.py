@@ -206,7 +206,7 @@ def table(rows, load, depth):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--clients', type=int, nargs='+', default=[1, 10, 50, 100])
     parser.add_argument('--calls', type=int, default=20, help='calls per client')
     parser.add_argument('--timeout', type=float, default=10.0,
