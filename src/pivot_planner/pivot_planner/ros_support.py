@@ -75,9 +75,13 @@ def latched_qos(depth: int = 1) -> QoSProfile:
 
 
 def service_qos(depth: int = SERVICE_QUEUE_DEPTH) -> QoSProfile:
-    """The QoS of a service server or client: reliable, volatile, keep the last ``depth``
-    requests or replies (rclpy's default keeps 10: see SERVICE_QUEUE_DEPTH). Pass it as the
-    qos_profile of create_service, and of create_client where many clients share a server."""
+    """
+    Return the QoS of a service server or client.
+
+    Reliable, volatile, keep the last ``depth`` requests or replies (rclpy's default keeps 10:
+    see SERVICE_QUEUE_DEPTH). Pass it as the qos_profile of create_service, and of
+    create_client where many clients share a server.
+    """
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
