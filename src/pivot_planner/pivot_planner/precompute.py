@@ -1,4 +1,19 @@
-"""``pivot-plan precompute DIR -j N``: fill the result store for a whole parts library.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``pivot-plan precompute DIR -j N``: fill the result store for a whole parts library.
 
 Every part type of DIR is prepared as the planner node prepares it (its stable poses, Gauss
 map and capture regions, symmetry and pose classes, pad choice, capturing grasps, the matrix
@@ -49,8 +64,11 @@ def add_parser(commands):
 
 
 def settings_of(args) -> PlannerSettings:
-    """The planner settings of the run: the node's defaults, with the options given (the
-    store's keys then match a node started with the same parameters)."""
+    """
+    Return the planner settings of the run: the node's defaults, with the options given.
+
+    The store's keys then match a node started with the same parameters.
+    """
     if args.jobs < 1:
         raise InvalidArgumentError(f'-j must be at least 1, got {args.jobs}')
     if not args.store:
@@ -77,7 +95,7 @@ def _start_worker(settings):
 
 
 def prepare_part(part_id: str, library: PartsLibrary = None):
-    """(part_id, 'computed' | 'store' | 'failed', seconds, reason): prepare one part."""
+    """Prepare one part; return (part_id, 'computed' | 'store' | 'failed', seconds, reason)."""
     library = library or _library
     store = library.store
     misses = store.misses
