@@ -1,4 +1,19 @@
-"""The planner's background preparation of its part types, most urgent first (ROS-free).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planner's background preparation of its part types, most urgent first (ROS-free).
 
 One worker thread prepares one part type at a time (PartsLibrary.warm_up: its Gauss map and
 capture regions, pose classes, capturing grasps and matrix; from the result store where it
@@ -24,8 +39,12 @@ class Preparation:
 
     def __init__(self, library, first: Iterable[str] = (),
                  log: Optional[Callable[[str, str], None]] = None):
-        """``first``: the part types with a target, prepared first, in this order; ``log``
-        (level, message) gets each part's outcome (default: nothing)."""
+        """
+        Set up the preparation of the parts of ``library`` (started by ``start``).
+
+        ``first``: the part types with a target, prepared first, in this order; ``log``
+        (level, message) gets each part's outcome (default: nothing).
+        """
         self.library = library
         self._log = log or (lambda level, message: None)
         self._condition = threading.Condition()
@@ -48,13 +67,13 @@ class Preparation:
         return self
 
     def stop(self):
-        """No further part is started (the one under way finishes in the background)."""
+        """Start no further part (the one under way finishes in the background)."""
         with self._condition:
             self._stopped = True
             self._condition.notify_all()
 
     def promote(self, part_id: str):
-        """A request names ``part_id``: prepare it next (if it is not prepared or under way)."""
+        """Prepare ``part_id`` next (if it is not prepared or under way): a request names it."""
         with self._condition:
             self._push(part_id)
             self._condition.notify_all()
@@ -67,19 +86,19 @@ class Preparation:
             self._urgent.append(part_id)
 
     def queue(self) -> List[str]:
-        """The part types still to prepare, in the order they will be."""
+        """Return the part types still to prepare, in the order they will be."""
         with self._condition:
             return list(self._urgent) + list(self._rest)
 
     @property
     def current(self) -> Optional[str]:
-        """The part type being prepared now."""
+        """Return the part type being prepared now."""
         with self._condition:
             return self._current
 
     @property
     def done(self) -> List[str]:
-        """The part types prepared (or failed), in the order they were."""
+        """Return the part types prepared (or failed), in the order they were."""
         with self._condition:
             return list(self._done)
 
