@@ -1,4 +1,19 @@
-"""The byte form of the planner's results, for the result store (ROS-free).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The byte form of the planner's results, for the result store (ROS-free).
 
 A result (stable poses, a Gauss map, a transition matrix, the capturing grasps, ...) is a tree
 of the core's frozen dataclasses, tuples, dicts, numbers and numpy arrays. It is written as a
@@ -34,8 +49,11 @@ class ResultFormatError(ValueError):
 
 
 def encode(value, refs: Mapping[str, object] = None) -> bytes:
-    """The bytes of ``value``; an object that ``is`` one of ``refs`` is written as its name.
-    Raises TypeError naming a value of a type it cannot write."""
+    """
+    Return the bytes of ``value``; an object that ``is`` one of ``refs`` is written as its name.
+
+    Raises TypeError naming a value of a type it cannot write.
+    """
     by_id = {id(target): name for name, target in (refs or {}).items()}
     arrays: List[np.ndarray] = []
     tree = _encode(value, by_id, arrays)
@@ -53,7 +71,7 @@ def encode(value, refs: Mapping[str, object] = None) -> bytes:
 
 
 def decode(data: bytes, refs: Mapping[str, object] = None):
-    """The value ``encode`` wrote; raises ResultFormatError for anything else."""
+    """Return the value ``encode`` wrote; raises ResultFormatError for anything else."""
     if not isinstance(data, (bytes, bytearray, memoryview)) or len(data) < 6 or \
             bytes(data[:4]) != _MAGIC:
         raise ResultFormatError('not a pivot_planner result')
@@ -75,8 +93,11 @@ def decode(data: bytes, refs: Mapping[str, object] = None):
 
 
 def jsonable(value):
-    """A JSON-able plain form of a parameter value (dataclasses as field dicts, arrays as
-    lists, floats exact): what the store's keys are made of."""
+    """
+    Return a JSON-able plain form of a parameter value: what the store's keys are made of.
+
+    Dataclasses as field dicts, arrays as lists, floats exact.
+    """
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {'$class': type(value).__name__,
                 **{f.name: jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}}
