@@ -1,4 +1,19 @@
-"""The planner's persistent result store: an embedded SQLite file of computed results (ROS-free).
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planner's persistent result store: an embedded SQLite file of computed results (ROS-free).
 
 A row holds one result (a part's stable poses, its Gauss map and capture regions, symmetry,
 pose classes, capturing grasps, a transition matrix, the pad choice, the feedability report)
@@ -79,8 +94,11 @@ _code_version = None
 
 
 def code_version() -> str:
-    """sha256 of the result format and the planner's source that computes stored results
-    (core/, the planning service, the codec): another version's rows are never used."""
+    """
+    Return the sha256 of the result format and the planner's source that computes results.
+
+    The source: core/, the planning service, the codec. Another version's rows are never used.
+    """
     global _code_version
     if _code_version is None:
         here = os.path.dirname(os.path.abspath(__file__))
@@ -98,7 +116,11 @@ def code_version() -> str:
 
 
 def part_digest(model) -> str:
-    """sha256 of a part as loaded: vertices, triangles and COG (float64 / int64, C order)."""
+    """
+    Return the sha256 of a part as loaded.
+
+    Of its vertices, triangles and COG (float64 / int64, C order).
+    """
     digest = hashlib.sha256()
     for name in ('vertices', 'triangles', 'com'):
         array = np.ascontiguousarray(getattr(model, name),
@@ -109,20 +131,23 @@ def part_digest(model) -> str:
 
 
 def canonical_params(params: Mapping) -> str:
-    """The parameters as canonical JSON (sorted keys, exact floats)."""
+    """Return the parameters as canonical JSON (sorted keys, exact floats)."""
     return json.dumps(jsonable(dict(params)), sort_keys=True, separators=(',', ':'))
 
 
 def result_key(kind: str, digest: str, params: Mapping) -> str:
-    """The store key of one result."""
+    """Return the store key of one result."""
     text = json.dumps({'kind': kind, 'part': digest, 'params': canonical_params(params),
                        'code': code_version()}, sort_keys=True, separators=(',', ':'))
     return hashlib.sha256(text.encode('utf-8')).hexdigest()
 
 
 class ResultStore:
-    """One store file (or MEMORY); thread-safe. ``warn`` gets every warning (default: the
-    logging module); ``warnings`` keeps them too."""
+    """
+    One store file (or MEMORY); thread-safe.
+
+    ``warn`` gets every warning (default: the logging module); ``warnings`` keeps them too.
+    """
 
     def __init__(self, path: str, warn: Optional[Callable[[str], None]] = None):
         self.requested_path = path
@@ -210,8 +235,11 @@ class ResultStore:
 
     @staticmethod
     def _identify(connection):
-        """(application_id, user_version, tables), read in one transaction: another process
-        may be making the store between two of the reads."""
+        """
+        Return (application_id, user_version, tables), read in one transaction.
+
+        Another process may be making the store between two of the reads.
+        """
         own = not connection.in_transaction
         if own:
             connection.execute('BEGIN')
@@ -227,8 +255,11 @@ class ResultStore:
 
     # -- results ---------------------------------------------------------------------------
     def load(self, key: str, refs: Mapping[str, object] = None, default=None):
-        """The result stored under ``key``, or ``default`` (also for a row that does not
-        decode, with a warning, or a database error)."""
+        """
+        Return the result stored under ``key``, or ``default``.
+
+        ``default`` also for a row that does not decode (with a warning) or a database error.
+        """
         try:
             with self._lock:
                 row = self._connection.execute('SELECT data, kind FROM results WHERE key = ?',
@@ -278,7 +309,7 @@ class ResultStore:
                                             (kind,)).fetchone()[0]
 
     def size_bytes(self) -> int:
-        """The file's size with its WAL (0 in memory)."""
+        """Return the file's size with its WAL (0 in memory)."""
         if self.in_memory:
             return 0
         return sum(os.path.getsize(self.path + s) for s in ('', '-wal')
