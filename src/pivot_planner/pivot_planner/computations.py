@@ -1,4 +1,19 @@
-"""Computations of the planner's service layer, each run once, with a bound on the wait.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Computations of the planner's service layer, each run once, with a bound on the wait.
 
 A result that is not cached is computed in a background thread of its own; every request for
 it waits for that one computation, at most ``timeout`` seconds. A request that waits longer
@@ -46,14 +61,17 @@ class Computations:
 
     @property
     def running(self) -> int:
-        """Computations under way."""
+        """Count the computations under way."""
         with self._lock:
             return len(self._running)
 
     @contextmanager
     def unbounded(self):
-        """Within this block, this thread waits as long as a computation takes (a
-        background warm-up, say)."""
+        """
+        Let this thread wait, within this block, as long as a computation takes.
+
+        For a background warm-up, say.
+        """
         previous = getattr(self._local, 'unbounded', False)
         self._local.unbounded = True
         try:
@@ -63,8 +81,11 @@ class Computations:
 
     def result(self, key: Hashable, find: Callable[[], object], make: Callable[[], object],
                describe: str, timeout: Optional[float] = MISSING):
-        """The value ``find()`` returns (called under the lock; MISSING when not cached), or
-        else ``make()``'s (which caches it), computed once for all concurrent requests.
+        """
+        Return the value ``find()`` returns, or else ``make()``'s, computed once for all.
+
+        ``find()`` is called under the lock (MISSING when not cached); ``make()`` caches its
+        value, computed once for all concurrent requests.
 
         ``timeout`` overrides the default wait [s]. Raises StillComputingError after the
         wait, PlannerBusyError when too many computations run, or make()'s error.
