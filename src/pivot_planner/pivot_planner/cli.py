@@ -1,4 +1,19 @@
-"""pivot-plan: stable poses, transition matrices and plans of a part from the command line.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+pivot-plan: stable poses, transition matrices and plans of a part from the command line.
 
 PART is a mesh file (STL, OBJ, PLY, OFF) or a part definition YAML of a parts library.
 Coordinates stay in the mesh file's frame and units (``--units`` scales them). Grasps are
@@ -42,7 +57,7 @@ def _triple(text):
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog='pivot-plan', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(prog='pivot-plan', description=__doc__.strip().split('\n')[0])
     commands = parser.add_subparsers(dest='command', required=True)
 
     def common(sub):
@@ -134,8 +149,12 @@ def _load(args):
 
 
 def _limits(args, part, poses, mu):
-    """(the grasp limits in the part's units, one line saying where they come from, its JSON):
-    the gripper's with the pads the cell mounts for the part, overridden by the limit flags."""
+    """
+    Return the grasp limits in the part's units, one line saying where they come from, its JSON.
+
+    The limits are the gripper's with the pads the cell mounts for the part, overridden by the
+    limit flags.
+    """
     flags = GripperLimits(max_opening=args.max_opening, fingertip_radius=args.fingertip_radius,
                           min_axis_height=args.min_axis_height,
                           min_hang_distance=args.min_hang_distance,
@@ -173,8 +192,12 @@ def _limits(args, part, poses, mu):
 
 
 def ideal_fingers(args) -> bool:
-    """Whether the gripper options plan with the paper's ideal point fingers (--gripper none,
-    or a mesh file without --length-unit); refuses options that contradict each other."""
+    """
+    Tell whether the gripper options plan with the paper's ideal point fingers.
+
+    They do with --gripper none, or a mesh file without --length-unit; refuses options that
+    contradict each other.
+    """
     definition = args.definition
     if definition is not None and args.length_unit is not None:
         raise InvalidArgumentError('--length-unit is for a mesh file: the part definition '
@@ -188,9 +211,12 @@ def ideal_fingers(args) -> bool:
 
 
 def _pad_prediction(part, poses, mu, unit, target, limits_of):
-    """choose_pads' inputs as the cell's planner predicts: drop probabilities and, per pads,
-    the fewest pivot grasps to the target's pose class (core.symmetry), avoiding poses in
-    shallow wells where it can."""
+    """
+    Return choose_pads' inputs as the cell's planner predicts them.
+
+    Drop probabilities and, per pads, the fewest pivot grasps to the target's pose class
+    (core.symmetry), avoiding poses in shallow wells where it can.
+    """
     if not 0 <= target < len(poses):
         raise InvalidArgumentError(f'default_target_pose {target} is not one of the part\'s '
                                    f'stable poses 0..{len(poses) - 1}')
