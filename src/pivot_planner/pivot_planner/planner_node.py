@@ -1,4 +1,19 @@
-"""pivot_planner node: stable poses, transition matrices and reorientation plans as services.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+pivot_planner node: stable poses, transition matrices and reorientation plans as services.
 
 A thin layer over planning_service: it declares and validates parameters, translates
 messages, maps the core's exceptions to status codes, and publishes RViz markers.
@@ -46,8 +61,12 @@ FEEDABILITY_WAIT = 5.0
 
 
 class PlannerNode(Node):
-    """Serves list_parts, load_part, get_stable_poses, get_transition_matrix and
-    plan_reorientation; publishes stable_pose_markers and plan_markers (latched)."""
+    """
+    The planner node: the planning service's services and its markers.
+
+    Serves list_parts, load_part, get_stable_poses, get_transition_matrix and
+    plan_reorientation; publishes stable_pose_markers and plan_markers (latched).
+    """
 
     def __init__(self, **kwargs):
         super().__init__('pivot_planner', **kwargs)
@@ -93,9 +112,12 @@ class PlannerNode(Node):
         self._start_preparation(self._library)
 
     def _start_preparation(self, library):
-        """Prepare the library's parts in the background (a capturing plan's first request
-        would otherwise take seconds), the prepare_first part types first, then those requests
-        name (readiness); none when warm_up is off."""
+        """
+        Prepare the library's parts in the background (readiness).
+
+        A capturing plan's first request would otherwise take seconds. The prepare_first part
+        types first, then those requests name; none when warm_up is off.
+        """
         if self._preparation is not None:
             self._preparation.stop()
             self._preparation = None
@@ -111,7 +133,7 @@ class PlannerNode(Node):
         self._preparation = Preparation(library, first, log).start()
 
     def _requested(self, part_id):
-        """A request names the part type: it is prepared next (readiness)."""
+        """Prepare the part type a request names next (readiness)."""
         preparation = self._preparation
         if preparation is not None and isinstance(part_id, str):
             preparation.promote(part_id)
@@ -280,7 +302,7 @@ class PlannerNode(Node):
         return response
 
     def _list_parts(self, request, response):
-        """All part types of the library with their load status."""
+        """Return all part types of the library with their load status."""
         def work(response):
             library = self.library
             # One deadline for the whole list: a part still loading then is reported
@@ -337,7 +359,7 @@ class PlannerNode(Node):
         return self._answer(response, work)
 
     def _get_stable_poses(self, request, response):
-        """The part's stable poses in id order."""
+        """Return the part's stable poses in id order."""
         self._requested(request.part_id)
 
         def work(response):
@@ -348,7 +370,7 @@ class PlannerNode(Node):
         return self._answer(response, work)
 
     def _get_transition_matrix(self, request, response):
-        """The m x m matrix at the requested friction (<= 0: the part's default)."""
+        """Return the m x m matrix at the requested friction (<= 0: the part's default)."""
         self._requested(request.part_id)
 
         def work(response):
@@ -395,9 +417,12 @@ class PlannerNode(Node):
         return marker
 
     def _publish_pose_markers(self, part_id, part):
-        """The part mesh resting in each stable pose, in a row along x: a decimated mesh and
-        at most MAX_POSE_MARKERS poses (the most stable), so that the message stays small
-        whatever the part."""
+        """
+        Publish the part mesh resting in each stable pose, in a row along x.
+
+        A decimated mesh and at most MAX_POSE_MARKERS poses (the most stable), so that the
+        message stays small whatever the part.
+        """
         markers = MarkerArray()
         spacing = 1.5 * part.model.size
         shown = part.poses[:MAX_POSE_MARKERS]
@@ -416,9 +441,12 @@ class PlannerNode(Node):
         self._pose_markers.publish(markers)
 
     def _publish_plan_markers(self, part, result):
-        """Grasp points of the requested plan, each step's part shown in its start pose; not
-        again when the latched topic shows that plan already (a third of a cached plan
-        request's time went into its markers)."""
+        """
+        Publish the grasp points of the requested plan, each step's part in its start pose.
+
+        Not again when the latched topic shows that plan already (a third of a cached plan
+        request's time went into its markers).
+        """
         shown = (id(part), self.get_parameter('marker_frame').value, result.part_id,
                  tuple((step.from_id, *step.step_grasp.contact_positive,
                         *step.step_grasp.contact_negative) for step in result.plan.steps))
@@ -443,6 +471,7 @@ class PlannerNode(Node):
 
 def main(args=None):
     run_node(PlannerNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=4))
+
 
 if __name__ == '__main__':
     main()
