@@ -29,7 +29,6 @@ WORKSPACE = Path(__file__).resolve().parent
 
 # Paths relative to the workspace root (fnmatch patterns: '*' matches any characters).
 PENDING = (
-    'src/pivot_planner/pivot_planner/planning_service.py',
     # The planner's tests.
     'src/pivot_planner/test/test_planner_node_store.py',
     'src/pivot_planner/test/test_precompute.py',

@@ -1,4 +1,19 @@
-"""The planner's service logic, ROS-free: a thread-safe parts library with cached results.
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planner's service logic, ROS-free: a thread-safe parts library with cached results.
 
 The node translates messages to these calls and the core's exceptions to status codes.
 Everything here is in metres (the part definitions' ``units`` scale the meshes on load).
@@ -50,8 +65,9 @@ class PlannerSettings:
     # fingers); a limit given in ``limits`` overrides the gripper's.
     gripper: Optional[GripperModel] = None
     limits: GripperLimits = field(default_factory=GripperLimits)
-    pads: Optional[str] = None                # mount these for every part; None: per part
-                                              # type, its definition's or the best (pad_choice)
+    # Mount these pads for every part; None: per part type, its definition's or the best
+    # (pad_choice).
+    pads: Optional[str] = None
     pad_choice_steps: int = 4                 # plan length the pad choice counts as fed
     cache_size: int = 64
     # [s] the longest a request waits for a result being computed (None: no limit); after
@@ -115,12 +131,14 @@ class PlanResult:
     start_at_rest: bool
     start_predicted: bool
     message: str
-    tumbles: Tuple[np.ndarray, ...]   # per step: the tumble Q after a capturing set-down
-                                      # (part frame, (3, 3)); identity for a pivot grasp
+    # Per step: the tumble Q after a capturing set-down (part frame, (3, 3)); identity for a
+    # pivot grasp.
+    tumbles: Tuple[np.ndarray, ...]
 
 
 class PartsLibrary:
-    """Part definitions of one directory, loaded on demand, with an LRU cache of matrices.
+    """
+    Part definitions of one directory, loaded on demand, with an LRU cache of matrices.
 
     Thread-safe: a result is computed once (in the background, see computations) even when
     requested by several threads at once, requests for cached results never wait for a
@@ -130,8 +148,12 @@ class PartsLibrary:
     """
 
     def __init__(self, settings: PlannerSettings, store: Optional[ResultStore] = None):
-        """``store``: the result store to read and write (default: settings.result_store's,
-        opened here; ResultStoreError if it is another application's database)."""
+        """
+        Set up the library of ``settings``, with its result store.
+
+        ``store``: the result store to read and write (default: settings.result_store's,
+        opened here; ResultStoreError if it is another application's database).
+        """
         self.settings = settings
         if store is None and settings.result_store:
             store = ResultStore(settings.result_store)
@@ -154,7 +176,7 @@ class PartsLibrary:
 
     @property
     def computations(self) -> Computations:
-        """The computations under way (``unbounded()`` lifts the request timeout)."""
+        """Return the computations under way (``unbounded()`` lifts the request timeout)."""
         return self._computations
 
     # -- parts -----------------------------------------------------------------------------
@@ -172,9 +194,13 @@ class PartsLibrary:
         raise UnknownPartError(f'unknown part {part_id!r}')
 
     def status(self, part_id: str, timeout=MISSING) -> PartStatus:
-        """Load the part if needed; a failure is kept and reported, not raised, and so is a
-        load still under way after ``timeout`` [s] (default: settings.request_timeout), or
-        one not started as the planner is busy (neither is kept)."""
+        """
+        Load the part if needed; return its status.
+
+        A failure is kept and reported, not raised, and so is a load still under way after
+        ``timeout`` [s] (default: settings.request_timeout), or one not started as the planner
+        is busy (neither is kept).
+        """
         known = self._known_status(part_id)
         if known is not None:
             return known
@@ -198,7 +224,7 @@ class PartsLibrary:
             return self._parts.get(part_id)
 
     def known_status(self, part_id: str) -> Optional[PartStatus]:
-        """The part's load result if it has one (None: not loaded yet); starts no load."""
+        """Return the part's load result if it has one (None: not loaded yet); starts no load."""
         return self._known_status(part_id)
 
     def _load(self, part_id, path):
@@ -231,7 +257,7 @@ class PartsLibrary:
                 f'{part_id}: loading failed unexpectedly: {type(error).__name__}: {error}'))
 
     def part(self, part_id: str) -> LoadedPart:
-        """The loaded part; raises UnknownPartError or the load error."""
+        """Return the loaded part; raises UnknownPartError or the load error."""
         status = self.status(part_id)
         if status.error is not None:
             raise status.error
@@ -256,7 +282,7 @@ class PartsLibrary:
         return self.status(part_id)
 
     def tumbling(self, part_id: str) -> Tumbling:
-        """The part's Gauss map and capture regions, computed once."""
+        """Return the part's Gauss map and capture regions, computed once."""
         part = self.part(part_id)
         depth = self.settings.transient_depth
         return self._once(self._tumbling, part_id, part, lambda: self._persisted(
@@ -269,22 +295,25 @@ class PartsLibrary:
         return Tumbling(gauss, capture_regions(gauss))
 
     def warm_up(self, part_id: str):
-        """Compute what a first plan of the part needs (part, Gauss map and capture regions,
-        capturing grasps, the matrix at the part's friction, the symmetry and pose classes), so
-        that it is answered at once; waits as long as that takes. Raises the part's load
-        error."""
+        """
+        Compute what a first plan of the part needs, so that it is answered at once.
+
+        That is the part, Gauss map and capture regions, capturing grasps, the matrix at the
+        part's friction, the symmetry and pose classes; waits as long as that takes. Raises the
+        part's load error.
+        """
         with self._computations.unbounded():
             self.tumbling(part_id)
             self.pose_classes(part_id)
             self.planning_matrix(part_id, 0.0, allow_capturing=True)
 
     def prepared(self, part_id: str) -> bool:
-        """Whether warm_up's results are all cached (no load is started)."""
+        """Tell whether warm_up's results are all cached (no load is started)."""
         with self._lock:
             return part_id in self._captures and part_id in self._tumbling
 
     def captures(self, part_id: str) -> Dict[Tuple[int, int], Optional[CaptureGrasp]]:
-        """The optimal capturing grasp of every ordered pose pair (independent of mu)."""
+        """Return the optimal capturing grasp of every ordered pose pair (independent of mu)."""
         part = self.part(part_id)
         regions = self.tumbling(part_id).regions
         limits = self.limits(part_id)
@@ -295,13 +324,13 @@ class PartsLibrary:
             'the capturing grasps')
 
     def symmetry(self, part_id: str) -> SymmetryGroup:
-        """The part's rotational symmetry group (core.symmetry), computed once."""
+        """Return the part's rotational symmetry group (core.symmetry), computed once."""
         part = self.part(part_id)
         return self._once(self._symmetries, part_id, part, lambda: self._persisted(
             'symmetry', part, {}, lambda: part_symmetry(part.model)), 'the symmetry group')
 
     def pose_classes(self, part_id: str) -> PoseClasses:
-        """The part's stable poses grouped by its symmetry, computed once."""
+        """Return the part's stable poses grouped by its symmetry, computed once."""
         part = self.part(part_id)
         group = self.symmetry(part_id)
         return self._once(self._pose_classes, part_id, part, lambda: self._persisted(
@@ -309,15 +338,18 @@ class PartsLibrary:
             'the pose classes')
 
     def goal_class(self, part_id: str, goal_pose: int) -> Tuple[int, ...]:
-        """The poses equivalent to ``goal_pose`` (its class), ascending."""
+        """Return the poses equivalent to ``goal_pose`` (its class), ascending."""
         classes = self.pose_classes(part_id)
         return classes.classes[classes.class_of_pose(goal_pose)]
 
     # -- the gripper -------------------------------------------------------------------------
     def pad_choice(self, part_id: str, timeout=MISSING) -> Optional[PadChoice]:
-        """The gripper pads mounted for the part (None without a gripper): the planner
-        parameter's, the part definition's, or the best by the pivot-grasp plans at the
-        part's friction (core.pad_choice), computed once."""
+        """
+        Return the gripper pads mounted for the part (None without a gripper), computed once.
+
+        The planner parameter's, the part definition's, or the best by the pivot-grasp plans at
+        the part's friction (core.pad_choice).
+        """
         gripper = self.settings.gripper
         if gripper is None:
             return None
@@ -364,17 +396,17 @@ class PartsLibrary:
         return choice
 
     def known_pad_choice(self, part_id: str) -> Optional[PadChoice]:
-        """The part's pad choice if it has been made (nothing is computed)."""
+        """Return the part's pad choice if it has been made (nothing is computed)."""
         with self._lock:
             return self._pad_choices.get(part_id)
 
     def gripper(self, part_id: str) -> Optional[GripperModel]:
-        """The gripper with the part's pads mounted (None: ideal point fingers)."""
+        """Return the gripper with the part's pads mounted (None: ideal point fingers)."""
         choice = self.pad_choice(part_id)
         return None if choice is None else self.settings.gripper.with_pads(choice.pad)
 
     def limits(self, part_id: str) -> GripperLimits:
-        """The grasp limits the part is planned with (metres)."""
+        """Return the grasp limits the part is planned with (metres)."""
         return self._limits_of(self.gripper(part_id))
 
     def _transfer_limits_of(self, mounted: GripperModel) -> GripperLimits:
@@ -407,13 +439,16 @@ class PartsLibrary:
     # -- the result store --------------------------------------------------------------------
     @staticmethod
     def _pose_params(definition: PartDefinition) -> dict:
-        """What the stable poses depend on besides the part as loaded (and so every result
-        that numbers them)."""
+        """
+        Return what the stable poses depend on besides the part as loaded.
+
+        And so every result that numbers them.
+        """
         return {'min_margin': definition.min_margin * definition.units,
                 'tolerances': DEFAULT_TOLERANCES}
 
     def _choice_params(self, part: LoadedPart) -> dict:
-        """What the pad choice depends on (and the feedability report, made with it)."""
+        """Return what the pad choice depends on (and the feedability report, made with it)."""
         settings, definition = self.settings, part.definition
         return {'transient_depth': settings.transient_depth,
                 'min_well_depth': settings.min_well_depth, 'gripper': settings.gripper,
@@ -422,7 +457,7 @@ class PartsLibrary:
                 'target': definition.default_target_pose, 'limits': settings.limits}
 
     def _persisted(self, kind, part: LoadedPart, params: dict, make):
-        """``make()``'s result for the part, read from the store when it holds it."""
+        """Return ``make()``'s result for the part, read from the store when it holds it."""
         return self._stored(kind, part.model, part, {**self._pose_params(part.definition),
                                                      **params}, make)
 
@@ -451,10 +486,13 @@ class PartsLibrary:
 
     # -- feedability -------------------------------------------------------------------------
     def feedability(self, part_id: str, timeout=MISSING) -> Feedability:
-        """The part's feedability report (core.feedability) to its default target pose's
-        class, at its friction, with the pads mounted for it and capturing grasps where no
-        pivot grasp holds (as the cell plans); computed once. ``timeout`` [s] overrides the
-        request's wait (StillComputingError after it; the computation goes on)."""
+        """
+        Return the part's feedability report (core.feedability), computed once.
+
+        To its default target pose's class, at its friction, with the pads mounted for it and
+        capturing grasps where no pivot grasp holds (as the cell plans). ``timeout`` [s]
+        overrides the request's wait (StillComputingError after it; the computation goes on).
+        """
         part = self.part(part_id)
 
         def compute():
@@ -492,13 +530,16 @@ class PartsLibrary:
                            attribute_blocks=affordable, transfer_limits=transfer)
 
     def known_feedability(self, part_id: str) -> Optional[Feedability]:
-        """The part's feedability report if it has been made (nothing is computed)."""
+        """Return the part's feedability report if it has been made (nothing is computed)."""
         with self._lock:
             return self._feedability.get(part_id)
 
     def _blocking_reason(self, part_id, start, goal, mu) -> str:
-        """Words for what blocks every pivot-grasp plan from start to goal at mu (the
-        pinion's 112 poses take 16 s a matrix: too long for a request, then it says so)."""
+        """
+        Return words for what blocks every pivot-grasp plan from start to goal at mu.
+
+        (The pinion's 112 poses take 16 s a matrix: too long for a request, then it says so.)
+        """
         part = self.part(part_id)
         matrix = self.matrix(part_id, mu, negative_means_default=False)
         expected = matrix.seconds * (len(BLOCKING_LIMITS) + 1)
@@ -518,7 +559,7 @@ class PartsLibrary:
     # -- results ---------------------------------------------------------------------------
     @staticmethod
     def resolve_mu(part: LoadedPart, mu: float, negative_means_default: bool = True) -> float:
-        """mu = 0 (and, where allowed, mu < 0) means the part's default friction."""
+        """Resolve mu: 0 (and, where allowed, mu < 0) means the part's default friction."""
         if mu is None or math.isnan(mu):
             raise InvalidArgumentError(f'friction coefficient must be a number, got {mu!r}')
         if mu == 0.0 or (mu < 0.0 and negative_means_default):
@@ -527,7 +568,7 @@ class PartsLibrary:
 
     def matrix(self, part_id: str, mu: float, negative_means_default: bool = True
                ) -> TransitionMatrix:
-        """The transition matrix at ``mu`` (<= 0: the part's default), cached."""
+        """Return the transition matrix at ``mu`` (<= 0: the part's default), cached."""
         part = self.part(part_id)
         mu = self.resolve_mu(part, mu, negative_means_default)
         key = (part_id, mu)
@@ -557,8 +598,11 @@ class PartsLibrary:
     def plan(self, part_id: str, goal_pose: int, goal_yaw: float = 0.0, mu: float = 0.0,
              start_pose: Optional[int] = None, start_orientation=None,
              max_steps: int = 0, allow_capturing: bool = False) -> PlanResult:
-        """Plan from a stable pose id or an observed orientation (x, y, z, w quaternion,
-        world <- part) to ``goal_pose`` with final yaw ``goal_yaw`` [rad].
+        """
+        Plan from a stable pose id or an observed orientation to ``goal_pose``.
+
+        The orientation as an x, y, z, w quaternion, world <- part; the final yaw ``goal_yaw``
+        [rad].
 
         An observed orientation that is not at rest is tumbled (quasi-static) to the stable
         pose it will come to rest on, and the plan starts there (start_predicted).
@@ -663,8 +707,12 @@ class PartsLibrary:
 
     def planning_matrix(self, part_id: str, mu: float, allow_capturing: bool,
                         negative_means_default: bool = True):
-        """The graph plan() searches: the matrix at mu, with the capturing grasps where no
-        pivot grasp holds when ``allow_capturing``."""
+        """
+        Return the graph plan() searches.
+
+        The matrix at mu, with the capturing grasps where no pivot grasp holds when
+        ``allow_capturing``.
+        """
         matrix = self.matrix(part_id, mu, negative_means_default)
         return augmented_matrix(matrix, self.captures(part_id)) if allow_capturing else matrix
 
@@ -682,10 +730,13 @@ class PartsLibrary:
         return frozenset(self.tumbling(part_id).gauss.transient)
 
     def plan_lengths(self, part_id: str, matrix) -> np.ndarray:
-        """(m, m) fewest grasps as plan() plans them, from pose i to the class of pose j (any
-        pose a symmetry makes equal to j; 0 from within it): avoiding the shallow poses where
-        that still reaches the class, through them where nothing else does, never through or
-        to a transient pose (UNREACHABLE: none)."""
+        """
+        Return the (m, m) fewest grasps as plan() plans them, from pose i to the class of pose j.
+
+        The class of j: any pose a symmetry makes equal to j (0 from within it). Avoiding the
+        shallow poses where that still reaches the class, through them where nothing else does,
+        never through or to a transient pose (UNREACHABLE: none).
+        """
         transient = self.transient_poses(part_id)
         avoiding = self._class_min(part_id, plan_lengths(
             matrix, avoid=self.shallow_poses(part_id) | transient))
@@ -696,8 +747,11 @@ class PartsLibrary:
 
     def _plan_to_class(self, part_id, matrix, start, members, max_steps, allow_capturing,
                        avoid):
-        """The fewest-grasp plan from ``start`` to any pose of ``members`` (the goal first:
-        it wins ties, then the order given), or None."""
+        """
+        Return the fewest-grasp plan from ``start`` to any pose of ``members``, or None.
+
+        The goal first: it wins ties, then the order given.
+        """
         if start in members:
             return self._cached_plan(part_id, matrix, start, start, max_steps,
                                      allow_capturing, avoid)
@@ -710,8 +764,11 @@ class PartsLibrary:
         return best
 
     def _class_min(self, part_id, lengths):
-        """(m, m) lengths with column j the fewest over the (non-transient) poses of j's
-        class: the whole class is the target."""
+        """
+        Return (m, m) lengths with column j the fewest over the (non-transient) poses of j's class.
+
+        The whole class is the target.
+        """
         return class_lengths(lengths, self.pose_classes(part_id), self.transient_poses(part_id))
 
     def _cached_plan(self, part_id, matrix, start, goal, max_steps, allow_capturing, avoid):
