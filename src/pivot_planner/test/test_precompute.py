@@ -1,5 +1,23 @@
-"""pivot-plan precompute (cli.main): a process pool fills the store, a second run and a planner
-with the node's settings answer from it, and bad input is one line and exit code 2."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+pivot-plan precompute (cli.main): a process pool fills the store, later runs answer from it.
+
+A process pool fills the store, a second run and a planner with the node's settings answer from
+it, and bad input is one line and exit code 2.
+"""
 
 import os
 
