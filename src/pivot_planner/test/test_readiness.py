@@ -1,6 +1,23 @@
-"""The planner's preparation order (readiness, ROS-free): the part types with a target first,
-then those requests name, then the rest; a request never waits for another part's
-preparation."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planner's preparation order (readiness, ROS-free).
+
+The part types with a target first, then those requests name, then the rest; a request never
+waits for another part's preparation.
+"""
 
 import os
 import shutil
@@ -21,8 +38,12 @@ def library_of(tmp_path, **kwargs):
 
 
 def gate(library, part_id):
-    """Hold ``part_id``'s Gauss map computation (the first step of its preparation) until the
-    returned event is set; the second event is set once it is being held."""
+    """
+    Hold ``part_id``'s Gauss map computation until the returned event is set.
+
+    The computation is the first step of its preparation; the second event is set once it is
+    being held.
+    """
     release, held = threading.Event(), threading.Event()
     make = library._make_tumbling
 
