@@ -1,6 +1,24 @@
-"""The planner's result store (ROS-free): every stored result equals a fresh computation, keys
-change with every parameter that changes a result, two processes write one file at once, and
-corrupt, foreign, old and unwritable files are handled as documented (result_store)."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planner's result store (ROS-free).
+
+Every stored result equals a fresh computation, keys change with every parameter that changes a
+result, two processes write one file at once, and corrupt, foreign, old and unwritable files are
+handled as documented (result_store).
+"""
 
 import dataclasses
 import json
@@ -24,7 +42,7 @@ from planner_library import _definition
 
 
 def write_parts(directory):
-    """A small library: a square pyramid and a box (mm), prepared in seconds."""
+    """Return a small library: a square pyramid and a box (mm), prepared in seconds."""
     os.makedirs(directory, exist_ok=True)
     apex = np.array([[-20, -20, 0], [20, -20, 0], [20, 20, 0], [-20, 20, 0], [0, 0, 30.0]])
     trimesh.convex.convex_hull(apex).export(os.path.join(directory, 'pyramid.stl'))
@@ -35,7 +53,7 @@ def write_parts(directory):
 
 
 def results(library, part_id):
-    """Every result the planner stores for a part, as the planner serves it."""
+    """Return every result the planner stores for a part, as the planner serves it."""
     return {'poses': library.part(part_id).poses, 'tumbling': library.tumbling(part_id),
             'symmetry': library.symmetry(part_id), 'classes': library.pose_classes(part_id),
             'pads': library.pad_choice(part_id), 'captures': library.captures(part_id),
@@ -43,8 +61,12 @@ def results(library, part_id):
 
 
 def assert_same(a, b, where=''):
-    """Deep equality of results: arrays bit for bit (NaN equal), dataclasses field by field
-    (a matrix's ``seconds`` is the time it took: not compared)."""
+    """
+    Assert the deep equality of results.
+
+    Arrays bit for bit (NaN equal), dataclasses field by field (a matrix's ``seconds`` is the
+    time it took: not compared).
+    """
     if isinstance(a, np.ndarray):
         assert isinstance(b, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape, where
         assert np.array_equal(a, b, equal_nan=a.dtype.kind in 'fc'), where
@@ -74,7 +96,7 @@ def settings(parts_dir, store='', **kwargs):
 
 @pytest.fixture(scope='module')
 def filled(tmp_path_factory):
-    """(parts dir, store file, the results computed while filling it)."""
+    """Return (parts dir, store file, the results computed while filling it)."""
     root = tmp_path_factory.mktemp('store')
     parts = write_parts(str(root / 'parts'))
     path = str(root / 'results.sqlite')
