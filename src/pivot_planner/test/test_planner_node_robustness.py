@@ -1,6 +1,23 @@
-"""The planner node against hostile or mistaken input over DDS (issue 19 items 5, 10, 11, 13):
-an overflowing quaternion, an absurd yaw, a library with a broken part, a large part's
-markers, a parts_dir changed by a peer, and a node started on a library that is not there."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planner node against hostile or mistaken input over DDS (issue 19 items 5, 10, 11, 13).
+
+An overflowing quaternion, an absurd yaw, a library with a broken part, a large part's markers,
+a parts_dir changed by a peer, and a node started on a library that is not there.
+"""
 
 import os
 import shutil
@@ -57,7 +74,11 @@ def _plan(graph, **fields):
 
 
 def test_an_overflowing_quaternion_is_classified_as_its_rotation(graph, library):
-    """(1e300, 1e300, 0, 0) was read as the identity and got a wrong SUCCESS."""
+    """
+    Test that an overflowing quaternion is classified as its rotation.
+
+    (1e300, 1e300, 0, 0) was read as the identity and got a wrong SUCCESS.
+    """
     part = load_library_part(read_definition(os.path.join(library, 'notched_block.yaml'),
                                              library))
     expected, _ = classify_orientation(Rotation.from_quat([1, 1, 0, 0]).as_matrix(), part.poses)
@@ -79,7 +100,11 @@ def test_an_absurd_goal_yaw_is_refused(graph, yaw):
 
 
 def test_list_parts_reports_the_bad_parts_and_serves_the_rest(graph):
-    """A units: 1e300 part made list_parts fail for the whole library (code 199)."""
+    """
+    Test that list_parts reports the bad parts and serves the rest.
+
+    A units: 1e300 part made list_parts fail for the whole library (code 199).
+    """
     response = graph.call(ListParts, 'list_parts')
     assert response.status.code == Status.SUCCESS, response.status.message
     parts = {p.part_id: p for p in response.parts}
@@ -92,8 +117,12 @@ def test_list_parts_reports_the_bad_parts_and_serves_the_rest(graph):
 
 
 def test_the_pose_markers_of_a_large_part_are_bounded(graph):
-    """The full mesh in every pose was most of load_part's cost (a 131k-triangle part took
-    12 s); the pinion has 14,800 triangles in each of its 112 poses."""
+    """
+    Test that the pose markers of a large part are bounded.
+
+    The full mesh in every pose was most of load_part's cost (a 131k-triangle part took 12 s);
+    the pinion has 14,800 triangles in each of its 112 poses.
+    """
     received = []
     subscription = graph.client.create_subscription(
         MarkerArray, 'stable_pose_markers', received.append, LATCHED)
