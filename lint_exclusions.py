@@ -30,7 +30,6 @@ WORKSPACE = Path(__file__).resolve().parent
 # Paths relative to the workspace root (fnmatch patterns: '*' matches any characters).
 PENDING = (
     # The planner's tests.
-    'src/pivot_planner/test/test_planner_node.py',
 )
 
 

@@ -1,5 +1,23 @@
-"""The planner node over DDS: every service, every error code, path refusal, caching,
-markers, parameter validation, and a cached answer while a large part is computing."""
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planner node over DDS.
+
+Every service, every error code, path refusal, caching, markers, parameter validation, and a
+cached answer while a large part is computing.
+"""
 
 import math
 import os
@@ -75,8 +93,11 @@ class Graph:
 
 
 def _node_limits(library, part_id):
-    """The limits the node plans the part with by default: the cell gripper's, with the pads
-    it mounts for the part (metres)."""
+    """
+    Return the limits the node plans the part with by default (metres).
+
+    The cell gripper's, with the pads it mounts for the part.
+    """
     return PartsLibrary(PlannerSettings(parts_dir=library, gripper=cell_gripper())).limits(
         part_id)
 
@@ -111,8 +132,11 @@ def test_list_parts_reports_load_errors_without_stopping(graph):
 
 
 def test_the_warm_up_prepares_the_parts_in_the_background(graph):
-    """Each loadable part gets its capture regions and capturing grasps soon after start-up
-    (list_parts says so), so that the first capturing plan is answered at once."""
+    """
+    Test that each loadable part gets its capture regions and capturing grasps soon after start-up.
+
+    list_parts says so, so that the first capturing plan is answered at once.
+    """
     deadline = time.monotonic() + 120.0
     while True:
         parts = {p.part_id: p for p in graph.call(ListParts, 'list_parts').parts}
@@ -311,7 +335,11 @@ def test_markers_are_latched(graph):
 
 
 def test_parameters_are_validated(graph, library):
-    """parts_dir is read-only after start-up: a peer cannot point the node at other files."""
+    """
+    Test that parts_dir is read-only after start-up.
+
+    A peer cannot point the node at other files.
+    """
     result = graph.planner.set_parameters([Parameter('parts_dir', value='/no/such/dir')])
     assert not result[0].successful and 'read-only' in result[0].reason
     result = graph.planner.set_parameters([Parameter('parts_dir', value='/tmp')])
@@ -322,8 +350,11 @@ def test_parameters_are_validated(graph, library):
 
 
 def test_the_pads_are_reported_and_the_gripper_parameters_checked(graph):
-    """Every pad feeds the notched block in as many grasps: the largest is picked. The
-    chamfered block's definition names its pads."""
+    """
+    Check that every pad feeds the notched block in as many grasps: the largest is picked.
+
+    The chamfered block's definition names its pads.
+    """
     response = graph.call(LoadPart, 'load_part', part_id='notched_block', reload=False)
     assert response.status.code == Status.SUCCESS
     # 0.65 grasps expected (1.16 before the symmetry: pose 1 is the target pose 0's class).
@@ -439,8 +470,12 @@ def test_markers_use_sim_time_when_set(library):
 
 
 def test_plans_avoid_poses_in_shallow_wells(graph, library):
-    """The chamfered block's chamfer poses sit in wells far shallower than 1 mm (the node's
-    default min_well_depth): plans pass through them only when nothing else reaches the goal."""
+    """
+    Test that plans pass through poses in shallow wells only when nothing else reaches the goal.
+
+    The chamfered block's chamfer poses sit in wells far shallower than 1 mm (the node's default
+    min_well_depth).
+    """
     part = load_part(os.path.join(library, 'chamfered_block.stl'), scale=0.001)
     poses = stable_poses(part)
     depths = capture_regions(gauss_map(part, poses)).well_depths()
@@ -463,9 +498,13 @@ def test_plans_avoid_poses_in_shallow_wells(graph, library):
 
 
 def test_pinion_filtered_by_min_margin_tumbles_and_plans(graph):
-    """The test library's pinion drops marginal facets (min_margin 0.05 mm): its stable
-    poses and a plan from a tumbling orientation are answered (a TumblingError before,
-    issue 20); the tumble ends on a pose a part can rest on (probability > 0)."""
+    """
+    Test that the pinion filtered by min_margin tumbles and plans.
+
+    The test library's pinion drops marginal facets (min_margin 0.05 mm): its stable poses and a
+    plan from a tumbling orientation are answered (a TumblingError before, issue 20); the tumble
+    ends on a pose a part can rest on (probability > 0).
+    """
     message = graph.call(GetStablePoses, 'get_stable_poses', part_id='pinion')
     assert message.status.code == Status.SUCCESS, message.status.message
     probability = np.array([p.probability for p in message.stable_poses])
@@ -484,9 +523,13 @@ def test_pinion_filtered_by_min_margin_tumbles_and_plans(graph):
 
 
 def test_transient_depth_parameter(graph, library):
-    """The node's transient_depth: the chamfered block's shallow poses get probability 0 and
-    are refused as goals at the default; at 0 the probabilities are the plain basins; a value
-    out of range is refused. (Last in this module: it leaves the default set again.)"""
+    """
+    Test the node's transient_depth parameter.
+
+    The chamfered block's shallow poses get probability 0 and are refused as goals at the
+    default; at 0 the probabilities are the plain basins; a value out of range is refused. (Last
+    in this module: it leaves the default set again.)
+    """
     from pivot_planner.core import DEFAULT_TRANSIENT_DEPTH, load_library_part, read_definition
     part = load_library_part(read_definition(os.path.join(library, 'chamfered_block.yaml'),
                                              library))
