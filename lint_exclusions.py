@@ -28,9 +28,7 @@ from pathlib import Path
 WORKSPACE = Path(__file__).resolve().parent
 
 # Paths relative to the workspace root (fnmatch patterns: '*' matches any characters).
-PENDING = (
-    # The planner's tests.
-)
+PENDING = ()
 
 
 def is_pending(path):
