@@ -28,15 +28,7 @@ from pathlib import Path
 WORKSPACE = Path(__file__).resolve().parent
 
 # Paths relative to the workspace root (fnmatch patterns: '*' matches any characters).
-PENDING = (
-    'src/pivot_planner/pivot_planner/planner_node.py',
-    'src/pivot_planner/pivot_planner/planning_service.py',
-    'src/pivot_planner/pivot_planner/cli.py',
-    'src/pivot_planner/pivot_planner/computations.py',
-    # The planner node's tests.
-    'src/pivot_planner/test/test_planner_node.py',
-    'src/pivot_planner/test/test_planner_node_robustness.py',
-)
+PENDING = ()
 
 
 def is_pending(path):
