@@ -163,13 +163,14 @@ def test_a_reset_world_closes_the_open_job_with_the_reason(cell):
 
 def test_a_reset_world_gives_each_unseen_part_its_outcome(cell):
     cell, watcher, _ = cell
-    # Far upstream of the camera (its view starts at x = 0.2): the executor has not seen it
-    # when the world is reset, and the sim's event is all it gets (it once had none).
+    # At the belt's upstream end (x = -0.3), far from the camera (its view starts at x = 0.2):
+    # the executor has not seen it when the world is reset, and the sim's event is all it
+    # gets (it once had none). Dropped beyond the end, at -0.45, it fell off the belt.
     watcher.wait(lambda: watcher.phase is not None and
                  watcher.node.count_subscribers(f'{NAMESPACE}/removed_parts') > 0,
                  'the executor is not up')
     part = watcher.call(SpawnPart, 'spawn_part', part_type='notched_block',
-                        pose=Pose(position=Point(x=-0.45, y=0.0)),
+                        pose=Pose(position=Point(x=-0.25, y=0.0)),
                         random_orientation=True).instance_id
     watcher.wait(lambda: part in watcher.states, 'the part never appeared')
     assert watcher.x(part) < 0.1
