@@ -80,7 +80,8 @@ OUTAGE_SECONDS = 5.0      # [s of wall time] without detections
 STALL = 120.0             # [s of wall time] with no outcome after the fault: the row ends
 SETTLE = 5.0              # [s] after the last outcome: a second event would arrive by then
 HOSTILE_TOPICS = ('part_detections', 'motion_status', 'joint_states', 'removed_parts',
-                  'arm_command', 'gripper_command', 'belt_speed', 'part_states')
+                  'arm_controller/joint_trajectory', 'gripper_command', 'belt_speed',
+                  'part_states')
 # The executor holds a part in the jaws in these phases (executor_restart waits for one).
 HOLDING = (ExecutorState.PIVOT, ExecutorState.ROTATE, ExecutorState.PLACE)
 
