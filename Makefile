@@ -12,7 +12,7 @@ test: setup
 	@bash scripts/run_tests.sh
 
 test-fast: setup
-	@bash scripts/run_tests.sh -m "not integration and not slow"
+	@bash scripts/run_tests.sh --fast
 
 bench: setup
 	@bash scripts/bench.sh

@@ -94,10 +94,16 @@ def take_domain(requested):
 
 
 def pytest_configure(config):
-    """Take the domain before any test module creates a ROS context."""
-    if hasattr(config, 'workerinput') or 'handle' in _held:
+    """
+    Take the domain before any test module creates a ROS context.
+
+    Each pytest-xdist worker takes a free domain of its own, so that two workers' nodes never
+    meet either.
+    """
+    if 'handle' in _held:
         return
-    requested = config.getoption('--ros-domain-id') or os.environ.get('ROS_DOMAIN_ID')
+    requested = 'auto' if hasattr(config, 'workerinput') else \
+        config.getoption('--ros-domain-id') or os.environ.get('ROS_DOMAIN_ID')
     domain_id, handle = take_domain(None if requested is None else requested.strip())
     _held.update(handle=handle, domain_id=domain_id)
     os.environ['ROS_DOMAIN_ID'] = str(domain_id)

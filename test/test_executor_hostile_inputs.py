@@ -76,6 +76,21 @@ def peer(tmp_path_factory):
     process.wait(timeout=20)
 
 
+@pytest.fixture(scope='module')
+def feed_part_client(peer):
+    """
+    Give one feed_part action client for every goal.
+
+    Not one per test: several clients of one action in a node can take each other's goal
+    responses (their request sequence numbers coincide), and the goal then never hears back.
+    """
+    _, node, _, _ = peer
+    client = ActionClient(node, FeedPart, 'feed_part')
+    assert client.wait_for_server(timeout_sec=TIMEOUT)
+    yield client
+    client.destroy()
+
+
 def _arrived(statistics):
     response = statistics.call(GetStatistics.Request(), timeout_sec=TIMEOUT)
     assert response is not None
@@ -100,9 +115,13 @@ def test_garbage_detections_neither_kill_the_executor_nor_make_parts(peer):
         detection(8, part_type='x' * 100000),
         detection(0),
     ]
-    for item in garbage:    # one per frame, and all in one frame
+    # One per frame, and all in one frame; spaced so that none falls out of the executor's
+    # 10-deep subscription queue on a loaded machine (the log lines are asserted below).
+    for item in garbage:
         publisher.publish(PartDetectionArray(detections=[item]))
+        time.sleep(0.1)
     publisher.publish(PartDetectionArray(detections=garbage))
+    time.sleep(0.1)
     publisher.publish(PartDetectionArray(detections=[detection(100 + i) for i in range(2000)]))
     time.sleep(2.0)
     assert process.poll() is None, 'the executor died'
@@ -125,10 +144,9 @@ def test_garbage_detections_neither_kill_the_executor_nor_make_parts(peer):
      'target_yaw'),
     (FeedPart.Goal(instance_id=50, part_type='no_such_part'), 'part_type: unknown part type'),
 ])
-def test_feed_part_goal_with_a_bad_target_is_rejected(peer, goal, named):
-    process, node, _, log = peer
-    client = ActionClient(node, FeedPart, 'feed_part')
-    assert client.wait_for_server(timeout_sec=TIMEOUT)
+def test_feed_part_goal_with_a_bad_target_is_rejected(peer, feed_part_client, goal, named):
+    process, _, _, log = peer
+    client = feed_part_client
     future = client.send_goal_async(goal)
     deadline = time.monotonic() + TIMEOUT
     while not future.done() and time.monotonic() < deadline:

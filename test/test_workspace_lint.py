@@ -45,6 +45,9 @@ def test_flake8(monkeypatch, tmp_path):
     # ament_flake8 looks for AMENT_IGNORE markers under the cwd: not the workspace root, whose
     # build/ and install/ it would walk.
     monkeypatch.chdir(tmp_path)
+    # One process: flake8's pool forks this process, whose threads (rclpy, BLAS) may hold
+    # locks the children then wait on forever, or crash them.
+    monkeypatch.setattr('multiprocessing.cpu_count', lambda: 1)
     rc, errors = main_with_errors(argv=linted_paths() + ['--exclude', *excluded()])
     assert rc == 0, \
         'Found %d code style errors / warnings:\n' % len(errors) + \

@@ -90,6 +90,7 @@ PLAN_CACHE_SIZE = 256   # plans kept (least recently used dropped)
 # (the sim restarted, or reset_world).
 WORLD_RESET_JUMP = 0.5
 VANISHED_AFTER = 3.0    # [s of camera watch] a part not handled and not seen has left the cell
+OUTPUT_RADIUS = 0.05    # [m] a part at rest this near the output place was set down there
 # Read at configure (the gripper, the parts, the ledger): refused while configured.
 CONFIGURE_TIME = ('parts_dir', 'gripper_file', 'pads', 'ledger_file')
 CLEANUP_REASON = 'feeding cancelled: the executor was cleaned up (lifecycle) before the ' \
@@ -237,6 +238,21 @@ class ExecutorNode(ManagedNode):
         self.ledger = self._open_ledger()
         self._detections = {}          # instance id -> (sim time seen, PartDetection)
         self._feeding = bool(self.get_parameter('feeding').value)
+        # Restarted on a ledger file: the cell goes on as the last run left it (feeding or
+        # not), the part that was in the jaws is released and taken on again, and every part
+        # still open is taken on where the camera finds it at rest (_recover_in_hand,
+        # _recovered_part).
+        restarted = self.ledger.store is not None
+        if restarted and self.ledger.feeding is not None:
+            self._feeding = self.ledger.feeding
+        self.ledger.set_feeding(self._feeding)
+        in_hand = self.ledger.records.get(self.ledger.in_hand) if restarted else None
+        self._in_hand_at_restart = in_hand if in_hand is not None and \
+            in_hand.outcome is None else None
+        self._recovering = {record.instance_id for record in self.ledger.open_parts()} \
+            if restarted else set()
+        if self._in_hand_at_restart is not None:   # (kept in the file until its job ends)
+            self._recovering.discard(in_hand.instance_id)
         self._phase = ExecutorState.IDLE
         self._job = None               # the part being fed (SimpleNamespace)
         # The part last set down at the output, until the camera has seen it there at rest
@@ -748,7 +764,79 @@ class ExecutorNode(ManagedNode):
         p, o = detection.pose.position, detection.pose.orientation
         return np.array([p.x, p.y, p.z]), quaternion_to_matrix([o.x, o.y, o.z, o.w])
 
+    def _new_job(self, record, since):
+        return SimpleNamespace(instance_id=record.instance_id, part_type=record.part_type,
+                               record=record, since=since, plan=None, step=0,
+                               close_command=None, off_belt=False, planning=None,
+                               expected_pose=None, final=False, give_up=None)
+
+    def _recover_in_hand(self, now):
+        """
+        Release the part that was in hand when the last run stopped, and take it on again.
+
+        The jaws may hold it (the camera does not report a held part): they open and the arm
+        goes to the safe point, as after a failed grasp; the part is then planned from where
+        it comes to rest. The interrupted grasp counts as a failed attempt.
+        """
+        record, self._in_hand_at_restart = self._in_hand_at_restart, None
+        self._job = job = self._new_job(record, now)
+        self._phase = ExecutorState.RELEASE
+        self._queue = [('open', self._gripper_model.max_opening, ExecutorState.RELEASE),
+                       ('arm', self._safe_point(), 0.0, self.get_parameter('speed_scale').value,
+                        ExecutorState.RELEASE)]
+        self.get_logger().warning(f'part {record.instance_id} was in hand when the executor '
+                                  f'stopped: releasing it and taking it on again')
+        job.record.attempts += 1
+        self.ledger.update(job.record)
+        if job.record.attempts >= self.get_parameter('max_attempts').value:
+            self._give_up(f'{job.record.attempts} failed attempts; last: interrupted by an '
+                          f'executor restart', Status.GRASP_LOST)
+
+    def _recovered_part(self, now):
+        """
+        Take on a part open at the restart, found at rest off the pick zone; or confirm it fed.
+
+        A part the last run had set down (at the output, or the regrasp spot) has no job that
+        would find it there: at the output in its target it is fed, anywhere else it is taken
+        on from where it lies. Parts in the pick zone come by the usual way.
+        """
+        for instance_id in sorted(self._recovering):
+            seen = self._detections.get(instance_id)
+            record = self.ledger.records.get(instance_id)
+            if record is None or record.outcome is not None:
+                self._recovering.discard(instance_id)
+                continue
+            if seen is None or now - seen[0] >= 1.0 or \
+                    seen[1].stable_pose_id == PartDetection.NOT_AT_REST or \
+                    self._in_pick_zone(seen[1]) or seen[1].part_type not in self._parts:
+                continue
+            self._recovering.discard(instance_id)
+            job = self._new_job(record, seen[0])
+            centre = self._centre(seen[1])
+            at_output = math.hypot(centre[0] - self.get_parameter('place_x').value,
+                                   centre[1] - self.get_parameter('place_y').value) <= \
+                OUTPUT_RADIUS
+            if at_output and self._final_outcome(seen[1]).failure is None:
+                self._job = job
+                self._finish(FED, '')
+                continue
+            self._job = job
+            self._phase = ExecutorState.PLANNING
+            self.get_logger().info(f'part {instance_id}: found at rest after the restart; '
+                                   f'taken on again')
+            return True
+        return False
+
     def _look_for_part(self, now):
+        if self._in_hand_at_restart is not None and \
+                self._in_hand_at_restart.outcome is not None:   # closed meanwhile (a reset)
+            self._in_hand_at_restart = None
+        if self._in_hand_at_restart is not None:
+            if self._arm_joints is not None:     # the release moves the arm
+                self._recover_in_hand(now)
+            return
+        if self._recovering and self._recovered_part(now):
+            return
         wanted = set(self._actions_goals)
         # A part awaiting confirmation may have fallen back into the pick zone (a grasp that
         # slipped): it stays with _check_verifying, which takes the arm back to it.
@@ -769,11 +857,7 @@ class ExecutorNode(ManagedNode):
         # pose, and saves waiting for the next camera frame.
         seen_at = self._detections[detection.instance_id][0]
         since = seen_at if detection.stable_pose_id != PartDetection.NOT_AT_REST else now
-        self._job = SimpleNamespace(instance_id=detection.instance_id,
-                                    part_type=detection.part_type, record=record,
-                                    since=since, plan=None, step=0, close_command=None,
-                                    off_belt=False, planning=None, expected_pose=None,
-                                    final=False, give_up=None)
+        self._job = self._new_job(record, since)
         self._phase = ExecutorState.PLANNING
         self.get_logger().debug(f'part {detection.instance_id}: taken on')
 
@@ -877,6 +961,7 @@ class ExecutorNode(ManagedNode):
         self._job = None
         self._queue = []
         self._waiting = None
+        self.ledger.set_in_hand(None)   # set down and released: found at rest after a restart
 
     def _check_verifying(self, now):
         """
@@ -1077,6 +1162,7 @@ class ExecutorNode(ManagedNode):
             ('arm', motion.retreat_point, carried_yaw, speed, ExecutorState.RELEASE),
         ]
         self._settled_speed = motion.settled_speed
+        self.ledger.set_in_hand(job.instance_id)
         job.expected_pose = goal_pose.id
         job.final = final
         job.record.grasps += 1
@@ -1285,6 +1371,7 @@ class ExecutorNode(ManagedNode):
         self._job = None
         self._queue = []
         self._waiting = None
+        self.ledger.set_in_hand(None)
 
     def _account_vanished(self, now):
         """
@@ -1293,7 +1380,8 @@ class ExecutorNode(ManagedNode):
         A part not handled that the camera has not seen for VANISHED_AFTER s of its watch
         left the cell on the belt.
         """
-        handled = {job.instance_id for job in (self._job, self._verifying) if job is not None}
+        handled = {job.instance_id for job in (self._job, self._verifying,
+                                               self._in_hand_at_restart) if job is not None}
         for record in self.ledger.open_parts():
             if record.instance_id in handled:
                 continue
@@ -1450,8 +1538,10 @@ class ExecutorNode(ManagedNode):
         with self._lock:
             if request.command == FeederControl.Request.START:
                 self._feeding = True
+                self.ledger.set_feeding(True)
             elif request.command == FeederControl.Request.STOP:
                 self._feeding = False
+                self.ledger.set_feeding(False)
             elif request.command == FeederControl.Request.RESET_STATISTICS:
                 self.ledger.reset_statistics()
             else:

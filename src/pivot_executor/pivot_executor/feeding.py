@@ -54,6 +54,23 @@ class FeedingLedger:
     records: Dict[int, PartRecord] = field(default_factory=dict)
     started: Optional[float] = None
     store: Any = field(default=None, repr=False, compare=False)   # a LedgerStore, or None
+    # The cell's state as the last run left it (None: never set): feeding on or off, and the
+    # part whose grasp was under way (in or near the jaws).
+    feeding: Optional[bool] = None
+    in_hand: Optional[int] = None
+
+    def set_feeding(self, feeding: bool):
+        self.feeding = bool(feeding)
+        if self.store is not None:
+            self.store.save_meta('feeding', float(self.feeding))
+
+    def set_in_hand(self, instance_id: Optional[int]):
+        """Note the part whose grasp sequence is under way (None: no part in hand)."""
+        if instance_id == self.in_hand:
+            return
+        self.in_hand = instance_id
+        if self.store is not None:
+            self.store.save_meta('in_hand', instance_id)
 
     def arrive(self, instance_id, part_type, now) -> PartRecord:
         if self.started is None:
@@ -65,6 +82,11 @@ class FeedingLedger:
             if self.store is not None:
                 self.store.save(self.records[instance_id])
         return self.records[instance_id]
+
+    def update(self, record: PartRecord):
+        """Write an open record's counts (grasps, attempts) through to the store."""
+        if self.store is not None:
+            self.store.save(record)
 
     def finish(self, instance_id, outcome, reason, now) -> bool:
         """Record the outcome; False if the part already had one (no double counting)."""

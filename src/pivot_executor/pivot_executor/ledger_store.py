@@ -21,7 +21,9 @@ executor.
 Each record is written when it changes (a part arrives, gets its outcome); a restarted
 executor reads them back, so that a part closed before the restart is not closed twice (the
 sim's latched removed_parts repeats its history to a new subscriber) and the parts still open
-are accounted for by the usual rules.
+are accounted for by the usual rules. The cell's state goes with them: whether it was feeding
+(a restarted executor goes on as it was) and which part was in the jaws (the restarted
+executor releases it and takes it on again).
 """
 
 import sqlite3
@@ -73,9 +75,12 @@ class LedgerStore:
     def load(self) -> FeedingLedger:
         rows = self._run(f'SELECT {", ".join(FIELDS)} FROM parts').fetchall()
         records = {row[0]: PartRecord(*row) for row in rows}
-        started = self._run("SELECT value FROM meta WHERE key = 'started'").fetchone()
-        return FeedingLedger(records=records, started=started[0] if started else None,
-                             store=self)
+        meta = dict(self._run('SELECT key, value FROM meta').fetchall())
+        in_hand = meta.get('in_hand')
+        feeding = meta.get('feeding')
+        return FeedingLedger(records=records, started=meta.get('started'), store=self,
+                             feeding=None if feeding is None else bool(feeding),
+                             in_hand=None if in_hand is None else int(in_hand))
 
     def save(self, record: PartRecord):
         self._run(f'INSERT OR REPLACE INTO parts ({", ".join(FIELDS)}) VALUES '
@@ -83,11 +88,15 @@ class LedgerStore:
                   tuple(getattr(record, name) for name in FIELDS))
 
     def save_started(self, started: Optional[float]):
-        if started is None:
-            self._run("DELETE FROM meta WHERE key = 'started'")
+        self.save_meta('started', started)
+
+    def save_meta(self, key: str, value: Optional[float]):
+        """Keep ``value`` under ``key`` (started, feeding, in_hand); None deletes it."""
+        if value is None:
+            self._run('DELETE FROM meta WHERE key = ?', (key,))
         else:
-            self._run("INSERT OR REPLACE INTO meta (key, value) VALUES ('started', ?)",
-                      (started,))
+            self._run('INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)',
+                      (key, float(value)))
 
     def drop_finished(self):
         self._run('DELETE FROM parts WHERE outcome IS NOT NULL')

@@ -26,6 +26,9 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]
 def test_flake8(monkeypatch):
     # ament_flake8 looks for AMENT_IGNORE markers under the cwd: make it the package's.
     monkeypatch.chdir(PACKAGE_DIR)
+    # One process: flake8's pool forks this process, whose threads (rclpy, BLAS) may hold
+    # locks the children then wait on forever, or crash them.
+    monkeypatch.setattr('multiprocessing.cpu_count', lambda: 1)
     excluded = pending_files(PACKAGE_DIR)
     rc, errors = main_with_errors(
         argv=[str(PACKAGE_DIR)] + (['--exclude', *excluded] if excluded else []))

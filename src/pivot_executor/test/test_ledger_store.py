@@ -88,3 +88,23 @@ def test_the_store_keeps_every_field_of_a_part_record():
     from pivot_executor.feeding import PartRecord
     from pivot_executor.ledger_store import FIELDS
     assert FIELDS == tuple(field.name for field in fields(PartRecord))
+
+
+def test_the_cells_state_survives_a_restart(tmp_path):
+    path = str(tmp_path / 'ledger.sqlite')
+    fresh = open_ledger(path)
+    assert (fresh.feeding, fresh.in_hand) == (None, None)   # never set: the parameters decide
+    fresh.set_feeding(True)
+    record = fresh.arrive(7, 'notched_block', 3.0)
+    fresh.set_in_hand(7)
+    record.attempts = 2
+    fresh.update(record)
+    fresh.store.close()
+    again = open_ledger(path)
+    assert (again.feeding, again.in_hand) == (True, 7)
+    assert again.records[7].attempts == 2 and again.records[7].outcome is None
+    again.set_feeding(False)
+    again.set_in_hand(None)
+    again.store.close()
+    last = open_ledger(path)
+    assert (last.feeding, last.in_hand) == (False, None)

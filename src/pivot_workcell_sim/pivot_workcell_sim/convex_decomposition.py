@@ -30,7 +30,7 @@ a triangle budget are simplified first, so a new part type never stalls the cell
 
 from dataclasses import asdict, dataclass
 import hashlib
-import importlib
+import importlib.util
 import logging
 import json
 import os
@@ -51,6 +51,7 @@ __all__ = ['DecompositionSettings', 'DEFAULT_SETTINGS', 'Decomposition', 'decomp
 _LOG = logging.getLogger(__name__)
 _FORMAT = 1                 # bump when the cache file layout or the pipeline changes
 CONVEX_TOLERANCE = 1e-6     # relative volume difference under which a mesh is its own hull
+WORKER_THREADS = 2          # at most this many OpenMP threads in a decomposition worker
 
 
 @dataclass(frozen=True)
@@ -199,7 +200,10 @@ np.savez(target, *[points for points, _ in pieces])
 
 
 def _coacd_with_time_limit(vertices, triangles, settings):
-    importlib.import_module('coacd')  # fail here, in this process, when it is not installed
+    # Fail here when it is not installed, without loading its library (and its OpenMP runtime)
+    # into this process: only the child, whose time budget is enforced, runs it.
+    if importlib.util.find_spec('coacd') is None:
+        raise ModuleNotFoundError('coacd is not installed (pip install coacd)')
     options = asdict(settings)
     for name in ('max_triangles', 'time_limit', 'fallback_time_limit'):
         options.pop(name)
@@ -239,9 +243,14 @@ def _run_worker(script, arguments, time_limit, name):
 
     Its output is captured: V-HACD prints its usage text and progress.
     """
+    # OpenMP sizes its pool by the CPUs the host shows, not the share a container gets:
+    # spinning threads beyond that share only slow the decomposition (and the cell) down.
+    environment = dict(os.environ)
+    environment.setdefault('OMP_NUM_THREADS', str(min(os.cpu_count() or 1, WORKER_THREADS)))
     try:
         run = subprocess.run([sys.executable, '-c', script] + list(arguments),
-                             capture_output=True, text=True, timeout=time_limit, check=False)
+                             capture_output=True, text=True, timeout=time_limit, check=False,
+                             env=environment)
     except subprocess.TimeoutExpired:
         raise TimeoutError(f'{name} took longer than {time_limit:g} s') from None
     if run.returncode != 0:
