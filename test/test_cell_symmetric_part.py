@@ -73,7 +73,9 @@ def test_a_symmetric_part_is_fed_from_any_equivalent_pose(tmp_path):
     classes = pose_classes_of(parts_dir, 'prism')
     assert classes.class_of[flipped.id] == classes.class_of[target.id]
     # Without the symmetry the flipped face has no plan to the target on these pads.
-    library = PartsLibrary(PlannerSettings(parts_dir, gripper=cell_gripper()))
+    # No request timeout: on a loaded machine the capturing grasps take longer than 30 s.
+    library = PartsLibrary(PlannerSettings(parts_dir, gripper=cell_gripper(),
+                                           request_timeout=None))
     raw = plan_lengths(library.planning_matrix('prism', 0.0, allow_capturing=True))
     assert raw[flipped.id, target.id] == UNREACHABLE
 

@@ -76,21 +76,6 @@ def peer(tmp_path_factory):
     process.wait(timeout=20)
 
 
-@pytest.fixture(scope='module')
-def feed_part_client(peer):
-    """
-    Give one feed_part action client for every goal.
-
-    Not one per test: several clients of one action in a node can take each other's goal
-    responses (their request sequence numbers coincide), and the goal then never hears back.
-    """
-    _, node, _, _ = peer
-    client = ActionClient(node, FeedPart, 'feed_part')
-    assert client.wait_for_server(timeout_sec=TIMEOUT)
-    yield client
-    client.destroy()
-
-
 def _arrived(statistics):
     response = statistics.call(GetStatistics.Request(), timeout_sec=TIMEOUT)
     assert response is not None
@@ -137,23 +122,32 @@ def test_garbage_detections_neither_kill_the_executor_nor_make_parts(peer):
     assert 'detection frame dropped: 2000 detections' in text
 
 
-@pytest.mark.parametrize('goal, named', [
+BAD_GOALS = [
     (FeedPart.Goal(instance_id=50, part_type='notched_block', target_pose_id=99),
      'target_pose_id'),
     (FeedPart.Goal(instance_id=50, part_type='notched_block', target_yaw=math.nan),
      'target_yaw'),
     (FeedPart.Goal(instance_id=50, part_type='no_such_part'), 'part_type: unknown part type'),
-])
-def test_feed_part_goal_with_a_bad_target_is_rejected(peer, feed_part_client, goal, named):
-    process, _, _, log = peer
-    client = feed_part_client
-    future = client.send_goal_async(goal)
-    deadline = time.monotonic() + TIMEOUT
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert future.done() and not future.result().accepted
-    assert process.poll() is None
-    time.sleep(0.3)
-    assert 'feed_part goal for part 50 rejected: ' in log.read_text()
-    assert named in log.read_text()
-    client.destroy()
+]
+
+
+def test_feed_part_goals_with_a_bad_target_are_rejected(peer):
+    # One action client, its goals one after the other: several clients of one action in a
+    # process took each other's goal responses here (a goal then never heard back).
+    process, node, _, log = peer
+    client = ActionClient(node, FeedPart, 'feed_part')
+    try:
+        assert client.wait_for_server(timeout_sec=TIMEOUT)
+        for goal, named in BAD_GOALS:
+            future = client.send_goal_async(goal)
+            deadline = time.monotonic() + TIMEOUT
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert future.done(), f'no answer to the goal with a bad {named}'
+            assert not future.result().accepted, f'the goal with a bad {named} was accepted'
+            assert process.poll() is None
+            time.sleep(0.3)
+            text = log.read_text()
+            assert 'feed_part goal for part 50 rejected: ' in text and named in text
+    finally:
+        client.destroy()
