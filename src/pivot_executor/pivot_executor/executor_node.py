@@ -193,7 +193,8 @@ class ExecutorNode(ManagedNode):
             description="SQLite file of the ledger (every part's outcome, the statistics), "
                         "read at configure so that they survive a restart; '' = memory only"))
         self.declare_parameter('feeding', False, ParameterDescriptor(
-            description='start feeding at once (else wait for feeder_control START)'))
+            description='start feeding at once (else wait for feeder_control START); on a '
+                        'ledger_file that has kept a feeding state, that state instead'))
         self.declare_parameter('gripper_file', default_gripper_file(), ParameterDescriptor(
             description='the gripper description YAML (jaws, pads, squeeze limits, bearings)'))
         self.declare_parameter('pads', '', ParameterDescriptor(

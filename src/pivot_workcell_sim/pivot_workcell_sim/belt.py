@@ -22,13 +22,15 @@ carried at exactly the belt speed while the belt itself never moves.
 """
 
 from dataclasses import dataclass
+import math
+from typing import Optional
 
 import numpy as np
 import pybullet
 
 from .part_body import hull_shape
 
-__all__ = ['BeltConfig', 'Belt', 'SAT_FEATURES']
+__all__ = ['BeltConfig', 'Belt', 'BeltWatchdog', 'SAT_FEATURES']
 
 SAT_FEATURES = 4096   # GEOM_INITIALIZE_SAT_FEATURES, not exported in pybullet 3.2.7
 
@@ -43,6 +45,34 @@ class BeltConfig:
     y_max: float = 0.1
     thickness: float = 0.05       # thick against tunnelling (pybullet.md section 4)
     friction: float = 0.8
+
+
+class BeltWatchdog:
+    """
+    The conveyor drive's command watchdog: no speed command for ``timeout`` s stops the belt.
+
+    As a conveyor's drive controller does with a lost fieldbus master: the cell's controller
+    (the executor) commands the speed at its loop rate, and when it stops commanding (it
+    crashed, restarted, or lost the network), parts must not ride on past the pick zone and
+    off the belt's end unattended. The watchdog is armed by the first command (before it, the
+    initial speed runs, as in a cell without a controller); the next command after a stop
+    runs the belt again. ``timeout`` 0 turns it off. Times are sim time [s].
+    """
+
+    def __init__(self, timeout: float):
+        if not (math.isfinite(timeout) and timeout >= 0.0):
+            raise ValueError(f'belt watchdog timeout must be finite and >= 0, got {timeout}')
+        self.timeout = float(timeout)
+        self.commanded_at: Optional[float] = None   # sim time of the last command
+
+    def command(self, now: float):
+        """Note a speed command received at ``now``."""
+        self.commanded_at = now
+
+    def expired(self, now: float) -> bool:
+        """Tell whether the commands have stopped for longer than the timeout."""
+        return self.timeout > 0.0 and self.commanded_at is not None and \
+            now - self.commanded_at > self.timeout
 
 
 class Belt:

@@ -63,7 +63,7 @@ from pivot_executor.arm_trajectory import JOINT_NAMES as ARM_JOINTS
 from pivot_executor.feeding import REMOVED_PARTS_KEPT
 from pivot_executor.validation import InvalidInput
 
-from .belt import BeltConfig
+from .belt import BeltConfig, BeltWatchdog
 from .command_validation import (gripper_command_problem, spawn_problem, trajectory_arrays,
                                  trajectory_problem)
 from .instance_ids import InstanceIds
@@ -105,6 +105,9 @@ class WorkcellSimNode(ManagedNode):
         number('real_time_factor', 0.0, 0.0, 100.0,
                'sim seconds per wall second; 0 runs as fast as the CPU allows')
         number('belt_speed', 0.05, 0.0, 0.5, 'initial belt speed along +x [m/s]')
+        number('belt_command_timeout', 1.0, 0.0, 60.0, 'the belt stops when no belt_speed '
+               'command has come for this long [s of sim time] (its controller is down), and '
+               'runs again on the next; armed by the first command; 0: never stops by itself')
         number('drop_height', 0.06, 0.0, 0.3, 'height of a spawned part above the belt [m]')
         number('record_period', 0.2, 0.01, 10.0, 'sim time between recorded frames [s]')
         self.declare_parameter('slip_grasps', Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
@@ -189,6 +192,8 @@ class WorkcellSimNode(ManagedNode):
         self._cell = Workcell(WorkcellConfig(belt=BeltConfig()),
                               gui=self.get_parameter('gui').value, gripper=self._gripper_model)
         self._cell.belt.speed = self.get_parameter('belt_speed').value
+        self._belt_watchdog = BeltWatchdog(self.get_parameter('belt_command_timeout').value)
+        self._belt_stopped = False
         self._rng = np.random.default_rng(self.get_parameter('seed').value if seed is None
                                           else seed)
         # Ids of the new world never repeat an earlier world's (sim restarts included).
@@ -214,6 +219,14 @@ class WorkcellSimNode(ManagedNode):
         cell = self._cell
         cell.step()
         now = cell.time
+        self._belt_watchdog.timeout = self.get_parameter('belt_command_timeout').value
+        if self._belt_watchdog.expired(now) and not self._belt_stopped:
+            self.get_logger().warning(
+                f'no belt_speed command for {now - self._belt_watchdog.commanded_at:.1f} s '
+                f'(its controller is down?): the belt stops')
+            self._belt_stopped = True
+        if self._belt_stopped:
+            cell.belt.speed = 0.0
         if self._gripper_command is not None:
             command_id, action, done_at = self._gripper_command
             if action == GripperCommand.CLOSE and not cell.gripper_busy:
@@ -390,7 +403,11 @@ class WorkcellSimNode(ManagedNode):
     def _on_belt_speed(self, message):
         """Set the belt speed [m/s] (0 stops it)."""
         if math.isfinite(message.data) and 0.0 <= message.data <= 0.5:
+            if self._belt_stopped:
+                self.get_logger().info('belt speed commands are back: the belt runs')
+                self._belt_stopped = False
             self._cell.belt.speed = float(message.data)
+            self._belt_watchdog.command(self._cell.time)
         else:
             self.get_logger().warning(f'belt speed {message.data} refused (0..0.5 m/s)')
 

@@ -19,13 +19,14 @@ It carries resting parts at the belt speed without spinning them, and stops them
 stops.
 """
 
+import math
 import os
 
 from ament_index_python.packages import get_package_share_directory
 import numpy as np
 import pytest
 
-from pivot_workcell_sim.belt import BeltConfig
+from pivot_workcell_sim.belt import BeltConfig, BeltWatchdog
 from pivot_workcell_sim.workcell import Workcell, WorkcellConfig
 from pivot_planner.core import load_part, stable_poses
 from pivot_planner.core.orientation import rest_rotation
@@ -88,3 +89,17 @@ def test_same_seed_same_world():
     first, again, other = run(5), run(5), run(6)
     np.testing.assert_array_equal(first, again)
     assert not np.array_equal(first, other)
+
+
+def test_the_watchdog_stops_the_belt_only_after_commands_stop():
+    watchdog = BeltWatchdog(1.0)
+    assert not watchdog.expired(100.0)        # never commanded: the initial speed runs on
+    watchdog.command(2.0)
+    assert not watchdog.expired(3.0)          # within the timeout
+    assert watchdog.expired(3.01)             # the controller went quiet
+    watchdog.command(10.0)                    # and came back
+    assert not watchdog.expired(10.5)
+    assert not BeltWatchdog(0.0).expired(1e9)  # off
+    for bad in (-1.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match='timeout'):
+            BeltWatchdog(bad)
