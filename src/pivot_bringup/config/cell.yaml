@@ -46,7 +46,7 @@
     clock_rate: 120.0                # /clock [Hz of sim time]
     real_time_factor: 0.0            # 0: as fast as the CPU allows
     belt_speed: 0.05                 # initial belt speed [m/s]
-    belt_command_timeout: 1.0        # no belt_speed command this long [s]: the belt stops
+    belt_command_timeout: 2.0        # no belt_speed command this long [s]: the belt stops
     drop_height: 0.06                # spawned parts start this high above the belt [m]
     record_period: 0.2               # sim time between frames [s]
     slip_friction: 0.05              # pad friction of a slipping grasp (slip_grasps) [1]

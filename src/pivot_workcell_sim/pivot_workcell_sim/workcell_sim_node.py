@@ -105,7 +105,7 @@ class WorkcellSimNode(ManagedNode):
         number('real_time_factor', 0.0, 0.0, 100.0,
                'sim seconds per wall second; 0 runs as fast as the CPU allows')
         number('belt_speed', 0.05, 0.0, 0.5, 'initial belt speed along +x [m/s]')
-        number('belt_command_timeout', 1.0, 0.0, 60.0, 'the belt stops when no belt_speed '
+        number('belt_command_timeout', 2.0, 0.0, 60.0, 'the belt stops when no belt_speed '
                'command has come for this long [s of sim time] (its controller is down), and '
                'runs again on the next; armed by the first command; 0: never stops by itself')
         number('drop_height', 0.06, 0.0, 0.3, 'height of a spawned part above the belt [m]')
