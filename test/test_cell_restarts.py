@@ -19,7 +19,9 @@ A cell (sim, sensor, executor; no planner) through restarts of its other process
   again when detections return (it once ran on, and parts passed the belt end unseen);
 - the world reset (as a restarted sim does): the executor closes the open job with that
   reason, and the new world's parts get new ids; a part the executor has not yet seen gets
-  its outcome from the sim's removed_parts event.
+  its outcome from the sim's removed_parts event;
+- the sim killed and restarted: a part of the lost world that no other process had seen gets
+  its outcome from the restarted sim (its world journal).
 """
 
 import threading
@@ -181,3 +183,25 @@ def test_a_reset_world_gives_each_unseen_part_its_outcome(cell):
     assert len(events) == 1
     assert events[0].outcome == FeederEvent.RECIRCULATED
     assert 'world reset' in events[0].reason.message
+
+
+def test_a_killed_sim_gives_each_part_of_its_lost_world_an_outcome(cell):
+    cell, watcher, _ = cell
+    # A part the camera has not seen (upstream, as above) when the sim is killed: only the
+    # sim knew of it; the restarted sim reads its world journal and reports it (once lost).
+    watcher.wait(lambda: watcher.phase is not None and
+                 watcher.node.count_subscribers(f'{NAMESPACE}/removed_parts') > 0,
+                 'the executor is not up')
+    part = watcher.call(SpawnPart, 'spawn_part', part_type='notched_block',
+                        pose=Pose(position=Point(x=-0.25, y=0.0)),
+                        random_orientation=True).instance_id
+    watcher.wait(lambda: part in watcher.states, 'the part never appeared')
+    cell.processes['sim'].kill()            # no clean-up: as a crash
+    cell.processes['sim'].wait(timeout=20)
+    cell.start('sim', parameters=['real_time_factor:=1.0', 'belt_speed:=0.0'])
+    watcher.wait(lambda: any(e.instance_id == part for e in watcher.events),
+                 'no event for the part of the killed sim\'s world')
+    time.sleep(1.0)                         # no second one
+    events = [e for e in watcher.events if e.instance_id == part]
+    assert len(events) == 1 and events[0].outcome == FeederEvent.RECIRCULATED
+    assert 'the sim restarted' in events[0].reason.message

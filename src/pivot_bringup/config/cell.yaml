@@ -42,6 +42,7 @@
     seed: 0                          # random drop orientations
     gui: false                       # PyBullet GUI instead of headless
     record_dir: ""                   # PNG frames of the run go here ('' = none)
+    world_journal: ""                # SQLite file of the parts in the world (a restart reports the lost ones); the wheel launcher sets one per cell
     state_rate: 50.0                 # joint_states and part_states [Hz of sim time]
     clock_rate: 120.0                # /clock [Hz of sim time]
     real_time_factor: 0.0            # 0: as fast as the CPU allows

@@ -69,6 +69,11 @@ class Cell:
         self.log_dir = log_dir
         self.processes = {}
         os.makedirs(log_dir, exist_ok=True)
+        # The sim's world journal (workcell_sim world_journal): a restarted sim gives the
+        # parts of the world it lost their outcome. A new cell is a new world.
+        self.world_journal = os.path.join(log_dir, 'world_journal.sqlite')
+        if os.path.exists(self.world_journal):
+            os.remove(self.world_journal)
         extra = {'planner': planner, 'sim': sim, 'sensor': sensor, 'executor': executor}
         for role in ROLES:
             if role in roles:
@@ -85,6 +90,8 @@ class Cell:
                              params_file=self.params_file, remap=self.remap)
         arguments = [executable(launch.description.package, launch.description.executable),
                      *launch.ros_arguments()]
+        if role == 'sim' and not any(p.startswith('world_journal:=') for p in parameters):
+            arguments += ['-p', f'world_journal:={self.world_journal}']
         for parameter in parameters:
             arguments += ['-p', parameter]
         return arguments

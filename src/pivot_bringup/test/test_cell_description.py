@@ -98,8 +98,10 @@ def test_wheel_launcher_passes_the_file_then_the_overrides(tmp_path, monkeypatch
     params = tmp_path / 'mine.yaml'
     params.write_text(open(SOURCE_FILE, encoding='utf-8').read())
     cell = cell_launcher.Cell.__new__(cell_launcher.Cell)
+    journal = str(tmp_path / 'world_journal.sqlite')
     cell.__dict__.update(namespace='/c1', pads='9mm', remap={'a': '/b'},
-                         parts_dir=str(tmp_path), params_file=str(params))
+                         parts_dir=str(tmp_path), params_file=str(params),
+                         world_journal=journal)
     for node in NODES:
         command = cell.command(node.role, ['seed:=3'])
         assert command[0] == f'/p/{node.package}/lib/{node.package}/{node.executable}'
@@ -110,7 +112,8 @@ def test_wheel_launcher_passes_the_file_then_the_overrides(tmp_path, monkeypatch
         flags = [i for i, a in enumerate(command) if a == '-p']
         assert flags and min(flags) > file_at    # -p after the file: they win
         overrides = [command[i + 1] for i in flags]
-        expected = [f'parts_dir:={tmp_path}'] + (['pads:=9mm'] if node.gets_pads else [])
+        expected = [f'parts_dir:={tmp_path}'] + (['pads:=9mm'] if node.gets_pads else []) + \
+            ([f'world_journal:={journal}'] if node.role == 'sim' else [])
         assert overrides == expected + ['seed:=3'], node.role
 
 

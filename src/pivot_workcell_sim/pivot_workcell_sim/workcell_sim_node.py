@@ -68,12 +68,13 @@ from .command_validation import (gripper_command_problem, spawn_problem, traject
                                  trajectory_problem)
 from .instance_ids import InstanceIds
 from .workcell import Workcell, WorkcellConfig
+from .world_journal import WorldJournal, WorldJournalError
 
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
 OPEN_TIMEOUT = 0.5         # the jaws not at the commanded opening by then: blocked [s]
 PAUSED_SPIN = 0.05         # [s of wall time] the longest wait for a callback while not active
 # Read at configure (the world is built from them): refused while configured.
-CONFIGURE_TIME = ('parts_dir', 'gripper_file', 'pads', 'gui')
+CONFIGURE_TIME = ('parts_dir', 'gripper_file', 'pads', 'gui', 'world_journal')
 RESET_ACK_WAIT = 2.0       # reset_world waits this long for its parts' events to be taken [s]
 
 
@@ -97,6 +98,10 @@ class WorkcellSimNode(ManagedNode):
             description='seed of the random drop orientations'))
         self.declare_parameter('gui', False, ParameterDescriptor(
             description='open the PyBullet GUI instead of running headless'))
+        self.declare_parameter('world_journal', '', ParameterDescriptor(
+            description="SQLite file of the parts in the world, read at configure: the parts a "
+                        "killed sim's world held get their outcome (removed_parts) from the "
+                        "restarted one; '' = none"))
         self.declare_parameter('record_dir', '', ParameterDescriptor(
             description="write PNG frames of the run into this directory ('' = none)"))
         number('state_rate', 50.0, 1.0, 240.0, 'rate of joint_states and part_states [Hz]')
@@ -120,6 +125,7 @@ class WorkcellSimNode(ManagedNode):
         self._cell = None
         self._ids = None
         self._pace = None
+        self._journal = None           # a WorldJournal, while configured with a world_journal
         publish_diagnostics(self, self.managed_health(self._health, self._paused_values))
         self.start_managed()
 
@@ -152,6 +158,7 @@ class WorkcellSimNode(ManagedNode):
         # runs far faster than the executor starts), and it must still get its outcome.
         self._removed = self.create_publisher(FeederEvent, 'removed_parts',
                                               latched_qos(REMOVED_PARTS_KEPT))
+        self._open_journal()
         # As ros2_control's JointTrajectoryController named arm_controller (~/joint_trajectory).
         self.create_subscription(JointTrajectory, 'arm_controller/joint_trajectory',
                                  self._on_trajectory, 10)
@@ -171,6 +178,9 @@ class WorkcellSimNode(ManagedNode):
         if self._cell is not None:
             self._cell.close()
         self._cell = None
+        if self._journal is not None:
+            self._journal.close()
+            self._journal = None
         self._definitions = {}
 
     def _paused_values(self):
@@ -202,6 +212,46 @@ class WorkcellSimNode(ManagedNode):
         self._gripper_command = None   # (command_id, action, done time)
         self._steps_since_state = 0
         self._steps_since_clock = 0
+
+    def _open_journal(self):
+        """
+        Open the world journal and give the parts a killed run's world held their outcome.
+
+        Those parts went with that world; an unreadable journal is reported and not used.
+        """
+        path = self.get_parameter('world_journal').value
+        if not path:
+            return
+        try:
+            self._journal = WorldJournal(os.path.expanduser(path))
+            lost = self._journal.parts()
+            for instance_id, part_type in lost:
+                self._publish_removed(instance_id, part_type, 'the sim restarted: the part '
+                                      'was lost with its world')
+            self._journal.clear()
+        except WorldJournalError as error:
+            self.get_logger().error(f'{error}; running without a world journal')
+            self._journal = None
+            return
+        if lost:
+            self.get_logger().warning(f'{len(lost)} parts of the last run\'s world sent to '
+                                      f'recirculation (the sim restarted)')
+
+    def _journal_do(self, operation, *arguments):
+        """Write to the journal; a failing write is reported, the world goes on."""
+        if self._journal is None:
+            return
+        try:
+            getattr(self._journal, operation)(*arguments)
+        except WorldJournalError as error:
+            self.get_logger().error(f'{error}', throttle_duration_sec=10.0)
+
+    def _publish_removed(self, instance_id, part_type, reason):
+        event = FeederEvent(instance_id=instance_id, part_type=part_type,
+                            outcome=FeederEvent.RECIRCULATED,
+                            reason=Status(code=Status.NO_DETECTION, message=reason))
+        event.header.stamp = self._now()
+        self._removed.publish(event)
 
     def _definition(self, part_type):
         if part_type not in self._definitions:
@@ -249,12 +299,9 @@ class WorkcellSimNode(ManagedNode):
             if cell.belt.past_end(centre) or centre[2] < -0.2:
                 part_type = cell.parts[instance_id][0]
                 cell.remove_part(instance_id)
+                self._journal_do('remove', instance_id)
                 reason = 'passed the belt end' if centre[2] >= -0.2 else 'fell off the belt'
-                event = FeederEvent(instance_id=instance_id, part_type=part_type,
-                                    outcome=FeederEvent.RECIRCULATED,
-                                    reason=Status(code=Status.NO_DETECTION, message=reason))
-                event.header.stamp = self._now()
-                self._removed.publish(event)
+                self._publish_removed(instance_id, part_type, reason)
                 self.get_logger().info(f'part {instance_id} went to recirculation: {reason}')
         self._steps_since_clock += 1
         if self._steps_since_clock * cell.config.time_step >= \
@@ -434,6 +481,7 @@ class WorkcellSimNode(ManagedNode):
             instance_id = self._ids.next()
             self._cell.add_part(instance_id, request.part_type, part, definition.density,
                                 definition.mu, centre - rotation @ part.com, rotation)
+            self._journal_do('add', instance_id, request.part_type)
             response.instance_id = instance_id
             response.status = Status(code=Status.SUCCESS, message=f'part {instance_id}')
         except InvalidInput as error:
@@ -452,6 +500,7 @@ class WorkcellSimNode(ManagedNode):
                                      message=f'no part {request.instance_id} in the world')
         else:
             self._cell.remove_part(request.instance_id)
+            self._journal_do('remove', request.instance_id)
             response.status = Status(code=Status.SUCCESS, message='removed')
         return response
 
@@ -462,12 +511,8 @@ class WorkcellSimNode(ManagedNode):
             # history before it is dropped: a part the executor had not yet seen would
             # otherwise vanish with no outcome (the fault benchmark lost one so).
             for instance_id, (part_type, _) in list(self._cell.parts.items()):
-                event = FeederEvent(instance_id=instance_id, part_type=part_type,
-                                    outcome=FeederEvent.RECIRCULATED,
-                                    reason=Status(code=Status.NO_DETECTION,
-                                                  message='world reset: removed from the sim'))
-                event.header.stamp = self._now()
-                self._removed.publish(event)
+                self._publish_removed(instance_id, part_type, 'world reset: removed from the sim')
+            self._journal_do('clear')
             if self._cell.parts:
                 self._removed.wait_for_all_acked(Duration(seconds=RESET_ACK_WAIT))
             self._build_world(seed=request.seed)
