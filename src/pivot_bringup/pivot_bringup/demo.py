@@ -151,8 +151,9 @@ def fed_pose_errors(parts_dir, events, truth, target_yaws=None):
 
     Return {instance: FedPoseError}.
 
-    ``truth`` maps instance ids to their last PartState; ``target_yaws`` maps part types to
-    the target yaw [rad] they were fed to (default: each part definition's).
+    ``truth`` maps instance ids to their PartState at their outcome (as DemoRun keeps it);
+    ``target_yaws`` maps part types to the target yaw [rad] they were fed to (default: each
+    part definition's).
     """
     target_yaws = dict(target_yaws or {})
     parts = {}
@@ -241,9 +242,13 @@ class DemoRun:
             self.events.setdefault(event.instance_id, (self.sim_time, event))
 
     def _on_truth(self, message):
+        # A part's ground truth is kept as it was at its outcome event: a fed part is judged
+        # where it was when the executor declared it fed (assembly takes it then), not after a
+        # later part's set-down may have nudged it before the sim took it out.
         with self.lock:
             for state in message.parts:
-                self.truth[state.instance_id] = state
+                if state.instance_id not in self.events:
+                    self.truth[state.instance_id] = state
 
     def _on_clock(self, message):
         with self.lock:
