@@ -163,11 +163,13 @@ def test_a_reset_world_closes_the_open_job_with_the_reason(cell):
     watcher.wait(lambda: watcher.phase.active_instance_id == new, 'the new part was not taken on')
 
 
-def test_a_reset_world_gives_each_unseen_part_its_outcome(cell):
-    cell, watcher, _ = cell
-    # At the belt's upstream end (x = -0.3), far from the camera (its view starts at x = 0.2):
-    # the executor has not seen it when the world is reset, and the sim's event is all it
-    # gets (it once had none). Dropped beyond the end, at -0.45, it fell off the belt.
+def _unseen_part(watcher):
+    """
+    Spawn a part the executor has not seen; return its id.
+
+    At the belt's upstream end (x = -0.3), far from the camera (its view starts at x = 0.2).
+    Dropped beyond the end, at -0.45, it fell off the belt.
+    """
     watcher.wait(lambda: watcher.phase is not None and
                  watcher.node.count_subscribers(f'{NAMESPACE}/removed_parts') > 0,
                  'the executor is not up')
@@ -176,6 +178,14 @@ def test_a_reset_world_gives_each_unseen_part_its_outcome(cell):
                         random_orientation=True).instance_id
     watcher.wait(lambda: part in watcher.states, 'the part never appeared')
     assert watcher.x(part) < 0.1
+    return part
+
+
+def test_a_reset_world_gives_each_unseen_part_its_outcome(cell):
+    cell, watcher, _ = cell
+    # The executor has not seen it when the world is reset, and the sim's event is all it
+    # gets (it once had none).
+    part = _unseen_part(watcher)
     assert watcher.call(ResetWorld, 'reset_world', seed=3).status.code == Status.SUCCESS
     watcher.wait(lambda: any(e.instance_id == part for e in watcher.events),
                  'no event for the unseen part of the old world')
@@ -187,15 +197,9 @@ def test_a_reset_world_gives_each_unseen_part_its_outcome(cell):
 
 def test_a_killed_sim_gives_each_part_of_its_lost_world_an_outcome(cell):
     cell, watcher, _ = cell
-    # A part the camera has not seen (upstream, as above) when the sim is killed: only the
-    # sim knew of it; the restarted sim reads its world journal and reports it (once lost).
-    watcher.wait(lambda: watcher.phase is not None and
-                 watcher.node.count_subscribers(f'{NAMESPACE}/removed_parts') > 0,
-                 'the executor is not up')
-    part = watcher.call(SpawnPart, 'spawn_part', part_type='notched_block',
-                        pose=Pose(position=Point(x=-0.25, y=0.0)),
-                        random_orientation=True).instance_id
-    watcher.wait(lambda: part in watcher.states, 'the part never appeared')
+    # A part the camera has not seen when the sim is killed: only the sim knew of it; the
+    # restarted sim reads its world journal and reports it (once lost).
+    part = _unseen_part(watcher)
     cell.processes['sim'].kill()            # no clean-up: as a crash
     cell.processes['sim'].wait(timeout=20)
     cell.start('sim', parameters=['real_time_factor:=1.0', 'belt_speed:=0.0'])
