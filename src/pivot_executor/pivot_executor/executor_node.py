@@ -243,15 +243,15 @@ class ExecutorNode(ManagedNode):
         # not), the part that was in the jaws is released and taken on again, and every part
         # still open is taken on where the camera finds it at rest (_recover_in_hand,
         # _recovered_part).
-        restarted = self.ledger.store is not None
-        if restarted and self.ledger.feeding is not None:
+        kept = self.ledger.store is not None    # a ledger file: what the last run left
+        if kept and self.ledger.feeding is not None:
             self._feeding = self.ledger.feeding
         self.ledger.set_feeding(self._feeding)
-        in_hand = self.ledger.records.get(self.ledger.in_hand) if restarted else None
+        in_hand = self.ledger.records.get(self.ledger.in_hand) if kept else None
         self._in_hand_at_restart = in_hand if in_hand is not None and \
             in_hand.outcome is None else None
         self._recovering = {record.instance_id for record in self.ledger.open_parts()} \
-            if restarted else set()
+            if kept else set()
         if self._in_hand_at_restart is not None:   # (kept in the file until its job ends)
             self._recovering.discard(in_hand.instance_id)
         self._phase = ExecutorState.IDLE
@@ -780,18 +780,11 @@ class ExecutorNode(ManagedNode):
         it comes to rest. The interrupted grasp counts as a failed attempt.
         """
         record, self._in_hand_at_restart = self._in_hand_at_restart, None
-        self._job = job = self._new_job(record, now)
+        self._job = self._new_job(record, now)
         self._phase = ExecutorState.RELEASE
-        self._queue = [('open', self._gripper_model.max_opening, ExecutorState.RELEASE),
-                       ('arm', self._safe_point(), 0.0, self.get_parameter('speed_scale').value,
-                        ExecutorState.RELEASE)]
         self.get_logger().warning(f'part {record.instance_id} was in hand when the executor '
                                   f'stopped: releasing it and taking it on again')
-        job.record.attempts += 1
-        self.ledger.update(job.record)
-        if job.record.attempts >= self.get_parameter('max_attempts').value:
-            self._give_up(f'{job.record.attempts} failed attempts; last: interrupted by an '
-                          f'executor restart', Status.GRASP_LOST)
+        self._grasp_failed('grasp interrupted by an executor restart', release=True)
 
     def _recovered_part(self, now):
         """
@@ -1301,18 +1294,22 @@ class ExecutorNode(ManagedNode):
         self._arm_motion = SimpleNamespace(key=key, goal=trajectory.goal,
                                            duration=trajectory.duration, sent=self._now())
 
-    def _grasp_failed(self, reason, replan=True):
-        """Count a failed attempt; re-plan from the next detection, or recirculate."""
+    def _grasp_failed(self, reason, replan=True, release=None):
+        """
+        Count a failed attempt; re-plan from the next detection, or recirculate.
+
+        ``release``: open the jaws and take the arm clear first (default: if the grasp
+        sequence was under way).
+        """
         job = self._job
         job.record.attempts += 1
+        self.ledger.update(job.record)
         self.get_logger().warning(f'part {job.instance_id}: {reason} '
                                   f'(attempt {job.record.attempts})')
-        self._queue = [('open', self._gripper_model.max_opening, ExecutorState.RELEASE)] \
-            if self._queue else []
-        if self._queue:
-            self._queue.append(('arm', self._safe_point(), 0.0,
-                                self.get_parameter('speed_scale').value,
-                                ExecutorState.RELEASE))
+        release = bool(self._queue) if release is None else release
+        self._queue = [('open', self._gripper_model.max_opening, ExecutorState.RELEASE),
+                       ('arm', self._safe_point(), 0.0, self.get_parameter('speed_scale').value,
+                        ExecutorState.RELEASE)] if release else []
         job.plan, job.expected_pose, job.step, job.final = None, None, 0, False
         job.off_belt = False   # until it is seen again: it may have fallen back on the belt
         job.since = self._now()
