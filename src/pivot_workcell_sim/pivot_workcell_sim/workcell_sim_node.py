@@ -203,7 +203,6 @@ class WorkcellSimNode(ManagedNode):
                               gui=self.get_parameter('gui').value, gripper=self._gripper_model)
         self._cell.belt.speed = self.get_parameter('belt_speed').value
         self._belt_watchdog = BeltWatchdog(self.get_parameter('belt_command_timeout').value)
-        self._belt_stopped = False
         self._rng = np.random.default_rng(self.get_parameter('seed').value if seed is None
                                           else seed)
         # Ids of the new world never repeat an earlier world's (sim restarts included).
@@ -269,13 +268,10 @@ class WorkcellSimNode(ManagedNode):
         cell = self._cell
         cell.step()
         now = cell.time
-        self._belt_watchdog.timeout = self.get_parameter('belt_command_timeout').value
-        if self._belt_watchdog.expired(now) and not self._belt_stopped:
+        if self._belt_watchdog.expired(now) and cell.belt.speed != 0.0:
             self.get_logger().warning(
                 f'no belt_speed command for {now - self._belt_watchdog.commanded_at:.1f} s '
                 f'(its controller is down?): the belt stops')
-            self._belt_stopped = True
-        if self._belt_stopped:
             cell.belt.speed = 0.0
         if self._gripper_command is not None:
             command_id, action, done_at = self._gripper_command
@@ -450,11 +446,13 @@ class WorkcellSimNode(ManagedNode):
     def _on_belt_speed(self, message):
         """Set the belt speed [m/s] (0 stops it)."""
         if math.isfinite(message.data) and 0.0 <= message.data <= 0.5:
-            if self._belt_stopped:
+            watchdog = self._belt_watchdog
+            if watchdog.expired(self._cell.time):
                 self.get_logger().info('belt speed commands are back: the belt runs')
-                self._belt_stopped = False
             self._cell.belt.speed = float(message.data)
-            self._belt_watchdog.command(self._cell.time)
+            # Read here, at the command rate, rather than at every physics step.
+            watchdog.timeout = self.get_parameter('belt_command_timeout').value
+            watchdog.command(self._cell.time)
         else:
             self.get_logger().warning(f'belt speed {message.data} refused (0..0.5 m/s)')
 
