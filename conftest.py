@@ -28,6 +28,8 @@ cell's processes inherit the id through the environment, not the lock).
 
 import fcntl
 import os
+import sys
+import threading
 
 import pytest
 
@@ -117,10 +119,40 @@ def pytest_report_header(config):
         f'ROS_DOMAIN_ID={domain_id} (locked: {LOCK_FILE.format(domain_id)})'
 
 
+def pytest_sessionfinish(session, exitstatus):
+    """Keep the exit status for pytest_unconfigure."""
+    _held['exitstatus'] = int(exitstatus)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Name any thread the tests left running (a spinner a test's teardown did not join)."""
+    leftover = [thread for thread in threading.enumerate()
+                if thread is not threading.main_thread() and thread.is_alive()]
+    for thread in leftover:
+        terminalreporter.write_line(
+            f'[conftest] thread still running at the end of the session: {thread.name} '
+            f'({getattr(thread, "_target", None)!r})')
+
+
+@pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
+    """
+    Release the domain's lock; in the controlling process, end without C++ static destructors.
+
+    A process that has made DDS participants can abort in its C++ static destructors at
+    interpreter exit ("terminate called without an active exception", ros2/rclpy#1484) when a
+    daemon thread still waits in an rclpy wait set or a participant was never deleted: after
+    every test had passed, CI once got exit code 134 that way. Once pytest has reported, the
+    process ends with os._exit and pytest's own exit status. xdist workers return normally:
+    their report still has to reach the controller.
+    """
     handle = _held.pop('handle', None)
     if handle is not None:
         handle.close()     # releases the flock
+    if 'exitstatus' in _held and not hasattr(config, 'workerinput'):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_held['exitstatus'])
 
 
 @pytest.fixture(scope='session', autouse=True)
