@@ -127,7 +127,10 @@ def pytest_sessionfinish(session, exitstatus):
 def pytest_terminal_summary(terminalreporter):
     """Name any thread the tests left running (a spinner a test's teardown did not join)."""
     leftover = [thread for thread in threading.enumerate()
-                if thread is not threading.main_thread() and thread.is_alive()]
+                if thread is not threading.main_thread() and thread.is_alive() and
+                # pytest-rerunfailures' own server thread
+                not type(getattr(getattr(thread, '_target', None), '__self__', None)
+                         ).__module__.startswith('pytest_rerunfailures')]
     for thread in leftover:
         terminalreporter.write_line(
             f'[conftest] thread still running at the end of the session: {thread.name} '

@@ -63,12 +63,13 @@ def test_executor_callbacks_and_services_catch_their_errors():
     try:
         def broken(*_):
             raise RuntimeError('broken on purpose')
-        node._drive = broken
+        node.machine.tick = broken
         node._tick()                       # caught: the parts in hand end, nothing raises
         node._publish_state = broken
         node._tick()
-        node._detections = None            # the statistics service trips over it ...
-        node.ledger.records = None
+        node.machine.take_commands = broken   # the commands' dispatch fails: logged
+        node._tick()
+        node.ledger.records = None         # the statistics service trips over it ...
         response = node._get_statistics(GetStatistics.Request(), GetStatistics.Response())
         # ... and still answers, with the error.
         assert response.status.code == Status.FEEDER_INTERNAL_ERROR

@@ -73,7 +73,10 @@ def test_a_part_off_the_target_yaw_is_turned_by_transfers_and_fed(tmp_path):
     library = [f'parts_dir:={parts_dir}']
     log_dir = tmp_path / 'logs'
     cell = Cell('/yaw_fix', str(log_dir), planner=library, sensor=library,
-                sim=library + ['drop_height:=0.003'],
+                # The belt runs only as the executor commands it: at the sim's initial
+                # speed it could carry the plate off before the executor's belt commands
+                # reach the sim (on a loaded machine, seen once).
+                sim=library + ['drop_height:=0.003', 'belt_speed:=0.0'],
                 executor=library + [f'yaw_tolerance:={YAW_TOLERANCE}'])
     context = rclpy.Context()
     rclpy.init(context=context)

@@ -20,7 +20,11 @@ node written here that does what ros2_control's JointTrajectoryController named 
 does for the executor: it takes trajectory_msgs/JointTrajectory on
 arm_controller/joint_trajectory, replays it kinematically (linear interpolation against its
 own /clock) into joint_states, and answers gripper commands; a camera stand-in shows one part
-at rest in the pick zone. The real planner plans its reorientation.
+at rest in the pick zone. The real planner plans its reorientation. The camera stand-in does
+not see the part while the jaws hold it; after each release it sees it at rest under the jaws
+(forward kinematics of the arm's setpoint) on the pose the plan's step leaves it on, and after
+the last one in the target pose at the target yaw (a kinematic world: the physics of the swing
+is the sim's tests' subject). The executor must then give the part its one FED event.
 
 The executor's trajectories must respect the arm's joint position, velocity and acceleration
 limits (kinematics.ScaraGeometry), start where the arm is, and end where the grasp needs the
@@ -45,8 +49,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from pivot_bringup.cell_launcher import Cell
 from pivot_executor.kinematics import ScaraGeometry
-from pivot_msgs.msg import (GripperCommand, MotionStatus, PartDetection, PartDetectionArray,
-                            Status)
+from pivot_msgs.msg import (FeederEvent, GripperCommand, MotionStatus, PartDetection,
+                            PartDetectionArray, Status)
 from pivot_msgs.srv import PlanReorientation
 from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, rest_rotation
@@ -81,7 +85,9 @@ def _tool(joints):
 class StandInController:
     """The arm controller, gripper and camera of a cell, kinematic, on its own sim time."""
 
-    def __init__(self, detection):
+    def __init__(self, detection, library, definition):
+        self.library, self.definition = library, definition
+        self.set_downs = []            # the poses the plan's set-downs leave the part on
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('stand_in_controller', namespace=NAMESPACE,
@@ -92,8 +98,11 @@ class StandInController:
         self.replay = None             # (start, times, positions)
         self.trajectories = []         # (receipt sim time, JointTrajectory, joints at receipt)
         self.gripper_commands = []
-        self.detection = detection
+        self.detection = None          # shown once the plan is known (show)
+        self.first_detection = detection
         self.held = False
+        self.events = []
+        self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 10)
         self.clock = self.node.create_publisher(Clock, f'{NAMESPACE}/clock', 10)
         self.joints = self.node.create_publisher(JointState, 'joint_states', 10)
         self.status = self.node.create_publisher(MotionStatus, 'motion_status', 10)
@@ -128,12 +137,37 @@ class StandInController:
             self.gripper_commands.append(command)
             if command.action == GripperCommand.CLOSE:
                 self.held = True
+            elif self.held:            # the release of a set-down
+                self.held = False
+                self.detection = self.set_down(self.set_downs.pop(0), not self.set_downs)
             reply = MotionStatus(source=MotionStatus.GRIPPER, command_id=command.command_id,
                                  done=True, status=Status(code=Status.SUCCESS, message='done'),
                                  grasped_instance_id=INSTANCE
                                  if command.action == GripperCommand.CLOSE else 0)
             reply.header.stamp = self.stamp()
         self.status.publish(reply)
+
+    def show(self, plan):
+        """Show the part at rest in the pick zone; its set-downs follow ``plan``'s steps."""
+        with self.lock:
+            self.set_downs = [step.pose_after for step in plan.plan.steps] or \
+                [self.definition.default_target_pose]
+            self.detection = self.first_detection
+
+    def set_down(self, pose_id, last):
+        """Return the detection of the part at rest under the jaws on ``pose_id``."""
+        yaw = self.definition.default_target_yaw if last else 0.0
+        rotation = rest_rotation(self.library.poses[pose_id].normal, yaw)
+        model = self.library.model
+        centre, _ = _tool(self.setpoint)
+        low = float((model.vertices @ rotation.T)[:, 2].min())
+        com = rotation @ model.com
+        x, y, z, w = matrix_to_quaternion(rotation)
+        return PartDetection(instance_id=INSTANCE, part_type=PART, stable_pose_id=pose_id,
+                             confidence=1.0,
+                             pose=Pose(position=Point(x=centre[0] - com[0],
+                                                      y=centre[1] - com[1], z=-low),
+                                       orientation=Quaternion(x=x, y=y, z=z, w=w)))
 
     def stamp(self):
         nanoseconds = self.steps * STEP_NS
@@ -188,25 +222,19 @@ def _resting_detection():
                               pose=Pose(position=Point(x=position[0], y=position[1],
                                                        z=position[2]),
                                         orientation=Quaternion(x=x, y=y, z=z, w=w)))
-    return detection, definition, position, rotation
+    return detection, definition, library, position, rotation
 
 
 @pytest.fixture(scope='module')
 def fed_through_stand_in(tmp_path_factory):
-    detection, definition, position, rotation = _resting_detection()
+    detection, definition, library, position, rotation = _resting_detection()
     cell = Cell(NAMESPACE, str(tmp_path_factory.mktemp('logs')),
                 roles=('planner', 'executor'), planner=['warm_up:=false'],
                 executor=['feeding:=true'])
-    controller = StandInController(detection)
+    controller = StandInController(detection, library, definition)
     try:
-        deadline = time.monotonic() + TIMEOUT
-        while time.monotonic() < deadline:
-            with controller.lock:
-                arm = [t for t in controller.trajectories if t[1].points]
-            if len(arm) >= ARM_MOTIONS:
-                break
-            time.sleep(0.2)
-        time.sleep(1.0)   # the last one replayed
+        # The plan the executor will be given (the planner is deterministic): the camera
+        # stand-in's set-downs follow its steps.
         assert controller.plan_client.wait_for_service(timeout_sec=30.0)
         plan = controller.plan_client.call(PlanReorientation.Request(
             part_id=PART, start_kind=PlanReorientation.Request.START_ORIENTATION,
@@ -214,22 +242,32 @@ def fed_through_stand_in(tmp_path_factory):
             goal_pose_id=definition.default_target_pose,
             goal_yaw=definition.default_target_yaw, mu=0.0, max_steps=4,
             allow_capturing=True), timeout_sec=60.0)
+        controller.show(plan)
+        deadline = time.monotonic() + TIMEOUT
+        while time.monotonic() < deadline:
+            with controller.lock:
+                if controller.events:
+                    break
+            time.sleep(0.2)
         with controller.lock:
             result = list(controller.trajectories), list(controller.gripper_commands), \
-                controller.setpoint.copy()
+                list(controller.events)
     finally:
         controller.close()
         cell.close()
     yield result, plan, position, rotation
 
 
-def test_the_executor_drives_the_stand_in_through_a_grasp(fed_through_stand_in):
-    (trajectories, grippers, _), plan, _, _ = fed_through_stand_in
-    arm = [t for t in trajectories if t[1].points]
-    assert len(arm) >= ARM_MOTIONS, (len(arm), [g.action for g in grippers])
-    assert [g.action for g in grippers][:3] == [GripperCommand.OPEN, GripperCommand.CLOSE,
-                                                GripperCommand.OPEN]
+def test_the_executor_feeds_the_part_through_the_stand_in(fed_through_stand_in):
+    (trajectories, grippers, events), plan, _, _ = fed_through_stand_in
     assert plan.status.code == Status.SUCCESS and plan.plan.steps, plan.status
+    steps = len(plan.plan.steps)
+    arm = [t for t in trajectories if t[1].points]
+    assert len(arm) == ARM_MOTIONS * steps, (len(arm), [g.action for g in grippers])
+    assert [g.action for g in grippers] == \
+        [GripperCommand.OPEN, GripperCommand.CLOSE, GripperCommand.OPEN] * steps
+    assert [(e.instance_id, e.outcome, e.grasps) for e in events] == \
+        [(INSTANCE, FeederEvent.FED, steps)], [e.reason.message for e in events]
 
 
 def test_trajectories_respect_the_joint_limits_and_start_where_the_arm_is(fed_through_stand_in):

@@ -23,7 +23,7 @@ the cell's topics (recorder). Exits 1 if a part is unaccounted for.
 """
 
 import argparse
-from collections import Counter
+from collections import Counter, deque
 import os
 import sys
 import threading
@@ -65,6 +65,8 @@ QUEUE = 4
 # 17 mm from the COG (the largest hang distance of the sample parts' plans); a neighbour
 # closer than that is recirculated by the executor (JAWS_BLOCKED).
 JAW_ROOM = 0.04   # [m]
+# Ground-truth states kept per part (part_states at 50 Hz: 4 s) to find the one at an event.
+TRUTH_KEPT = 200
 
 
 def supply_pitch(part) -> float:
@@ -81,6 +83,10 @@ def part_cog(part, pose) -> np.ndarray:
     o = pose.orientation
     return np.array([pose.position.x, pose.position.y, pose.position.z]) + \
         quaternion_to_matrix([o.x, o.y, o.z, o.w]) @ part.model.com
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
 
 
 OUTCOMES = {FeederEvent.FED: 'fed', FeederEvent.RECIRCULATED: 'recirculated',
@@ -222,7 +228,8 @@ class DemoRun:
         self.events = {}
         self.spawned = {}
         self.sim_time = 0.0
-        self.truth = {}
+        self.truth = {}       # instance id -> PartState: at its outcome event, or the latest
+        self._recent = {}     # instance id -> deque of (stamp [s], PartState): see _on_event
         self.event_log = []   # every event received, duplicates included
         self.node.create_subscription(FeederEvent, 'feeder_events', self._on_event, 100)
         self.node.create_subscription(PartStateArray, 'part_states', self._on_truth, 10)
@@ -239,16 +246,33 @@ class DemoRun:
             self.event_log.append(event)
             if event.instance_id in self.events:
                 self.node.get_logger().error(f'second event for part {event.instance_id}')
-            self.events.setdefault(event.instance_id, (self.sim_time, event))
+                return
+            self.events[event.instance_id] = (self.sim_time, event)
+            # States taken before this event but stamped after it (the topics are not ordered
+            # with each other): the truth is the last state stamped at or before the event.
+            at = _seconds(event.header.stamp)
+            before = [state for stamp, state in self._recent.get(event.instance_id, ())
+                      if stamp <= at]
+            if before:
+                self.truth[event.instance_id] = before[-1]
 
     def _on_truth(self, message):
-        # A part's ground truth is kept as it was at its outcome event: a fed part is judged
-        # where it was when the executor declared it fed (assembly takes it then), not after a
-        # later part's set-down may have nudged it before the sim took it out.
+        # A part's ground truth is kept as it was at its outcome event (by the stamps): a fed
+        # part is judged where it was when the executor declared it fed (assembly takes it
+        # then), not after a later part's set-down may have nudged it before the sim took it
+        # out, nor where it hung in the jaws if this node takes the states late.
+        stamp = _seconds(message.header.stamp)
         with self.lock:
             for state in message.parts:
-                if state.instance_id not in self.events:
+                recent = self._recent.setdefault(state.instance_id, deque(maxlen=TRUTH_KEPT))
+                recent.append((stamp, state))
+                ended = self.events.get(state.instance_id)
+                if ended is None or stamp <= _seconds(ended[1].header.stamp):
                     self.truth[state.instance_id] = state
+            present = {state.instance_id for state in message.parts}
+            for instance_id in [i for i in self._recent if i not in present and
+                                i in self.events]:
+                del self._recent[instance_id]     # out of the world and ended
 
     def _on_clock(self, message):
         with self.lock:

@@ -20,14 +20,14 @@ from geometry_msgs.msg import Point, Quaternion, Vector3
 from pivot_msgs.msg import (LambdaInterval, PartInfo, PivotGrasp, Plan, PlanStep, StablePose,
                             Status, TransitionEntry, TransitionMatrix)
 
-from .core import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, NotAtRestError,
-                   PartFileError, PathOutsideLibraryError, UnknownPartError, UnknownPoseError,
-                   UnreachableGoalError)
+from .core import (ComputationCancelledError, InvalidArgumentError, InvalidMeshError,
+                   NoStablePoseError, NotAtRestError, PartFileError, PathOutsideLibraryError,
+                   UnknownPartError, UnknownPoseError, UnreachableGoalError)
 from .computations import PlannerBusyError, StillComputingError
 from .core.orientation import matrix_to_quaternion
 
 ERROR_CODES = (
-    ((StillComputingError, PlannerBusyError), Status.PLANNER_BUSY),
+    ((StillComputingError, PlannerBusyError, ComputationCancelledError), Status.PLANNER_BUSY),
     (PathOutsideLibraryError, Status.PATH_OUTSIDE_LIBRARY),
     (UnknownPartError, Status.UNKNOWN_PART),
     (NotAtRestError, Status.NOT_AT_REST),

@@ -111,6 +111,13 @@ class PlannerNode(Node):
         publish_diagnostics(self, self._health)
         self._start_preparation(self._library)
 
+    def destroy_node(self):
+        """Stop the warm-up and the long computations, then destroy the node."""
+        if self._preparation is not None:
+            self._preparation.stop()
+        self._library.close()
+        return super().destroy_node()
+
     def _start_preparation(self, library):
         """
         Prepare the library's parts in the background (readiness).
@@ -264,8 +271,10 @@ class PlannerNode(Node):
                 self._requested(part_id.strip())
         if set(overrides) - {'marker_frame', 'use_sim_time', 'warm_up', 'prepare_first'}:
             with self._library_lock:
-                self._library = PartsLibrary(settings, store=self._store)
+                previous, self._library = self._library, PartsLibrary(settings,
+                                                                      store=self._store)
             self._start_preparation(self._library)
+            previous.close()      # its computations would serve nobody
             self.get_logger().info(f'parameters changed ({", ".join(sorted(overrides))}): '
                                    f'caches cleared')
         return SetParametersResult(successful=True)

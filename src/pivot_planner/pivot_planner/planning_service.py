@@ -173,6 +173,16 @@ class PartsLibrary:
         self._relaxed: Dict[str, Tuple[float, dict]] = {}
         self._computations = Computations(self._lock, settings.request_timeout,
                                           settings.max_computations)
+        self._closed = threading.Event()   # close(): long computations stop
+
+    def close(self):
+        """
+        Stop the long computations under way (capturing grasps) at their next pose pair.
+
+        Their requests get ComputationCancelledError; a planner shutting down (or replacing
+        this library) leaves no thread computing for nobody.
+        """
+        self._closed.set()
 
     @property
     def computations(self) -> Computations:
@@ -317,11 +327,17 @@ class PartsLibrary:
         part = self.part(part_id)
         regions = self.tumbling(part_id).regions
         limits = self.limits(part_id)
-        return self._once(self._captures, part_id, part, lambda: self._persisted(
-            'captures', part, {'transient_depth': self.settings.transient_depth,
-                               'limits': limits, 'resolution': DEFAULT_RESOLUTION},
-            lambda: capturing_grasps(part.model, part.poses, regions, limits=limits)),
-            'the capturing grasps')
+
+        def compute():
+            return capturing_grasps(part.model, part.poses, regions, limits=limits,
+                                    stop=self._closed.is_set)
+
+        def stored():
+            return self._persisted('captures', part,
+                                   {'transient_depth': self.settings.transient_depth,
+                                    'limits': limits, 'resolution': DEFAULT_RESOLUTION},
+                                   compute)
+        return self._once(self._captures, part_id, part, stored, 'the capturing grasps')
 
     def symmetry(self, part_id: str) -> SymmetryGroup:
         """Return the part's rotational symmetry group (core.symmetry), computed once."""

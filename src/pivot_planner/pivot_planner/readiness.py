@@ -128,7 +128,8 @@ class Preparation:
             try:
                 self.library.warm_up(part_id)
             except PivotPlannerError as error:
-                self._log('warning', f'preparing {part_id!r}: {error}')
+                if not self._stopped:    # (stopped: the library's computations were too)
+                    self._log('warning', f'preparing {part_id!r}: {error}')
             except Exception as error:  # a background thread must not die silently
                 self._log('error', f'preparing {part_id!r}: {type(error).__name__}: {error}')
             else:

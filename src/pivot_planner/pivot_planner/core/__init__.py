@@ -21,10 +21,10 @@ transition graph.
 Imports neither rclpy nor any message package.
 """
 
-from .errors import (InvalidArgumentError, InvalidMeshError, NoStablePoseError, NotAtRestError,
-                     NoTransferGraspError, PartFileError, PartScaleError, PartTooLargeError,
-                     PivotPlannerError, UnknownPartError, UnknownPoseError, TumblingError,
-                     UnreachableGoalError)
+from .errors import (ComputationCancelledError, InvalidArgumentError, InvalidMeshError,
+                     NoStablePoseError, NotAtRestError, NoTransferGraspError, PartFileError,
+                     PartScaleError, PartTooLargeError, PivotPlannerError, UnknownPartError,
+                     UnknownPoseError, TumblingError, UnreachableGoalError)
 from .capture_regions import BoundaryArc, CaptureRegions, capture_regions
 from .energy_wells import DEFAULT_TRANSIENT_DEPTH, EnergyWell
 from .capturing_grasps import CaptureGrasp, capturing_grasp, capturing_grasps
@@ -48,6 +48,7 @@ __all__ = [
     'PivotPlannerError', 'PartFileError', 'InvalidMeshError', 'NoStablePoseError',
     'InvalidArgumentError', 'UnknownPoseError', 'PathOutsideLibraryError', 'UnknownPartError',
     'UnreachableGoalError', 'NotAtRestError', 'PartScaleError', 'PartTooLargeError',
+    'ComputationCancelledError',
     'Tolerances', 'DEFAULT_TOLERANCES',
     'PartModel', 'load_part', 'part_from_arrays',
     'PartDefinition', 'read_definition', 'list_definitions', 'check_library_dir',

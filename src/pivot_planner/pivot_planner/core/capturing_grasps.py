@@ -38,12 +38,12 @@ the closure of C(f) itself (min_depth = 0) can sit on the region's boundary.
 """
 
 from dataclasses import dataclass
-from typing import Dict, Optional, Sequence, Tuple
+from typing import Callable, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .capture_regions import CaptureRegions
-from .errors import InvalidArgumentError
+from .errors import ComputationCancelledError, InvalidArgumentError
 from .grasp_plane import NO_LIMITS, Grasp, GripperLimits, grasp_family
 from .part_model import PartModel
 from .stable_poses import StablePose, cross3
@@ -109,13 +109,16 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
                      limits: GripperLimits = NO_LIMITS, resolution: float = DEFAULT_RESOLUTION,
                      pairs: Optional[Sequence[Tuple[int, int]]] = None,
                      min_depth: Optional[float] = None,
-                     tolerances: Tolerances = DEFAULT_TOLERANCES
+                     tolerances: Tolerances = DEFAULT_TOLERANCES,
+                     stop: Optional[Callable[[], bool]] = None
                      ) -> Dict[Tuple[int, int], Optional[CaptureGrasp]]:
     """
     Optimal capturing grasps for every ordered pair of poses (or for ``pairs``).
 
     Each start pose's lattice of configurations is solved once and shared by all goals.
-    ``min_depth`` (part units) defaults to DEFAULT_DEPTH_FRACTION * part.size.
+    ``min_depth`` (part units) defaults to DEFAULT_DEPTH_FRACTION * part.size. ``stop``:
+    asked before each pose pair; true stops the computation (ComputationCancelledError), for
+    a planner that is shutting down.
     """
     # The lattice, plus rings about every pose normal: f is the deepest point of C(f), and a
     # small capture region may hold no lattice point.
@@ -131,13 +134,21 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
     # Which samples lie in each goal's region, and how deep, does not depend on the start.
     inside = {j: regions.contains(j, samples, depth) for j in {j for _, j in wanted}}
     depths = {j: regions.depth(j, samples) for j in inside}
+
+    def check_stop():
+        if stop is not None and stop():
+            raise ComputationCancelledError('the capturing grasps were stopped (the planner '
+                                            'is closing its library)')
+
     for start_id in sorted({i for i, _ in wanted}):
+        check_stop()
         start = poses[start_id]
         evaluator = _StartEvaluator(part, start, limits, tolerances)
         goals = [j for i, j in wanted if i == start_id]
         useful = np.flatnonzero(np.any([inside[j] for j in goals], axis=0))
         sample_grasps = {int(k): evaluator.grasp(samples[k]) for k in useful}
         for goal_id in goals:
+            check_stop()
             candidates = [(g.required_mu, -float(depths[goal_id][k]), k)
                           for k, g in sample_grasps.items() if inside[goal_id][k] and
                           g is not None]

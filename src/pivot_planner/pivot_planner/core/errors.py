@@ -94,5 +94,9 @@ class TumblingError(PivotPlannerError):
     """The hull's Gauss map is numerically inconsistent, so a tumble cannot be followed."""
 
 
+class ComputationCancelledError(PivotPlannerError):
+    """A long computation was stopped before its end (its library was closed)."""
+
+
 class NoTransferGraspError(PivotPlannerError):
     """No grasp keeps the part in its pose within the gripper's limits and the friction."""
