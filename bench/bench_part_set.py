@@ -40,6 +40,25 @@ from part_set import HELD_OUT, part_names, write_part_set  # noqa: E402
 from pivot_msgs.msg import FeederEvent  # noqa: E402
 
 
+def _reason_kind(message):
+    """
+    Return a recirculation reason without its numbers and ids, for counting.
+
+    'N failed attempts; last: WHY' keeps the kind of the last failure.
+    """
+    if ' failed attempts; last: ' in message:
+        last = message.split('; last: ', 1)[1]
+        return f'failed attempts, last: {_reason_kind(last)}'
+    kind = message.split(':')[0]
+    if kind.startswith('expected pose'):
+        return 'set down on another pose'
+    if kind.startswith('in the target pose but') and 'off the target yaw' in kind:
+        return 'off the target yaw'
+    if kind.startswith('part ') and 'open jaws' in kind:
+        return 'a neighbour in the jaws\' way'
+    return kind
+
+
 def run_cell(part_type, parts_dir, parts, seed, out, namespace):
     """One DemoRun of ``parts`` parts: (events, sim-time span [s], wall [s])."""
     from pivot_bringup.demo import DemoRun, _parser
@@ -88,7 +107,7 @@ def main():
             part_type, parts_dir, args.parts, args.seed + index,
             os.path.join(args.out, part_type), f'/part_set_{index}')
         outcome = Counter(event.outcome for event in events)
-        reasons = Counter(event.reason.message.split(':')[0] for event in events
+        reasons = Counter(_reason_kind(event.reason.message) for event in events
                           if event.outcome == FeederEvent.RECIRCULATED)
         fed = outcome[FeederEvent.FED]
         grasps = sum(event.grasps for event in events) / max(len(events), 1)

@@ -288,6 +288,7 @@ CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('part_type, start, start_yaw, target_yaw', CASES)
 def test_a_replayed_set_down_ends_on_the_target_up_to_symmetry(library, part_type, start,
                                                                start_yaw, target_yaw):

@@ -185,6 +185,7 @@ def test_non_convex_capturing_grasps_are_valid_and_optimal(notched):
         assert mine <= brute + 1e-6, (i, j, mine, brute)
 
 
+@pytest.mark.slow
 def test_capturing_grasps_widen_the_graph(notched):
     part, poses, gauss, regions = notched
     matrix = transition_matrix(part, poses, mu=0.3)

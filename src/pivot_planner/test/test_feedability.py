@@ -265,6 +265,7 @@ def test_the_planner_reports_feedability_and_names_the_block_of_an_unreachable_p
     assert len(library.plan('plate', goal_pose=flat, start_pose=side).plan.steps) == 1
 
 
+@pytest.mark.slow
 def test_cli_feedability_with_capturing_grasps_feeds_at_least_as_much(plate_files, tmp_path):
     mesh, gripper, side, _ = plate_files
     fractions = {}

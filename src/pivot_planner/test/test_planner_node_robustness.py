@@ -116,6 +116,7 @@ def test_list_parts_reports_the_bad_parts_and_serves_the_rest(graph):
     assert "did you mean 'units'" in parts['typo'].status.message
 
 
+@pytest.mark.slow
 def test_the_pose_markers_of_a_large_part_are_bounded(graph):
     """
     Test that the pose markers of a large part are bounded.
@@ -156,6 +157,7 @@ def _executable(package, name):
     return os.path.join(prefix, 'install', package, 'lib', package, name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('package, name', [('pivot_planner', 'planner_node'),
                                            ('pose_sensor_sim', 'pose_sensor')])
 @pytest.mark.parametrize('kind, message', [('missing', 'is not a directory'),

@@ -21,6 +21,8 @@ it, and bad input is one line and exit code 2.
 
 import os
 
+import pytest
+
 from pivot_planner.cli import main
 from pivot_planner.core.gripper import default_gripper_file, read_gripper
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
@@ -28,6 +30,7 @@ from pivot_planner.result_store import ResultStore
 from test_result_store import write_parts
 
 
+@pytest.mark.slow
 def test_precompute_fills_the_store_the_planner_reads(tmp_path, capsys):
     parts = write_parts(str(tmp_path / 'parts'))
     with open(os.path.join(parts, 'broken.yaml'), 'w', encoding='utf-8') as stream:

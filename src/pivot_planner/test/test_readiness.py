@@ -24,6 +24,8 @@ import shutil
 import threading
 import time
 
+import pytest
+
 from pivot_planner.core.gripper import cell_gripper
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 from pivot_planner.readiness import Preparation
@@ -67,6 +69,7 @@ def test_targets_first_then_requested_then_the_rest(tmp_path):
     assert preparation.queue() == ['zbox', 'pyramid', 'box']
 
 
+@pytest.mark.slow
 def test_a_request_for_b_is_answered_while_a_is_being_prepared(tmp_path):
     library = library_of(tmp_path)
     release, held = gate(library, 'box')

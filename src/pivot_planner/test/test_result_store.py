@@ -108,6 +108,7 @@ def filled(tmp_path_factory):
     return parts, path, computed
 
 
+@pytest.mark.slow
 def test_every_stored_result_equals_a_fresh_computation(filled):
     parts, path, computed = filled
     library = PartsLibrary(settings(parts, path))
@@ -137,6 +138,7 @@ def test_every_stored_result_equals_a_fresh_computation(filled):
     assert library.store.hits >= 2 * 8
 
 
+@pytest.mark.slow
 def test_a_changed_parameter_is_computed_not_read(filled):
     parts, path, _ = filled
     library = PartsLibrary(settings(parts, path, transient_depth=0.05))
@@ -202,6 +204,7 @@ def _writer(path, worker, rows, queue):
         queue.put((worker, repr(error), []))
 
 
+@pytest.mark.slow
 def test_two_processes_write_one_store_at_once(tmp_path):
     path = str(tmp_path / 'shared.sqlite')
     context = multiprocessing.get_context('spawn')

@@ -167,6 +167,7 @@ def test_transfer_grasp_turns_with_the_part_frame(seed):
     lambda: mesh_part(extrusion(NOTCHED_OUTLINE, 12.0)),
     lambda: mesh_part(random_extrusion(4)),
 ], ids=['notched-plate', 'random-4'])
+@pytest.mark.slow
 def test_every_pose_against_a_ray_cast_brute_force(make):
     """
     Check every pose against a ray-cast brute force.

@@ -194,6 +194,7 @@ def cylinder_library(tmp_path_factory):
     return directory
 
 
+@pytest.mark.slow
 def test_library_refuses_a_transient_goal_and_never_passes_one(cylinder_library):
     library = PartsLibrary(PlannerSettings(str(cylinder_library), min_well_depth=0.0))
     gauss = library.tumbling('roller').gauss
