@@ -17,11 +17,15 @@ The camera's watch, ROS-free: whether detections come, and how long the camera h
 
 While the camera is silent the belt holds (parts it carried unseen would pass the pick zone
 and the belt's end) and no wait for a sighting runs out; a wait starts again when it is back.
+A blind camera counts as silent: empty frames while parts lay in its view (blind), for up to
+BLIND_LIMIT; after that the parts are taken as gone and the empty frames as the truth.
 """
 
 import math
 
-__all__ = ['CameraWatch']
+__all__ = ['CameraWatch', 'BLIND_LIMIT']
+
+BLIND_LIMIT = 10.0   # [s of sim time] empty frames are taken as a blind camera this long
 
 
 class CameraWatch:
@@ -33,6 +37,12 @@ class CameraWatch:
         self._heard_at = None           # last accepted detection frame
         self._back_at = -math.inf       # when detections last came back after a silence
         self._lost_at = None            # since when the camera is silent, while it is
+        self._blind_since = None        # the first of the empty frames while parts lay in view
+
+    @property
+    def heard_at(self):
+        """Return the sim time of the last accepted frame [s] (None: none yet)."""
+        return self._heard_at
 
     def live(self, now) -> bool:
         """Tell whether a frame came within the timeout."""
@@ -48,8 +58,24 @@ class CameraWatch:
             return 0.0
         return now - max(since, self._back_at)
 
+    def blind(self, now, expected):
+        """
+        Take note of an empty frame at ``now`` while ``expected`` parts lay in the last view.
+
+        The frame is not taken as heard (the belt holds, waits pause) unless the camera has
+        been blind for longer than BLIND_LIMIT.
+        """
+        if self._blind_since is None:
+            self._blind_since = now
+            self.log.warning(f'an empty detection frame while {expected} part(s) lay in view: '
+                             f'the camera is blind? (taken as silent for up to '
+                             f'{BLIND_LIMIT:g} s)')
+        elif now - self._blind_since > BLIND_LIMIT:
+            self.heard(now)
+
     def heard(self, now):
         """Take note of a frame at ``now``."""
+        self._blind_since = None
         if self._lost_at is not None:
             self.log.info(f'detections back after {now - self._lost_at:.1f} s: the belt '
                           f'resumes')

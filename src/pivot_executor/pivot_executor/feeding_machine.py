@@ -195,7 +195,11 @@ class FeedingMachine:
         a set-down): with ``drive``, at once rather than at the next tick.
         """
         self._now = now
-        self.camera.heard(now)
+        expected = self._in_last_view() if not sightings else ()
+        if expected:
+            self.camera.blind(now, len(expected))
+        else:
+            self.camera.heard(now)
         for sighting in sightings:
             self.sightings[sighting.instance_id] = (now, sighting)
             if sighting.instance_id not in self.ledger.records and \
@@ -204,6 +208,23 @@ class FeedingMachine:
         if drive and (self.job is None or self.verifying is not None or
                       (self._waiting is None and not self._queue)):
             self._drive(now)
+
+    def _in_last_view(self):
+        """
+        Return the ids of the parts the last accepted frame showed, not in hand, not ended.
+
+        On the belt upstream too, and the part set down awaiting confirmation. An empty frame
+        while such parts lay in view means a blind camera (CameraWatch): a part leaves the
+        view in the jaws, by its outcome or by the world's removed_parts, not all at once and
+        silently.
+        """
+        heard_at = self.camera.heard_at
+        in_hand = self.job is not None and (bool(self._queue) or self._waiting is not None)
+        handled = {self.job.instance_id} if in_hand else set()
+        records = self.ledger.records
+        return [instance_id for instance_id, (seen, _) in self.sightings.items()
+                if seen == heard_at and instance_id not in handled and
+                (instance_id not in records or records[instance_id].outcome is None)]
 
     def removed(self, now, instance_id, part_type, code, reason):
         """

@@ -33,6 +33,7 @@ from pivot_executor.feeding_io import (ARM, GRIPPER, NOT_AT_REST, ArmMotion, Bel
                                        CellSettings, GripperClose, GripperOpen, PartEnded,
                                        PlanAnswer, PlannedStep, PlanRequest, PlanWithdrawn,
                                        Sighting, StepGrasp)
+from pivot_executor.camera_watch import BLIND_LIMIT
 from pivot_executor.feeding_machine import (MOTION_TIMEOUT, PLAN_TIMEOUT, VANISHED_AFTER,
                                             FeedingMachine)
 from pivot_executor.ledger_store import open_ledger
@@ -323,6 +324,38 @@ def test_a_silent_camera_holds_the_belt_and_loses_no_part(part, library):
         cell.tick()
     assert [(e.instance_id, e.reason) for e in cell.ended] == \
         [(6, 'passed the pick zone unfed')]
+
+
+def test_empty_frames_while_parts_lay_in_view_hold_the_belt_like_a_silent_camera(part,
+                                                                                 library):
+    cell = Cell(part, library, settings=CellSettings(camera_timeout=1.0))
+    cell.see(cell.sighting(5, 2), cell.sighting(6, 2, x=0.56, y=0.08))
+    cell.machine.plan_answered(cell.now, cell.requests.pop().token,
+                               PlanAnswer('NOT_AT_REST', 'moving'))
+    for _ in range(int(5.0 / 0.05)):         # 5 s of empty frames: a blind camera
+        cell.see()
+        cell.tick()
+    assert cell.belt[-1] == 0.0 and not cell.ended
+    cell.see(cell.sighting(5, 2), cell.sighting(6, 2, x=0.56, y=0.08))   # it sees again
+    cell.tick()
+    assert cell.machine.camera.live(cell.now) and not cell.ended
+    assert cell.requests                      # part 5 is planned again
+    # Empty frames for longer than BLIND_LIMIT: the parts are taken as gone.
+    for _ in range(int((BLIND_LIMIT + VANISHED_AFTER + 1.0) / 0.05)):
+        cell.see()
+        cell.tick()
+    assert sorted(e.instance_id for e in cell.ended) == [6]    # (5 is in hand: planning)
+    assert cell.ended[0].reason == 'passed the pick zone unfed'
+
+
+def test_one_missed_part_in_a_frame_is_not_a_blind_camera(part, library):
+    cell = Cell(part, library, settings=CellSettings(camera_timeout=1.0))
+    cell.see(cell.sighting(6, 2, x=0.56, y=0.08))
+    cell.see(cell.sighting(6, 2, x=0.56, y=0.08), cell.sighting(9, 2, x=0.2))
+    for _ in range(int(3.0 / 0.05)):         # part 9 upstream is seen, part 6 missed
+        cell.see(cell.sighting(9, 2, x=0.2))
+        cell.tick()
+    assert cell.machine.camera.live(cell.now)
 
 
 def test_an_internal_error_fails_the_part_in_hand_and_the_machine_goes_on(part, library):
