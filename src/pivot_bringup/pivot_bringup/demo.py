@@ -276,7 +276,7 @@ class DemoRun:
 
     def _on_clock(self, message):
         with self.lock:
-            self.sim_time = message.clock.sec + message.clock.nanosec * 1e-9
+            self.sim_time = _seconds(message.clock)
 
     def _drop_zone_clear(self, open_parts):
         with self.lock:

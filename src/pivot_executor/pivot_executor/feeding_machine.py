@@ -445,9 +445,6 @@ class FeedingMachine:
         return (len(self._queue), job.planning[0].token if job.planning else None,
                 id(job.plan), job.step)
 
-    def _new_job(self, record, since):
-        return Job(record=record, since=since)
-
     def _recover_in_hand(self, now):
         """
         Release the part that was in hand when the last run stopped, and take it on again.
@@ -457,7 +454,7 @@ class FeedingMachine:
         it comes to rest. The interrupted grasp counts as a failed attempt.
         """
         record, self._in_hand_at_restart = self._in_hand_at_restart, None
-        self.job = self._new_job(record, now)
+        self.job = Job(record, now)
         self.phase = 'RELEASE'
         self.log.warning(f'part {record.instance_id} was in hand when the executor stopped: '
                          f'releasing it and taking it on again')
@@ -482,7 +479,7 @@ class FeedingMachine:
                     self._in_pick_zone(seen[1]) or seen[1].part_type not in self.parts:
                 continue
             self._recovering.discard(instance_id)
-            self.job = self._new_job(record, seen[0])
+            self.job = Job(record, seen[0])
             centre = self._centre(seen[1])
             at_output = math.hypot(centre[0] - settings.place_x, centre[1] - settings.place_y) \
                 <= OUTPUT_RADIUS
@@ -522,7 +519,7 @@ class FeedingMachine:
         # A part seen at rest was not riding the belt then: that sighting already tells its
         # pose, and saves waiting for the next camera frame.
         seen_at = self.sightings[sighting.instance_id][0]
-        self.job = self._new_job(record, seen_at if sighting.at_rest else now)
+        self.job = Job(record, seen_at if sighting.at_rest else now)
         self.phase = 'PLANNING'
         self.log.debug(f'part {sighting.instance_id}: taken on')
 
@@ -714,7 +711,7 @@ class FeedingMachine:
         job = self.job
         resting = self._final_outcome(sighting).check.pose_id \
             if job.step >= len(job.plan) else None
-        neighbours = [other for other, record in self._on_table(now)
+        neighbours = [other for other in self._on_table(now)
                       if other.instance_id != job.instance_id]
         prepared = self.grasps.prepare(sighting, job.plan, job.step, resting,
                                        self.targets[job.part_type], self.settings,
@@ -731,13 +728,11 @@ class FeedingMachine:
         job.since = now
 
     def _on_table(self, now):
-        """Return (sighting, record) of the parts seen in the last second, without outcome."""
-        found = []
-        for instance_id, (seen, sighting) in self.sightings.items():
-            record = self.ledger.records.get(instance_id)
-            if now - seen < SEEN_RECENTLY and (record is None or record.outcome is None):
-                found.append((sighting, record))
-        return found
+        """Return the sightings of the parts seen in the last second, without an outcome."""
+        records = self.ledger.records
+        return [sighting for instance_id, (seen, sighting) in self.sightings.items()
+                if now - seen < SEEN_RECENTLY and
+                (instance_id not in records or records[instance_id].outcome is None)]
 
     # -- actions -----------------------------------------------------------------------------
     def _next_action(self, now):

@@ -45,6 +45,8 @@ from pivot_msgs.srv import (FeederControl, GetStatistics, GetTransitionMatrix, L
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from .message_conversions import STATUS_NAMES
+
 TIMEOUT = 30.0
 # The lifecycle command's transitions; shutdown is the one of the node's current state.
 TRANSITIONS = {
@@ -66,10 +68,7 @@ class SupervisorError(RuntimeError):
 
 def status_name(code: int) -> str:
     """Return the name of a pivot_msgs/Status code (101: 'UNKNOWN_PART'), or 'unknown code'."""
-    constants = ((name, getattr(Status, name)) for name in dir(Status)
-                 if name.isupper() and name != 'CODE__DEFAULT')   # not SLOT_TYPES, ...
-    names = {value: name for name, value in constants if isinstance(value, int)}
-    return names.get(code, 'unknown code')
+    return STATUS_NAMES.get(code, 'unknown code')
 
 
 def status_error(name: str, status) -> str:
