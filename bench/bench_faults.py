@@ -168,7 +168,7 @@ class Row:
                       'executor': [f'ledger_file:={ledger}']}
         self.cell = Cell(self.namespace, self.log_dir, sim=self.extra['sim'],
                          sensor=self.extra['sensor'], executor=self.extra['executor'],
-                         planner=self.extra['planner'], pads=self.pads)
+                         planner=self.extra['planner'], pads=self.pads, lockstep=False)
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('fault_bench', namespace=self.namespace,

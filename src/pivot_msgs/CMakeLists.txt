@@ -27,6 +27,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ExecutorState.msg"
   "msg/FeederEvent.msg"
   "msg/FeederStatistics.msg"
+  "msg/LockstepAck.msg"
   "srv/ListParts.srv"
   "srv/LoadPart.srv"
   "srv/GetStablePoses.srv"

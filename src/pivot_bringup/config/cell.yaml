@@ -46,6 +46,8 @@
     state_rate: 50.0                 # joint_states and part_states [Hz of sim time]
     clock_rate: 120.0                # /clock [Hz of sim time]
     real_time_factor: 0.0            # 0: as fast as the CPU allows
+    lockstep: false                  # true: after each state the world waits for the executor and the sensor (the integration tests)
+    lockstep_timeout: 2.0            # lockstep: a participant silent this long [s of wall time] is not waited for
     belt_speed: 0.05                 # initial belt speed [m/s]
     belt_command_timeout: 2.0        # no belt_speed command this long [s]: the belt stops
     drop_height: 0.06                # spawned parts start this high above the belt [m]
@@ -73,6 +75,7 @@
     latency: 0.05                    # exposure to publication [s]
     seed: 0
     frame_id: world
+    lockstep: false                  # with the sim's lockstep: frames on the states, each acknowledged
 
 /**/executor:
   ros__parameters:
@@ -101,3 +104,4 @@
     ledger_file: ""                  # SQLite file of the ledger, survives a restart; '': memory only
     feeding: false                   # start feeding at once, else on feeder_control START
     pads: ""                         # pads of the gripper's set for the run; '' = its mounted ones
+    lockstep: false                  # with the sim's lockstep: each state acknowledged, the states tick the machine

@@ -33,6 +33,7 @@ from pivot_planner.core.gripper import cell_gripper
 
 from .cell_description import ROLES, clock_topic, node, node_launch, run_pads
 
+LOCKSTEP_ROLES = ('sim', 'sensor', 'executor')   # the planner answers; it is not stepped
 cell_clock_topic = clock_topic
 cell_pads = run_pads
 
@@ -52,14 +53,18 @@ class Cell:
     ``pads``: the gripper's pads mounted for the run (None: the cell gripper's mounted pads;
     cell_pads picks them for a part type). ``parts_dir`` (default: the installed library) is
     every node's parts library. ``params_file``: the cell's parameter file (default: the
-    installed config/cell.yaml).
+    installed config/cell.yaml). ``lockstep`` (default): the sim, the sensor and the executor in
+    lockstep mode (the world waits for the sensor and the executor after each state: no process
+    falls behind sim time, whatever the machine's load), as the integration tests run; the demo
+    and the benchmarks pass False and run free, as a workcell does.
 
     Each cell has its own sim time: every node of the cell has '/clock' remapped to
     ``clock_topic``, '<namespace>/clock' (cell_description.cell_remappings).
     """
 
     def __init__(self, namespace, log_dir, sim=(), sensor=(), executor=(), planner=(),
-                 roles=ROLES, remap=None, pads=None, parts_dir=None, params_file=None):
+                 roles=ROLES, remap=None, pads=None, parts_dir=None, params_file=None,
+                 lockstep=True):
         self.namespace = namespace
         self.clock_topic = cell_clock_topic(namespace)
         self.pads = pads or cell_gripper().mounted
@@ -67,6 +72,7 @@ class Cell:
         self.parts_dir = parts_dir
         self.params_file = params_file
         self.log_dir = log_dir
+        self.lockstep = lockstep
         self.processes = {}
         os.makedirs(log_dir, exist_ok=True)
         # The sim's world journal (workcell_sim world_journal): a restarted sim gives the
@@ -92,6 +98,8 @@ class Cell:
                      *launch.ros_arguments()]
         if role == 'sim' and not any(p.startswith('world_journal:=') for p in parameters):
             arguments += ['-p', f'world_journal:={self.world_journal}']
+        if self.lockstep and role in LOCKSTEP_ROLES:
+            arguments += ['-p', 'lockstep:=true']
         for parameter in parameters:
             arguments += ['-p', parameter]
         return arguments

@@ -221,7 +221,8 @@ class DemoRun:
         self.pads = cell_pads(args.part_type, self.parts_dir)
         print(f'{args.part_type}: {self.pads.describe()}', flush=True)
         self.cell = Cell(args.namespace, os.path.join(args.out, 'demo_logs'), sim=sim,
-                         sensor=sensor, pads=self.pads.pad, parts_dir=self.parts_dir)
+                         sensor=sensor, pads=self.pads.pad, parts_dir=self.parts_dir,
+                         lockstep=False)
         rclpy.init()
         self.node = rclpy.create_node('pivot_feeder_demo', namespace=args.namespace)
         self.lock = threading.Lock()

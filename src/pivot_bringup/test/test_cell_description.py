@@ -101,7 +101,7 @@ def test_wheel_launcher_passes_the_file_then_the_overrides(tmp_path, monkeypatch
     journal = str(tmp_path / 'world_journal.sqlite')
     cell.__dict__.update(namespace='/c1', pads='9mm', remap={'a': '/b'},
                          parts_dir=str(tmp_path), params_file=str(params),
-                         world_journal=journal)
+                         world_journal=journal, lockstep=True)
     for node in NODES:
         command = cell.command(node.role, ['seed:=3'])
         assert command[0] == f'/p/{node.package}/lib/{node.package}/{node.executable}'
@@ -113,7 +113,8 @@ def test_wheel_launcher_passes_the_file_then_the_overrides(tmp_path, monkeypatch
         assert flags and min(flags) > file_at    # -p after the file: they win
         overrides = [command[i + 1] for i in flags]
         expected = [f'parts_dir:={tmp_path}'] + (['pads:=9mm'] if node.gets_pads else []) + \
-            ([f'world_journal:={journal}'] if node.role == 'sim' else [])
+            ([f'world_journal:={journal}'] if node.role == 'sim' else []) + \
+            (['lockstep:=true'] if node.role != 'planner' else [])
         assert overrides == expected + ['seed:=3'], node.role
 
 

@@ -40,9 +40,10 @@ import os
 import threading
 import time
 
+from builtin_interfaces.msg import Time as TimeMessage
 from pivot_msgs.action import FeedPart
 from pivot_msgs.msg import (ExecutorState, FeederEvent, FeederStatistics, GripperCommand,
-                            MotionStatus, PartDetectionArray, Status)
+                            LockstepAck, MotionStatus, PartDetectionArray, Status)
 from pivot_msgs.srv import (FeederControl, GetStablePoses, GetStatistics, PlanReorientation,
                             RemovePart, SetTargetPose)
 from rclpy.action import ActionServer, CancelResponse
@@ -69,6 +70,7 @@ from .feeding_io import (ArmMotion, BeltSpeed, GripperClose, GripperOpen, PartEn
                          PlanRequest, PlanWithdrawn)
 from .feeding_machine import FeedingMachine
 from .ledger_store import LedgerStoreError, open_ledger
+from .lockstep_participant import TICK_PERIOD, LockstepParticipant
 from .message_conversions import (STATUS_NAMES, feeder_event, phase_value,
                                   plan_answer, sighting, source_name, trajectory_message)
 from .validation import (detection_problem, detections_problem, removed_problem,
@@ -78,8 +80,15 @@ TARGET_CHECK_WAIT = 60.0   # [s] set_target_pose waits this long for each planne
 # Sim time never goes back in one world: a jump back by more than this [s] is a new world
 # (the sim restarted, or reset_world).
 WORLD_RESET_JUMP = 0.5
+LOCKSTEP_HEARTBEAT = 0.5   # [s of wall time] lockstep: the acknowledgement repeated this often
 CLEANUP_REASON = 'feeding cancelled: the executor was cleaned up (lifecycle) before the ' \
                  'part was fed'
+
+
+def _time_message(seconds):
+    """Return a builtin_interfaces/Time of ``seconds`` (>= 0) of sim time."""
+    whole = int(seconds)
+    return TimeMessage(sec=whole, nanosec=min(int(round((seconds - whole) * 1e9)), 999999999))
 
 
 def _callback(method):
@@ -100,6 +109,7 @@ def _callback(method):
                 self._internal_error(error)
             finally:
                 self._dispatch_safely()
+                self._acknowledge()
     return guarded
 
 
@@ -142,6 +152,7 @@ class ExecutorNode(ManagedNode):
         self._remove_client = self.create_client(RemovePart, 'remove_part',
                                                  qos_profile=service_qos())
         self._tick_timer = None        # the picks, while active
+        self._lockstep = None          # LockstepParticipant, while configured in lockstep mode
         # The machine reads its settings from a snapshot, taken again after every change.
         self.add_post_set_parameters_callback(lambda _: self._refresh_settings())
         # Health on the wall clock (pivot_planner.diagnostics): a stopped sim clock is a fault.
@@ -194,6 +205,17 @@ class ExecutorNode(ManagedNode):
         # they never go back (see _check_world).
         self._time_offset = 0.0
         self._last_sim_time = None
+        # The sim's lockstep: acknowledge each state handled; the states are the clock.
+        self._lockstep = LockstepParticipant() if self.get_parameter('lockstep').value \
+            else None
+        self._ack = None
+        if self._lockstep is not None:
+            self._ack = self.create_publisher(LockstepAck, 'lockstep_ack', 10)
+            # A heartbeat on the wall clock: the sim waits for a busy executor (awaiting the
+            # planner), not for a dead one.
+            self._ack_heartbeat = self.create_timer(
+                LOCKSTEP_HEARTBEAT, self._acknowledge,
+                clock=Clock(clock_type=ClockType.STEADY_TIME))
 
         # Served by ros2_control's JointTrajectoryController named arm_controller (its
         # ~/joint_trajectory topic), or the sim; completion comes from joint_states. The
@@ -243,7 +265,8 @@ class ExecutorNode(ManagedNode):
             self._heard = dict.fromkeys(self._heard)
             self.machine.resume(self._now())
             self._dispatch_safely()
-            self._tick_timer = self.create_timer(0.05, self._tick)
+            if self._lockstep is None:   # in lockstep the states tick the machine
+                self._tick_timer = self.create_timer(TICK_PERIOD, self._tick)
 
     def _deactivate(self):
         """
@@ -253,9 +276,10 @@ class ExecutorNode(ManagedNode):
         jaws stays there, its job and grasp sequence kept for the activation.
         """
         with self._lock:
-            self.destroy_timer(self._tick_timer)
+            if self._tick_timer is not None:
+                self.destroy_timer(self._tick_timer)
             self._tick_timer = None
-            self._belt.publish(Float64(data=0.0))
+            self._send(BeltSpeed(0.0))
             self._faults = ()   # no dependency is needed while paused (_activate watches anew)
             job = self.machine.job
             if job is not None:
@@ -284,6 +308,7 @@ class ExecutorNode(ManagedNode):
                 machine.ledger.store.close()   # read again at the next configure
             self._memory_ledger = machine.ledger if machine.ledger.store is None else None
             self.machine = None
+            self._lockstep = None   # its publisher and heartbeat go with the configure's
 
     def _paused_values(self):
         """/diagnostics while inactive: what the executor keeps."""
@@ -327,7 +352,17 @@ class ExecutorNode(ManagedNode):
                                f'{len(ledger.open_parts())} of them open')
         return ledger
 
+    def _stamp(self):
+        """Return the sim time of now as a message stamp (in lockstep: the newest state's)."""
+        lockstep = self._lockstep
+        if lockstep is not None and lockstep.state_stamp is not None:
+            return _time_message(lockstep.state_stamp)
+        return self.get_clock().now().to_msg()
+
     def _now(self):
+        lockstep = self._lockstep
+        if lockstep is not None and lockstep.state_stamp is not None:
+            return lockstep.state_stamp + self._time_offset
         return self.get_clock().now().nanoseconds * 1e-9 + self._time_offset
 
     def _check_world(self):
@@ -340,7 +375,9 @@ class ExecutorNode(ManagedNode):
         """
         if self.machine is None:
             return
-        sim_time = self.get_clock().now().nanoseconds * 1e-9
+        lockstep = self._lockstep
+        sim_time = lockstep.state_stamp if lockstep is not None and \
+            lockstep.state_stamp is not None else self.get_clock().now().nanoseconds * 1e-9
         last, self._last_sim_time = self._last_sim_time, sim_time
         if last is None or sim_time >= last - WORLD_RESET_JUMP:
             return
@@ -367,20 +404,28 @@ class ExecutorNode(ManagedNode):
             for command in commands:
                 self._send(command)
 
+    def _command(self, publisher, message):
+        """Publish a command to the cell (a managed publisher: only while active)."""
+        if not publisher.is_activated:
+            return
+        publisher.publish(message)
+        # Counted for the lockstep only if it can arrive: no subscriber matched, it is lost.
+        if self._lockstep is not None and publisher.get_subscription_count() > 0:
+            self._lockstep.command_sent()
+
     def _send(self, command):
         if isinstance(command, ArmMotion):
-            self._arm.publish(trajectory_message(command.trajectory))
+            self._command(self._arm, trajectory_message(command.trajectory))
         elif isinstance(command, GripperOpen):
-            self._gripper.publish(GripperCommand(command_id=command.command_id,
-                                                 action=GripperCommand.OPEN,
-                                                 opening=command.opening))
+            self._command(self._gripper, GripperCommand(command_id=command.command_id,
+                                                        action=GripperCommand.OPEN,
+                                                        opening=command.opening))
         elif isinstance(command, GripperClose):
-            self._gripper.publish(GripperCommand(command_id=command.command_id,
-                                                 action=GripperCommand.CLOSE,
-                                                 squeeze_force=command.squeeze_force,
-                                                 bearing_damping=command.bearing_damping))
+            self._command(self._gripper, GripperCommand(
+                command_id=command.command_id, action=GripperCommand.CLOSE,
+                squeeze_force=command.squeeze_force, bearing_damping=command.bearing_damping))
         elif isinstance(command, BeltSpeed):
-            self._belt.publish(Float64(data=command.speed))
+            self._command(self._belt, Float64(data=command.speed))
         elif isinstance(command, PlanRequest):
             self._ask_planner(command)
         elif isinstance(command, PlanWithdrawn):
@@ -389,7 +434,7 @@ class ExecutorNode(ManagedNode):
                 self._plan_client.remove_pending_request(future)
         elif isinstance(command, PartEnded):
             event = feeder_event(command)
-            event.header.stamp = self.get_clock().now().to_msg()
+            event.header.stamp = self._stamp()
             self._events.publish(event)
             if command.remove and self._remove_client.service_is_ready():
                 self._remove_client.call_async(
@@ -414,6 +459,32 @@ class ExecutorNode(ManagedNode):
         self.machine.plan_answered(self._now(), token,
                                    None if response is None else plan_answer(response))
 
+    def _acknowledge(self):
+        """
+        Lockstep: tell the sim which state is handled (held while a plan is asked for).
+
+        After the commands of the callback have gone out (they are counted in it).
+        """
+        lockstep = self._lockstep
+        if lockstep is None:
+            return
+        with self._lock:
+            try:
+                self._publish_acknowledgement(lockstep)
+            except Exception as error:  # a callback must not raise
+                self.get_logger().error(f'lockstep_ack not sent: {type(error).__name__}: '
+                                        f'{error}', throttle_duration_sec=2.0)
+
+    def _publish_acknowledgement(self, lockstep):
+        stamp = lockstep.acknowledgement(bool(self._plan_futures), time.monotonic())
+        if stamp is None:
+            return
+        ack = LockstepAck(participant=self.get_fully_qualified_name(), handles_frames=True,
+                          commands_sent=lockstep.commands_sent % (1 << 32))
+        ack.header.stamp = _time_message(stamp)
+        ack.frame_handled = _time_message(lockstep.frame_handled)
+        self._ack.publish(ack)
+
     # -- inputs ------------------------------------------------------------------------------
     @_callback
     def _on_detections(self, message):
@@ -422,6 +493,9 @@ class ExecutorNode(ManagedNode):
 
         Malformed detections are dropped with a warning before they touch any state.
         """
+        if self._lockstep is not None:   # handled, if only by dropping it
+            stamp = message.header.stamp
+            self._lockstep.frame(stamp.sec + stamp.nanosec * 1e-9)
         problem = detections_problem(message.detections)
         if problem is not None:
             self.get_logger().warning(f'detection frame dropped: {problem}',
@@ -461,6 +535,12 @@ class ExecutorNode(ManagedNode):
         """Give the machine the jaw yaw j1 + j2 + j4 + pi/2, the pads' turn, the arm joints."""
         self._heard['joint_states'] = time.monotonic()
         self._joints_rate.tick(self._heard['joint_states'])
+        stamp = message.header.stamp
+        tick_due = False
+        if self._lockstep is not None:
+            # The state's stamp is the executor's clock: a world that went back shows here.
+            tick_due = self._lockstep.state_handled(stamp.sec + stamp.nanosec * 1e-9)
+            self._check_world()
         values = dict(zip(message.name, message.position))
         speeds = dict(zip(message.name, message.velocity))
         jaw_yaw = values['j1'] + values['j2'] + values['j4'] + math.pi / 2 \
@@ -473,11 +553,12 @@ class ExecutorNode(ManagedNode):
         positions = joint_vector(message.name, message.position)
         velocities = joint_vector(message.name, message.velocity) \
             if positions is not None else None
-        stamp = message.header.stamp
         self.machine.joint_state(self._now(),
                                  stamp.sec + stamp.nanosec * 1e-9 + self._time_offset,
                                  jaw_yaw, pad_turn, positions, velocities,
                                  active=self._is_active)
+        if tick_due and self._is_active:
+            self._tick()
 
     @_callback
     def _on_motion_status(self, status):

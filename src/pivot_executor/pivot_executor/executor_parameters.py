@@ -30,7 +30,7 @@ from .feeding_io import SETTING_NAMES, CellSettings
 __all__ = ['declare_parameters', 'read_settings', 'CONFIGURE_TIME']
 
 # Read at configure (the gripper, the parts, the ledger): refused while configured.
-CONFIGURE_TIME = ('parts_dir', 'gripper_file', 'pads', 'ledger_file')
+CONFIGURE_TIME = ('parts_dir', 'gripper_file', 'pads', 'ledger_file', 'lockstep')
 DEFAULTS = CellSettings()
 
 
@@ -90,6 +90,10 @@ def declare_parameters(node):
                     'ledger_file that has kept a feeding state, that state instead'))
     node.declare_parameter('gripper_file', default_gripper_file(), ParameterDescriptor(
         description='the gripper description YAML (jaws, pads, squeeze limits, bearings)'))
+    node.declare_parameter('lockstep', False, ParameterDescriptor(
+        description="the sim's lockstep mode (the integration tests): acknowledge each state "
+                    'handled (lockstep_ack), the states tick the machine; read at '
+                    'configure'))
     node.declare_parameter('pads', '', ParameterDescriptor(
         description="the pads of the gripper's set mounted for this run; '' = the "
                     "description's mounted pads"))

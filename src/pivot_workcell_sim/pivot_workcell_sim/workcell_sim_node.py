@@ -37,7 +37,7 @@ import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
 import numpy as np
-from pivot_msgs.msg import (FeederEvent, GripperCommand, MotionStatus, PartState,
+from pivot_msgs.msg import (FeederEvent, GripperCommand, LockstepAck, MotionStatus, PartState,
                             PartStateArray, Status)
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 import rclpy
@@ -67,11 +67,17 @@ from .belt import BeltConfig, BeltWatchdog
 from .command_validation import (gripper_command_problem, spawn_problem, trajectory_arrays,
                                  trajectory_problem)
 from .instance_ids import InstanceIds
+from .lockstep import Acknowledgement, LockstepBarrier
 from .workcell import Workcell, WorkcellConfig
 from .world_journal import WorldJournal, WorldJournalError
 
 JOINT_NAMES = ('j1', 'j2', 'j3', 'j4', 'jf_l', 'jf_r', 'jp_l', 'jp_r')
 OPEN_TIMEOUT = 0.5         # the jaws not at the commanded opening by then: blocked [s]
+LOCKSTEP_SPIN = 0.002      # [s of wall time] the longest wait for an acknowledgement
+LOCKSTEP_RESEND = 0.25     # [s of wall time] a held state not yet acknowledged is sent again
+# [s of wall time] the longest the world waits at one state for participants that are alive
+# (beyond the executor's 30 s for a plan)
+LOCKSTEP_STALL = 60.0
 PAUSED_SPIN = 0.05         # [s of wall time] the longest wait for a callback while not active
 # Read at configure (the world is built from them): refused while configured.
 CONFIGURE_TIME = ('parts_dir', 'gripper_file', 'pads', 'gui', 'world_journal')
@@ -109,6 +115,12 @@ class WorkcellSimNode(ManagedNode):
                'on sim time handles each tick, so a high rate costs them CPU')
         number('real_time_factor', 0.0, 0.0, 100.0,
                'sim seconds per wall second; 0 runs as fast as the CPU allows')
+        self.declare_parameter('lockstep', False, ParameterDescriptor(
+            description='lockstep mode (the integration tests): after each state published, '
+                        'the world waits until the executor and the pose sensor have handled '
+                        'it (lockstep_ack), so that a seed reproduces a run; false runs free'))
+        number('lockstep_timeout', 2.0, 0.1, 60.0, 'lockstep: a participant silent this long '
+               '[s of wall time] (killed, hung) is not waited for')
         number('belt_speed', 0.05, 0.0, 0.5, 'initial belt speed along +x [m/s]')
         number('belt_command_timeout', 2.0, 0.0, 60.0, 'the belt stops when no belt_speed '
                'command has come for this long [s of sim time] (its controller is down), and '
@@ -126,6 +138,17 @@ class WorkcellSimNode(ManagedNode):
         self._ids = None
         self._pace = None
         self._journal = None           # a WorldJournal, while configured with a world_journal
+        self._lockstep = None          # the LockstepBarrier, while configured
+        self._published_at = None      # sim time [s] of the last state published
+        self._held_since = None        # [wall s] the world has waited for the lockstep since
+        self._lockstep_live = []       # the participants it waited for at the last state
+        self._lockstep_lost = 0        # the lost commands logged
+        self._joints_pending = None    # lockstep: joint_states held until part_states is done
+        self._held_part_states = None  # lockstep: the state's messages, sent again if need be
+        self._held_joints = None
+        self._resent_at = None         # [wall s] the held state was last sent
+        self._with_states = []         # lockstep: (publisher, message) for the next state
+        self._stepping = False         # between the states a lockstep world steps through
         publish_diagnostics(self, self.managed_health(self._health, self._paused_values))
         self.start_managed()
 
@@ -164,6 +187,9 @@ class WorkcellSimNode(ManagedNode):
                                  self._on_trajectory, 10)
         self.create_subscription(GripperCommand, 'gripper_command', self._on_gripper_command, 10)
         self.create_subscription(Float64, 'belt_speed', self._on_belt_speed, 10)
+        self._lockstep = LockstepBarrier(self.get_parameter('lockstep_timeout').value)
+        self._published_at = None
+        self.create_subscription(LockstepAck, 'lockstep_ack', self._on_lockstep_ack, 50)
         # Deep request queues (service_qos): rclpy's default of 10 lost requests under load.
         self.create_service(SpawnPart, 'spawn_part', self._spawn_part, qos_profile=service_qos())
         self.create_service(RemovePart, 'remove_part', self._remove_part,
@@ -250,7 +276,19 @@ class WorkcellSimNode(ManagedNode):
                             outcome=FeederEvent.RECIRCULATED,
                             reason=Status(code=Status.NO_DETECTION, message=reason))
         event.header.stamp = self._now()
-        self._removed.publish(event)
+        self._publish_with_states(self._removed, event)
+
+    def _publish_with_states(self, publisher, message):
+        """
+        Publish an outcome of the world (a command's status, a part removed).
+
+        In lockstep, while the world steps, it goes out with the next state instead: what the
+        executor does about it then starts at that state, as in every run.
+        """
+        if self._stepping and self.get_parameter('lockstep').value:
+            self._with_states.append((publisher, message))
+        else:
+            publisher.publish(message)
 
     def _definition(self, part_type):
         if part_type not in self._definitions:
@@ -330,16 +368,38 @@ class WorkcellSimNode(ManagedNode):
         return stamp
 
     def _publish_states(self):
+        """
+        Publish part_states and joint_states of this step.
+
+        In lockstep mode joint_states waits until the camera (and every participant that takes
+        part_states) has acknowledged part_states: the frames the camera publishes for this
+        state then reach the executor before the state does, in every run the same.
+        """
+        self._stepping = False
+        outcomes, self._with_states = self._with_states, []
+        for publisher, message in outcomes:
+            publisher.publish(message)
+        self._publish_part_states()
+        self._published_at = self._cell.time
+        if self.get_parameter('lockstep').value:
+            self._joints_pending = self._joint_state_message()
+        else:
+            self._joints.publish(self._joint_state_message())
+
+    def _joint_state_message(self):
         cell = self._cell
-        stamp = self._now()
         joints = JointState(name=list(JOINT_NAMES))
-        joints.header.stamp = stamp
+        joints.header.stamp = self._now()
         for name in JOINT_NAMES:
             position, velocity, effort = cell.joint_state(name)
             joints.position.append(position)
             joints.velocity.append(velocity)
             joints.effort.append(effort)
-        self._joints.publish(joints)
+        return joints
+
+    def _publish_part_states(self):
+        cell = self._cell
+        stamp = self._now()
         message = PartStateArray()
         message.header.stamp = stamp
         message.header.frame_id = 'world'
@@ -359,13 +419,14 @@ class WorkcellSimNode(ManagedNode):
                                             z=float(angular[2]))),
                 grasped=held == instance_id))
         self._states.publish(message)
+        self._held_part_states = message
 
     def _report(self, source, command_id, code, message, grasped=0):
         status = MotionStatus(source=source, command_id=command_id, done=True,
                               status=Status(code=code, message=message),
                               grasped_instance_id=int(grasped))
         status.header.stamp = self._now()
-        self._status.publish(status)
+        self._publish_with_states(self._status, status)
 
     # -- commands ----------------------------------------------------------------------------
     def _on_trajectory(self, trajectory):
@@ -376,6 +437,7 @@ class WorkcellSimNode(ManagedNode):
         points stop the arm. A malformed one is refused with an error naming the problem, the arm
         holds (JointTrajectory has no status: the commander watches joint_states).
         """
+        self._lockstep.command_received()
         try:
             cell = self._cell
             geometry = cell.config.geometry
@@ -397,6 +459,7 @@ class WorkcellSimNode(ManagedNode):
 
     def _on_gripper_command(self, command):
         """Open or close the jaws; the result comes on motion_status."""
+        self._lockstep.command_received()
         problem = gripper_command_problem(command)
         if problem is not None:
             self._report(MotionStatus.GRIPPER, command.command_id, Status.INVALID_REQUEST,
@@ -445,6 +508,7 @@ class WorkcellSimNode(ManagedNode):
 
     def _on_belt_speed(self, message):
         """Set the belt speed [m/s] (0 stops it)."""
+        self._lockstep.command_received()
         if math.isfinite(message.data) and 0.0 <= message.data <= 0.5:
             watchdog = self._belt_watchdog
             if watchdog.expired(self._cell.time):
@@ -455,6 +519,89 @@ class WorkcellSimNode(ManagedNode):
             watchdog.command(self._cell.time)
         else:
             self.get_logger().warning(f'belt speed {message.data} refused (0..0.5 m/s)')
+
+    def _on_lockstep_ack(self, message):
+        """Take a lockstep participant's acknowledgement (a malformed one is dropped)."""
+        stamp, published, handled = (t.sec + t.nanosec * 1e-9 for t in (
+            message.header.stamp, message.frame_published, message.frame_handled))
+        if not message.participant or len(message.participant) > 256:
+            self.get_logger().warning('lockstep_ack dropped: the participant must be a node '
+                                      'name of 1..256 characters', throttle_duration_sec=2.0)
+            return
+        if self._lockstep.acknowledge(message.participant,
+                                      Acknowledgement(stamp, published,
+                                                      bool(message.handles_frames), handled,
+                                                      int(message.commands_sent)),
+                                      time.monotonic()) and self.get_parameter('lockstep').value:
+            self.get_logger().info(f'lockstep: the world waits for {message.participant} '
+                                   f'after each state')
+
+    def _lockstep_hold(self):
+        """
+        Tell whether the world must wait for a lockstep participant (lockstep mode only).
+
+        A wait longer than a second is logged with its reason (once a second).
+        """
+        if not self.get_parameter('lockstep').value:   # (set off while a state was held)
+            if self._joints_pending is not None:
+                self._joints.publish(self._joints_pending)
+                self._joints_pending = None
+            self._held_since = None
+            return False
+        if self._published_at is None:
+            return False
+        wall = time.monotonic()
+        live = self._lockstep.participants(wall)
+        for name in sorted(set(self._lockstep_live) - set(live)):
+            self.get_logger().warning(f'lockstep: {name} silent for '
+                                      f'{self._lockstep.timeout:g} s: the world no longer '
+                                      f'waits for it')
+        self._lockstep_live = live
+        lost = self._lockstep.lost_commands
+        if lost > self._lockstep_lost:
+            self.get_logger().warning(f'lockstep: {lost - self._lockstep_lost} command(s) '
+                                      f'counted by a participant never came: not waited for')
+            self._lockstep_lost = lost
+        # First the participants that take part_states (the camera), then joint_states to
+        # all, then all of them.
+        reason = self._lockstep.waiting_for(self._published_at, wall,
+                                            before_joint_states=self._joints_pending is not None)
+        if reason is None and self._joints_pending is not None:
+            self._publish_held_joints(wall)
+            reason = self._lockstep.waiting_for(self._published_at, wall)
+        if reason is None:
+            self._held_since = None
+            return False
+        if self._held_since is None:
+            self._held_since = self._resent_at = wall
+        elif wall - self._held_since > LOCKSTEP_STALL:
+            # Never for ever: whatever holds it (a participant that beats but never gets on),
+            # the world steps on, as it would run free.
+            self.get_logger().warning(f'lockstep: the world waited {LOCKSTEP_STALL:g} s at '
+                                      f'{self._published_at:.3f} s ({reason}): it steps on')
+            if self._joints_pending is not None:
+                self._publish_held_joints(wall)
+            self._held_since = None
+            return False
+        elif wall - self._resent_at > LOCKSTEP_RESEND:
+            # A state can be lost (a subscription not yet matched to the publisher): sent again,
+            # it is handled as the same state.
+            self._resent_at = wall
+            if self._joints_pending is not None:
+                self._states.publish(self._held_part_states)
+            else:
+                self._joints.publish(self._held_joints)
+            if wall - self._held_since > 1.0:
+                self.get_logger().warning(f'lockstep: the world waits at '
+                                          f'{self._published_at:.3f} s: {reason}',
+                                          throttle_duration_sec=1.0)
+        return True
+
+    def _publish_held_joints(self, wall):
+        """Publish the held joint_states: the second phase of the state's wait begins."""
+        self._joints.publish(self._joints_pending)
+        self._held_joints, self._joints_pending = self._joints_pending, None
+        self._held_since = self._resent_at = wall
 
     # -- services ----------------------------------------------------------------------------
     def _spawn_part(self, request, response):
@@ -514,6 +661,10 @@ class WorkcellSimNode(ManagedNode):
             if self._cell.parts:
                 self._removed.wait_for_all_acked(Duration(seconds=RESET_ACK_WAIT))
             self._build_world(seed=request.seed)
+            self._lockstep.new_world()
+            self._published_at = None
+            self._joints_pending = None
+            self._with_states, self._stepping = [], False
             # The latched history is of the old world's parts: a new subscriber must not
             # take it for this one's.
             self.destroy_publisher(self._removed)
@@ -544,6 +695,11 @@ class WorkcellSimNode(ManagedNode):
             spin_once_guarded(self, executor, timeout_sec=0.0)
             if not self._is_active:
                 continue   # that callback was a deactivate, or a cleanup
+            if self._lockstep_hold():
+                spin_once_guarded(self, executor, timeout_sec=LOCKSTEP_SPIN)
+                paced = None   # the pace counts from the release
+                continue
+            self._stepping = True    # until the next state (its outcomes go out with it)
             try:
                 self.step()
             except Exception:

@@ -23,6 +23,11 @@ library, through the ROS-free planner core.
 A managed node (pivot_planner.managed_node): configure loads the stable poses and creates the
 topics, activate starts the camera's frames, deactivate stops them (frames not yet published
 are dropped: a camera that is off delivers nothing), cleanup forgets the library.
+
+In lockstep mode (`lockstep`, with the sim's) the frames are taken as the states come rather
+than on a timer: a frame exposes the first state at or after each 1/rate of sim time, the
+frames due by a state's stamp are published on it, and then the state is acknowledged to the
+sim (lockstep_ack, with the newest frame published), which waits for it before stepping on.
 """
 
 from collections import deque
@@ -31,8 +36,9 @@ import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion
 import numpy as np
-from pivot_msgs.msg import PartDetection, PartDetectionArray, PartStateArray
+from pivot_msgs.msg import LockstepAck, PartDetection, PartDetectionArray, PartStateArray
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 
 from pivot_planner.core import (PivotPlannerError, check_library_dir, list_definitions,
                                 load_library_part, read_definition)
@@ -62,6 +68,7 @@ CAMERA_PARAMETERS = {
     'rest_linear_speed': (0.002, 0.0, 1.0, 'faster parts are moving, not at rest [m/s]'),
     'rest_angular_speed': (0.02, 0.0, 10.0, 'faster parts are moving, not at rest [rad/s]'),
 }
+LOCKSTEP_HEARTBEAT = 0.5   # [s of wall time] lockstep: the acknowledgement repeated this often
 TRUTH_TIMEOUT = 2.0   # [s of wall time] without part_states the camera sees nothing: ERROR
 CAMERA_FIELDS = {'fov_x_min': 'x_min', 'fov_x_max': 'x_max', 'fov_y_min': 'y_min',
                  'fov_y_max': 'y_max'}
@@ -85,6 +92,10 @@ class PoseSensorNode(ManagedNode):
                         "configure"))
         self.declare_parameter('frame_id', 'world', ParameterDescriptor(
             description='frame of the published poses'))
+        self.declare_parameter('lockstep', False, ParameterDescriptor(
+            description="lockstep mode, with the sim's: frames are taken on the states and "
+                        'each state is acknowledged (lockstep_ack); read at configure',
+            read_only=True))
         self._camera = None
         self._normals = {}
         self._timer = None             # the frames, while active
@@ -108,13 +119,27 @@ class PoseSensorNode(ManagedNode):
         self._pending = deque()
         self._publisher = self.create_lifecycle_publisher(PartDetectionArray,
                                                           'part_detections', 10)
+        self._lockstep = self.get_parameter('lockstep').value
+        self._next_exposure = 0             # [ns of sim time] lockstep: the next frame's
+        self._published_stamp = 0           # [ns] the newest frame published
+        self._ack = None
+        self._acknowledged = None           # the stamp of the newest state handled
+        if self._lockstep:
+            self._ack = self.create_publisher(LockstepAck, 'lockstep_ack', 10)
+            # A heartbeat on the wall clock: while the world waits for another participant
+            # no state comes, and the sim must not take the camera for dead.
+            self.create_timer(LOCKSTEP_HEARTBEAT, self._acknowledge,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(PartStateArray, 'part_states', self._on_part_states, 10)
 
     def _activate(self):
-        self._timer = self.create_timer(1.0 / self.get_parameter('rate').value, self._on_frame)
+        if not self._lockstep:   # in lockstep the states time the frames
+            self._timer = self.create_timer(1.0 / self.get_parameter('rate').value,
+                                            self._on_frame)
 
     def _deactivate(self):
-        self.destroy_timer(self._timer)
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
         self._timer = None
         self._pending.clear()
 
@@ -174,30 +199,65 @@ class PoseSensorNode(ManagedNode):
         return SetParametersResult(successful=True)
 
     def _on_part_states(self, message):
-        """Keep the newest ground truth; a frame exposes it."""
+        """Keep the newest ground truth; a frame exposes it (in lockstep: now, if one is due)."""
         self._latest = message
         self._truth_heard_at = time.monotonic()
+        if not self._lockstep:
+            return
+        stamp = message.header.stamp.sec * 10 ** 9 + message.header.stamp.nanosec
+        try:
+            if self._timer is None and self._is_active:
+                period = int(round(1e9 / self.get_parameter('rate').value))
+                if stamp < self._next_exposure - period:     # the world went back
+                    self._next_exposure = 0
+                if stamp >= self._next_exposure:
+                    self._next_exposure = (stamp // period + 1) * period
+                    self._expose(message)
+                self._publish_due(stamp)
+        except Exception as error:  # a bad truth message must not stop the camera
+            self.get_logger().error(f'frame dropped: {type(error).__name__}: {error}')
+        self._acknowledged = message.header.stamp
+        self._acknowledge()
+
+    def _acknowledge(self):
+        """Lockstep: tell the sim the newest state handled and frame published."""
+        if self._acknowledged is None:
+            return
+        ack = LockstepAck(participant=self.get_fully_qualified_name())
+        ack.header.stamp = self._acknowledged
+        ack.frame_published.sec, ack.frame_published.nanosec = divmod(self._published_stamp,
+                                                                      10 ** 9)
+        self._ack.publish(ack)
 
     def _on_frame(self):
         """Expose a frame of the newest truth and publish the frames that are due."""
         try:
-            truth = self._latest
-            if truth is not None:
-                exposure = truth.header.stamp.sec * 10 ** 9 + truth.header.stamp.nanosec
-                if exposure != self._last_exposure:
-                    if self._last_exposure is not None and exposure < self._last_exposure:
-                        # The world went back (the sim restarted, or reset_world): frames due
-                        # at the old world's times would wait that long for its clock.
-                        self._pending.clear()
-                    self._last_exposure = exposure
-                    due = exposure + int(self.get_parameter('latency').value * 1e9)
-                    self._pending.append((due, self._detections(truth, exposure)))
-            now = self.get_clock().now().nanoseconds
-            while self._pending and self._pending[0][0] <= now:
-                self._publisher.publish(self._pending.popleft()[1])
-                self._frames.tick(now * 1e-9)
+            if self._latest is not None:
+                self._expose(self._latest)
+            self._publish_due(self.get_clock().now().nanoseconds)
         except Exception as error:  # a bad truth message must not stop the camera
             self.get_logger().error(f'frame dropped: {type(error).__name__}: {error}')
+
+    def _expose(self, truth):
+        """Take a frame of ``truth`` (once per state), due ``latency`` after its stamp."""
+        exposure = truth.header.stamp.sec * 10 ** 9 + truth.header.stamp.nanosec
+        if exposure == self._last_exposure:
+            return
+        if self._last_exposure is not None and exposure < self._last_exposure:
+            # The world went back (the sim restarted, or reset_world): frames due at the old
+            # world's times would wait that long for its clock.
+            self._pending.clear()
+        self._last_exposure = exposure
+        due = exposure + int(self.get_parameter('latency').value * 1e9)
+        self._pending.append((due, self._detections(truth, exposure)))
+
+    def _publish_due(self, now):
+        """Publish the frames due by ``now`` [ns of sim time]."""
+        while self._pending and self._pending[0][0] <= now:
+            frame = self._pending.popleft()[1]
+            self._publisher.publish(frame)
+            self._published_stamp = frame.header.stamp.sec * 10 ** 9 + frame.header.stamp.nanosec
+            self._frames.tick(now * 1e-9)
 
     def _detections(self, truth, exposure):
         parts = []
