@@ -13,13 +13,17 @@
 # limitations under the License.
 
 """
-In lockstep the world waits for a stalled executor (the whole cell, separate processes).
+The sim's lockstep mode in the whole cell (separate processes over DDS).
 
-The executor's process is frozen (SIGSTOP) for 1.5 s of wall time while its approach to a part
-is in flight. Running free, the sim would step on without it (at several times real time: the
-motion's goal check then fails, "joints stopped ... from the target", as CI once saw under
-load). In lockstep the sim's clock must stand within one state period of where it was frozen,
-and the part is fed with its one grasp and no failed attempt.
+The world waits for a stalled executor: the executor's process is frozen (SIGSTOP) for 1.5 s of
+wall time while its approach to a part is in flight. Running free, the sim steps on without it
+(it ran 5.2 s on: the motion's goal check then fails, "joints stopped ... from the target", as
+CI once saw under load). In lockstep the sim's clock must stand within one state period of where
+it was frozen, and the part is fed with its one grasp and no failed attempt.
+
+A seed reproduces a run: two cells started alike, whose worlds wait for every node to be there
+(lockstep_wait_for), with the parts dropped at set sim times by the test (itself a lockstep
+participant), give each part the same outcome, grasps, final pose, duration and end time.
 """
 
 import os
@@ -34,7 +38,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from pivot_bringup.cell_launcher import Cell
-from pivot_msgs.msg import ExecutorState, FeederEvent, Status
+from pivot_msgs.msg import ExecutorState, FeederEvent, LockstepAck, PartStateArray, Status
 from pivot_msgs.srv import FeederControl, SpawnPart
 from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, rest_rotation
@@ -112,3 +116,109 @@ def test_the_world_waits_for_a_frozen_executor(tmp_path):
     assert events[0].grasps == 1
     log = (log_dir / 'executor.log').read_text()
     assert 'motion failed' not in log and 'attempt' not in log, log
+
+
+SEED = 11
+DROPS = ((0.5, 'notched_block'), (2.0, 'chamfered_block'), (3.5, 'notched_block'),
+         (5.0, 'motor_cover'))        # [s of sim time] from the world's start, part type
+
+
+class ScheduledDrops:
+    """A lockstep participant that drops the parts at their sim times."""
+
+    def __init__(self, node):
+        self.node = node
+        self.spawn = node.create_client(SpawnPart, 'spawn_part')
+        self.ack = node.create_publisher(LockstepAck, 'lockstep_ack', 10)
+        self.lock = threading.Lock()
+        self.drops = list(DROPS)
+        self.pending = None        # the spawn call in flight
+        self.spawned = []          # instance ids, in the order of the drops
+        self.errors = []
+        self.stamp = None          # the newest state's
+        node.create_subscription(PartStateArray, 'part_states', self._on_state, 10)
+
+    def _on_state(self, message):
+        """Drop a part that is due before acknowledging the state (the world waits)."""
+        with self.lock:
+            self.stamp = message.header.stamp
+            if self.pending is not None:
+                return
+            if self.drops and self.stamp.sec + self.stamp.nanosec * 1e-9 >= \
+                    self.drops[0][0] - 1e-9:
+                _, part_type = self.drops.pop(0)
+                self.pending = self.spawn.call_async(SpawnPart.Request(
+                    part_type=part_type, random_orientation=True,
+                    pose=Pose(position=Point(x=0.25, y=0.0))))
+                self.pending.add_done_callback(self._on_spawned)
+                return
+            self._acknowledge()
+
+    def _on_spawned(self, future):
+        with self.lock:
+            response = future.result()
+            if response.status.code == Status.SUCCESS:
+                self.spawned.append(response.instance_id)
+            else:
+                self.errors.append(response.status.message)
+            self.pending = None
+            self._acknowledge()
+
+    def _acknowledge(self):
+        if not self.spawn.service_is_ready():   # it joins once it can drop the parts
+            return
+        ack = LockstepAck(participant=self.node.get_fully_qualified_name())
+        ack.header.stamp = self.stamp
+        self.ack.publish(ack)
+
+
+def _seeded_run(log_dir):
+    """Run the seeded stream in a new cell; return its events in the order of the drops."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('repeat_test', namespace='/repeat', context=context)
+    events = {}
+    node.create_subscription(FeederEvent, 'feeder_events',
+                             lambda e: events.setdefault(e.instance_id, e), 50)
+    drops = ScheduledDrops(node)
+    spinner_executor = SingleThreadedExecutor(context=context)
+    spinner_executor.add_node(node)
+    spinner = threading.Thread(target=spinner_executor.spin, daemon=True)
+    spinner.start()
+    # The world's first state waits until the camera, the executor and this test are there.
+    everyone = '[/repeat/pose_sensor,/repeat/executor,/repeat/repeat_test]'
+    cell = Cell('/repeat', log_dir, lockstep=True,
+                sim=[f'seed:={SEED}', f'lockstep_wait_for:={everyone}'],
+                sensor=[f'seed:={SEED}', 'position_sigma:=0.001', 'yaw_sigma:=0.01'],
+                executor=['feeding:=true', 'plan_cache_time:=0.0'])
+    try:
+        deadline = time.monotonic() + WALL_LIMIT
+        while time.monotonic() < deadline:
+            with drops.lock:
+                spawned = list(drops.spawned)
+            if drops.errors or (len(spawned) == len(DROPS) and
+                                all(i in events for i in spawned)):
+                break
+            time.sleep(0.5)
+    finally:
+        cell.close()
+        spinner_executor.shutdown()
+        spinner.join(timeout=10)
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    assert not drops.errors, drops.errors
+    assert len(spawned) == len(DROPS) and all(i in events for i in spawned), \
+        f'not every part ended: spawned {spawned}, ended {sorted(events)}'
+    return [events[i] for i in spawned]
+
+
+def test_a_seed_reproduces_a_lockstep_run_part_by_part(tmp_path):
+    runs = [_seeded_run(str(tmp_path / f'run{k}')) for k in range(2)]
+
+    def summary(events):
+        return [(e.part_type, e.outcome, e.reason.message, e.grasps, e.final_pose_id,
+                 round(e.duration, 6), e.header.stamp.sec, e.header.stamp.nanosec)
+                for e in events]
+    first, second = (summary(events) for events in runs)
+    assert [e.outcome for e in runs[0]].count(FeederEvent.FED) >= 3, first
+    assert second == first

@@ -7,7 +7,8 @@
 # (test_cell_parameters fails when a default and this file drift apart). Not here: parts_dir
 # and gripper_file (their defaults are install locations, share/pivot_planner/...: the node
 # finds them itself; the launchers set parts_dir for a run on another library), pads (chosen
-# per run for the part type by the launchers) and slip_grasps (fault injection, unset).
+# per run for the part type by the launchers), slip_grasps (fault injection, unset) and
+# lockstep_wait_for (unset: node names of a cell).
 
 /**/pivot_planner:
   ros__parameters:

@@ -65,10 +65,11 @@ CELL_OVERRIDES = {
     'pivot_planner': {'result_store': '~/.cache/pivot_feeder/results.sqlite'},
 }
 # Declared parameters the file leaves out: their defaults are install locations the node
-# finds itself (share/pivot_planner/...), or unset (fault injection).
+# finds itself (share/pivot_planner/...), or unset (fault injection, the nodes a lockstep
+# world waits for: the cell's node names).
 NOT_IN_FILE = {
     'pivot_planner': {'parts_dir', 'gripper_file'},
-    'workcell_sim': {'parts_dir', 'gripper_file', 'slip_grasps'},
+    'workcell_sim': {'parts_dir', 'gripper_file', 'slip_grasps', 'lockstep_wait_for'},
     'pose_sensor': {'parts_dir'},
     'executor': {'parts_dir', 'gripper_file'},
 }

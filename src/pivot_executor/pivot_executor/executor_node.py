@@ -81,6 +81,10 @@ TARGET_CHECK_WAIT = 60.0   # [s] set_target_pose waits this long for each planne
 # (the sim restarted, or reset_world).
 WORLD_RESET_JUMP = 0.5
 LOCKSTEP_HEARTBEAT = 0.5   # [s of wall time] lockstep: the acknowledgement repeated this often
+# Lockstep: the inputs kept for the next state, in the order they are taken, and their bound
+# (beyond it, with no state coming, they are taken as they come).
+STATUS, REMOVED, FRAME = 0, 1, 2
+INPUTS_KEPT = 1000
 CLEANUP_REASON = 'feeding cancelled: the executor was cleaned up (lifecycle) before the ' \
                  'part was fed'
 
@@ -153,6 +157,7 @@ class ExecutorNode(ManagedNode):
                                                  qos_profile=service_qos())
         self._tick_timer = None        # the picks, while active
         self._lockstep = None          # LockstepParticipant, while configured in lockstep mode
+        self._inputs = []              # lockstep: (kind, message) kept for the next state
         # The machine reads its settings from a snapshot, taken again after every change.
         self.add_post_set_parameters_callback(lambda _: self._refresh_settings())
         # Health on the wall clock (pivot_planner.diagnostics): a stopped sim clock is a fault.
@@ -209,6 +214,7 @@ class ExecutorNode(ManagedNode):
         self._lockstep = LockstepParticipant() if self.get_parameter('lockstep').value \
             else None
         self._ack = None
+        self._inputs = []
         if self._lockstep is not None:
             self._ack = self.create_publisher(LockstepAck, 'lockstep_ack', 10)
             # A heartbeat on the wall clock: the sim waits for a busy executor (awaiting the
@@ -225,7 +231,8 @@ class ExecutorNode(ManagedNode):
         self._gripper = self.create_lifecycle_publisher(GripperCommand, 'gripper_command', 10)
         self._belt = self.create_lifecycle_publisher(Float64, 'belt_speed', 10)
         self._state = self.create_publisher(ExecutorState, 'executor_state', 10)
-        self.create_subscription(PartDetectionArray, 'part_detections', self._on_detections, 10)
+        self._detections = self.create_subscription(PartDetectionArray, 'part_detections',
+                                                    self._on_detections, 10)
         self.create_subscription(MotionStatus, 'motion_status', self._on_motion_status, 50)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
         # Latched by the sim: parts removed before this subscription matched arrive too (the
@@ -309,6 +316,7 @@ class ExecutorNode(ManagedNode):
             self._memory_ledger = machine.ledger if machine.ledger.store is None else None
             self.machine = None
             self._lockstep = None   # its publisher and heartbeat go with the configure's
+            self._inputs = []
 
     def _paused_values(self):
         """/diagnostics while inactive: what the executor keeps."""
@@ -439,6 +447,9 @@ class ExecutorNode(ManagedNode):
             if command.remove and self._remove_client.service_is_ready():
                 self._remove_client.call_async(
                     RemovePart.Request(instance_id=command.instance_id))
+                # It changes the world (the other parts' contacts): lockstep waits for it.
+                if self._lockstep is not None:
+                    self._lockstep.command_sent()
 
     def _ask_planner(self, command):
         request = PlanReorientation.Request(
@@ -459,6 +470,20 @@ class ExecutorNode(ManagedNode):
         self.machine.plan_answered(self._now(), token,
                                    None if response is None else plan_answer(response))
 
+    def _connected(self):
+        """
+        Lockstep: whether the executor can take part (it joins the lockstep once it can).
+
+        Its commands reach the sim and the camera's frames reach it: a world that waited for
+        it would otherwise lose them while discovery is still matching its connections.
+        """
+        if self._lockstep.connected:
+            return True
+        self._lockstep.connected = self._detections.get_publisher_count() > 0 and all(
+            publisher.get_subscription_count() > 0
+            for publisher in (self._arm, self._gripper, self._belt))
+        return self._lockstep.connected
+
     def _acknowledge(self):
         """
         Lockstep: tell the sim which state is handled (held while a plan is asked for).
@@ -477,7 +502,7 @@ class ExecutorNode(ManagedNode):
 
     def _publish_acknowledgement(self, lockstep):
         stamp = lockstep.acknowledgement(bool(self._plan_futures), time.monotonic())
-        if stamp is None:
+        if stamp is None or not self._connected():
             return
         ack = LockstepAck(participant=self.get_fully_qualified_name(), handles_frames=True,
                           commands_sent=lockstep.commands_sent % (1 << 32))
@@ -493,6 +518,10 @@ class ExecutorNode(ManagedNode):
 
         Malformed detections are dropped with a warning before they touch any state.
         """
+        if not self._lockstep_defers(FRAME, message):
+            self._take_detections(message)
+
+    def _take_detections(self, message):
         if self._lockstep is not None:   # handled, if only by dropping it
             stamp = message.header.stamp
             self._lockstep.frame(stamp.sec + stamp.nanosec * 1e-9)
@@ -521,6 +550,10 @@ class ExecutorNode(ManagedNode):
 
         Off the belt's end, or onto the floor: even if the camera never saw it.
         """
+        if not self._lockstep_defers(REMOVED, event):
+            self._take_removed(event)
+
+    def _take_removed(self, event):
         problem = removed_problem(event)
         if problem is not None:
             self.get_logger().warning(f'removed_parts event dropped: {problem}',
@@ -541,6 +574,7 @@ class ExecutorNode(ManagedNode):
             # The state's stamp is the executor's clock: a world that went back shows here.
             tick_due = self._lockstep.state_handled(stamp.sec + stamp.nanosec * 1e-9)
             self._check_world()
+            self._take_inputs()
         values = dict(zip(message.name, message.position))
         speeds = dict(zip(message.name, message.velocity))
         jaw_yaw = values['j1'] + values['j2'] + values['j4'] + math.pi / 2 \
@@ -563,6 +597,34 @@ class ExecutorNode(ManagedNode):
     @_callback
     def _on_motion_status(self, status):
         """Give the machine the result of a gripper (or arm) command."""
+        if not self._lockstep_defers(STATUS, status):
+            self._take_motion_status(status)
+
+    def _lockstep_defers(self, kind, message):
+        """
+        Lockstep: keep an input for the next state, and tell whether it was kept.
+
+        The sim sends a state's statuses and removals, the camera its frames, before that
+        state's joint_states, but over different connections: taken in a fixed order with the
+        state (_take_inputs), they act on the same state in every run.
+        """
+        if self._lockstep is None or len(self._inputs) >= INPUTS_KEPT:
+            return False
+        self._inputs.append((kind, message))
+        return True
+
+    def _take_inputs(self):
+        """Lockstep: take the inputs kept for this state, statuses, removals, then frames."""
+        inputs, self._inputs = sorted(self._inputs, key=lambda entry: entry[0]), []
+        take = {STATUS: self._take_motion_status, REMOVED: self._take_removed,
+                FRAME: self._take_detections}
+        for kind, message in inputs:
+            try:
+                take[kind](message)
+            except Exception as error:  # one input must not drop the others
+                self._internal_error(error)
+
+    def _take_motion_status(self, status):
         source = source_name(status.source)
         if source is None:
             self.get_logger().warning(f'motion_status dropped: unknown source '

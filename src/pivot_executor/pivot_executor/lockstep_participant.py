@@ -45,6 +45,7 @@ class LockstepParticipant:
         self._previous = -1.0                       # the one before it
         self.frame_handled = 0.0                    # the last detection frame handled
         self.commands_sent = 0
+        self.connected = False      # its connections to the sim and camera matched (once)
         self._next_tick = None
         self._holding_since = None                  # [wall s] a plan is outstanding since
 

@@ -16,5 +16,5 @@ bool handles_frames                      # executor: the sim also waits until it
 builtin_interfaces/Time frame_handled    # executor: stamp of the last detection frame it
                                          #   handled (zero: none yet)
 uint32 commands_sent                     # executor: arm, gripper and belt commands published
-                                         #   since it started; the sim waits until it has
-                                         #   received as many
+                                         #   and remove_part requests sent since it started;
+                                         #   the sim waits until it has received as many

@@ -26,11 +26,12 @@ run (the free-running default lets the sim run ahead of a busy executor).
 A participant is live while it acknowledges: one that has sent nothing for ``timeout`` wall
 seconds (killed, hung) is not waited for, so a dead node delays the world by at most that long;
 its next acknowledgement (restarted) makes it live again. A command it counted that has not
-come within ``timeout`` is taken as lost (``lost_commands``) and not waited for either.
+come within ``timeout`` is taken as lost (``lost_commands``) and not waited for either, nor is a
+frame the executor has not handled within ``timeout`` (``lost_frames``).
 """
 
 from dataclasses import dataclass, replace
-from typing import Dict, Optional
+from typing import Dict, Optional, Sequence
 
 __all__ = ['LockstepBarrier', 'Acknowledgement']
 
@@ -59,21 +60,28 @@ class _Participant:
     heard: float                   # [wall s] when its last acknowledgement came
     commands_before: int           # commands the sim had received before it started
     missing_since: Optional[float] = None   # [wall s] some of its commands have not arrived
+    frames_missing_since: Optional[float] = None   # [wall s] it lacks the newest frame since
+    frames_lost_up_to: float = -1.0         # frames published up to this stamp were lost
 
 
 class LockstepBarrier:
     """
     Tell when the world may step past the state it published last.
 
-    ``timeout`` [wall s]: a participant silent that long is not waited for.
+    ``timeout`` [wall s]: a participant silent that long is not waited for; ``expected``: the
+    participants to wait for until each has acknowledged once.
     """
 
-    def __init__(self, timeout: float):
+    def __init__(self, timeout: float, expected: Sequence[str] = ()):
         if not timeout > 0.0:
             raise ValueError(f'lockstep timeout must be > 0 s, got {timeout}')
         self.timeout = float(timeout)
+        # Named participants the world waits for until each has joined once (a start that does
+        # not depend on which process came up first).
+        self.expected = set(expected)
         self.commands_received = 0
         self.lost_commands = 0          # counted by a participant, never arrived
+        self.lost_frames = 0            # published by the camera, never handled
         self._participants: Dict[str, _Participant] = {}
 
     def command_received(self):
@@ -87,16 +95,20 @@ class LockstepBarrier:
         It joins when heard for the first time or after it went silent.
 
         A participant heard for the first time, after it went silent, or counting fewer
-        commands than before (it restarted) counts its commands from now: the ones already
-        received were another run's (or in flight, at most one acknowledgement's worth).
+        commands than before (it restarted) counts its commands from now: the commands received
+        beyond the ones it says it sent were another's (an earlier run's, a test's).
         """
+        self.expected.discard(participant)
         known = self._participants.get(participant)
         joins = known is None or not self._live(known, wall)
         if joins or ack.commands_sent < known.ack.commands_sent:
-            before, missing_since = self.commands_received - ack.commands_sent, None
+            # Never below 0: a participant that joins having sent more than the sim has
+            # received has commands in flight (sent before it joined), and they are waited for.
+            entry = _Participant(ack, float(wall),
+                                 max(0, self.commands_received - ack.commands_sent))
         else:
-            before, missing_since = known.commands_before, known.missing_since
-        self._participants[participant] = _Participant(ack, float(wall), before, missing_since)
+            entry = replace(known, ack=ack, heard=float(wall))
+        self._participants[participant] = entry
         return joins
 
     def new_world(self):
@@ -121,6 +133,8 @@ class LockstepBarrier:
         test's drops) count; the sim publishes joint_states once they are done. The reason
         names the first live participant that is not done.
         """
+        if self.expected and not before_joint_states:   # some take joint_states only
+            return f'{", ".join(sorted(self.expected))} not yet there'
         live = {name: p for name, p in self._participants.items() if self._live(p, wall)}
         if before_joint_states:
             live = {name: p for name, p in live.items() if not p.ack.handles_frames}
@@ -140,9 +154,17 @@ class LockstepBarrier:
                 p.commands_before -= missing
                 self.lost_commands += missing
             p.missing_since = None
-            if ack.handles_frames and ack.frame_handled < published - 1e-9:
-                return (f'{name} has handled the frame of {ack.frame_handled:.3f} s, not '
-                        f'{published:.3f} s')
+            if ack.handles_frames and ack.frame_handled < published - 1e-9 and \
+                    published > p.frames_lost_up_to:
+                if p.frames_missing_since is None:
+                    p.frames_missing_since = wall
+                if wall - p.frames_missing_since <= self.timeout:
+                    return (f'{name} has handled the frame of {ack.frame_handled:.3f} s, not '
+                            f'{published:.3f} s')
+                # Lost on the way, as a command can be: not waited for any longer.
+                p.frames_lost_up_to = published
+                self.lost_frames += 1
+            p.frames_missing_since = None
         return None
 
     def participants(self, wall: float):

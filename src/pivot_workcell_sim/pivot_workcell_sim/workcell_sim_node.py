@@ -119,6 +119,12 @@ class WorkcellSimNode(ManagedNode):
             description='lockstep mode (the integration tests): after each state published, '
                         'the world waits until the executor and the pose sensor have handled '
                         'it (lockstep_ack), so that a seed reproduces a run; false runs free'))
+        self.declare_parameter('lockstep_wait_for', Parameter.Type.STRING_ARRAY,
+                               ParameterDescriptor(description=(
+                                   'lockstep: the fully qualified node names (e.g. '
+                                   '/cell/executor) the world waits for, at its first state, '
+                                   'until each has acknowledged once; unset: it steps as '
+                                   'soon as it is active; read at configure')))
         number('lockstep_timeout', 2.0, 0.1, 60.0, 'lockstep: a participant silent this long '
                '[s of wall time] (killed, hung) is not waited for')
         number('belt_speed', 0.05, 0.0, 0.5, 'initial belt speed along +x [m/s]')
@@ -142,7 +148,7 @@ class WorkcellSimNode(ManagedNode):
         self._published_at = None      # sim time [s] of the last state published
         self._held_since = None        # [wall s] the world has waited for the lockstep since
         self._lockstep_live = []       # the participants it waited for at the last state
-        self._lockstep_lost = 0        # the lost commands logged
+        self._lockstep_lost = (0, 0)   # the lost commands and frames logged
         self._joints_pending = None    # lockstep: joint_states held until part_states is done
         self._held_part_states = None  # lockstep: the state's messages, sent again if need be
         self._held_joints = None
@@ -187,7 +193,10 @@ class WorkcellSimNode(ManagedNode):
                                  self._on_trajectory, 10)
         self.create_subscription(GripperCommand, 'gripper_command', self._on_gripper_command, 10)
         self.create_subscription(Float64, 'belt_speed', self._on_belt_speed, 10)
-        self._lockstep = LockstepBarrier(self.get_parameter('lockstep_timeout').value)
+        expected = self.get_parameter_or('lockstep_wait_for',
+                                         Parameter('lockstep_wait_for', value=[])).value
+        self._lockstep = LockstepBarrier(self.get_parameter('lockstep_timeout').value,
+                                         expected or ())
         self._published_at = None
         self.create_subscription(LockstepAck, 'lockstep_ack', self._on_lockstep_ack, 50)
         # Deep request queues (service_qos): rclpy's default of 10 lost requests under load.
@@ -549,7 +558,9 @@ class WorkcellSimNode(ManagedNode):
             self._held_since = None
             return False
         if self._published_at is None:
-            return False
+            # The world's first state goes out before it steps: the participants it waits
+            # for (lockstep_wait_for) join on it.
+            self._publish_states()
         wall = time.monotonic()
         live = self._lockstep.participants(wall)
         for name in sorted(set(self._lockstep_live) - set(live)):
@@ -557,10 +568,11 @@ class WorkcellSimNode(ManagedNode):
                                       f'{self._lockstep.timeout:g} s: the world no longer '
                                       f'waits for it')
         self._lockstep_live = live
-        lost = self._lockstep.lost_commands
-        if lost > self._lockstep_lost:
-            self.get_logger().warning(f'lockstep: {lost - self._lockstep_lost} command(s) '
-                                      f'counted by a participant never came: not waited for')
+        lost = (self._lockstep.lost_commands, self._lockstep.lost_frames)
+        if lost != self._lockstep_lost:
+            self.get_logger().warning(f'lockstep: {lost[0]} command(s) counted and {lost[1]} '
+                                      f'frame(s) published in all never reached the sim or the '
+                                      f'executor: not waited for')
             self._lockstep_lost = lost
         # First the participants that take part_states (the camera), then joint_states to
         # all, then all of them.
@@ -587,9 +599,8 @@ class WorkcellSimNode(ManagedNode):
             # A state can be lost (a subscription not yet matched to the publisher): sent again,
             # it is handled as the same state.
             self._resent_at = wall
-            if self._joints_pending is not None:
-                self._states.publish(self._held_part_states)
-            else:
+            self._states.publish(self._held_part_states)
+            if self._joints_pending is None:
                 self._joints.publish(self._held_joints)
             if wall - self._held_since > 1.0:
                 self.get_logger().warning(f'lockstep: the world waits at '
@@ -640,6 +651,8 @@ class WorkcellSimNode(ManagedNode):
 
     def _remove_part(self, request, response):
         """Take a part out of the world (to assembly, or to recirculation)."""
+        # A change of the world like a command: lockstep waits for it as for one.
+        self._lockstep.command_received()
         if request.instance_id not in self._cell.parts:
             response.status = Status(code=Status.UNKNOWN_INSTANCE,
                                      message=f'no part {request.instance_id} in the world')

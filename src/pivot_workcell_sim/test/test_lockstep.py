@@ -151,3 +151,34 @@ def test_joint_states_wait_for_the_camera_only():
     barrier.acknowledge(SENSOR, Acknowledgement(1.0, frame_published=1.0), wall=0.0)
     assert barrier.waiting_for(1.0, wall=0.0, before_joint_states=True) is None
     assert 'executor has handled the state of 0.980 s' in barrier.waiting_for(1.0, wall=0.0)
+
+
+def test_commands_in_flight_when_the_executor_joins_are_waited_for():
+    barrier = LockstepBarrier(2.0)
+    barrier.command_received()       # 1 of the 3 belt commands it sent before its first state
+    barrier.acknowledge(EXECUTOR, Acknowledgement(0.0, commands_sent=3), wall=0.0)
+    assert barrier.waiting_for(0.0, wall=0.0) == "2 of /cell/executor's commands have not " \
+                                                 'arrived'
+    barrier.command_received()
+    barrier.command_received()
+    assert barrier.waiting_for(0.0, wall=0.0) is None
+
+
+def test_a_lost_frame_is_waited_for_at_most_the_timeout():
+    barrier = LockstepBarrier(2.0)
+    barrier.acknowledge(SENSOR, Acknowledgement(1.0, frame_published=0.95), wall=0.0)
+    barrier.acknowledge(EXECUTOR, Acknowledgement(1.0, handles_frames=True,
+                                                  frame_handled=0.85), wall=0.0)
+    assert barrier.waiting_for(1.0, wall=0.0) is not None
+    for wall in (1.0, 2.0):
+        barrier.acknowledge(SENSOR, Acknowledgement(1.0, frame_published=0.95), wall=wall)
+        barrier.acknowledge(EXECUTOR, Acknowledgement(1.0, handles_frames=True,
+                                                      frame_handled=0.85), wall=wall)
+    assert barrier.waiting_for(1.0, wall=2.0) is not None
+    assert barrier.waiting_for(1.0, wall=2.1) is None
+    assert barrier.lost_frames == 1
+    # The next frame is waited for again.
+    barrier.acknowledge(SENSOR, Acknowledgement(1.1, frame_published=1.05), wall=2.1)
+    barrier.acknowledge(EXECUTOR, Acknowledgement(1.1, handles_frames=True,
+                                                  frame_handled=0.85), wall=2.1)
+    assert 'frame' in barrier.waiting_for(1.1, wall=2.1)

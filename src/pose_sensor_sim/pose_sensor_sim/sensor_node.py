@@ -124,6 +124,7 @@ class PoseSensorNode(ManagedNode):
         self._published_stamp = 0           # [ns] the newest frame published
         self._ack = None
         self._acknowledged = None           # the stamp of the newest state handled
+        self._joined = False                # lockstep: a subscriber has matched its frames
         if self._lockstep:
             self._ack = self.create_publisher(LockstepAck, 'lockstep_ack', 10)
             # A heartbeat on the wall clock: while the world waits for another participant
@@ -221,8 +222,12 @@ class PoseSensorNode(ManagedNode):
 
     def _acknowledge(self):
         """Lockstep: tell the sim the newest state handled and frame published."""
-        if self._acknowledged is None:
+        # It joins the lockstep once its frames can reach a subscriber (discovery has matched
+        # them): a world that waited for it would otherwise lose them.
+        if self._acknowledged is None or (not self._joined and
+                                          self._publisher.get_subscription_count() == 0):
             return
+        self._joined = True
         ack = LockstepAck(participant=self.get_fully_qualified_name())
         ack.header.stamp = self._acknowledged
         ack.frame_published.sec, ack.frame_published.nanosec = divmod(self._published_stamp,
