@@ -33,8 +33,6 @@ import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from pivot_bringup.cell_launcher import Cell
@@ -43,6 +41,7 @@ from pivot_msgs.srv import FeederControl, SpawnPart
 from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, rest_rotation
 from pivot_planner.ros_support import default_parts_dir
+from spinning_node import spinning_node
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -55,9 +54,30 @@ def test_the_world_waits_for_a_frozen_executor(tmp_path):
     log_dir = tmp_path / 'logs'
     cell = Cell('/frozen', str(log_dir), lockstep=True,
                 sim=['seed:=5', 'belt_speed:=0.0', 'drop_height:=0.005'])
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('frozen_test', namespace='/frozen', context=context)
+    try:
+        moved, response, events = _freeze_during_the_approach(cell)
+    finally:
+        cell.close()
+    assert moved <= STATE_PERIOD + 1e-6, f'the sim ran {moved:.3f} s on without the executor'
+    assert [e.instance_id for e in events] == [response.instance_id]
+    assert events[0].outcome == FeederEvent.FED, events[0].reason.message
+    assert events[0].grasps == 1
+    log = (log_dir / 'executor.log').read_text()
+    assert 'motion failed' not in log and 'attempt' not in log, log
+
+
+def _freeze_during_the_approach(cell):
+    """
+    Drop a part in the pick zone, feed it, freeze the executor while it approaches.
+
+    Return the sim time that passed while it was frozen, the spawn response and the events.
+    """
+    with spinning_node('frozen_test', '/frozen') as node:
+        return _fed_with_a_freeze(node, cell)
+
+
+def _fed_with_a_freeze(node, cell):
+    """Run the part (see _freeze_during_the_approach) with the test's ``node``."""
     events, sim_time, approach = [], [0.0], threading.Event()
 
     def on_state(message):
@@ -70,52 +90,36 @@ def test_the_world_waits_for_a_frozen_executor(tmp_path):
     node.create_subscription(FeederEvent, 'feeder_events', events.append, 10)
     node.create_subscription(ExecutorState, 'executor_state', on_state, 10)
     node.create_subscription(Clock, cell.clock_topic, on_clock, 10)
-    spinner_executor = SingleThreadedExecutor(context=context)
-    spinner_executor.add_node(node)
-    spinner = threading.Thread(target=spinner_executor.spin, daemon=True)
-    spinner.start()
     executor_pid = cell.processes['executor'].pid
+    spawn = node.create_client(SpawnPart, 'spawn_part')
+    control = node.create_client(FeederControl, 'feeder_control')
+    for client in (spawn, control):
+        assert client.wait_for_service(timeout_sec=90)
+    parts_dir = default_parts_dir()
+    part = load_library_part(read_definition(os.path.join(parts_dir, 'notched_block.yaml'),
+                                             parts_dir))
+    x, y, z, w = matrix_to_quaternion(rest_rotation(part.poses[2].normal))
+    response = spawn.call(SpawnPart.Request(
+        part_type='notched_block',
+        pose=Pose(position=Point(x=0.5, y=0.0),
+                  orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)))),
+                          timeout_sec=30)
+    assert response.status.code == Status.SUCCESS, response.status.message
+    assert control.call(FeederControl.Request(command=FeederControl.Request.START),
+                        timeout_sec=30).feeding
+    assert approach.wait(timeout=WALL_LIMIT), 'the part was never approached'
+    os.kill(executor_pid, signal.SIGSTOP)
     try:
-        spawn = node.create_client(SpawnPart, 'spawn_part')
-        control = node.create_client(FeederControl, 'feeder_control')
-        for client in (spawn, control):
-            assert client.wait_for_service(timeout_sec=90)
-        parts_dir = default_parts_dir()
-        part = load_library_part(read_definition(os.path.join(parts_dir, 'notched_block.yaml'),
-                                                 parts_dir))
-        x, y, z, w = matrix_to_quaternion(rest_rotation(part.poses[2].normal))
-        response = spawn.call(SpawnPart.Request(
-            part_type='notched_block',
-            pose=Pose(position=Point(x=0.5, y=0.0),
-                      orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)))),
-                              timeout_sec=30)
-        assert response.status.code == Status.SUCCESS, response.status.message
-        assert control.call(FeederControl.Request(command=FeederControl.Request.START),
-                            timeout_sec=30).feeding
-        assert approach.wait(timeout=WALL_LIMIT), 'the part was never approached'
-        os.kill(executor_pid, signal.SIGSTOP)
-        try:
-            time.sleep(0.2)                  # what was in flight lands
-            frozen_at = sim_time[0]
-            time.sleep(FROZEN - 0.2)
-            moved = sim_time[0] - frozen_at
-        finally:
-            os.kill(executor_pid, signal.SIGCONT)
-        deadline = time.monotonic() + WALL_LIMIT
-        while not events and time.monotonic() < deadline:
-            time.sleep(0.2)
+        time.sleep(0.2)                  # what was in flight lands
+        frozen_at = sim_time[0]
+        time.sleep(FROZEN - 0.2)
+        moved = sim_time[0] - frozen_at
     finally:
-        spinner_executor.shutdown()
-        spinner.join(timeout=10)
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-        cell.close()
-    assert moved <= STATE_PERIOD + 1e-6, f'the sim ran {moved:.3f} s on without the executor'
-    assert [e.instance_id for e in events] == [response.instance_id]
-    assert events[0].outcome == FeederEvent.FED, events[0].reason.message
-    assert events[0].grasps == 1
-    log = (log_dir / 'executor.log').read_text()
-    assert 'motion failed' not in log and 'attempt' not in log, log
+        os.kill(executor_pid, signal.SIGCONT)
+    deadline = time.monotonic() + WALL_LIMIT
+    while not events and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return moved, response, events
 
 
 SEED = 11
@@ -174,38 +178,28 @@ class ScheduledDrops:
 
 def _seeded_run(log_dir):
     """Run the seeded stream in a new cell; return its events in the order of the drops."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('repeat_test', namespace='/repeat', context=context)
-    events = {}
-    node.create_subscription(FeederEvent, 'feeder_events',
-                             lambda e: events.setdefault(e.instance_id, e), 50)
-    drops = ScheduledDrops(node)
-    spinner_executor = SingleThreadedExecutor(context=context)
-    spinner_executor.add_node(node)
-    spinner = threading.Thread(target=spinner_executor.spin, daemon=True)
-    spinner.start()
-    # The world's first state waits until the camera, the executor and this test are there.
-    everyone = '[/repeat/pose_sensor,/repeat/executor,/repeat/repeat_test]'
-    cell = Cell('/repeat', log_dir, lockstep=True,
-                sim=[f'seed:={SEED}', f'lockstep_wait_for:={everyone}'],
-                sensor=[f'seed:={SEED}', 'position_sigma:=0.001', 'yaw_sigma:=0.01'],
-                executor=['feeding:=true', 'plan_cache_time:=0.0'])
-    try:
-        deadline = time.monotonic() + WALL_LIMIT
-        while time.monotonic() < deadline:
-            with drops.lock:
-                spawned = list(drops.spawned)
-            if drops.errors or (len(spawned) == len(DROPS) and
-                                all(i in events for i in spawned)):
-                break
-            time.sleep(0.5)
-    finally:
-        cell.close()
-        spinner_executor.shutdown()
-        spinner.join(timeout=10)
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+    with spinning_node('repeat_test', '/repeat') as node:
+        events = {}
+        node.create_subscription(FeederEvent, 'feeder_events',
+                                 lambda e: events.setdefault(e.instance_id, e), 50)
+        drops = ScheduledDrops(node)
+        # The world's first state waits until the camera, the executor and this test are there.
+        everyone = '[/repeat/pose_sensor,/repeat/executor,/repeat/repeat_test]'
+        cell = Cell('/repeat', log_dir, lockstep=True,
+                    sim=[f'seed:={SEED}', f'lockstep_wait_for:={everyone}'],
+                    sensor=[f'seed:={SEED}', 'position_sigma:=0.001', 'yaw_sigma:=0.01'],
+                    executor=['feeding:=true', 'plan_cache_time:=0.0'])
+        try:
+            deadline = time.monotonic() + WALL_LIMIT
+            while time.monotonic() < deadline:
+                with drops.lock:
+                    spawned = list(drops.spawned)
+                if drops.errors or (len(spawned) == len(DROPS) and
+                                    all(i in events for i in spawned)):
+                    break
+                time.sleep(0.5)
+        finally:
+            cell.close()
     assert not drops.errors, drops.errors
     assert len(spawned) == len(DROPS) and all(i in events for i in spawned), \
         f'not every part ended: spawned {spawned}, ended {sorted(events)}'

@@ -501,7 +501,9 @@ class ExecutorNode(ManagedNode):
                                         f'{error}', throttle_duration_sec=2.0)
 
     def _publish_acknowledgement(self, lockstep):
-        stamp = lockstep.acknowledgement(bool(self._plan_futures), time.monotonic())
+        planning = bool(self._plan_futures) or (self.machine is not None and
+                                                self.machine.awaiting_planner)
+        stamp = lockstep.acknowledgement(planning, time.monotonic())
         if stamp is None or not self._connected():
             return
         ack = LockstepAck(participant=self.get_fully_qualified_name(), handles_frames=True,

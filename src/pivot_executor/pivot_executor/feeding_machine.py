@@ -125,6 +125,9 @@ class FeedingMachine:
         self.settings = settings
         self._planner_ready = planner_ready
         self._wall = wall
+        # A part waits for a plan while the planner's service is not there (a lockstep world
+        # waits with it: how long the planner takes to come up is not the world's).
+        self.awaiting_planner = False
         # A target is a pose class and a yaw modulo the part's symmetry (target_pose).
         self.symmetries = {t: part_symmetry(info.model) for t, info in parts.items()}
         self.inertias = {t: part_inertia(info.model, info.definition.density)
@@ -689,9 +692,12 @@ class FeedingMachine:
             self._begin_plan(cached, sighting, now)
             return
         if not self._planner_ready():
+            self.awaiting_planner = True
             if now - job.since > settings.rest_timeout:
+                self.awaiting_planner = False
                 self._finish(RECIRCULATED, 'planner unavailable', code='PLANNER_UNAVAILABLE')
             return
+        self.awaiting_planner = False
         self._plan_token += 1
         request = PlanRequest(self._plan_token, job.part_type, sighting.quaternion, target,
                               yaw, float(settings.mu), int(settings.max_steps),
@@ -828,6 +834,7 @@ class FeedingMachine:
         self.job = None
         self._queue = []
         self._waiting = None
+        self.awaiting_planner = False
         self.ledger.set_in_hand(None)
 
     def _close_unhandled(self, record, reason, now, code='NO_DETECTION', remove=False):

@@ -18,10 +18,11 @@ The executor's side of the sim's lockstep (ROS-free): what it acknowledges, and 
 In lockstep mode (the sim's `lockstep`, used by the integration tests) the sim holds the world
 after each state until the executor has acknowledged it. The executor acknowledges a state once
 it has handled it, with the last detection frame handled and every command sent so far; while
-a plan it asked for is outstanding it acknowledges only the state before the newest (the world
-waits for the planner as it waits for the executor), up to ``hold_limit`` wall seconds for a
-planner that does not answer. Its clock is the newest state's stamp, and its 20 Hz tick comes
-with the states (not a timer on /clock), so that a seed reproduces the executor's decisions.
+a plan it asked for is outstanding, or a part waits for the planner's service to come up, it
+acknowledges only the state before the newest (the world waits for the planner as it waits for
+the executor), up to ``hold_limit`` wall seconds for a planner that does not answer. Its clock
+is the newest state's stamp, and its 20 Hz tick comes with the states (not a timer on /clock),
+so that a seed reproduces the executor's decisions.
 """
 
 import math
