@@ -287,6 +287,13 @@ class WorkcellSimNode(ManagedNode):
         event.header.stamp = self._now()
         self._publish_with_states(self._removed, event)
 
+    def _flush_outcomes(self):
+        """Publish the outcomes kept for the next state (lockstep) now: the world is held."""
+        self._stepping = False
+        outcomes, self._with_states = self._with_states, []
+        for publisher, message in outcomes:
+            publisher.publish(message)
+
     def _publish_with_states(self, publisher, message):
         """
         Publish an outcome of the world (a command's status, a part removed).
@@ -384,10 +391,7 @@ class WorkcellSimNode(ManagedNode):
         part_states) has acknowledged part_states: the frames the camera publishes for this
         state then reach the executor before the state does, in every run the same.
         """
-        self._stepping = False
-        outcomes, self._with_states = self._with_states, []
-        for publisher, message in outcomes:
-            publisher.publish(message)
+        self._flush_outcomes()
         self._publish_part_states()
         self._published_at = self._cell.time
         if self.get_parameter('lockstep').value:
@@ -667,7 +671,9 @@ class WorkcellSimNode(ManagedNode):
         try:
             # The old world's parts go to recirculation with an event each, on the old world's
             # history before it is dropped: a part the executor had not yet seen would
-            # otherwise vanish with no outcome (the fault benchmark lost one so).
+            # otherwise vanish with no outcome (the fault benchmark lost one so). Now, with what
+            # lockstep kept for the next state: that state never comes.
+            self._flush_outcomes()
             for instance_id, (part_type, _) in list(self._cell.parts.items()):
                 self._publish_removed(instance_id, part_type, 'world reset: removed from the sim')
             self._journal_do('clear')
