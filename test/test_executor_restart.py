@@ -21,16 +21,12 @@ the sim's latched removed_parts repeats its history. It goes on as it was (feedi
 part that was in hand is released (the jaws open, the arm goes clear) and taken on again.
 """
 
-import contextlib
 import sqlite3
 import subprocess
-import threading
 import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 
 from pivot_bringup.cell_launcher import executable
 from pivot_executor.feeding import REMOVED_PARTS_KEPT
@@ -40,6 +36,7 @@ from pivot_msgs.srv import FeederControl, GetStatistics
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from pivot_planner.ros_support import latched_qos
+from spinning_node import spinning_node
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -74,25 +71,6 @@ def _call(client, request):
     raise AssertionError(f'{client.srv_name} unanswered')
 
 
-@contextlib.contextmanager
-def _peer(name, namespace):
-    """Give a node of a context of its own, spun on a thread, torn down after."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node(name, namespace=namespace, context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
-    try:
-        yield node
-    finally:
-        executor.shutdown()
-        spinner.join(timeout=10)
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-
-
 def _stop(process):
     process.terminate()
     process.wait(timeout=20)
@@ -111,7 +89,7 @@ def test_statistics_and_outcomes_survive_a_kill(tmp_path):
     def start():
         return _start_executor(tmp_path, NAMESPACE, ledger)
     process = start()
-    with _peer('restart_peer', NAMESPACE) as node:
+    with spinning_node('restart_peer', NAMESPACE) as node:
         events = []
         node.create_subscription(FeederEvent, 'feeder_events', events.append, 50)
         removed = node.create_publisher(FeederEvent, 'removed_parts',
@@ -157,7 +135,7 @@ def test_a_restarted_executor_goes_on_feeding_and_releases_the_part_in_hand(tmp_
     def start():
         return _start_executor(tmp_path, namespace, ledger)
     process = start()
-    with _peer('in_hand_peer', namespace) as node:
+    with spinning_node('in_hand_peer', namespace) as node:
         states, grippers, trajectories = [], [], []
         node.create_subscription(ExecutorState, 'executor_state', states.append, 10)
         node.create_subscription(GripperCommand, 'gripper_command', grippers.append, 10)
