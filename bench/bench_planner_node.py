@@ -17,7 +17,7 @@ Planner node benchmark (not a test): cross-process service latency.
 
 Starts the installed planner_node as its own process, then from this process (client spun
 by a background executor, requests with client.call) measures
-- a cached plan request, 1,000 calls: p50 and p99;
+- a cached plan request, 1,000 calls, once the planner has prepared its library: p50 and p99;
 - the first transition-matrix request of each sample part (load + matrix + message).
 """
 
@@ -38,6 +38,8 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument('--calls', type=int, default=1000)
     parser.add_argument('--out', default=None)
+    parser.add_argument('--prepare-timeout', type=float, default=300.0,
+                        help='[s] the longest to wait for the library to be prepared')
     args = parser.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -64,6 +66,17 @@ def main():
             response = matrix.call(GetTransitionMatrix.Request(part_id=part_id, mu=0.0))
             lines.append(f'| {part_id} (m = {response.matrix.m}) | '
                          f'{(time.perf_counter() - begin) * 1e3:.1f} |')
+        # The cached-plan latency is measured with the library prepared: during preparation
+        # the worker thread shares the GIL with the service callbacks.
+        begin = time.perf_counter()
+        while not all(p.prepared for p in listing.call(ListParts.Request()).parts):
+            if time.perf_counter() - begin > args.prepare_timeout:
+                raise SystemExit('the planner did not prepare its library in '
+                                 f'{args.prepare_timeout:.0f} s')
+            time.sleep(0.5)
+        lines.append('')
+        lines.append(f'library prepared {time.perf_counter() - begin:.1f} s after the last '
+                     'first matrix')
         plan = node.create_client(PlanReorientation, 'plan_reorientation')
         request = PlanReorientation.Request(part_id='notched_block', start_pose_id=4,
                                             goal_pose_id=0, max_steps=4)
