@@ -397,7 +397,7 @@ class PartsLibrary:
             matrix = self._persisted('matrix', part, {'mu': part.definition.mu, 'limits': limits},
                                      lambda: transition_matrix(part.model, part.poses,
                                                                part.definition.mu, limits=limits))
-            matrices[mounted.mounted] = matrix
+            matrices[mounted.mounted, mounted.seated] = matrix
             # A part already in the target class still needs a transfer grasp to the output.
             return transfer_reachable(part.model, part.poses,
                                       self.plan_lengths(part_id, matrix)[:, target],
@@ -408,7 +408,8 @@ class PartsLibrary:
         # The chosen pads' matrix is the one matrix() serves at the part's own friction.
         with self._lock:
             if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:
-                self._matrices.setdefault((part_id, part.definition.mu), matrices[choice.pad])
+                self._matrices.setdefault((part_id, part.definition.mu),
+                                          matrices[choice.pad, gripper.seated])
         return choice
 
     def known_pad_choice(self, part_id: str) -> Optional[PadChoice]:

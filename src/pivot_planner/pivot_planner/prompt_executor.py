@@ -42,7 +42,7 @@ from rclpy.executors import (ConditionReachedException, Executor, ExternalShutdo
 
 __all__ = ['PROMPT_WAIT', 'PromptExecutor']
 
-PROMPT_WAIT = 0.02   # [s] a callback running longer than this leaves dispatch to another thread
+PROMPT_WAIT = 0.05   # [s] a callback running longer than this leaves dispatch to another thread
 _NOT_READY = (ShutdownException, ExternalShutdownException, TimeoutException,
               ConditionReachedException)
 

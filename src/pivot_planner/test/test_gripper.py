@@ -25,14 +25,20 @@ import os
 
 import numpy as np
 import pytest
+from shapely.geometry import box
+from shapely.ops import unary_union
 import trimesh
 import yaml
 
-from pivot_planner.core import PartFileError, gauss_map, load_library_part, read_definition
+from part_builders import mesh_part
+from pivot_planner.core import (GripperLimits, PartFileError, gauss_map, load_library_part,
+                                read_definition, stable_poses, transition_matrix)
 from pivot_planner.core.gripper import (FingerGeometry, GripperFileError, GripperModel, Pad,
                                         cell_gripper, default_gripper_file, gripper_from_dict,
-                                        gripper_limits, gripper_to_dict, read_gripper)
+                                        gripper_limits, gripper_to_dict, read_gripper,
+                                        transfer_grasp_limits)
 from pivot_planner.core.pad_choice import PadScore, choose_pads, score_pads
+from pivot_planner.core.transfer_grasps import transfer_grasp
 from pivot_planner.core.transition_graph import UNREACHABLE, plan_lengths
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 
@@ -176,6 +182,108 @@ def test_ties_go_to_fewer_grasps_then_to_the_larger_pads():
     assert named.pad == '9mm' and named.describe() == 'pads 9mm (named by the part definition)'
     with pytest.raises(GripperFileError, match="no pads '7mm'"):
         choose_pads(CELL, p, None, 4, named='7mm')
+
+
+def test_pads_tied_on_the_fed_mass_go_to_those_that_seat():
+    """
+    Check the seated score: computed only for the pads tied for the most fed, and deciding.
+
+    Seated (GripperModel.with_seated_pads), the 9 and 12 mm pads reach the target from pose 0
+    only, the 4 and 6 mm from poses 0 and 1; 12mm is tied on the fed mass but loses.
+    """
+    p = [0.5, 0.3, 0.2]
+    unseated = {'4mm': [0, 1, 2], '6mm': [0, 1, 2], '9mm': [0, 1, UNREACHABLE],
+                '12mm': [0, 1, 2]}
+    seated = {'4mm': [0, 1, UNREACHABLE], '6mm': [0, 1, UNREACHABLE],
+              '9mm': [0, UNREACHABLE, UNREACHABLE], '12mm': [0, UNREACHABLE, UNREACHABLE]}
+    asked = []
+
+    def lengths_for(mounted):
+        asked.append((mounted.mounted, mounted.seated))
+        return (seated if mounted.seated else unseated)[mounted.mounted]
+    choice = choose_pads(CELL, p, lengths_for, 4)
+    scores = {score.pad: score for score in choice.scores}
+    assert choice.pad == '6mm', choice.describe()   # 4mm and 6mm seat alike: the larger
+    assert scores['12mm'].seated_probability == pytest.approx(0.5)
+    assert scores['6mm'].seated_probability == pytest.approx(0.8)
+    assert math.isnan(scores['9mm'].seated_probability)   # not tied: not scored again
+    assert sorted(name for name, was_seated in asked if was_seated) == ['12mm', '4mm', '6mm']
+    assert len(asked) == 4 + 3
+    assert '80.0 % seated' in choice.describe()
+
+
+def test_seated_pads_take_a_t_profile_to_the_output_clear_of_its_flange(tmp_path):
+    """
+    Check the transfer grasp of a T-profile lying on its side, and its pad choice.
+
+    A 40 x 8 mm flange on a 10 mm wide, 22 mm stem, 18 mm long. Unseated, the transfer grips
+    the stem across its 10 mm at the axis height, 2.1 mm below the flange, where a 12 mm pad
+    would bear on the flange; seated (GripperModel.with_seated_pads), it grips the part from
+    the stem's foot to the flange's top instead, both contacts clear of the concave edges by
+    half the pad. Every pad set feeds every drop (the tie the 12 mm pads won before); only
+    the 4 mm pads feed them all seated.
+    """
+    root = tmp_path / 'parts'
+    root.mkdir()
+    outline = unary_union([box(-20.0, 22.0, 20.0, 30.0), box(-5.0, 0.0, 5.0, 30.0)])
+    trimesh.creation.extrude_polygon(outline, 18.0).export(str(root / 't.stl'))
+    (root / 't.yaml').write_text('mesh: t.stl\nunits: 0.001\nmu: 0.5\ndensity: 2700.0\n'
+                                 'default_target_pose: 0\n', encoding='utf-8')
+    library = PartsLibrary(PlannerSettings(parts_dir=str(root), gripper=CELL, pads='12mm'))
+    part = library.part('t')
+    lying = part.poses[0]
+    assert abs(lying.normal[2]) == pytest.approx(1.0)   # on an end face
+    reach = CELL.pad('12mm').half_height
+
+    def clearance(grasp):
+        contacts = np.array([grasp.contact_positive, grasp.contact_negative]) * 1e3   # mm
+        return np.hypot(np.abs(contacts[:, 0]) - 5.0, contacts[:, 1] - 22.0).min() * 1e-3
+
+    unseated = transfer_grasp(part.model, lying, 0.5, transfer_grasp_limits(
+        CELL.with_pads('12mm')))
+    seated = transfer_grasp(part.model, lying, 0.5, transfer_grasp_limits(
+        CELL.with_pads('12mm').with_seated_pads()))
+    assert clearance(unseated) < reach - 1e-6
+    assert seated is not None and clearance(seated) >= reach - 1e-9
+    assert transfer_grasp_limits(CELL.with_pads('12mm').with_seated_pads()).pad_clearance == \
+        pytest.approx(reach)
+    choice = PartsLibrary(PlannerSettings(parts_dir=str(root), gripper=CELL)).pad_choice('t')
+    scores = {score.pad: score for score in choice.scores}
+    assert choice.pad == '4mm', choice.describe()
+    assert all(score.fed_probability == pytest.approx(1.0) for score in choice.scores)
+    assert scores['4mm'].seated_probability == pytest.approx(1.0)
+    assert scores['12mm'].seated_probability < 0.9
+
+
+def test_pad_clearance_keeps_contacts_off_the_concave_edges_only():
+    """
+    Check GripperLimits.pad_clearance on the T-profile, against its edges' distances.
+
+    With a clearance of 6 mm, no grasp of any pose pair has a contact within 6 mm of the two
+    concave edges (where the stem meets the flange, x = +-5, y = 22 mm); without it, some
+    grasps press the stem 2.1 mm from them. Convex edges stay usable:
+    contacts within 6 mm of the part's outer corners remain.
+    """
+    outline = unary_union([box(-20.0, 22.0, 20.0, 30.0), box(-5.0, 0.0, 5.0, 30.0)])
+    part = mesh_part(trimesh.creation.extrude_polygon(outline, 18.0))
+    poses = stable_poses(part)
+    near_concave, near_convex = [], []
+    for limits in (GripperLimits(), GripperLimits(pad_clearance=6.0)):
+        matrix = transition_matrix(part, poses, 0.5, limits=limits)
+        contacts = np.array([c for row in matrix.transitions for t in row
+                             if t is not None and t.grasp is not None
+                             for c in (t.grasp.contact_positive, t.grasp.contact_negative)])
+        # Distance to the concave edge lines x = +-5, y = 22 (along z), of the contacts on
+        # the side faces (the end faces' edges are all convex).
+        sides = contacts[np.minimum(contacts[:, 2], 18.0 - contacts[:, 2]) > 1e-6]
+        concave = np.hypot(np.abs(sides[:, 0]) - 5.0, sides[:, 1] - 22.0)
+        near_concave.append(concave.min())
+        corners = np.array([(x, y) for x in (-20.0, 20.0) for y in (22.0, 30.0)] +
+                           [(-5.0, 0.0), (5.0, 0.0)])
+        near_convex.append(min(np.hypot(*(contacts[:, :2] - corner).T).min()
+                               for corner in corners))
+    assert near_concave[0] < 6.0 - 1e-6 and near_concave[1] >= 6.0 - 1e-6, near_concave
+    assert near_convex[1] < 6.0, near_convex
 
 
 def _plate_library(root, thickness, extra=''):

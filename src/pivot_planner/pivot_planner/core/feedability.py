@@ -188,7 +188,8 @@ class Feedability:
         if self.pads is not None:
             document['pads'] = {'chosen': self.pads.pad, 'named_by': self.pads.named_by,
                                 'scores': [{'pad': s.pad, 'fed_probability': s.fed_probability,
-                                            'expected_grasps': number(s.expected_grasps)}
+                                            'expected_grasps': number(s.expected_grasps),
+                                            'seated_probability': number(s.seated_probability)}
                                            for s in self.pads.scores]}
         return document
 

@@ -54,6 +54,10 @@ class GripperLimits:
     max_opening: Optional[float] = None      # largest distance between the two contacts
     # each contact at least this far from its face's edges
     fingertip_radius: Optional[float] = None
+    # each contact at least this far from its face's concave edges, where the part stands in
+    # front of the face (a T-profile's stem meeting its flange): a pad reaching that far from
+    # its contact would bear on the other face instead (a convex edge a pad may overhang)
+    pad_clearance: Optional[float] = None
     min_axis_height: Optional[float] = None  # axis height above the table in the start pose
     # lambda at least this: the COG hangs this far below the axis, so that gravity turns the
     # part against the bearing's friction (near lambda = 0 the hang is neutral).
@@ -64,8 +68,8 @@ class GripperLimits:
     min_start_lever: Optional[float] = None
 
     def __post_init__(self):
-        for name in ('max_opening', 'fingertip_radius', 'min_axis_height', 'min_hang_distance',
-                     'min_start_lever'):
+        for name in ('max_opening', 'fingertip_radius', 'pad_clearance', 'min_axis_height',
+                     'min_hang_distance', 'min_start_lever'):
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value < 0.0):
                 raise InvalidArgumentError(f'gripper limit {name} must be a non-negative finite '
@@ -259,7 +263,11 @@ def grasp_family(part: PartModel, start_normal, configuration,
     if limits.max_opening is not None:
         pieces = _clip_opening(pieces, limits.max_opening, part.size, tolerances)
     if limits.fingertip_radius is not None and limits.fingertip_radius > 0.0:
-        pieces = _clip_fingertip(pieces, part, axis, q, limits.fingertip_radius, tolerances)
+        pieces = _clip_near_edges(pieces, part, axis, q, limits.fingertip_radius,
+                                  _face_boundaries(part), tolerances)
+    if limits.pad_clearance is not None and limits.pad_clearance > 0.0:
+        pieces = _clip_near_edges(pieces, part, axis, q, limits.pad_clearance,
+                                  _concave_boundaries(part, tolerances), tolerances)
     return _family_from_pieces(pieces, axis, q, com, part, tolerances)
 
 
@@ -334,9 +342,8 @@ def _clip_opening(pieces, max_opening, size, tolerances):
     return pieces.select(np.flatnonzero(keep), np.column_stack([lo, hi])[keep])
 
 
-def _clip_fingertip(pieces, part, axis, q, radius, tolerances):
-    """Remove the lambda where a contact is closer than ``radius`` to its face's edges."""
-    boundary = _face_boundaries(part)
+def _clip_near_edges(pieces, part, axis, q, radius, boundary, tolerances):
+    """Remove the lambda where a contact is closer than ``radius`` to the edges ``boundary``."""
     rows, bounds = [], []
     for index in range(len(pieces.bounds)):
         allowed = [tuple(pieces.bounds[index])]
@@ -369,6 +376,45 @@ def _face_boundaries(part):
         chosen = edges[on_boundary & (faces == face)]
         result[face] = part.vertices[chosen]
     return result
+
+
+def _concave_boundaries(part, tolerances):
+    """
+    Per planar face, its concave boundary edges as (e, 2, 3) arrays.
+
+    An edge is concave for a face when the triangle across it, of another face, has its third
+    vertex in front of the face (above its plane, outside the part): the part stands there in
+    the way of a pad pressing the face. Computed once per part.
+    """
+    cached = _CONCAVE.get(id(part))
+    if cached is not None and cached[0] is part:
+        return cached[1]
+    triangles = part.triangles
+    across = {}
+    for index, triangle in enumerate(triangles):
+        for k in range(3):
+            a, b = int(triangle[k]), int(triangle[(k + 1) % 3])
+            across.setdefault((min(a, b), max(a, b)), []).append((index, int(triangle[k - 1])))
+    result = {face: [] for face in range(part.n_faces)}
+    rise = tolerances.coplanar_distance * part.size
+    for (a, b), sides in across.items():
+        for index, _ in sides:
+            face = int(part.triangle_face[index])
+            normal, on_face = part.face_normals[face], part.vertices[a]
+            for other, apex in sides:
+                if other != index and int(part.triangle_face[other]) != face and \
+                        float((part.vertices[apex] - on_face) @ normal) > rise:
+                    result[face].append((part.vertices[a], part.vertices[b]))
+                    break
+    boundary = {face: np.array(edges, dtype=np.float64).reshape(-1, 2, 3)
+                for face, edges in result.items()}
+    if len(_CONCAVE) > 64:
+        _CONCAVE.clear()
+    _CONCAVE[id(part)] = (part, boundary)
+    return boundary
+
+
+_CONCAVE = {}   # id(part) -> (part, its concave boundaries): a part model is immutable
 
 
 def _capsule_hits(origin, direction, edges, radius):

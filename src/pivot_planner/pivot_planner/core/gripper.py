@@ -94,6 +94,9 @@ class GripperModel:
     contact_edge_margin: float  # [m] least distance of a contact from its face's edges
     pads: Tuple[Pad, ...]       # the set the cell offers
     mounted: str                # name of the pads fitted
+    # Grasps keep half the mounted pads' size from their faces' concave edges (GripperLimits.
+    # pad_clearance): the pad choice's seated score (with_seated_pads), not a YAML setting.
+    seated: bool = False
 
     def __post_init__(self):
         for name in ('max_opening', 'min_squeeze', 'max_squeeze', 'pad_inertia',
@@ -152,6 +155,18 @@ class GripperModel:
         self.pad(name)
         return replace(self, mounted=name)
 
+    def with_seated_pads(self) -> 'GripperModel':
+        """
+        Return the same gripper whose grasps leave its pads room to seat.
+
+        Each contact at least half the mounted pad's size from its face's concave edges:
+        nearer, the pad would bear on the part where it stands in front of the face (a
+        T-profile's flange over its stem) instead of on the face. Half the size, not the reach
+        of a pad turned 45 deg on its bearing: 4 mm pads gripping a T-profile's stem 2.1 mm
+        below its flange fed 10 of 12 parts (the reach, 2.8 mm, would refuse that grasp).
+        """
+        return replace(self, seated=True)
+
     # -- what the planner and the executor need ----------------------------------------------
     @property
     def max_contact_distance(self) -> float:
@@ -195,6 +210,8 @@ def gripper_limits(model: GripperModel, unit: float = 1.0) -> GripperLimits:
     margin = model.contact_edge_margin
     return GripperLimits(max_opening=model.max_contact_distance / unit,
                          fingertip_radius=margin / unit if margin > 0.0 else None,
+                         pad_clearance=model.mounted_pad.half_height / unit if model.seated
+                         else None,
                          min_axis_height=model.min_axis_height / unit,
                          min_hang_distance=model.min_hang_distance / unit,
                          min_start_lever=model.min_start_lever / unit)

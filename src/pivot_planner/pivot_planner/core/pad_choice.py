@@ -17,12 +17,16 @@ Which fingertip pads of the gripper's set feed a part type best (a tool change p
 
 By the planner's prediction: a dropped part is fed when the target pose is reachable from the
 stable pose it lands on within the plan length, so a pad set's score is the drop-probability
-mass of those start poses. Ties go to the pads with fewer expected grasps (over the parts it
-feeds), then to the larger pads (a larger face seats more firmly). A part definition that
-names its pads (``pads: 9mm``) gets those.
+mass of those start poses. Ties go to the pads that feed most of that mass seated
+(GripperModel.with_seated_pads: every contact half the pad's size from its face's concave
+edges; 12 mm pads gripping a T-profile's stem 2.1 mm below its flange bore on the flange, and
+11 of 12 parts were recirculated, where 4 mm pads fed 10 of 12), then to those with fewer
+expected
+grasps (over the parts it feeds), then to the larger pads (a larger face seats more firmly).
+A part definition that names its pads (``pads: 9mm``) gets those.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Optional, Sequence, Tuple
 
 import numpy as np
@@ -42,6 +46,9 @@ class PadScore:
     pad: str
     fed_probability: float    # drop-probability mass of the start poses that reach the target
     expected_grasps: float    # mean plan length over those start poses (nan: none)
+    # the mass that reaches it with the pads seated on every face (nan: not scored, the pads
+    # were not tied for the best fed_probability)
+    seated_probability: float = float('nan')
 
 
 @dataclass(frozen=True)
@@ -62,12 +69,18 @@ class PadChoice:
         if self.named_by is not None:
             return f'pads {self.pad} (named by the {self.named_by})'
 
+        def seated(score):
+            if np.isnan(score.seated_probability):
+                return ''
+            return f', {100.0 * score.seated_probability:.1f} % seated'
+
         def text(score):
-            return f'{100.0 * score.fed_probability:.1f} %, {score.expected_grasps:.2f}'
+            return (f'{100.0 * score.fed_probability:.1f} %, {score.expected_grasps:.2f}'
+                    f'{seated(score)}')
         chosen = next(s for s in self.scores if s.pad == self.pad)
         others = '; '.join(f'{s.pad} {text(s)}' for s in self.scores if s.pad != self.pad)
         return (f'pads {self.pad} (picked: {100.0 * chosen.fed_probability:.1f} % of drops '
-                f'fed, {chosen.expected_grasps:.2f} grasps expected'
+                f'fed{seated(chosen)}, {chosen.expected_grasps:.2f} grasps expected'
                 f'{"; " + others if others else ""})')
 
 
@@ -95,18 +108,28 @@ def choose_pads(gripper: GripperModel, probabilities: Sequence[float],
 
     ``named`` if given (it must be one of the set), else the best by score_pads;
     ``lengths_for(gripper with those pads)`` gives the fewest grasps from each stable pose to
-    the target.
+    the target. The pads tied for the best fed_probability are scored again seated
+    (``lengths_for(gripper with those pads, seated)``), so that the others cost nothing more.
     """
     if named is not None:
         gripper.pad(named)
         return PadChoice(named, named_by, ())
-    scores = tuple(score_pads(pad.name, probabilities, lengths_for(gripper.with_pads(pad.name)),
-                              max_steps) for pad in gripper.pads)
+    scores = [score_pads(pad.name, probabilities, lengths_for(gripper.with_pads(pad.name)),
+                         max_steps) for pad in gripper.pads]
+    most = max(score.fed_probability for score in scores)
+    tied = [k for k, score in enumerate(scores) if most - score.fed_probability <= TIE]
+    if most > 0.0 and len(tied) > 1:
+        for k in tied:
+            seated = lengths_for(gripper.with_pads(scores[k].pad).with_seated_pads())
+            scores[k] = replace(scores[k], seated_probability=score_pads(
+                scores[k].pad, probabilities, seated, max_steps).fed_probability)
     sizes = {pad.name: pad.size for pad in gripper.pads}
 
     def better(a, b):
         if abs(a.fed_probability - b.fed_probability) > TIE:
             return a.fed_probability > b.fed_probability
+        if abs(a.seated_probability - b.seated_probability) > TIE:   # False if either is nan
+            return a.seated_probability > b.seated_probability
         if a.fed_probability > 0.0 and abs(a.expected_grasps - b.expected_grasps) > TIE:
             return a.expected_grasps < b.expected_grasps
         return sizes[a.pad] > sizes[b.pad]
@@ -115,4 +138,4 @@ def choose_pads(gripper: GripperModel, probabilities: Sequence[float],
     for score in scores[1:]:
         if better(score, best):
             best = score
-    return PadChoice(best.pad, None, scores)
+    return PadChoice(best.pad, None, tuple(scores))
