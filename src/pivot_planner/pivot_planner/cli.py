@@ -36,7 +36,7 @@ from .core import (DEFAULT_TRANSIENT_DEPTH, GripperLimits, InvalidArgumentError,
 from .core.capturing_grasps import DEFAULT_RESOLUTION
 from .core.gripper import (default_gripper_file, gripper_limits, read_gripper,
                            transfer_grasp_limits)
-from .core.pad_choice import choose_pads
+from .core.pad_choice import choose_pads, seat_scoring
 from .core.part_library import load_definition_part, read_definition
 from .core.symmetric_target import class_lengths
 from .core.symmetry import part_symmetry, pose_classes
@@ -182,7 +182,8 @@ def _limits(args, part, poses, mu):
     else:
         choice = choose_pads(gripper, *_pad_prediction(part, poses, mu, unit,
                                                        definition.default_target_pose,
-                                                       limits_of))
+                                                       limits_of),
+                             score_seated=seat_scoring(part))
     limits = limits_of(gripper.with_pads(choice.pad))
     line = (f'gripper {gripper.name} ({path}): {choice.describe()}; limits in part units: '
             + ', '.join(f'{name} {value:g}' for name, value in vars(limits).items()

@@ -42,7 +42,7 @@ from .core.capturing_grasps import DEFAULT_RESOLUTION
 from .core.feedability import (BLOCKING_LIMITS, Feedability, block_reason, blocking_limit,
                                feedability)
 from .core.gripper import GripperModel, gripper_limits, transfer_grasp_limits
-from .core.pad_choice import PadChoice, choose_pads
+from .core.pad_choice import PadChoice, choose_pads, seat_scoring
 from .core.transfer_grasps import transfer_reachable
 from .core.symmetric_target import class_lengths, equivalent_yaw
 from .core.symmetry import PoseClasses, SymmetryGroup, part_symmetry, pose_classes
@@ -404,7 +404,8 @@ class PartsLibrary:
                                       part.definition.mu, self._transfer_limits_of(mounted))
 
         choice = choose_pads(gripper, probabilities, lengths_for,
-                             self.settings.pad_choice_steps)
+                             self.settings.pad_choice_steps,
+                             score_seated=seat_scoring(part.model))
         # The chosen pads' matrix is the one matrix() serves at the part's own friction.
         with self._lock:
             if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:

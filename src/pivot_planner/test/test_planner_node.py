@@ -358,8 +358,9 @@ def test_the_pads_are_reported_and_the_gripper_parameters_checked(graph):
     response = graph.call(LoadPart, 'load_part', part_id='notched_block', reload=False)
     assert response.status.code == Status.SUCCESS
     # 0.65 grasps expected (1.16 before the symmetry: pose 1 is the target pose 0's class).
-    assert 'pads 12mm (picked: 100.0 % of drops fed, 0.65 grasps expected; 4mm 100.0 %, ' \
-        '0.65; 6mm 100.0 %, 0.65; 9mm 100.0 %, 0.65)' in response.status.message
+    assert 'pads 12mm (picked: 100.0 % of drops fed, 100.0 % seated, 0.65 grasps expected; ' \
+        '4mm 100.0 %, 0.65, 100.0 % seated; 6mm 100.0 %, 0.65, 100.0 % seated; 9mm 100.0 %, ' \
+        '0.65, 100.0 % seated)' in response.status.message
     response = graph.call(LoadPart, 'load_part', part_id='chamfered_block', reload=False)
     assert 'pads 12mm (named by the part definition)' in response.status.message
     listed = graph.call(ListParts, 'list_parts').status.message

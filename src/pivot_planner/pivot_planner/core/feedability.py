@@ -390,7 +390,7 @@ def pad_scores(gripper, limits_of: Callable, part: PartModel, poses: Sequence[St
     gripper)`` those of its transfer grasps (a part landing in the target class then counts
     only if one exists).
     """
-    from .pad_choice import choose_pads
+    from .pad_choice import choose_pads, seat_scoring
     targets = [i for i in classes.classes[target_class] if i not in set(transient)]
 
     def lengths_for(mounted):
@@ -401,4 +401,4 @@ def pad_scores(gripper, limits_of: Callable, part: PartModel, poses: Sequence[St
         return transfer_reachable(part, poses, lengths, mu, transfer_limits_of(mounted))
 
     return choose_pads(gripper, probabilities, lengths_for, max_steps, named=named,
-                       named_by=named_by)
+                       named_by=named_by, score_seated=seat_scoring(part))

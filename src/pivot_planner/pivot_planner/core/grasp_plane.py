@@ -416,6 +416,17 @@ def _concave_boundaries(part, tolerances):
 
 _CONCAVE = {}   # id(part) -> (part, its concave boundaries): a part model is immutable
 
+# The most concave edges a part may have for pad_clearance to be affordable: each grasp family
+# is clipped against every concave edge of its two faces. The T-profile has 4, the
+# differential's arm 1,600 (a seated matrix in about 3 s), its pinion's tessellated teeth
+# 20,445 (many minutes).
+MAX_CONCAVE_EDGES = 2000
+
+
+def concave_edge_count(part) -> int:
+    """Return how many concave boundary edges the part's faces have (see pad_clearance)."""
+    return sum(len(edges) for edges in _concave_boundaries(part, DEFAULT_TOLERANCES).values())
+
 
 def _capsule_hits(origin, direction, edges, radius):
     """Lambda-intervals where origin + lambda * direction is within ``radius`` of an edge."""

@@ -34,7 +34,7 @@ import numpy as np
 from .gripper import GripperModel
 from .transition_graph import UNREACHABLE
 
-__all__ = ['PadScore', 'PadChoice', 'score_pads', 'choose_pads', 'TIE']
+__all__ = ['PadScore', 'PadChoice', 'score_pads', 'choose_pads', 'seat_scoring', 'TIE']
 
 TIE = 1e-9   # scores closer than this are equal (they are sums of the same probabilities)
 
@@ -100,16 +100,25 @@ def score_pads(pad: str, probabilities: Sequence[float], lengths: Sequence[int],
     return PadScore(pad, mass, expected)
 
 
+def seat_scoring(part) -> bool:
+    """Return whether the pads for ``part`` get a seated score (its concave edges are few)."""
+    from .grasp_plane import MAX_CONCAVE_EDGES, concave_edge_count
+    return concave_edge_count(part) <= MAX_CONCAVE_EDGES
+
+
 def choose_pads(gripper: GripperModel, probabilities: Sequence[float],
                 lengths_for: Optional[Callable[[GripperModel], Sequence[int]]], max_steps: int,
-                named: Optional[str] = None, named_by: str = 'part definition') -> PadChoice:
+                named: Optional[str] = None, named_by: str = 'part definition',
+                score_seated: bool = True) -> PadChoice:
     """
     Return the pads of ``gripper``'s set to mount for a part.
 
     ``named`` if given (it must be one of the set), else the best by score_pads;
     ``lengths_for(gripper with those pads)`` gives the fewest grasps from each stable pose to
     the target. The pads tied for the best fed_probability are scored again seated
-    (``lengths_for(gripper with those pads, seated)``), so that the others cost nothing more.
+    (``lengths_for(gripper with those pads, seated)``), so that the others cost nothing more;
+    not with ``score_seated`` False (a part with more concave edges than
+    grasp_plane.MAX_CONCAVE_EDGES: see seat_scoring).
     """
     if named is not None:
         gripper.pad(named)
@@ -118,7 +127,7 @@ def choose_pads(gripper: GripperModel, probabilities: Sequence[float],
                          max_steps) for pad in gripper.pads]
     most = max(score.fed_probability for score in scores)
     tied = [k for k, score in enumerate(scores) if most - score.fed_probability <= TIE]
-    if most > 0.0 and len(tied) > 1:
+    if score_seated and most > 0.0 and len(tied) > 1:
         for k in tied:
             seated = lengths_for(gripper.with_pads(scores[k].pad).with_seated_pads())
             scores[k] = replace(scores[k], seated_probability=score_pads(
