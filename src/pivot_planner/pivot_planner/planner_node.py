@@ -28,6 +28,7 @@ from pivot_msgs.msg import Status
 from pivot_msgs.srv import (GetStablePoses, GetTransitionMatrix, ListParts, LoadPart,
                             PlanReorientation)
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -43,7 +44,6 @@ from .diagnostics import RateMeter, planner_health
 from .marker_mesh import decimate
 from .computations import PlannerBusyError, StillComputingError
 from .planning_service import PartsLibrary, PlannerSettings
-from .prompt_executor import PromptExecutor
 from .readiness import Preparation
 from .result_store import ResultStore
 from .ros_support import (default_parts_dir, latched_qos, publish_diagnostics, run_node,
@@ -479,8 +479,7 @@ class PlannerNode(Node):
 
 
 def main(args=None):
-    run_node(PlannerNode, args, make_executor=lambda: PromptExecutor(num_threads=4),
-             spin=lambda node, executor: executor.spin())
+    run_node(PlannerNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=4))
 
 
 if __name__ == '__main__':
