@@ -386,7 +386,8 @@ def _concave_boundaries(part, tolerances):
     vertex in front of the face (above its plane, outside the part): the part stands there in
     the way of a pad pressing the face. Computed once per part.
     """
-    cached = _CONCAVE.get(id(part))
+    rise = tolerances.coplanar_distance * part.size
+    cached = _CONCAVE.get((id(part), rise))
     if cached is not None and cached[0] is part:
         return cached[1]
     triangles = part.triangles
@@ -396,7 +397,6 @@ def _concave_boundaries(part, tolerances):
             a, b = int(triangle[k]), int(triangle[(k + 1) % 3])
             across.setdefault((min(a, b), max(a, b)), []).append((index, int(triangle[k - 1])))
     result = {face: [] for face in range(part.n_faces)}
-    rise = tolerances.coplanar_distance * part.size
     for (a, b), sides in across.items():
         for index, _ in sides:
             face = int(part.triangle_face[index])
@@ -410,11 +410,12 @@ def _concave_boundaries(part, tolerances):
                 for face, edges in result.items()}
     if len(_CONCAVE) > 64:
         _CONCAVE.clear()
-    _CONCAVE[id(part)] = (part, boundary)
+    _CONCAVE[id(part), rise] = (part, boundary)
     return boundary
 
 
-_CONCAVE = {}   # id(part) -> (part, its concave boundaries): a part model is immutable
+# (id(part), rise tolerance) -> (part, its concave boundaries): a part model is immutable
+_CONCAVE = {}
 
 # The most concave edges a part may have for pad_clearance to be affordable: each grasp family
 # is clipped against every concave edge of its two faces. The T-profile has 4, the
