@@ -66,7 +66,8 @@ from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from geometry_msgs.msg import Point, Pose
 from pivot_bringup.cell_description import node as node_description
 from pivot_bringup.cell_launcher import Cell, cell_pads
-from pivot_bringup.demo import DROP_X, QUEUE, load_demo_part, part_cog, supply_pitch
+from pivot_bringup.demo import load_demo_part
+from pivot_bringup.supply import DROP_X, part_cog, QUEUE, supply_pitch
 from pivot_msgs.msg import ExecutorState, FeederEvent, PartStateArray, Status
 from pivot_msgs.srv import FeederControl, ListParts, ResetWorld, SpawnPart
 from pivot_planner.ros_support import default_parts_dir

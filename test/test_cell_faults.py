@@ -36,7 +36,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from pivot_bringup.cell_launcher import Cell
-from pivot_bringup.demo import part_cog, supply_pitch
+from pivot_bringup.supply import part_cog, supply_pitch
 from pivot_msgs.msg import ExecutorState, FeederEvent, PartStateArray, Status
 from pivot_msgs.srv import FeederControl, SetTargetPose, SpawnPart
 from pivot_planner.core import load_library_part, read_definition

@@ -45,7 +45,8 @@ YAW_TOLERANCE_DEG = 5.0    # the fed part's turn about the vertical off the targ
 def _run(tmp_path, part_type, parts, namespace, seed, slip_grasps=''):
     args = argparse.Namespace(parts=parts, part_type=part_type, target=None, seed=seed,
                               out=str(tmp_path), video=False, timeout=900.0,
-                              namespace=namespace, slip_grasps=slip_grasps, drop_rate=0.0)
+                              namespace=namespace, slip_grasps=slip_grasps, drop_rate=0.0,
+                              lockstep=True)
     demo = DemoRun(args)
     try:
         statistics, _ = demo.run()

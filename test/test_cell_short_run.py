@@ -33,7 +33,8 @@ from rclpy.executors import SingleThreadedExecutor
 
 from ament_index_python.packages import get_package_share_directory
 from pivot_bringup.cell_launcher import Cell
-from pivot_bringup.demo import fed_pose_errors, pose_classes_of, supply_pitch
+from pivot_bringup.demo import fed_pose_errors, pose_classes_of
+from pivot_bringup.supply import supply_pitch
 from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import FeederControl, GetStatistics, SpawnPart
 from pivot_planner.core import load_library_part, read_definition

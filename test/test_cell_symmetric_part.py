@@ -39,7 +39,8 @@ from scipy.spatial.transform import Rotation
 import trimesh
 
 from pivot_bringup.cell_launcher import Cell
-from pivot_bringup.demo import fed_pose_errors, pose_classes_of, supply_pitch
+from pivot_bringup.demo import fed_pose_errors, pose_classes_of
+from pivot_bringup.supply import supply_pitch
 from pivot_msgs.msg import FeederEvent, PartStateArray, Status
 from pivot_msgs.srv import FeederControl, SpawnPart
 from pivot_planner.core import load_library_part, read_definition

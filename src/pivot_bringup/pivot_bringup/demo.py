@@ -16,8 +16,8 @@
 pivot-feeder-demo: the whole simulated cell feeding a stream of parts, with a report.
 
 Starts the planner, pose sensor, workcell sim and executor as separate processes, drops parts
-at random orientations onto the belt upstream of the pick zone (a new one whenever fewer
-than two are waiting), and waits until every part has its one outcome. Prints the report,
+at random orientations onto the belt upstream of the pick zone (a singulated stream: supply),
+and waits until every part has its one outcome. Prints the report,
 writes a timeline figure, with --video a GIF of the cell, and with --record an MCAP file of
 the cell's topics (recorder). Exits 1 if a part is unaccounted for.
 """
@@ -49,40 +49,15 @@ from pivot_planner.ros_support import default_parts_dir
 
 from .cell_launcher import Cell, cell_pads
 from .recorder import CellRecorder
+from .supply import DROP_X, drop_zone_clear, LockstepSupply, QUEUE
 
 # Topics the recording must have before feeding starts (relative to the cell's namespace).
 RECORDED_BEFORE_START = ('feeder_events', 'executor_state', 'part_states', 'joint_states',
                          'clock')
 
-# Parts are dropped just upstream of the executor's default pick zone (x 0.42..0.58), up to
-# QUEUE waiting at once, so that the arm, not the supply, sets the pace.
-DROP_X = 0.28
-QUEUE = 4
-# A singulated supply: a part is dropped once no waiting part's COG is within its pitch of the
-# drop point along the belt, twice the part's bounding radius r plus JAW_ROOM. The open jaws
-# reach at most r + 22 mm from the grasp centre (half the largest contact distance, the jaw
-# clearance, pad, finger and margin: pivot_motion), and the grasp centre lies up to about
-# 17 mm from the COG (the largest hang distance of the sample parts' plans); a neighbour
-# closer than that is recirculated by the executor (JAWS_BLOCKED).
-JAW_ROOM = 0.04   # [m]
+DEMO_NODE = 'pivot_feeder_demo'
 # Ground-truth states kept per part (part_states at 50 Hz: 4 s) to find the one at an event.
 TRUTH_KEPT = 200
-
-
-def supply_pitch(part) -> float:
-    """[m] the least spacing of the singulated supply's COGs for ``part`` (a LibraryPart)."""
-    return 2.0 * part.bounding_radius + JAW_ROOM
-
-
-def part_cog(part, pose) -> np.ndarray:
-    """
-    Return the world COG (3,) [m] of ``part`` (a LibraryPart) at ``pose``.
-
-    ``pose`` is a geometry_msgs/Pose, world <- part.
-    """
-    o = pose.orientation
-    return np.array([pose.position.x, pose.position.y, pose.position.z]) + \
-        quaternion_to_matrix([o.x, o.y, o.z, o.w]) @ part.model.com
 
 
 def _seconds(stamp) -> float:
@@ -119,6 +94,9 @@ def _parser():
                         help='fault injection: comma-separated gripper closes (from 1) that slip')
     parser.add_argument('--drop-rate', type=float, default=0.0,
                         help="fault injection: the pose sensor's detection drop rate [0..1]")
+    parser.add_argument('--lockstep', action='store_true',
+                        help='run the sim in lockstep with the camera, the executor and the '
+                             'supply (a seed reproduces the run; slower than free running)')
     return parser
 
 
@@ -201,7 +179,6 @@ class DemoRun:
         self.args = args
         self.parts_dir = parts_dir_of(args)
         self.part = part if part is not None else load_demo_part(self.parts_dir, args.part_type)
-        self.pitch = supply_pitch(self.part)
         # The demo sets a --target pose at the definition's yaw.
         self.target_yaw = self.part.definition.default_target_yaw
         os.makedirs(args.out, exist_ok=True)
@@ -220,11 +197,18 @@ class DemoRun:
         # One tool change for the run: the pads that feed this part type best.
         self.pads = cell_pads(args.part_type, self.parts_dir)
         print(f'{args.part_type}: {self.pads.describe()}', flush=True)
+        # Free running, as a workcell runs; in lockstep (the integration tests) the world also
+        # waits for this node's supply, so that a seed reproduces the run (supply).
+        self.lockstep = bool(getattr(args, 'lockstep', False))
+        if self.lockstep:
+            cell = args.namespace.rstrip('/')
+            sim.append(f'lockstep_wait_for:=[{cell}/pose_sensor,{cell}/executor,'
+                       f'{cell}/{DEMO_NODE}]')
         self.cell = Cell(args.namespace, os.path.join(args.out, 'demo_logs'), sim=sim,
                          sensor=sensor, pads=self.pads.pad, parts_dir=self.parts_dir,
-                         lockstep=False)
+                         lockstep=self.lockstep)
         rclpy.init()
-        self.node = rclpy.create_node('pivot_feeder_demo', namespace=args.namespace)
+        self.node = rclpy.create_node(DEMO_NODE, namespace=args.namespace)
         self.lock = threading.Lock()
         self.events = {}
         self.spawned = {}
@@ -235,6 +219,8 @@ class DemoRun:
         self.node.create_subscription(FeederEvent, 'feeder_events', self._on_event, 100)
         self.node.create_subscription(PartStateArray, 'part_states', self._on_truth, 10)
         self.node.create_subscription(Clock, self.cell.clock_topic, self._on_clock, 10)
+        self.supply = LockstepSupply(self.node, args.part_type, self.part, args.parts,
+                                     self._on_spawned) if self.lockstep else None
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.recorder = CellRecorder(self.node, args.record, args.namespace) \
@@ -275,6 +261,10 @@ class DemoRun:
                                 i in self.events]:
                 del self._recent[instance_id]     # out of the world and ended
 
+    def _on_spawned(self, instance_id):
+        with self.lock:
+            self.spawned[instance_id] = self.sim_time
+
     def _on_clock(self, message):
         with self.lock:
             self.sim_time = _seconds(message.clock)
@@ -284,8 +274,7 @@ class DemoRun:
             states = [self.truth.get(i) for i in open_parts]
         if any(state is None for state in states):
             return False
-        return all(abs(part_cog(self.part, state.pose)[0] - DROP_X) > self.pitch
-                   for state in states)
+        return drop_zone_clear(self.part, (state.pose for state in states))
 
     def _client(self, kind, name):
         client = self.node.create_client(kind, name)
@@ -326,6 +315,8 @@ class DemoRun:
             self.recorder.wait_for([f'{args.namespace.rstrip("/")}/{topic}'
                                     for topic in RECORDED_BEFORE_START], timeout=60.0)
         control.call(FeederControl.Request(command=FeederControl.Request.START))
+        if self.supply is not None and not self.supply.start():
+            raise RuntimeError('spawn_part is not available')
         begin = time.monotonic()
         while time.monotonic() - begin < args.timeout:
             dead = [role for role, process in self.cell.processes.items()
@@ -338,8 +329,8 @@ class DemoRun:
                 done = len(self.spawned) >= args.parts and not open_parts
             if done:
                 break
-            if len(self.spawned) < args.parts and len(open_parts) < QUEUE and \
-                    self._drop_zone_clear(open_parts):
+            if self.supply is None and len(self.spawned) < args.parts and \
+                    len(open_parts) < QUEUE and self._drop_zone_clear(open_parts):
                 response = spawn.call(SpawnPart.Request(
                     part_type=args.part_type, pose=Pose(position=Point(x=DROP_X, y=0.0)),
                     random_orientation=True))

@@ -574,7 +574,9 @@ class ExecutorNode(ManagedNode):
         tick_due = False
         if self._lockstep is not None:
             # The state's stamp is the executor's clock: a world that went back shows here.
-            tick_due = self._lockstep.state_handled(stamp.sec + stamp.nanosec * 1e-9)
+            tick_due = self._lockstep.state_handled(
+                stamp.sec + stamp.nanosec * 1e-9,
+                holding=bool(self._plan_futures) or self.machine.awaiting_planner)
             self._check_world()
             self._take_inputs()
         values = dict(zip(message.name, message.position))

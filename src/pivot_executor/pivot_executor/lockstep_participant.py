@@ -50,13 +50,19 @@ class LockstepParticipant:
         self._next_tick = None
         self._holding_since = None                  # [wall s] a plan is outstanding since
 
-    def state_handled(self, stamp: float) -> bool:
+    def state_handled(self, stamp: float, holding: bool = False) -> bool:
         """
         Record joint_states stamped ``stamp`` as handled; return whether the tick is due.
 
         The tick is due at each multiple of TICK_PERIOD the states pass (once, however far
-        they jump; a world that went back starts its ticks again).
+        they jump; a world that went back starts its ticks again). ``holding``: the executor
+        holds the world for the planner (acknowledgement); then the held state, sent again,
+        is due too, at the same sim time: the world and its ticks stand still, and without it
+        the machine would see the planner's service come up, or a plan time out, only when
+        the hold runs out (hold_limit).
         """
+        if holding and stamp == self.state_stamp:
+            return True
         if self._next_tick is None or stamp < self._next_tick - 2 * TICK_PERIOD:
             self._next_tick = stamp
         if self.state_stamp is not None and stamp != self.state_stamp:

@@ -41,6 +41,20 @@ def test_a_jump_ticks_once_and_a_world_that_went_back_ticks_again():
     assert participant.state_handled(0.06)
 
 
+def test_a_held_state_sent_again_ticks_again_only_while_the_executor_holds_the_world():
+    # The world stands at 0.06 s while the executor holds it for the planner: without a tick
+    # on the state sent again, the machine would see the planner's service come up only when
+    # the hold ran out, 30 s of wall time later (seen in a fresh clone's lockstep run).
+    participant = LockstepParticipant()
+    assert participant.state_handled(0.06)
+    assert not participant.state_handled(0.06)                  # sent again, not holding
+    assert participant.state_handled(0.06, holding=True)        # sent again while holding
+    assert participant.state_handled(0.06, holding=True)
+    assert not participant.state_handled(0.08, holding=True)    # a new state: the schedule
+    assert participant.state_handled(0.1, holding=True)
+    assert participant.acknowledgement(planning=True, wall=0.0) == 0.08
+
+
 def test_the_acknowledgement_is_the_newest_state_unless_a_plan_is_outstanding():
     participant = LockstepParticipant(hold_limit=30.0)
     assert participant.acknowledgement(planning=False, wall=0.0) is None   # nothing handled
