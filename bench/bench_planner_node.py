@@ -17,7 +17,10 @@ Planner node benchmark (not a test): cross-process service latency.
 
 Starts the installed planner_node as its own process, then from this process (client spun
 by a background executor, requests with client.call) measures
-- a cached plan request, 1,000 calls, once the planner has prepared its library: p50 and p99;
+- a cached plan request, 1,000 calls, once the planner has prepared its library: p50 and p99,
+  from a client spun by a background thread (client.call: a hand-off between threads on the
+  client's side too) and from one spun by the calling thread (call_async, as a node's callback
+  asks);
 - the first transition-matrix request of each sample part (load + matrix + message).
 """
 
@@ -32,6 +35,16 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from pivot_msgs.srv import GetTransitionMatrix, ListParts, PlanReorientation
+
+
+def _inline_call(executor, client, request, timeout=10.0):
+    future = client.call_async(request)
+    deadline = time.monotonic() + timeout
+    while not future.done():
+        if time.monotonic() > deadline:
+            raise SystemExit(f'no answer in {timeout:g} s')
+        executor.spin_once(timeout_sec=0.1)
+    return future.result()
 
 
 def main():
@@ -80,20 +93,30 @@ def main():
         plan = node.create_client(PlanReorientation, 'plan_reorientation')
         request = PlanReorientation.Request(part_id='notched_block', start_pose_id=4,
                                             goal_pose_id=0, max_steps=4)
-        for _ in range(20):
-            plan.call(request)
-        samples = []
-        for _ in range(args.calls):
-            begin = time.perf_counter()
-            plan.call(request)
-            samples.append(time.perf_counter() - begin)
-        samples = np.array(samples) * 1e3
         lines.append('')
-        lines.append(f'| cached plan_reorientation, {args.calls} calls | p50 [ms] | p99 [ms] '
-                     f'| max [ms] |')
+        lines.append(f'| cached plan_reorientation, notched_block 4 -> 0 (2 steps), '
+                     f'{args.calls} calls | p50 [ms] | p99 [ms] | max [ms] |')
         lines.append('|---|---:|---:|---:|')
-        lines.append(f'| notched_block 4 -> 0 (2 steps) | {np.percentile(samples, 50):.2f} | '
-                     f'{np.percentile(samples, 99):.2f} | {samples.max():.2f} |')
+        for client, call in (('the client spun by a thread, client.call', plan.call),
+                             ('the client spun by the caller, call_async',
+                              lambda r: _inline_call(executor, plan, r))):
+            if client.endswith('call_async'):
+                # This thread spins the client's node itself: no hand-off between threads
+                # on the client's side (as a node's callback gets its answer).
+                executor.shutdown()
+                spinner.join()
+                executor = SingleThreadedExecutor()
+                executor.add_node(node)
+            for _ in range(20):
+                call(request)
+            samples = []
+            for _ in range(args.calls):
+                begin = time.perf_counter()
+                call(request)
+                samples.append(time.perf_counter() - begin)
+            samples = np.array(samples) * 1e3
+            lines.append(f'| {client} | {np.percentile(samples, 50):.2f} | '
+                         f'{np.percentile(samples, 99):.2f} | {samples.max():.2f} |')
     finally:
         executor.shutdown()
         node.destroy_node()
