@@ -241,17 +241,35 @@ def planner_parts_dir():
     return os.path.join(get_package_share_directory('pivot_planner'), 'parts')
 
 
+def cell_result_store():
+    """Return the result store path the cell's planner uses (config/cell.yaml; '' = none)."""
+    with open(parameter_file(), encoding='utf-8') as stream:
+        sections = yaml.safe_load(stream)
+    return str(sections.get('/**/pivot_planner', {}).get('ros__parameters', {})
+               .get('result_store', ''))
+
+
 def run_pads(part_type, parts_dir=None):
     """
     Return the cell gripper's pads (a PadChoice) for a run feeding ``part_type``.
 
-    They are chosen by core.pad_choice, as the planner node picks them with its default settings.
+    They are chosen by core.pad_choice, as the planner node picks them with its default
+    settings, through the cell's result store: the planner then finds the choice (and what it
+    computed on the way) there. The choice is waited for however long it takes (minutes for a
+    part of many thousand triangles): it is a run's set-up, not a request.
     """
     from pivot_planner.core.gripper import cell_gripper
     from pivot_planner.planning_service import PartsLibrary, PlannerSettings
+    from pivot_planner.result_store import ResultStore
+    path = cell_result_store()
+    store = ResultStore(path) if path else None
     library = PartsLibrary(PlannerSettings(parts_dir=parts_dir or planner_parts_dir(),
-                                           gripper=cell_gripper()))
-    return library.pad_choice(part_type)
+                                           gripper=cell_gripper(), request_timeout=None),
+                           store=store)
+    try:
+        return library.pad_choice(part_type)
+    finally:
+        library.close()
 
 
 def parse_roles(text):
