@@ -29,8 +29,8 @@ import trimesh
 from part_builders import mesh_part
 from pivot_planner import cli
 from pivot_planner.core import (DEFAULT_TRANSIENT_DEPTH, InvalidArgumentError,
-                                UnreachableGoalError, capture_regions, gauss_map,
-                                settled_pose, tumble)
+                                UnreachableGoalError, capture_regions, capturing_grasps,
+                                gauss_map, settled_pose, tumble)
 from pivot_planner.core.energy_wells import merge_wells
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 
@@ -131,6 +131,27 @@ def test_prism_faces_are_not_transient(sections):
     probability = gauss.probabilities()
     sides = [pose.id for pose in gauss.poses if abs(pose.normal[2]) < 1e-6]
     np.testing.assert_allclose(probability[sides], probability[sides[0]], atol=1e-9)
+
+
+def test_capturing_grasps_leave_out_transient_starts_and_goals(cylinder):
+    # The three resting poses (side, two ends): the same grasps as asked pair by pair, and no
+    # grasp from or into a rim facet (the part rolls on from one; its capture region is
+    # empty). The rim facets were 63 of the 66 starts' lattices.
+    part, _, gauss = cylinder
+    regions = capture_regions(gauss)
+    resting = [0] + _ends(gauss)
+    captures = capturing_grasps(part, gauss.poses, regions, resolution=np.radians(8.0))
+    assert sorted(captures) == sorted((i, j) for i in resting for j in resting if i != j)
+    for (i, j), capture in captures.items():
+        alone = capturing_grasps(part, gauss.poses, regions, resolution=np.radians(8.0),
+                                 pairs=[(i, j)])[(i, j)]
+        assert (capture is None) == (alone is None)
+        if capture is not None:
+            assert capture.required_mu == pytest.approx(alone.required_mu, abs=1e-12)
+    # Asked for, a pair with a transient goal has none (an empty capture region).
+    rim = gauss.transient[0]
+    assert capturing_grasps(part, gauss.poses, regions, resolution=np.radians(8.0),
+                            pairs=[(resting[1], rim)])[(resting[1], rim)] is None
 
 
 def test_transient_depth_is_checked():

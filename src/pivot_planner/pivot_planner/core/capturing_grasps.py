@@ -23,7 +23,7 @@ one maximises O = min(|a . n_i|, |a . n_j|) (Eq. 5), i.e. minimises the required
 
 Completeness (resolution-complete): for each start pose the configurations q are sampled on a
 spherical Fibonacci lattice with about ``resolution`` between neighbours (plus rings of
-samples close about every pose normal, the deepest points of the regions); for each sample the
+samples close about every goal pose's normal, the deepest points of the regions); for each sample the
 grasp line family over lambda is solved exactly (grasp_plane.grasp_family). So every capturing
 transition whose set of valid configurations contains a spherical cap of angular radius
 ``resolution`` is found. The best sample of each of the best few contact face pairs is then
@@ -113,23 +113,31 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
                      stop: Optional[Callable[[], bool]] = None
                      ) -> Dict[Tuple[int, int], Optional[CaptureGrasp]]:
     """
-    Optimal capturing grasps for every ordered pair of poses (or for ``pairs``).
+    Optimal capturing grasps for every ordered pair of poses that are not transient.
 
+    Or for ``pairs``. A part does not rest on a transient pose (regions.gauss.transient: it
+    rolls on), so it is neither grasped from one nor aimed at one (its capture region is
+    empty); the pairs left out are absent from the result, as pairs without a grasp are None.
+    For a round part that is most of the cost: the coupling's 47 rim facets of 50 poses.
     Each start pose's lattice of configurations is solved once and shared by all goals.
     ``min_depth`` (part units) defaults to DEFAULT_DEPTH_FRACTION * part.size. ``stop``:
     asked before each pose pair; true stops the computation (ComputationCancelledError), for
     a planner that is shutting down.
     """
-    # The lattice, plus rings about every pose normal: f is the deepest point of C(f), and a
+    if pairs is None:
+        transient = set(regions.gauss.transient)
+        resting = [i for i in range(len(poses)) if i not in transient]
+        wanted = [(i, j) for i in resting for j in resting if i != j]
+    else:
+        wanted = list(pairs)
+    # The lattice, plus rings about every goal's normal: f is the deepest point of C(f), and a
     # small capture region may hold no lattice point.
-    rings = [_ring(pose.normal, fraction * resolution) for pose in poses
+    rings = [_ring(poses[j].normal, fraction * resolution) for j in sorted({j for _, j in wanted})
              for fraction in (1.0 / 64.0, 1.0 / 16.0, 0.25, 0.5)]
     samples = np.vstack([fibonacci_sphere(resolution)] + rings)
     depth = DEFAULT_DEPTH_FRACTION * part.size if min_depth is None else float(min_depth)
     if not np.isfinite(depth) or depth < 0.0:
         raise InvalidArgumentError(f'min_depth must be a non-negative length, got {min_depth!r}')
-    wanted = [(i, j) for i in range(len(poses)) for j in range(len(poses)) if i != j] \
-        if pairs is None else list(pairs)
     result: Dict[Tuple[int, int], Optional[CaptureGrasp]] = {}
     # Which samples lie in each goal's region, and how deep, does not depend on the start.
     inside = {j: regions.contains(j, samples, depth) for j in {j for _, j in wanted}}
