@@ -394,9 +394,12 @@ class PartsLibrary:
 
         def lengths_for(mounted):
             limits = self._limits_of(mounted)
-            matrix = self._persisted('matrix', part, {'mu': part.definition.mu, 'limits': limits},
+            skip = self._skipped_goals(part_id)
+            matrix = self._persisted('matrix', part, {'mu': part.definition.mu, 'limits': limits,
+                                                      'skip_goals': skip},
                                      lambda: transition_matrix(part.model, part.poses,
-                                                               part.definition.mu, limits=limits))
+                                                               part.definition.mu, limits=limits,
+                                                               skip_goals=skip))
             matrices[mounted.mounted, mounted.seated] = matrix
             # A part already in the target class still needs a transfer grasp to the output.
             return transfer_reachable(part.model, part.poses,
@@ -599,9 +602,11 @@ class PartsLibrary:
 
         def compute():
             limits = self.limits(part_id)
-            result = self._persisted('matrix', part, {'mu': mu, 'limits': limits},
+            skip = self._skipped_goals(part_id)
+            result = self._persisted('matrix', part, {'mu': mu, 'limits': limits,
+                                                      'skip_goals': skip},
                                      lambda: transition_matrix(part.model, part.poses, mu,
-                                                               limits=limits))
+                                                               limits=limits, skip_goals=skip))
             with self._lock:
                 if self._parts.get(part_id) is not None and \
                         self._parts[part_id].loaded is part:
@@ -740,6 +745,17 @@ class PartsLibrary:
             return frozenset()
         depths = self.tumbling(part_id).regions.well_depths()
         return frozenset(int(i) for i in np.flatnonzero(depths < self.settings.min_well_depth))
+
+    def _skipped_goals(self, part_id: str) -> list:
+        """
+        Return the poses a matrix computes no arc into: the transient ones (never a goal).
+
+        Empty when the part's tumbling cannot be computed: the matrix is then complete.
+        """
+        try:
+            return sorted(self.transient_poses(part_id))
+        except TumblingError:
+            return []
 
     def transient_poses(self, part_id: str) -> frozenset:
         """Poses in a well shallower than settings.transient_depth x the bounding radius."""

@@ -39,14 +39,15 @@ from pivot_msgs.srv import (GetStablePoses, GetTransitionMatrix, ListParts, Load
 from geometry_msgs.msg import Quaternion
 from visualization_msgs.msg import MarkerArray
 
-from pivot_planner.core import (augmented_matrix, capture_regions, capturing_grasps, gauss_map,
-                                load_part, plan_lengths, shortest_plan, stable_poses,
-                                transition_matrix, tumble)
+from pivot_planner.core import (DEFAULT_TRANSIENT_DEPTH, augmented_matrix, capture_regions,
+                                capturing_grasps, gauss_map, load_part, plan_lengths,
+                                shortest_plan, stable_poses, transition_matrix, tumble)
 from pivot_planner.core.orientation import DOWN, quaternion_to_matrix, yaw_about_vertical
 from pivot_planner.core.symmetry import part_symmetry, pose_classes
 from pivot_planner.planner_node import PlannerNode
 from pivot_planner.core.gripper import cell_gripper
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
+from part_builders import PARTS_DIR
 from planner_library import make_library
 
 pytestmark = pytest.mark.integration
@@ -531,7 +532,7 @@ def test_transient_depth_parameter(graph, library):
     default; at 0 the probabilities are the plain basins; a value out of range is refused. (Last
     in this module: it leaves the default set again.)
     """
-    from pivot_planner.core import DEFAULT_TRANSIENT_DEPTH, load_library_part, read_definition
+    from pivot_planner.core import load_library_part, read_definition
     part = load_library_part(read_definition(os.path.join(library, 'chamfered_block.yaml'),
                                              library))
     expected = gauss_map(part.model, part.poses, transient_depth=DEFAULT_TRANSIENT_DEPTH)
@@ -564,21 +565,26 @@ LIMIT_PARAMETERS = [('max_jaw_opening', 'max_opening', 0.03, 'notched_block'),
                     ('fingertip_radius', 'fingertip_radius', 0.008, 'notched_block'),
                     ('min_axis_height', 'min_axis_height', 0.02, 'notched_block'),
                     ('min_hang_distance', 'min_hang_distance', 0.016, 'notched_block'),
-                    ('min_start_lever', 'min_start_lever', 0.008, 'chamfered_block')]
+                    ('min_start_lever', 'min_start_lever', 0.01, 'motor_cover')]
 
 
 @pytest.mark.parametrize('parameter, field, value, part_id', LIMIT_PARAMETERS)
 def test_each_limit_parameter_is_the_limit_the_node_plans_with(library, parameter, field,
                                                                value, part_id):
     from dataclasses import replace
+    if part_id not in ('notched_block', 'chamfered_block'):   # the sample parts' library
+        library = PARTS_DIR
     part = load_part(os.path.join(library, f'{part_id}.stl'), scale=0.001)
     poses = stable_poses(part)
     default = _node_limits(library, part_id)
-    # Independent of the node: the limit takes grasps away on this part at this value.
+    # Independent of the node: the limit takes grasps away on this part at this value. The
+    # node's matrix has no arcs into transient poses (GetTransitionMatrix.srv).
     mu = 0.5 if part_id == 'notched_block' else 0.6
-    expected = transition_matrix(part, poses, mu,
-                                 limits=replace(default, **{field: value})).required_mu()
-    unlimited = transition_matrix(part, poses, mu, limits=default).required_mu()
+    transient = gauss_map(part, poses, transient_depth=DEFAULT_TRANSIENT_DEPTH).transient
+    expected = transition_matrix(part, poses, mu, limits=replace(default, **{field: value}),
+                                 skip_goals=transient).required_mu()
+    unlimited = transition_matrix(part, poses, mu, limits=default,
+                                  skip_goals=transient).required_mu()
     assert np.isfinite(expected).sum() < np.isfinite(unlimited).sum()
     graph = Graph([Parameter('parts_dir', value=library), Parameter('warm_up', value=False),
                    Parameter(parameter, value=value)], namespace=f'/limit_{parameter}')

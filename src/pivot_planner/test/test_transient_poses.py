@@ -30,7 +30,7 @@ from part_builders import mesh_part
 from pivot_planner import cli
 from pivot_planner.core import (DEFAULT_TRANSIENT_DEPTH, InvalidArgumentError,
                                 UnreachableGoalError, capture_regions, capturing_grasps,
-                                gauss_map, settled_pose, tumble)
+                                gauss_map, settled_pose, transition_matrix, tumble)
 from pivot_planner.core.energy_wells import merge_wells
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 
@@ -152,6 +152,32 @@ def test_capturing_grasps_leave_out_transient_starts_and_goals(cylinder):
     rim = gauss.transient[0]
     assert capturing_grasps(part, gauss.poses, regions, resolution=np.radians(8.0),
                             pairs=[(resting[1], rim)])[(resting[1], rim)] is None
+
+
+def test_a_matrix_skipping_transient_goals_keeps_every_other_arc(cylinder):
+    # Arcs into the 63 rim facets are left out (no grasp); every other arc, from a rim facet
+    # too, is the complete matrix's, grasp for grasp.
+    part, _, gauss = cylinder
+    full = transition_matrix(part, gauss.poses, 0.5)
+    skipped = transition_matrix(part, gauss.poses, 0.5, skip_goals=gauss.transient)
+    transient = set(gauss.transient)
+    for i in range(gauss.m):
+        for j in range(gauss.m):
+            if i == j:
+                assert skipped.transitions[i][j] is None
+            elif j in transient:
+                assert skipped.transitions[i][j].grasp is None
+                assert not skipped.transitions[i][j].accessible
+            else:
+                a, b = full.transitions[i][j].grasp, skipped.transitions[i][j].grasp
+                assert (a is None) == (b is None)
+                if a is not None:
+                    assert b.required_mu == a.required_mu
+                    assert np.array_equal(b.axis, a.axis)
+    required = full.required_mu()
+    required[:, sorted(transient)] = np.inf
+    np.fill_diagonal(required, np.nan)
+    assert np.array_equal(skipped.required_mu(), required, equal_nan=True)
 
 
 def test_transient_depth_is_checked():

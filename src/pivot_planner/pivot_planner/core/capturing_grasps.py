@@ -23,14 +23,14 @@ one maximises O = min(|a . n_i|, |a . n_j|) (Eq. 5), i.e. minimises the required
 
 Completeness (resolution-complete): for each start pose the configurations q are sampled on a
 spherical Fibonacci lattice with about ``resolution`` between neighbours (plus rings of
-samples close about every goal pose's normal, the deepest points of the regions); for each sample the
-grasp line family over lambda is solved exactly (grasp_plane.grasp_family). So every capturing
-transition whose set of valid configurations contains a spherical cap of angular radius
-``resolution`` is found. The best sample of each of the best few contact face pairs is then
-refined: exactly on the great circles q . a = 0 of the candidate axis directions of Eqs. 6
-and 7 for its two faces (where an interior optimum lies), and by a shrinking pattern search in
-q down to 1e-6 rad (optima on the boundary of the valid set). Ties in friction go to the
-configuration deepest below the barrier.
+samples close about every goal pose's normal, the deepest points of the regions); for each
+sample the grasp line family over lambda is solved exactly (grasp_plane.grasp_family). So
+every capturing transition whose set of valid configurations contains a spherical cap of
+angular radius ``resolution`` is found. The best sample of each of the best few contact face
+pairs is then refined: exactly on the great circles q . a = 0 of the candidate axis
+directions of Eqs. 6 and 7 for its two faces (where an interior optimum lies), and by a
+shrinking pattern search in q down to 1e-6 rad (optima on the boundary of the valid set).
+Ties in friction go to the configuration deepest below the barrier.
 
 Robustness: q is kept at least ``min_depth`` below the barrier u*(f) (default 2 % of the part's
 size), so a release slightly off the planned configuration still ends on f; the optimum over

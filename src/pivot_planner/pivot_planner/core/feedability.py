@@ -272,14 +272,15 @@ def blocking_limit(part: PartModel, poses: Sequence[StablePose], start: int,
     shallow, transient = frozenset(shallow), frozenset(transient)
     matrices = {} if matrices is None else matrices
     if matrix is None:
-        matrix = transition_matrix(part, poses, mu, limits=limits)
+        matrix = transition_matrix(part, poses, mu, limits=limits, skip_goals=transient)
 
     def relaxed(key, relaxed_limits, relaxed_mu):
         if key not in matrices:
             if relaxed_limits == limits:   # only the friction changes: required mu does not
                 found, capturing = replace(matrix, mu=relaxed_mu), captures
             else:
-                found = transition_matrix(part, poses, relaxed_mu, limits=relaxed_limits)
+                found = transition_matrix(part, poses, relaxed_mu, limits=relaxed_limits,
+                                          skip_goals=transient)
                 capturing = captures_for(relaxed_limits) if captures_for is not None else None
             matrices[key] = found if capturing is None else augmented_matrix(found, capturing)
         return matrices[key]
@@ -340,7 +341,7 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
         raise InvalidArgumentError(f'target class {target_class} is transient (its poses '
                                    f'{list(classes.classes[target_class])} roll on)')
     if matrix is None:
-        matrix = transition_matrix(part, poses, mu, limits=limits)
+        matrix = transition_matrix(part, poses, mu, limits=limits, skip_goals=transient)
     planned = matrix if captures is None else augmented_matrix(matrix, captures)
     matrices = {}
     starts = []
@@ -391,10 +392,12 @@ def pad_scores(gripper, limits_of: Callable, part: PartModel, poses: Sequence[St
     only if one exists).
     """
     from .pad_choice import choose_pads, seat_scoring
-    targets = [i for i in classes.classes[target_class] if i not in set(transient)]
+    transient = frozenset(int(i) for i in transient)
+    targets = [i for i in classes.classes[target_class] if i not in transient]
 
     def lengths_for(mounted):
-        matrix = transition_matrix(part, poses, mu, limits=limits_of(mounted))
+        matrix = transition_matrix(part, poses, mu, limits=limits_of(mounted),
+                                   skip_goals=transient)
         lengths = class_lengths(matrix, targets, shallow, transient)
         if transfer_limits_of is None:
             return lengths

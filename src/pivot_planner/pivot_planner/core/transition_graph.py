@@ -146,18 +146,25 @@ def transition(part: PartModel, poses: Sequence[StablePose], from_id: int, to_id
 
 def transition_matrix(part: PartModel, poses: Sequence[StablePose], mu: float,
                       limits: GripperLimits = NO_LIMITS, method: str = 'auto',
-                      tolerances: Tolerances = DEFAULT_TOLERANCES) -> TransitionMatrix:
+                      tolerances: Tolerances = DEFAULT_TOLERANCES,
+                      skip_goals: Iterable[int] = ()) -> TransitionMatrix:
     """
     Compute every arc of the transition graph.
 
     O(m^2 n log n), O(m^2 n) for star-shaped parts (see grasp_family's ``method``).
+    ``skip_goals``: poses no arc is computed into (each such arc has no grasp): the transient
+    poses, which a plan neither passes nor ends on. For a tessellated gear (the pinion: 109 of
+    112 poses transient) that is nearly all of the matrix's time and memory, each arc keeping
+    its grasp family.
     """
     mu = check_mu(mu)
+    skip = _pose_set(poses, skip_goals)
     begin = time.perf_counter()
     rows = []
     for i in range(len(poses)):
-        rows.append(tuple(None if i == j else transition(part, poses, i, j, limits, method,
-                                                         tolerances)
+        rows.append(tuple(None if i == j else
+                          Transition(i, j, None, None) if j in skip else
+                          transition(part, poses, i, j, limits, method, tolerances)
                           for j in range(len(poses))))
     return TransitionMatrix(part, tuple(poses), mu, tuple(rows), time.perf_counter() - begin)
 
