@@ -24,9 +24,9 @@ capturing grasps) and a symmetric cross-shaped plate. The four-process cell runs
 once, and every fed part's ground truth rests within 3 deg of the target pose and 5 deg of the
 target yaw, modulo the part's symmetry. A part recirculated with "no plan" must have come to
 rest on a start pose that the planner's feedability report, computed before the run, predicts
-unreachable with these pads (the L-bracket's pose 3, 23.5 % of its drops); of the others, all
-but one (the physics' margin) are fed. The bench feeds these 12, 10, 12 and 12 of 12
-(docs/results.md).
+unreachable with these pads (the L-bracket's pose 3, 23.5 % of its drops), or a transient one;
+of the others, all but one (the physics' margin) are fed. The bench feeds these 12, 10, 12
+and 12 of 12 (docs/results.md).
 """
 
 import argparse
@@ -37,7 +37,7 @@ import sys
 import pytest
 
 from pivot_bringup.cell_description import cell_result_store
-from pivot_bringup.demo import DemoRun, fed_pose_errors
+from pivot_bringup.demo import fed_pose_errors, run_stream
 from pivot_msgs.msg import FeederEvent
 from pivot_planner.core.gripper import cell_gripper
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
@@ -56,7 +56,13 @@ YAW_TOLERANCE_DEG = 5.0
 
 
 def _unreachable_poses(parts_dir, part_type):
-    """Return the start poses the cell's planner predicts no plan from (feedability)."""
+    """
+    Return the start poses the cell's planner predicts no plan from (feedability).
+
+    Transient ones too: a part is not expected to rest there, but a thin plate dropped on its
+    6 mm edge (hinge_plate's poses 2 and 3) stays balanced on it now and then in the physics
+    (2 of 8 at seed 21), and the planner has no plan from there with these pads.
+    """
     library = PartsLibrary(PlannerSettings(parts_dir=parts_dir, gripper=cell_gripper(),
                                            request_timeout=None),
                            store=ResultStore(cell_result_store()))
@@ -64,8 +70,7 @@ def _unreachable_poses(parts_dir, part_type):
         report = library.feedability(part_type)
     finally:
         library.close()
-    return {pose for start in report.classes if not start.reachable and not start.transient
-            for pose in start.poses}
+    return {pose for start in report.classes if not start.reachable for pose in start.poses}
 
 
 @pytest.mark.parametrize('part_type, seed', [('hinge_plate', 21), ('l_bracket', 22),
@@ -74,20 +79,10 @@ def test_an_unseen_part_type_is_fed_from_its_own_parts_directory(tmp_path, part_
     parts_dir = str(tmp_path / 'parts')
     assert write_part_set(parts_dir, [part_type]) == [part_type]
     unreachable = _unreachable_poses(parts_dir, part_type)
-    args = argparse.Namespace(parts=PARTS, part_type=part_type, target=None, seed=seed,
-                              out=str(tmp_path / 'run'), video=False, timeout=600.0,
-                              namespace=f'/part_set_{part_type}', slip_grasps='',
-                              drop_rate=0.0, lockstep=True, parts_dir=parts_dir,
-                              prepare_timeout=300.0)
-    demo = DemoRun(args)
-    try:
-        statistics, _ = demo.run()
-        with demo.lock:
-            spawned = dict(demo.spawned)
-            log = list(demo.event_log)
-            truth = dict(demo.truth)
-    finally:
-        demo.close()
+    spawned, log, truth, statistics = run_stream(argparse.Namespace(
+        parts=PARTS, part_type=part_type, target=None, seed=seed, out=str(tmp_path / 'run'),
+        video=False, timeout=600.0, namespace=f'/part_set_{part_type}', slip_grasps='',
+        drop_rate=0.0, lockstep=True, parts_dir=parts_dir, prepare_timeout=300.0))
     assert len(spawned) == PARTS
     assert sorted(event.instance_id for event in log) == sorted(spawned), \
         'every part exactly one event'

@@ -30,7 +30,7 @@ import argparse
 
 import pytest
 
-from pivot_bringup.demo import DemoRun, fed_pose_errors, pose_classes_of
+from pivot_bringup.demo import fed_pose_errors, pose_classes_of, run_stream
 from pivot_msgs.msg import FeederEvent
 from pivot_planner.ros_support import default_parts_dir
 
@@ -43,20 +43,10 @@ YAW_TOLERANCE_DEG = 5.0    # the fed part's turn about the vertical off the targ
 
 
 def _run(tmp_path, part_type, parts, namespace, seed, slip_grasps=''):
-    args = argparse.Namespace(parts=parts, part_type=part_type, target=None, seed=seed,
-                              out=str(tmp_path), video=False, timeout=900.0,
-                              namespace=namespace, slip_grasps=slip_grasps, drop_rate=0.0,
-                              lockstep=True)
-    demo = DemoRun(args)
-    try:
-        statistics, _ = demo.run()
-        with demo.lock:
-            spawned = dict(demo.spawned)
-            log = list(demo.event_log)
-            truth = dict(demo.truth)
-        return spawned, log, truth, statistics
-    finally:
-        demo.close()
+    return run_stream(argparse.Namespace(
+        parts=parts, part_type=part_type, target=None, seed=seed, out=str(tmp_path),
+        video=False, timeout=900.0, namespace=namespace, slip_grasps=slip_grasps,
+        drop_rate=0.0, lockstep=True))
 
 
 def _check_accounting(spawned, log, statistics, parts):

@@ -438,6 +438,22 @@ class DemoRun:
         self.cell.close()
 
 
+def run_stream(args):
+    """
+    Run a DemoRun of ``args`` (the demo's options) to its end, then close its cell.
+
+    Return (spawned {instance id: sim time dropped}, every FeederEvent received in order,
+    ground truth {instance id: PartState at its outcome}, the executor's FeederStatistics).
+    """
+    demo = DemoRun(args)
+    try:
+        statistics, _ = demo.run()
+        with demo.lock:
+            return dict(demo.spawned), list(demo.event_log), dict(demo.truth), statistics
+    finally:
+        demo.close()
+
+
 def parts_dir_of(args):
     """Return the demo's parts library: --parts-dir, else the installed samples."""
     return os.path.abspath(args.parts_dir) if getattr(args, 'parts_dir', None) \
