@@ -47,6 +47,20 @@ def _inline_call(executor, client, request, timeout=10.0):
     return future.result()
 
 
+def _latency_row(client, call, calls):
+    """Time ``calls`` calls after 20 to warm up; one markdown row of p50 / p99 / max [ms]."""
+    for _ in range(20):
+        call()
+    samples = []
+    for _ in range(calls):
+        begin = time.perf_counter()
+        call()
+        samples.append(time.perf_counter() - begin)
+    samples = np.array(samples) * 1e3
+    return (f'| {client} | {np.percentile(samples, 50):.2f} | '
+            f'{np.percentile(samples, 99):.2f} | {samples.max():.2f} |')
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument('--calls', type=int, default=1000)
@@ -97,26 +111,16 @@ def main():
         lines.append(f'| cached plan_reorientation, notched_block 4 -> 0 (2 steps), '
                      f'{args.calls} calls | p50 [ms] | p99 [ms] | max [ms] |')
         lines.append('|---|---:|---:|---:|')
-        for client, call in (('the client spun by a thread, client.call', plan.call),
-                             ('the client spun by the caller, call_async',
-                              lambda r: _inline_call(executor, plan, r))):
-            if client.endswith('call_async'):
-                # This thread spins the client's node itself: no hand-off between threads
-                # on the client's side (as a node's callback gets its answer).
-                executor.shutdown()
-                spinner.join()
-                executor = SingleThreadedExecutor()
-                executor.add_node(node)
-            for _ in range(20):
-                call(request)
-            samples = []
-            for _ in range(args.calls):
-                begin = time.perf_counter()
-                call(request)
-                samples.append(time.perf_counter() - begin)
-            samples = np.array(samples) * 1e3
-            lines.append(f'| {client} | {np.percentile(samples, 50):.2f} | '
-                         f'{np.percentile(samples, 99):.2f} | {samples.max():.2f} |')
+        lines.append(_latency_row('the client spun by a thread, client.call',
+                                  lambda: plan.call(request), args.calls))
+        # Then this thread spins the client's node itself: no hand-off between threads on the
+        # client's side (as a node's callback gets its answer).
+        executor.shutdown()
+        spinner.join()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        lines.append(_latency_row('the client spun by the caller, call_async',
+                                  lambda: _inline_call(executor, plan, request), args.calls))
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -243,10 +243,7 @@ def planner_parts_dir():
 
 def cell_result_store():
     """Return the result store path the cell's planner uses (config/cell.yaml; '' = none)."""
-    with open(parameter_file(), encoding='utf-8') as stream:
-        sections = yaml.safe_load(stream)
-    return str(sections.get('/**/pivot_planner', {}).get('ros__parameters', {})
-               .get('result_store', ''))
+    return str(node_parameters('pivot_planner').get('result_store', ''))
 
 
 def run_pads(part_type, parts_dir=None):

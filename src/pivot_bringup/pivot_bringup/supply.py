@@ -93,7 +93,6 @@ class LockstepSupply:
         self.remaining = int(parts)
         self._spawned = spawned
         self.lock = threading.Lock()
-        self.errors = []            # messages of spawn requests the sim refused
         self._started = False
         self._pending = None        # the spawn call in flight
         self._stamp = None          # the newest state's
@@ -143,7 +142,10 @@ class LockstepSupply:
                 self._spawned(response.instance_id)
             else:
                 # Dropped again on a later state (as the free-running supply retries).
-                self.errors.append('no answer' if response is None else response.status.message)
+                self.node.get_logger().warning(
+                    'spawn_part refused: ' + ('no answer' if response is None
+                                              else response.status.message),
+                    throttle_duration_sec=2.0)
             self._acknowledge()
 
     def _acknowledge(self):
