@@ -26,6 +26,11 @@ not see the part while the jaws hold it; after each release it sees it at rest u
 the last one in the target pose at the target yaw (a kinematic world: the physics of the swing
 is the sim's tests' subject). The executor must then give the part its one FED event.
 
+The stand-in steps as the sim does in lockstep (pivot_workcell_sim.lockstep): after each
+joint_states it holds its world until the executor has acknowledged that state, handled the
+newest camera frame and every command it counted has arrived, so a loaded machine cannot put
+the arm behind the executor's goal check. Until the executor joins it steps at twice real time.
+
 The executor's trajectories must respect the arm's joint position, velocity and acceleration
 limits (kinematics.ScaraGeometry), start where the arm is, and end where the grasp needs the
 jaws: forward kinematics of the grasp motion's last point puts the jaw centre at the midpoint
@@ -49,12 +54,14 @@ from trajectory_msgs.msg import JointTrajectory
 
 from pivot_bringup.cell_launcher import Cell
 from pivot_executor.kinematics import ScaraGeometry
-from pivot_msgs.msg import (FeederEvent, GripperCommand, MotionStatus, PartDetection,
-                            PartDetectionArray, Status)
+from pivot_msgs.msg import (FeederEvent, GripperCommand, LockstepAck, MotionStatus,
+                            PartDetection, PartDetectionArray, Status)
 from pivot_msgs.srv import PlanReorientation
 from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, rest_rotation
 from pivot_planner.ros_support import default_parts_dir
+from pivot_workcell_sim.lockstep import Acknowledgement, LockstepBarrier
+from std_msgs.msg import Float64
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -68,6 +75,9 @@ PART = 'chamfered_block'
 INSTANCE = 7
 TIMEOUT = 180.0
 ARM_MOTIONS = 6                # approach, grasp, lift, carry, place, retreat
+LOCKSTEP_TIMEOUT = 2.0         # [wall s] a silent executor is not waited for (as the sim's)
+RESEND = 0.25                  # [wall s] a held state is sent again this often (as the sim)
+CAMERA = 'stand_in_camera'     # the camera's frames, as a participant of the barrier
 
 
 def _seconds(stamp):
@@ -102,7 +112,13 @@ class StandInController:
         self.first_detection = detection
         self.held = False
         self.events = []
+        self.barrier = LockstepBarrier(LOCKSTEP_TIMEOUT)
+        self.frame_published = 0.0
+        self.joined = threading.Event()    # the executor has acknowledged a state
+        self.running = True
         self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 10)
+        self.node.create_subscription(LockstepAck, 'lockstep_ack', self.on_ack, 10)
+        self.node.create_subscription(Float64, 'belt_speed', self.on_belt, 10)
         self.clock = self.node.create_publisher(Clock, f'{NAMESPACE}/clock', 10)
         self.joints = self.node.create_publisher(JointState, 'joint_states', 10)
         self.status = self.node.create_publisher(MotionStatus, 'motion_status', 10)
@@ -111,14 +127,29 @@ class StandInController:
                                       self.on_trajectory, 10)
         self.node.create_subscription(GripperCommand, 'gripper_command', self.on_gripper, 10)
         self.plan_client = self.node.create_client(PlanReorientation, 'plan_reorientation')
-        self.node.create_timer(STEP / 2, self.step)      # twice real time
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
+        self.world = threading.Thread(target=self.run, daemon=True)
+        self.world.start()
+
+    def on_ack(self, message):
+        stamp = _seconds(message.header.stamp)
+        with self.lock:
+            self.barrier.acknowledge(message.participant, Acknowledgement(
+                stamp, _seconds(message.frame_published), message.handles_frames,
+                _seconds(message.frame_handled), message.commands_sent), time.monotonic())
+        if stamp > 0.0:
+            self.joined.set()
+
+    def on_belt(self, _):
+        with self.lock:
+            self.barrier.command_received()
 
     def on_trajectory(self, message):
         with self.lock:
+            self.barrier.command_received()
             self.trajectories.append((self.time, message, self.setpoint.copy()))
             if not message.points:
                 self.replay = None
@@ -146,6 +177,8 @@ class StandInController:
                                  if command.action == GripperCommand.CLOSE else 0)
             reply.header.stamp = self.stamp()
         self.status.publish(reply)
+        with self.lock:   # counted once its status is out: the next state comes after it
+            self.barrier.command_received()
 
     def show(self, plan):
         """Show the part at rest in the pick zone; its set-downs follow ``plan``'s steps."""
@@ -173,7 +206,33 @@ class StandInController:
         nanoseconds = self.steps * STEP_NS
         return Time(sec=nanoseconds // 10 ** 9, nanosec=nanoseconds % 10 ** 9)
 
+    def run(self):
+        """Step the world: after each joint_states, hold it until the executor is done."""
+        while self.running:
+            state = self.step()
+            if state is None:
+                continue
+            stamp, joints = state
+            if not self.joined.is_set():
+                time.sleep(4 * STEP / 2)          # twice real time until the executor joins
+                continue
+            resent = time.monotonic()
+            while self.running:
+                wall = time.monotonic()
+                with self.lock:
+                    # The frames published so far must have been handled.
+                    self.barrier.acknowledge(CAMERA, Acknowledgement(
+                        stamp, frame_published=self.frame_published), wall)
+                    waiting = self.barrier.waiting_for(stamp, wall)
+                if waiting is None:
+                    break
+                if wall - resent > RESEND:     # the executor ticks on a held state sent again
+                    self.joints.publish(joints)
+                    resent = wall
+                time.sleep(0.0005)
+
     def step(self):
+        """Advance one period; return (stamp [s], JointState) if joint_states went out."""
         with self.lock:
             self.steps += 1
             self.time = self.steps * STEP_NS * 1e-9
@@ -191,16 +250,22 @@ class StandInController:
             detections.header.frame_id = 'world'
             if not self.held and self.detection is not None:
                 detections.detections = [self.detection]
+            if frame % 20 == 0:
+                self.frame_published = self.time
         self.clock.publish(Clock(clock=stamp))
+        if frame % 20 == 0:    # before the state: the executor takes it with that state
+            self.camera.publish(detections)
         if frame % 4 == 0:
             joints = JointState(name=list(ARM), position=self.setpoint.tolist(),
                                 velocity=velocity.tolist())
             joints.header.stamp = stamp
             self.joints.publish(joints)
-        if frame % 20 == 0:
-            self.camera.publish(detections)
+            return self.time, joints
+        return None
 
     def close(self):
+        self.running = False
+        self.world.join(timeout=10)
         self.executor.shutdown()
         self.thread.join(timeout=10)
         self.node.destroy_node()
@@ -242,6 +307,8 @@ def fed_through_stand_in(tmp_path_factory):
             goal_pose_id=definition.default_target_pose,
             goal_yaw=definition.default_target_yaw, mu=0.0, max_steps=4,
             allow_capturing=True), timeout_sec=60.0)
+        # In lockstep from here: the part appears once the executor steps the world.
+        assert controller.joined.wait(timeout=60.0), 'the executor never acknowledged a state'
         controller.show(plan)
         deadline = time.monotonic() + TIMEOUT
         while time.monotonic() < deadline:
