@@ -303,8 +303,37 @@ def test_a_thin_plate_in_the_target_class_is_fed_only_by_a_transfer_grasp(pad, f
         assert flat.grasps == 0 and flat.blocked_by is None
     else:
         assert flat.blocked_by == NO_TRANSFER and 'transfer' in flat.block_reason
+        assert 'least axis height' in flat.block_reason, flat.block_reason
         assert report.fraction_fed <= 1.0 - flat.probability + 1e-9
     # Without the transfer check every flat drop would count as fed.
     unchecked = feedability(part, poses, gauss.probabilities(), classes, flat_class, 0.5,
                             gripper_limits(gripper, MM), gauss.transient, gauss.rolls_into)
     assert unchecked.classes[flat_class].reachable
+
+
+# A square frustum 40 mm at the base, 15 mm high, its four flanks 30 deg off the vertical,
+# resting on its base. A horizontal axis meets two flanks (the top and the base are
+# horizontal), so every transfer grasp needs mu >= tan 30 deg = 0.577 whatever the pads: at
+# mu 0.3 the report names the friction, not the pads; at mu 0.7 the transfer holds.
+@pytest.mark.parametrize('mu, fed', [(0.3, False), (0.7, True)])
+def test_a_transfer_blocked_by_steep_flanks_is_reported_as_friction(mu, fed):
+    from pivot_planner.core.feedability import NO_TRANSFER
+    from pivot_planner.core.gripper import cell_gripper, transfer_grasp_limits
+    gripper = cell_gripper().with_pads('4mm')
+    inset = 15.0 * math.tan(math.radians(30.0))
+    corners = [(x, y, 0.0) for x in (-20.0, 20.0) for y in (-20.0, 20.0)] + \
+        [(x, y, 15.0) for x in (-20.0 + inset, 20.0 - inset)
+         for y in (-20.0 + inset, 20.0 - inset)]
+    part = mesh_part(trimesh.convex.convex_hull(np.array(corners)))
+    poses, gauss, classes = _setup(part)
+    base_class = next(classes.class_of[p.id] for p in poses if p.normal[2] < -0.999)
+    report = feedability(part, poses, gauss.probabilities(), classes, base_class, mu,
+                         gripper_limits(gripper, MM), gauss.transient, gauss.rolls_into,
+                         transfer_limits=transfer_grasp_limits(gripper, MM))
+    base = report.classes[base_class]
+    assert base.reachable == fed
+    if not fed:
+        assert base.blocked_by == NO_TRANSFER
+        assert 'friction >= 0.577' in base.block_reason, base.block_reason
+        assert 'pads' not in base.block_reason
+        assert base.block_reason in report.summary()

@@ -46,7 +46,7 @@ from .part_model import PartModel
 from .pad_choice import PadChoice
 from .stable_poses import StablePose
 from .symmetry import PoseClasses
-from .transfer_grasps import has_transfer_grasp, transfer_reachable
+from .transfer_grasps import transfer_problem, transfer_reachable
 from .transition_graph import (UNREACHABLE, TransitionMatrix, augmented_matrix, shortest_plan,
                                transition_matrix)
 
@@ -70,7 +70,8 @@ UNATTRIBUTED = 'unattributed'   # not worked out (feedability's attribute_blocks
 SEVERAL = 'several'     # only lifting every limit and the friction together reaches it
 GEOMETRY = 'geometry'   # no pivot-grasp path even with ideal point fingers and mu = inf
 # In the target class, but no transfer grasp takes it to the output (e.g. a plate thinner
-# than the least axis height of the pads plus the neutral hang): the cell cannot feed it.
+# than the least axis height of the pads plus the neutral hang, or flanks steeper than the
+# friction cone): the cell cannot feed it. StartClass.block_detail says which.
 NO_TRANSFER = 'no_transfer'
 
 
@@ -117,9 +118,10 @@ class StartClass:
     grasps: int                        # fewest grasps to the target class; UNREACHABLE: none
     bottleneck_mu: float               # largest required mu along the best plan (nan: none)
     plan: Tuple[int, ...]              # pose ids of the best plan from the class's first pose
-    blocked_by: Optional[str] = None   # a BLOCKING_LIMITS key, SEVERAL or GEOMETRY
+    blocked_by: Optional[str] = None   # a BLOCKING_LIMITS key, SEVERAL, GEOMETRY, NO_TRANSFER
     transient: bool = False            # a part dropped here rolls on (probability 0)
     rolls_into: Optional[int] = None   # the class a transient class rolls into
+    block_detail: str = ''             # NO_TRANSFER: what rules every transfer grasp out
 
     @property
     def reachable(self) -> bool:
@@ -128,7 +130,7 @@ class StartClass:
     @property
     def block_reason(self) -> str:
         """Words for blocked_by ('' when reachable)."""
-        return block_reason(self.blocked_by)
+        return block_reason(self.blocked_by, self.block_detail)
 
 
 @dataclass(frozen=True)
@@ -149,7 +151,7 @@ class Feedability:
     def summary(self) -> str:
         """One line for status messages and logs."""
         blocked = [c for c in self.classes if not c.reachable and not c.transient]
-        reasons = sorted({c.blocked_by for c in blocked})
+        reasons = sorted({c.block_reason for c in blocked})
         text = (f'feedability to class {self.target_class} (poses '
                 f'{",".join(map(str, self.target_poses))}) at mu {self.mu:g}: '
                 f'{100.0 * self.fraction_fed:.1f} % of drops fed')
@@ -158,7 +160,7 @@ class Feedability:
                      f'{self.parts_per_minute:.1f} parts/min predicted')
         if blocked:
             text += (f'; {len(blocked)} start class(es) unreachable, blocked by '
-                     + ', '.join(block_reason(r) for r in reasons))
+                     + ', '.join(reasons))
         if self.pads is not None:
             text += f'; {self.pads.describe()}'
         return text
@@ -194,8 +196,8 @@ class Feedability:
         return document
 
 
-def block_reason(key: Optional[str]) -> str:
-    """Words for a blocked_by key."""
+def block_reason(key: Optional[str], detail: str = '') -> str:
+    """Words for a blocked_by key (``detail``: NO_TRANSFER's cause)."""
     if key is None:
         return ''
     if key == UNATTRIBUTED:
@@ -205,7 +207,7 @@ def block_reason(key: Optional[str]) -> str:
     if key == GEOMETRY:
         return 'geometry (no pivot-grasp path even with ideal point fingers and mu = inf)'
     if key == NO_TRANSFER:
-        return 'no transfer grasp to the output (pads too big for the part\'s height)'
+        return 'no transfer grasp to the output' + (f' ({detail})' if detail else '')
     return dict(BLOCKING_LIMITS)[key]
 
 
@@ -354,10 +356,11 @@ def feedability(part: PartModel, poses: Sequence[StablePose], probabilities: Seq
             continue
         start = next(i for i in members if i not in transient)
         plan = _best_plan(planned, start, targets, shallow, transient)
-        if plan is not None and not plan.steps and transfer_limits is not None and \
-                not has_transfer_grasp(part, poses[start], mu, transfer_limits):
+        problem = transfer_problem(part, poses[start], mu, transfer_limits) \
+            if plan is not None and not plan.steps and transfer_limits is not None else None
+        if problem is not None:
             starts.append(StartClass(class_id, tuple(members), probability, UNREACHABLE,
-                                     float('nan'), (), NO_TRANSFER))
+                                     float('nan'), (), NO_TRANSFER, block_detail=problem))
             continue
         if plan is not None:
             starts.append(StartClass(class_id, tuple(members), probability, len(plan.steps),

@@ -57,7 +57,7 @@ from .tolerances import DEFAULT_TOLERANCES, Tolerances
 from .transition_graph import check_mu
 
 __all__ = ['transfer_grasp', 'transfer_grasps', 'transfer_axis_directions', 'transfer_limits',
-           'transfer_reachable', 'has_transfer_grasp']
+           'transfer_reachable', 'has_transfer_grasp', 'transfer_problem']
 
 DEFAULT_DIRECTIONS = 36     # uniform axis directions over a half turn (every 5 deg)
 VERTICAL_FACE_SINE = 1e-6   # a face whose normal is this close to horizontal is vertical
@@ -97,11 +97,21 @@ def has_transfer_grasp(part: PartModel, pose, mu: float, limits: GripperLimits) 
 
     ``limits``: the transfer grasps' limits (transfer_limits).
     """
+    return transfer_problem(part, pose, mu, limits) is None
+
+
+def transfer_problem(part: PartModel, pose, mu: float, limits: GripperLimits):
+    """
+    Return why no transfer grasp under ``limits`` takes ``pose`` to the output, or None.
+
+    The words of transfer_grasp's NoTransferGraspError (the friction or the limit that rules
+    every one out), without its "no transfer grasp in pose i: " lead.
+    """
     try:
         transfer_grasp(part, pose, mu, limits)
-    except NoTransferGraspError:
-        return False
-    return True
+    except NoTransferGraspError as error:
+        return str(error).split(': ', 1)[-1]
+    return None
 
 
 def transfer_axis_directions(part: PartModel, normal, directions: int = DEFAULT_DIRECTIONS,
