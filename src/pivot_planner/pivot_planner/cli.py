@@ -304,7 +304,8 @@ def run(argv=None):
               f'{(time.perf_counter() - started) * 1000:.1f} ms')
         started = time.perf_counter()
         captures = capturing_grasps(part, poses, regions, limits=limits,
-                                    resolution=np.radians(args.resolution))
+                                    resolution=np.radians(args.resolution),
+                                    symmetry=part_symmetry(part))
         print(f'capturing grasps at {args.resolution:g} deg resolution in '
               f'{time.perf_counter() - started:.2f} s')
         matrix = augmented_matrix(matrix, captures)

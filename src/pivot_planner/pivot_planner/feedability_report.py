@@ -111,7 +111,8 @@ def run(args, part, poses) -> int:
     mu = check_mu(args.mu if args.mu is not None else definition.mu)
     gauss = gauss_map(part, poses, transient_depth=args.transient_depth)
     probabilities = gauss.probabilities()
-    classes = pose_classes(part_symmetry(part), poses)
+    group = part_symmetry(part)
+    classes = pose_classes(group, poses)
     if args.target is not None:
         target = args.target
         if not 0 <= target < len(classes.classes):
@@ -138,7 +139,8 @@ def run(args, part, poses) -> int:
         args, part, poses, probabilities, classes, target, mu, gauss.transient, shallow_of)
     captures, captures_for = None, None
     if args.capture:
-        captures_for = partial(capturing_grasps, part, poses, regions)   # (limits)
+        # (limits): one lattice search per class of start poses
+        captures_for = partial(capturing_grasps, part, poses, regions, symmetry=group)
         captures = captures_for(limits)
     result = feedability(part, poses, probabilities, classes, target, mu, limits,
                          gauss.transient, gauss.rolls_into, shallow, pads=pads,

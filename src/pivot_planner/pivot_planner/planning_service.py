@@ -327,10 +327,11 @@ class PartsLibrary:
         part = self.part(part_id)
         regions = self.tumbling(part_id).regions
         limits = self.limits(part_id)
+        group = self.symmetry(part_id)   # one lattice search per class of start poses
 
         def compute():
             return capturing_grasps(part.model, part.poses, regions, limits=limits,
-                                    stop=self._closed.is_set)
+                                    stop=self._closed.is_set, symmetry=group)
 
         def stored():
             return self._persisted('captures', part,

@@ -18,6 +18,8 @@ Test capturing pivot grasps and the augmented transition graph.
 Against a dense brute force over (axis angle, q, lambda) by ray casting.
 """
 
+import importlib
+
 import numpy as np
 import pytest
 import trimesh
@@ -236,3 +238,66 @@ def test_min_start_lever_keeps_half_turns_off_the_inverted_balance(box):
                 if abs(poses[i].normal @ poses[j].normal) < 1e-9)
     assert transition_matrix(part, poses, mu=0.5, limits=GripperLimits(
         min_start_lever=10 * part.size)).transitions[i][j].accessible
+
+
+def _regular_prism(sides, radius, height):
+    angles = 2.0 * np.pi * np.arange(sides) / sides
+    return extrusion(np.column_stack([radius * np.cos(angles), radius * np.sin(angles)]), height)
+
+
+def _cross_plate():
+    arms = [(-24, -7), (-7, -7), (-7, -24), (7, -24), (7, -7), (24, -7), (24, 7), (7, 7),
+            (7, 24), (-7, 24), (-7, 7), (-24, 7)]
+    return extrusion(arms, 10.0)
+
+
+def _moved(mesh, seed):
+    """Return the mesh under a seeded random rigid motion (the part frame is arbitrary)."""
+    from scipy.spatial.transform import Rotation
+    moved = mesh.copy()
+    transform = np.eye(4)
+    transform[:3, :3] = Rotation.random(random_state=seed).as_matrix()
+    transform[:3, 3] = np.random.default_rng(seed).uniform(-50.0, 50.0, 3)
+    moved.apply_transform(transform)
+    return moved
+
+
+# The cube (O, 24 rotations), a hexagonal prism (D6) and the cross plate (D4, non-convex), the
+# last two moved rigidly at random. Each start pose that a symmetry carries from one searched
+# before is not searched: its grasps are carried over and solved again on the mesh.
+@pytest.mark.slow
+@pytest.mark.parametrize('name, mesh, fewer', [
+    ('cube', trimesh.creation.box(extents=(20.0, 20.0, 20.0)), 4.0),
+    ('hexagonal prism', _moved(_regular_prism(6, 15.0, 20.0), 3), 2.0),
+    ('cross plate', _moved(_cross_plate(), 5), 2.0)])
+def test_capturing_grasps_per_symmetry_class_match_the_full_search(
+        name, mesh, fewer, monkeypatch):
+    from pivot_planner.core import part_symmetry
+    module = importlib.import_module('pivot_planner.core.capturing_grasps')
+    part = mesh_part(mesh)
+    poses = stable_poses(part)
+    gauss = gauss_map(part, poses)
+    regions = capture_regions(gauss)
+    limits = GripperLimits(min_hang_distance=0.1 * part.size, min_start_lever=0.05 * part.size)
+    calls = []
+    grasp = module._StartEvaluator.grasp
+    monkeypatch.setattr(module._StartEvaluator, 'grasp',
+                        lambda self, q: calls.append(1) or grasp(self, q))
+    full = capturing_grasps(part, poses, regions, limits, RESOLUTION)
+    full_calls = len(calls)
+    calls.clear()
+    group = part_symmetry(part)
+    assert group.order > 1
+    classed = capturing_grasps(part, poses, regions, limits, RESOLUTION, symmetry=group)
+    assert full_calls >= fewer * len(calls), (name, full_calls, len(calls))
+    assert classed.keys() == full.keys()
+    assert sum(c is not None for c in full.values()) >= 6, name
+    for key, capture in classed.items():
+        if full[key] is not None:   # nothing the full search finds is lost
+            assert capture is not None, (name, key)
+            # The same optimum or one a local refinement away (the cross plate's differ by
+            # 0.4 %), never a worse grasp beyond that.
+            assert capture.required_mu <= full[key].required_mu * 1.01 + 1e-9, (name, key)
+        if capture is not None:
+            assert (capture.from_id, capture.to_id) == key
+            _check_valid(part, gauss, regions, poses[key[0]], capture)

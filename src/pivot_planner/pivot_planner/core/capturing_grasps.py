@@ -35,6 +35,20 @@ Ties in friction go to the configuration deepest below the barrier.
 Robustness: q is kept at least ``min_depth`` below the barrier u*(f) (default 2 % of the part's
 size), so a release slightly off the planned configuration still ends on f; the optimum over
 the closure of C(f) itself (min_depth = 0) can sit on the region's boundary.
+
+Symmetry (per symmetry class): a rotation g of the part's group (core.symmetry) that carries
+start pose s onto s' and goal f onto f' carries the capture problem (s, f) onto (s', f'): the
+grasp from s' into C(f') at configuration g q is the grasp from s into C(f) at q, turned. So
+only one start pose of each class is searched on the lattice; the pairs of the others are
+carried over from it and solved again exactly at g q (one grasp family each, on the real
+mesh, so their contacts lie on its surface even where the symmetry holds only within its
+tolerance). A carried grasp that does not hold there (outside C(f') at the depth, or needing
+more friction than the original) sends its pair back to the lattice, and so does a pair whose
+original has no grasp: a small capture region can hold samples of one start's lattice and
+none of another's, which a lattice of the pair's own start may find. A carried grasp needs
+the friction of its original; a search of its own might refine to another local optimum, a
+fraction of a percent apart (the cross plate's). Measured (docs/results.md): the coupling's
+capturing grasps 16 s -> 1 s, a cube's 2.8 -> 0.5 s.
 """
 
 from dataclasses import dataclass
@@ -47,6 +61,7 @@ from .errors import ComputationCancelledError, InvalidArgumentError
 from .grasp_plane import NO_LIMITS, Grasp, GripperLimits, grasp_family
 from .part_model import PartModel
 from .stable_poses import StablePose, cross3
+from .symmetry import SymmetryGroup
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ['CaptureGrasp', 'capturing_grasp', 'capturing_grasps', 'fibonacci_sphere',
@@ -110,7 +125,8 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
                      pairs: Optional[Sequence[Tuple[int, int]]] = None,
                      min_depth: Optional[float] = None,
                      tolerances: Tolerances = DEFAULT_TOLERANCES,
-                     stop: Optional[Callable[[], bool]] = None
+                     stop: Optional[Callable[[], bool]] = None,
+                     symmetry: Optional[SymmetryGroup] = None
                      ) -> Dict[Tuple[int, int], Optional[CaptureGrasp]]:
     """
     Optimal capturing grasps for every ordered pair of poses that are not transient.
@@ -122,7 +138,9 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
     Each start pose's lattice of configurations is solved once and shared by all goals.
     ``min_depth`` (part units) defaults to DEFAULT_DEPTH_FRACTION * part.size. ``stop``:
     asked before each pose pair; true stops the computation (ComputationCancelledError), for
-    a planner that is shutting down.
+    a planner that is shutting down. ``symmetry``: the part's group (part_symmetry); the pairs
+    of a start pose that a symmetry carries from one already searched are carried over (module
+    docstring). None: every start pose is searched.
     """
     if pairs is None:
         transient = set(regions.gauss.transient)
@@ -148,11 +166,19 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
             raise ComputationCancelledError('the capturing grasps were stopped (the planner '
                                             'is closing its library)')
 
+    images = None if symmetry is None else _pose_images(symmetry, poses)
+    searched = []     # start poses searched on the lattice, in order
     for start_id in sorted({i for i, _ in wanted}):
         check_stop()
         start = poses[start_id]
         evaluator = _StartEvaluator(part, start, limits, tolerances)
         goals = [j for i, j in wanted if i == start_id]
+        if images is not None:
+            goals = _carry_over(evaluator, regions, symmetry, images, searched, start_id,
+                                goals, depth, tolerances, result)
+        if not goals:
+            continue
+        searched.append(start_id)
         useful = np.flatnonzero(np.any([inside[j] for j in goals], axis=0))
         sample_grasps = {int(k): evaluator.grasp(samples[k]) for k in useful}
         for goal_id in goals:
@@ -183,6 +209,67 @@ def capturing_grasp(part: PartModel, poses: Sequence[StablePose], regions: Captu
     """Return the optimal capturing grasp from ``from_id`` into C(``to_id``), or None."""
     return capturing_grasps(part, poses, regions, limits, resolution, [(from_id, to_id)],
                             min_depth, tolerances)[(from_id, to_id)]
+
+
+def _pose_images(symmetry: SymmetryGroup, poses) -> np.ndarray:
+    """(order, m) int: the pose each rotation carries each pose onto (-1: none)."""
+    normals = np.array([pose.normal for pose in poses], dtype=np.float64)
+    # [g, i, j] = (g n_i) . n_j
+    cosines = (normals @ np.transpose(symmetry.rotations, (0, 2, 1))) @ normals.T
+    best = np.argmax(cosines, axis=2)
+    held = np.take_along_axis(cosines, best[:, :, None], axis=2)[:, :, 0] >= \
+        np.cos(symmetry.angle_tolerance)
+    return np.where(held, best, -1)
+
+
+def _carry_over(evaluator, regions, symmetry, images, searched, start_id, goals, depth,
+                tolerances, result):
+    """
+    Carry the pairs (start_id, goal) over from a searched start pose; return the goals left.
+
+    From the first searched start pose s that some rotation g carries onto ``start_id``: the
+    pair (s, f) with g f = goal gives (start_id, goal) at configuration g q, solved again there
+    (module docstring). The pairs written into ``result``.
+    """
+    left = list(goals)
+    for source in searched:
+        for k in np.flatnonzero(images[:, source] == start_id):
+            if not left:
+                return left
+            g = symmetry.rotations[k]
+            inverse = {int(goal): int(f) for f, goal in enumerate(images[k]) if goal >= 0}
+            still = []
+            for goal_id in left:
+                key = (source, inverse.get(goal_id, -1))
+                if key not in result:
+                    still.append(goal_id)
+                    continue
+                carried = _carried(evaluator, regions, g, result[key], start_id, goal_id,
+                                   depth, tolerances)
+                if carried is _NOT_CARRIED:
+                    still.append(goal_id)
+                else:
+                    result[(start_id, goal_id)] = carried
+            left = still
+    return left
+
+
+_NOT_CARRIED = object()
+
+
+def _carried(evaluator, regions, g, original, start_id, goal_id, depth, tolerances):
+    """Return the grasp of (start_id, goal_id) at g q from ``original``, or _NOT_CARRIED."""
+    if original is None:
+        return _NOT_CARRIED
+    q = g @ original.grasp.configuration
+    q = q / np.linalg.norm(q)
+    if not regions.contains(goal_id, q, depth)[0]:
+        return _NOT_CARRIED
+    grasp = evaluator.grasp(q)
+    if grasp is None or grasp.required_mu > original.required_mu + \
+            tolerances.friction * max(1.0, original.required_mu):
+        return _NOT_CARRIED
+    return CaptureGrasp(start_id, goal_id, grasp, float(regions.depth(goal_id, q)[0]))
 
 
 def _ring(centre, radius, count=8):
