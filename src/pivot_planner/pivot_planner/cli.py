@@ -182,7 +182,7 @@ def _limits(args, part, poses, mu):
     else:
         choice = choose_pads(gripper, *_pad_prediction(part, poses, mu, unit,
                                                        definition.default_target_pose,
-                                                       limits_of),
+                                                       limits_of, args.transient_depth),
                              score_seated=seat_scoring(part))
     limits = limits_of(gripper.with_pads(choice.pad))
     line = (f'gripper {gripper.name} ({path}): {choice.describe()}; limits in part units: '
@@ -211,29 +211,35 @@ def ideal_fingers(args) -> bool:
     return False
 
 
-def _pad_prediction(part, poses, mu, unit, target, limits_of):
+def _pad_prediction(part, poses, mu, unit, target, limits_of, transient_depth):
     """
     Return choose_pads' inputs as the cell's planner predicts them.
 
-    Drop probabilities and, per pads, the fewest pivot grasps to the target's pose class
+    Drop probabilities (a transient pose's given to the pose it rolls into, ``transient_depth``
+    as gauss_map's) and, per pads, the fewest pivot grasps to the target's pose class
     (core.symmetry), avoiding poses in shallow wells where it can.
     """
     if not 0 <= target < len(poses):
         raise InvalidArgumentError(f'default_target_pose {target} is not one of the part\'s '
                                    f'stable poses 0..{len(poses) - 1}')
-    gauss = gauss_map(part, poses)
+    gauss = gauss_map(part, poses, transient_depth=transient_depth)
     depths = capture_regions(gauss).well_depths()
     shallow = set(np.flatnonzero(depths < PlannerSettings.min_well_depth / unit).tolist())
 
     classes = pose_classes(part_symmetry(part), poses)
 
+    # As the cell's planner: no pivot arc into a transient pose (a part does not rest there).
+    transient = frozenset(int(i) for i in gauss.transient)
+
     def lengths_for(mounted):
-        matrix = transition_matrix(part, poses, mu, limits=limits_of(mounted))
+        matrix = transition_matrix(part, poses, mu, limits=limits_of(mounted),
+                                   skip_goals=transient)
         avoiding = class_lengths(plan_lengths(matrix, avoid=shallow), classes)
         lengths = np.where(avoiding != UNREACHABLE, avoiding,
                            class_lengths(plan_lengths(matrix), classes))[:, target]
         # A part already in the target class still needs a transfer grasp to the output.
-        return transfer_reachable(part, poses, lengths, mu, transfer_grasp_limits(mounted, unit))
+        return transfer_reachable(part, poses, lengths, mu, transfer_grasp_limits(mounted, unit),
+                                  classes)
 
     return gauss.probabilities(), lengths_for, PlannerSettings.pad_choice_steps
 
@@ -294,7 +300,6 @@ def run(argv=None):
     mu = check_mu(args.mu)
     limits, gripper_line, gripper_json = _limits(args, part, poses, mu)
     print(gripper_line)
-    matrix = transition_matrix(part, poses, mu, limits=limits)
     regions = None
     if args.command == 'capture' or args.capture:
         started = time.perf_counter()
@@ -302,6 +307,12 @@ def run(argv=None):
         regions = capture_regions(gauss)
         print(f'pose probabilities and capture regions in '
               f'{(time.perf_counter() - started) * 1000:.1f} ms')
+    # The capture command plans as the cell's planner does: no arc into a transient pose (a
+    # part does not rest there); the matrix command and plans show the complete matrix.
+    skip = frozenset(int(i) for i in regions.gauss.transient) \
+        if args.command == 'capture' else frozenset()
+    matrix = transition_matrix(part, poses, mu, limits=limits, skip_goals=skip)
+    if regions is not None:
         started = time.perf_counter()
         captures = capturing_grasps(part, poses, regions, limits=limits,
                                     resolution=np.radians(args.resolution),

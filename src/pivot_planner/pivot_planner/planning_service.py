@@ -405,7 +405,8 @@ class PartsLibrary:
             # A part already in the target class still needs a transfer grasp to the output.
             return transfer_reachable(part.model, part.poses,
                                       self.plan_lengths(part_id, matrix)[:, target],
-                                      part.definition.mu, self._transfer_limits_of(mounted))
+                                      part.definition.mu, self._transfer_limits_of(mounted),
+                                      self.pose_classes(part_id))
 
         choice = choose_pads(gripper, probabilities, lengths_for,
                              self.settings.pad_choice_steps,

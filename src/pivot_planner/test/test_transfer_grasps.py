@@ -21,6 +21,8 @@ and a clear reason when there is none. Checked against box geometry worked out b
 an independent ray-cast brute force. Lengths in millimetres (the part's units).
 """
 
+import importlib
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -266,3 +268,31 @@ def test_a_given_axis_must_be_orthogonal_to_the_poses():
         grasp_family(part, s, s, axis=s)
     with pytest.raises(InvalidArgumentError, match='unit vector'):
         grasp_family(part, s, s, axis=[2.0, 0.0, 0.0])
+
+
+# A cube's six faces are one pose class (O): whether a transfer grasp holds on one holds on
+# all. With the classes, one face is tried for the six; the answer is the same either way,
+# for the cell's pads (the 20 mm cube's axis 11-20 mm up) and for an axis height above its top.
+@pytest.mark.parametrize('least_axis_height, reachable', [(9.0, True), (25.0, False)])
+def test_transfer_reachability_tries_one_pose_per_symmetry_class(
+        least_axis_height, reachable, monkeypatch):
+    module = importlib.import_module('pivot_planner.core.transfer_grasps')
+    from pivot_planner.core import part_symmetry, pose_classes
+    part = mesh_part(trimesh.creation.box((20.0, 20.0, 20.0)))
+    poses = stable_poses(part)
+    classes = pose_classes(part_symmetry(part), poses)
+    assert len(classes.classes) == 1 and len(poses) == 6
+    limits = GripperLimits(max_opening=116.0, min_axis_height=least_axis_height,
+                           min_hang_distance=1.0)
+    tried = []
+    has = module.has_transfer_grasp
+    monkeypatch.setattr(module, 'has_transfer_grasp',
+                        lambda *args: tried.append(args[1].id) or has(*args))
+    lengths = [0, 0, 0, 0, 0, 0]
+    each = module.transfer_reachable(part, poses, lengths, 0.5, limits)
+    assert len(tried) == 6
+    tried.clear()
+    classed = module.transfer_reachable(part, poses, lengths, 0.5, limits, classes)
+    assert len(tried) == 1
+    np.testing.assert_array_equal(each, classed)
+    np.testing.assert_array_equal(classed, [0 if reachable else -1] * 6)

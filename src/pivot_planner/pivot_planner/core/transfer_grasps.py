@@ -76,17 +76,25 @@ def transfer_limits(limits: GripperLimits, neutral_hang: float) -> GripperLimits
     return replace(limits, min_hang_distance=neutral_hang, min_start_lever=None)
 
 
-def transfer_reachable(part: PartModel, poses, lengths, mu: float, limits: GripperLimits):
+def transfer_reachable(part: PartModel, poses, lengths, mu: float, limits: GripperLimits,
+                       classes=None):
     """
     Mark unreachable the poses in the target that no transfer grasp can move to the output.
 
     ``lengths`` (m,) fewest pivot grasps from each pose to the target (UNREACHABLE = -1) with
     the poses already in the target (0 grasps) that no transfer grasp under ``limits``
     (transfer_limits) can move to the output marked unreachable: such a part is not fed.
+    ``classes`` (core.symmetry.PoseClasses): one pose of each class is tried for all of them
+    (a symmetry carries its transfer grasps onto the others'; a round coupling's 48 rim poses
+    cost one).
     """
     lengths = np.array(lengths, copy=True)
+    held = {}    # class (or pose) -> whether a transfer grasp holds there
     for pose_id in np.flatnonzero(lengths == 0):
-        if not has_transfer_grasp(part, poses[pose_id], mu, limits):
+        key = int(pose_id) if classes is None else classes.class_of[int(pose_id)]
+        if key not in held:
+            held[key] = has_transfer_grasp(part, poses[pose_id], mu, limits)
+        if not held[key]:
             lengths[pose_id] = -1
     return lengths
 
