@@ -20,6 +20,7 @@ the field, the planner's limits derived from it, and the pads picked for a thin 
 """
 
 import copy
+from dataclasses import replace
 import math
 import os
 
@@ -216,12 +217,13 @@ def test_seated_pads_take_a_t_profile_to_the_output_clear_of_its_flange(tmp_path
     """
     Check the transfer grasp of a T-profile lying on its side, and its pad choice.
 
-    A 40 x 8 mm flange on a 10 mm wide, 22 mm stem, 18 mm long. Unseated, the transfer grips
-    the stem across its 10 mm at the axis height, 2.1 mm below the flange, where a 12 mm pad
-    would bear on the flange; seated (GripperModel.with_seated_pads), it grips the part from
-    the stem's foot to the flange's top instead, both contacts clear of the concave edges by
-    half the pad. Every pad set feeds every drop (the tie the 12 mm pads won before); only
-    the 4 mm pads feed them all seated.
+    A 40 x 8 mm flange on a 10 mm wide, 22 mm stem, 18 mm long. Without the pads' footprint
+    (pad_half_size None) the transfer grips the stem across its 10 mm at the axis height,
+    2.1 mm below the flange, where a 12 mm pad would bear on the flange; with it
+    (core.pad_seating, every transfer) and with the seated pads' concave-edge clearance
+    (GripperModel.with_seated_pads) it grips the part from the stem's foot to the flange's top
+    instead, both contacts clear of the concave edges by half the pad. Every pad set feeds
+    every drop (the tie the 12 mm pads won before); only the 4 mm pads feed them all seated.
     """
     root = tmp_path / 'parts'
     root.mkdir()
@@ -239,11 +241,14 @@ def test_seated_pads_take_a_t_profile_to_the_output_clear_of_its_flange(tmp_path
         contacts = np.array([grasp.contact_positive, grasp.contact_negative]) * 1e3   # mm
         return np.hypot(np.abs(contacts[:, 0]) - 5.0, contacts[:, 1] - 22.0).min() * 1e-3
 
-    unseated = transfer_grasp(part.model, lying, 0.5, transfer_grasp_limits(
-        CELL.with_pads('12mm')))
+    limits = transfer_grasp_limits(CELL.with_pads('12mm'))
+    assert limits.pad_half_size == pytest.approx(reach)
+    unseated = transfer_grasp(part.model, lying, 0.5, replace(limits, pad_half_size=None))
+    footprint = transfer_grasp(part.model, lying, 0.5, limits)
     seated = transfer_grasp(part.model, lying, 0.5, transfer_grasp_limits(
         CELL.with_pads('12mm').with_seated_pads()))
     assert clearance(unseated) < reach - 1e-6
+    assert clearance(footprint) >= reach - 1e-9
     assert seated is not None and clearance(seated) >= reach - 1e-9
     assert transfer_grasp_limits(CELL.with_pads('12mm').with_seated_pads()).pad_clearance == \
         pytest.approx(reach)

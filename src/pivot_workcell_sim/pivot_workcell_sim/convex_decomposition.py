@@ -46,6 +46,7 @@ import trimesh
 from pivot_planner.marker_mesh import decimate
 
 __all__ = ['DecompositionSettings', 'DEFAULT_SETTINGS', 'Decomposition', 'decompose',
+           'coacd_options',
            'is_convex', 'cache_dir', 'read_hulls', 'write_hulls', 'simplify', 'warm_cache']
 
 _LOG = logging.getLogger(__name__)
@@ -73,6 +74,16 @@ class DecompositionSettings:
     mcts_iterations: int = 100
     mcts_max_depth: int = 3
     seed: int = 0                    # CoACD's plane search is random: fixed for determinism
+    # A detailed mesh (a gear's teeth) gets a coarser search: at the settings above CoACD
+    # ran past 4 min on the differential's 14.8k-triangle bevel pinion, even simplified to
+    # 3,000 triangles, and V-HACD's shape then lost the planned tooth contacts; with these it
+    # takes 41-45 s (docs/results.md).
+    coarse_above: int = 5000         # meshes with more triangles get the coarse settings
+    coarse_threshold: float = 0.1
+    coarse_resolution: int = 1000
+    coarse_mcts_nodes: int = 10
+    coarse_mcts_iterations: int = 40
+    coarse_mcts_max_depth: int = 2
     max_triangles: int = 20000       # larger meshes are simplified to this many first
     time_limit: float = 120.0        # [s] CoACD past this falls back to V-HACD
     fallback_time_limit: float = 60.0   # [s] V-HACD past this falls back to the hull
@@ -109,13 +120,29 @@ def is_convex(vertices, triangles) -> bool:
     return abs(hull.volume - abs(mesh.volume)) <= CONVEX_TOLERANCE * hull.volume
 
 
+_COARSE = ('threshold', 'resolution', 'mcts_nodes', 'mcts_iterations', 'mcts_max_depth')
+_BUDGETS = ('max_triangles', 'time_limit', 'fallback_time_limit', 'coarse_above')
+
+
+def coacd_options(settings: DecompositionSettings, triangle_count: int) -> Dict:
+    """Return CoACD's keyword arguments for a mesh of ``triangle_count`` triangles."""
+    options = asdict(settings)
+    coarse = {name: options.pop(f'coarse_{name}') for name in _COARSE}
+    if triangle_count > settings.coarse_above:
+        options.update(coarse)
+    for name in _BUDGETS:
+        options.pop(name)
+    return options
+
+
 def mesh_key(vertices, triangles, settings: DecompositionSettings) -> str:
     digest = hashlib.sha256()
     digest.update(np.ascontiguousarray(vertices, dtype='<f8').tobytes())
     digest.update(np.ascontiguousarray(triangles, dtype='<i8').tobytes())
-    described = dict(asdict(settings), format=_FORMAT)
-    for budget in ('time_limit', 'fallback_time_limit'):   # not the result's identity
-        described.pop(budget)
+    # What decides the result: the options CoACD is run with and the triangle budget (the
+    # time budgets and the coarse settings of a mesh that does not get them do not).
+    described = dict(coacd_options(settings, len(triangles)), format=_FORMAT,
+                     max_triangles=settings.max_triangles)
     digest.update(repr(sorted(described.items())).encode())
     return digest.hexdigest()[:32]
 
@@ -204,9 +231,7 @@ def _coacd_with_time_limit(vertices, triangles, settings):
     # into this process: only the child, whose time budget is enforced, runs it.
     if importlib.util.find_spec('coacd') is None:
         raise ModuleNotFoundError('coacd is not installed (pip install coacd)')
-    options = asdict(settings)
-    for name in ('max_triangles', 'time_limit', 'fallback_time_limit'):
-        options.pop(name)
+    options = coacd_options(settings, len(triangles))
     with tempfile.TemporaryDirectory(prefix='pivot_coacd_') as scratch:
         source = os.path.join(scratch, 'mesh.npz')
         target = os.path.join(scratch, 'hulls.npz')

@@ -28,7 +28,8 @@ import trimesh
 
 from nonconvex_parts import l_bracket, u_channel
 from pivot_workcell_sim import convex_decomposition
-from pivot_workcell_sim.convex_decomposition import (DEFAULT_SETTINGS, decompose, is_convex,
+from pivot_workcell_sim.convex_decomposition import (DEFAULT_SETTINGS, coacd_options,
+                                                     decompose, is_convex, mesh_key,
                                                      read_hulls, simplify)
 
 
@@ -108,6 +109,33 @@ def test_both_over_their_time_limits_leave_the_convex_hull(cache):
     result = decompose(part.vertices, part.triangles,
                        replace(DEFAULT_SETTINGS, time_limit=1e-3, fallback_time_limit=1e-3))
     assert result.method == 'hull' and len(result.hulls) == 1
+
+
+def test_a_detailed_mesh_gets_the_coarse_search(cache):
+    """A mesh above coarse_above is decomposed with the coarse options, and keyed by them."""
+    part = l_bracket()
+    count = len(part.triangles)
+    assert count <= DEFAULT_SETTINGS.coarse_above
+    fine = coacd_options(DEFAULT_SETTINGS, count)
+    assert (fine['threshold'], fine['mcts_iterations']) == \
+        (DEFAULT_SETTINGS.threshold, DEFAULT_SETTINGS.mcts_iterations)
+    # The coarse settings do not change the key (and so the cache) of a mesh that is not
+    # detailed.
+    assert mesh_key(part.vertices, part.triangles, DEFAULT_SETTINGS) == mesh_key(
+        part.vertices, part.triangles, replace(DEFAULT_SETTINGS, coarse_threshold=0.3))
+    detailed = replace(DEFAULT_SETTINGS, coarse_above=count - 1)
+    coarse = coacd_options(detailed, count)
+    assert (coarse['threshold'], coarse['resolution'], coarse['mcts_nodes'],
+            coarse['mcts_iterations'], coarse['mcts_max_depth']) == (
+        DEFAULT_SETTINGS.coarse_threshold, DEFAULT_SETTINGS.coarse_resolution,
+        DEFAULT_SETTINGS.coarse_mcts_nodes, DEFAULT_SETTINGS.coarse_mcts_iterations,
+        DEFAULT_SETTINGS.coarse_mcts_max_depth)
+    assert not any(name.startswith('coarse_') for name in coarse)
+    assert mesh_key(part.vertices, part.triangles, detailed) != \
+        mesh_key(part.vertices, part.triangles, DEFAULT_SETTINGS)
+    result = decompose(part.vertices, part.triangles, detailed)
+    assert result.method == 'coacd' and len(result.hulls) >= 2
+    assert _union_volume(result.hulls) < 1.5 * part.volume
 
 
 def test_a_huge_mesh_is_simplified_to_its_triangle_budget():

@@ -66,10 +66,17 @@ class GripperLimits:
     # lambda sin(angle(s, q)), at least this: near a half turn the part starts from its
     # inverted balance, where gravity can hardly start the swing against the bearing.
     min_start_lever: Optional[float] = None
+    # Transfer grasps (core.transfer_grasps) only: the pads' half size (half the side of a
+    # square pad, the radius of a round one) and thickness; a grasp is kept only where both
+    # pads seat, no other part of the part in front of them (core.pad_seating). Pivot grasps
+    # do not read them.
+    pad_half_size: Optional[float] = None
+    pad_depth: Optional[float] = None
+    pad_square: bool = True
 
     def __post_init__(self):
         for name in ('max_opening', 'fingertip_radius', 'pad_clearance', 'min_axis_height',
-                     'min_hang_distance', 'min_start_lever'):
+                     'min_hang_distance', 'min_start_lever', 'pad_half_size', 'pad_depth'):
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value < 0.0):
                 raise InvalidArgumentError(f'gripper limit {name} must be a non-negative finite '

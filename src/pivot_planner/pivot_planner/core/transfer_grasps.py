@@ -39,6 +39,9 @@ contacts hold at ``mu`` the choice is, in this order:
      does, at the middle of its longest least-friction lambda-run (half the run is the
      tolerance for an axis misplaced along s either way);
   3. the least jaw opening.
+With the pads' size in the limits (gripper.transfer_grasp_limits) a grasp counts only where
+both pads seat (core.pad_seating): the middle of the longest seated run of the best interval
+that has one, in the same order.
 The axis directions tried are the horizontal normals of the part's vertical faces (a pair of
 parallel vertical faces needs no friction at all) and every ``1 / directions`` of a half turn
 (a and -a give the same line).
@@ -50,7 +53,8 @@ from typing import List
 import numpy as np
 
 from .errors import InvalidArgumentError, NoTransferGraspError
-from .grasp_plane import NO_LIMITS, Grasp, GripperLimits, grasp_family
+from .grasp_plane import NO_LIMITS, Grasp, GraspInterval, GripperLimits, grasp_family
+from .pad_seating import SPACING_OF_REACH, pad_seats
 from .part_model import PartModel
 from .stable_poses import StablePose
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
@@ -127,7 +131,8 @@ def transfer_axis_directions(part: PartModel, normal, directions: int = DEFAULT_
     """
     Return (k, 3) unit axis directions orthogonal to ``normal`` (the resting pose's s).
 
-    One per line direction: the vertical faces' normals, then ``directions`` uniform ones.
+    One per line direction: the normals of the ``directions`` largest vertical faces (a
+    tessellated gear has hundreds: its teeth's flanks), then ``directions`` uniform ones.
     """
     if isinstance(directions, bool) or not isinstance(directions, (int, np.integer)) or \
             directions < 1:
@@ -138,7 +143,12 @@ def transfer_axis_directions(part: PartModel, normal, directions: int = DEFAULT_
     u /= np.linalg.norm(u)
     v = np.cross(s, u)
     normals = np.asarray(part.face_normals, dtype=np.float64)
-    vertical = normals[np.abs(normals @ s) < VERTICAL_FACE_SINE]
+    corners = part.vertices[part.triangles]
+    areas = np.zeros(len(normals))
+    np.add.at(areas, part.triangle_face, np.linalg.norm(np.cross(
+        corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1))
+    upright = np.flatnonzero(np.abs(normals @ s) < VERTICAL_FACE_SINE)
+    vertical = normals[upright[np.argsort(-areas[upright], kind='stable')][:directions]]
     angles = list(np.arctan2(vertical @ v, vertical @ u) % np.pi)
     angles += list(np.arange(directions) * (np.pi / directions))
     kept: List[float] = []
@@ -167,10 +177,81 @@ def transfer_grasps(part: PartModel, pose: StablePose, limits: GripperLimits = N
     for axis in transfer_axis_directions(part, s, directions, tolerances):
         family = grasp_family(part, s, s, limits=limits, start_com_height=pose.com_height,
                               method=method, tolerances=tolerances, axis=axis)
-        grasp = family.optimal_grasp(tolerances)
+        grasp = family.optimal_grasp(tolerances) if limits.pad_half_size is None else \
+            _seated_grasp(part, family, limits, tolerances)
         if grasp is not None and grasp.hang_distance > 0.0:
             found.append(grasp)
     return _ranked(found, tolerances)
+
+
+SEAT_SAMPLES = 24   # at most this many hang distances tried per axis direction for seated pads
+
+
+def _seated_grasp(part, family, limits, tolerances):
+    """
+    Return the family's best grasp on which both pads seat (core.pad_seating), or None.
+
+    Hang distances on a grid over its accessible intervals (a quarter of the pads' half
+    size apart, at most SEAT_SAMPLES); of the seated ones, those of least friction (tied within
+    friction_tie), and of their runs of neighbouring grid points the longest (the higher of
+    equal ones); the grasp is at the run's middle point, its interval the run.
+    """
+    if not family.accessible:
+        return None
+    bounds = family.interval_bounds
+    low, high = max(float(bounds[0, 0]), 0.0), float(bounds[-1, 1])
+    if high <= low:
+        return None
+    step = max(SPACING_OF_REACH * limits.pad_half_size, (high - low) / SEAT_SAMPLES)
+    grid = low + step * (np.arange(int(np.ceil((high - low) / step))) + 0.5)
+    where = np.searchsorted(bounds[:, 1], grid)
+    inside = (where < len(bounds))
+    inside[inside] = grid[inside] >= bounds[where[inside], 0]
+    tolerance = tolerances.coplanar_distance * part.size
+    mu = family.interval_mu
+    least = float(mu.min())
+    tie = tolerances.friction_tie * max(1.0, least)
+    tier = np.full(len(grid), np.inf)
+    for k in np.flatnonzero(inside):
+        if _pads_seat(part, family, float(grid[k]), family.interval_faces[where[k]], limits,
+                      tolerance):
+            value = float(mu[where[k]])
+            tier[k] = least if value <= least + tie else value
+    best = float(tier.min())
+    if not np.isfinite(best):
+        return None
+    chosen = None     # (length, last index) of the longest run of the best tier, higher on ties
+    run = 0
+    for k in range(len(grid)):
+        run = run + 1 if tier[k] == best else 0
+        if run and (chosen is None or run >= chosen[0]):
+            chosen = (run, k)
+    run, last = chosen
+    first = last - run + 1
+    middle = (first + last) // 2 if run % 2 else (first + last + 1) // 2
+    hang = float(grid[middle])
+    interval = int(where[middle])
+    positive, negative = family.contacts_at(hang)
+    faces = family.interval_faces[interval]
+    required = float(mu[interval])
+    return Grasp(contact_positive=positive, contact_negative=negative, axis=family.axis,
+                 configuration=family.configuration, hang_distance=hang,
+                 interval=GraspInterval(float(grid[first] - 0.5 * step),
+                                        float(grid[last] + 0.5 * step), int(faces[0]),
+                                        int(faces[1]), required),
+                 required_mu=required)
+
+
+def _pads_seat(part, family, hang, faces, limits, tolerance):
+    """Tell whether both pads seat on the family's grasp at ``hang`` on ``faces`` (+, -)."""
+    positive, negative = family.contacts_at(hang)
+    depth = max(limits.pad_depth if limits.pad_depth is not None else 0.0, 2.0 * tolerance)
+    up = -family.configuration      # a transfer: q = s, the resting pose's down direction
+    normals = part.face_normals
+    return all(pad_seats(part, contact, toward, up, normals[int(face)], limits.pad_half_size,
+                         depth, tolerance, limits.pad_square)
+               for contact, toward, face in ((positive, family.axis, faces[0]),
+                                             (negative, -family.axis, faces[1])))
 
 
 def transfer_grasp(part: PartModel, pose: StablePose, mu: float,
@@ -229,7 +310,9 @@ def _why_none(part, pose, mu, limits, found, directions, method, tolerances):
                'fingertip_radius': 'the fingertip radius {:.4g} (contacts too near an edge)',
                'min_axis_height': 'the least axis height {:.4g} (the pads would touch the '
                                   'table)',
-               'min_hang_distance': 'the least hang distance {:.4g} of the COG below the axis'}
+               'min_hang_distance': 'the least hang distance {:.4g} of the COG below the axis',
+               'pad_half_size': 'the pads\' size {:.4g} x 2 (the part stands in front of a '
+                                'pad: it would not seat)'}
     for name, text in relaxed.items():
         value = getattr(limits, name)
         if value is None:

@@ -1,0 +1,118 @@
+# Copyright 2026 pivot_feeder_ws maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Whether a flat fingertip pad seats on the part at a contact (nothing else of the part in its way).
+
+A pad is a flat plate on its bearing, its face normal to the grasp axis. Pressed on the part at
+a contact c with the axis direction d pointing from the part towards the pad, it occupies the
+slab 0 < (x - c) . d < ``depth`` (its thickness) over its footprint about the axis line: a
+square of half side ``half_size`` with two sides vertical (``up``, as it hangs at rest on its
+bearing before it closes; gripper.yaml's least axis height assumes the same), or a disc of
+that radius for a round pad. It **seats** when the pad, closing, meets the contact's own face
+first: no point of the part's surface in its footprint lies further towards it than the
+contact face's plane does there (by more than ``tolerance``, within ``depth``). On a face
+normal to the axis that plane is the contact plane; on an inclined one (a cone, a tooth's
+flank) the pad meets the face at its edge, up to half_size (|up . n| + |across . n|) / (d . n)
+in front, as the planner's friction model already has it (an inclined face needs friction).
+Faces that fall away behind (a convex edge the pad overhangs) are no obstacle; material
+standing in front (the gear under a pinion's stub shaft, a flange beside a stem, the floor of
+a notch) is.
+
+The surface is represented by points at most ``spacing`` apart on every triangle
+(``surface_points``, cached per part and spacing), so the test is a vectorised point query: a
+point within ``tolerance`` of the allowed plane counts as on it. An obstacle thinner than the
+spacing (a sliver between two grid points) can be missed; at
+the cell's spacing (a quarter of the pads' half size, 1.5 mm for 12 mm pads) no feature a pad
+could seat against is. The footprint turned any way (a disc of half the diagonal) left the
+L-bracket lying flat no transfer with 9 and 12 mm pads, where the cell fed it by transfers.
+The concave-edge test of GripperLimits.pad_clearance sees only sharp concave edges, not a
+filleted or tessellated one (the pinion's shaft meets its gear through small facets, each edge
+nearly flat), and costs minutes on such a mesh.
+"""
+
+import numpy as np
+
+from .part_model import PartModel
+
+__all__ = ['pad_seats', 'surface_points']
+
+SPACING_OF_REACH = 0.25   # sample spacing as a fraction of the pad's half size
+_POINTS = {}              # (id(part), spacing) -> (part, points)
+
+
+def surface_points(part: PartModel, spacing: float) -> np.ndarray:
+    """
+    Return (k, 3) points of the part's surface, every point of it within ``spacing`` of one.
+
+    Each triangle's barycentric grid of k = ceil(longest side / spacing) steps (its corners
+    when k = 1): the grid's small triangles have sides of at most ``spacing``. Cached per part
+    and spacing (a part model is immutable).
+    """
+    key = (id(part), float(spacing))
+    cached = _POINTS.get(key)
+    if cached is not None and cached[0] is part:
+        return cached[1]
+    corners = part.vertices[part.triangles]                       # (n, 3, 3)
+    sides = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
+    steps = np.maximum(1, np.ceil(sides / spacing - 1e-9)).astype(int)
+    chunks = [part.vertices]
+    for k in np.unique(steps[steps > 1]):
+        i, j = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing='ij')
+        keep = i + j <= k
+        u, v = i[keep] / k, j[keep] / k                            # (g,)
+        chosen = corners[steps == k]                               # (t, 3, 3)
+        grid = chosen[:, None, 0] + u[None, :, None] * (chosen[:, None, 1] - chosen[:, None, 0]) \
+            + v[None, :, None] * (chosen[:, None, 2] - chosen[:, None, 0])
+        chunks.append(grid.reshape(-1, 3))
+    points = np.vstack(chunks)
+    points.setflags(write=False)
+    if len(_POINTS) > 64:
+        _POINTS.clear()
+    _POINTS[key] = (part, points)
+    return points
+
+
+def pad_seats(part: PartModel, contact, toward_pad, up, face_normal, half_size: float,
+              depth: float, tolerance: float, square: bool = True) -> bool:
+    """
+    Tell whether a pad seats at ``contact`` on the face of outward ``face_normal``.
+
+    (Module docstring.) ``toward_pad``: unit vector from the part towards the pad along the
+    grasp axis; ``up``: the vertical in the part frame (orthogonal to it); lengths in part
+    units.
+    """
+    d = np.asarray(toward_pad, dtype=np.float64)
+    vertical = np.asarray(up, dtype=np.float64)
+    across = np.cross(d, vertical)
+    n = np.asarray(face_normal, dtype=np.float64)
+    facing = float(n @ d)
+    spread = abs(float(n @ vertical)) + abs(float(n @ across)) if square else \
+        float(np.sqrt(max(0.0, 1.0 - facing * facing)))
+    allowed = half_size * spread / facing if facing > 1e-9 else 0.0
+    spacing = SPACING_OF_REACH * half_size
+    points = surface_points(part, spacing)
+    # A face running out from the contact plane (a flange's side) shows in the slab only
+    # where its points are: two spacings deep at least, however thin the pad.
+    depth = max(depth, 2.0 * spacing)
+    offsets = points - np.asarray(contact, dtype=np.float64)
+    heights = offsets @ d
+    front = (heights > allowed + tolerance) & (heights < allowed + depth)
+    if not front.any():
+        return True
+    lateral = offsets[front] - np.outer(heights[front], d)
+    if not square:
+        return bool(np.einsum('ij,ij->i', lateral, lateral).min() > half_size * half_size)
+    inside = (np.abs(lateral @ vertical) < half_size) & (np.abs(lateral @ across) < half_size)
+    return not bool(inside.any())
