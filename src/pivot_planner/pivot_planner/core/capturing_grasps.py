@@ -59,7 +59,6 @@ import numpy as np
 from .capture_regions import CaptureRegions
 from .errors import ComputationCancelledError, InvalidArgumentError
 from .grasp_plane import NO_LIMITS, Grasp, GripperLimits, grasp_family
-from .pad_seating import grasp_seats, seated_grasp
 from .part_model import PartModel
 from .stable_poses import StablePose, cross3
 from .symmetry import SymmetryGroup
@@ -113,33 +112,12 @@ class _StartEvaluator:
         self.part, self.start, self.limits, self.tolerances = part, start, limits, tolerances
 
     def grasp(self, q) -> Optional[Grasp]:
-        family = self.family(q)
+        family = grasp_family(self.part, self.start.normal, q, limits=self.limits,
+                              start_com_height=self.start.com_height,
+                              tolerances=self.tolerances)
         if family is None or not family.accessible:
             return None
         return family.optimal_grasp(self.tolerances)
-
-    def family(self, q):
-        return grasp_family(self.part, self.start.normal, q, limits=self.limits,
-                            start_com_height=self.start.com_height, tolerances=self.tolerances)
-
-    def seated(self, capture: CaptureGrasp) -> Optional[CaptureGrasp]:
-        """
-        Return ``capture`` with both pads on their faces (core.pad_seating), or None.
-
-        Unchanged when the limits give no pads (pad_half_size), or when its pads seat; else the
-        family's best seated grasp at the same configuration (another hang distance).
-        """
-        if self.limits.pad_half_size is None:
-            return capture
-        up = -self.start.normal      # the jaws close on the part resting on the start pose
-        grasp = capture.grasp
-        if grasp_seats(self.part, grasp, self.limits, up, self.tolerances):
-            return capture
-        family = self.family(grasp.configuration)
-        found = None if family is None else seated_grasp(self.part, family, self.limits, up,
-                                                         self.tolerances)
-        return None if found is None else \
-            CaptureGrasp(capture.from_id, capture.to_id, found, capture.depth)
 
 
 def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: CaptureRegions,
@@ -220,9 +198,7 @@ def capturing_grasps(part: PartModel, poses: Sequence[StablePose], regions: Capt
             refined = [_refine(evaluator, regions, start_id, goal_id, samples[k],
                                sample_grasps[k], resolution, depth, tolerances)
                        for _, _, k in sorted(seeds.values())[:_SEEDS]]
-            refined = [c for c in map(evaluator.seated, refined) if c is not None]
-            result[(start_id, goal_id)] = min(refined, key=lambda c: (
-                c.required_mu, -c.depth)) if refined else None
+            result[(start_id, goal_id)] = min(refined, key=lambda c: (c.required_mu, -c.depth))
     return result
 
 
@@ -293,9 +269,7 @@ def _carried(evaluator, regions, g, original, start_id, goal_id, depth, toleranc
     if grasp is None or grasp.required_mu > original.required_mu + \
             tolerances.friction * max(1.0, original.required_mu):
         return _NOT_CARRIED
-    carried = evaluator.seated(CaptureGrasp(start_id, goal_id, grasp,
-                                            float(regions.depth(goal_id, q)[0])))
-    return _NOT_CARRIED if carried is None else carried
+    return CaptureGrasp(start_id, goal_id, grasp, float(regions.depth(goal_id, q)[0]))
 
 
 def _ring(centre, radius, count=8):

@@ -66,11 +66,10 @@ class GripperLimits:
     # lambda sin(angle(s, q)), at least this: near a half turn the part starts from its
     # inverted balance, where gravity can hardly start the swing against the bearing.
     min_start_lever: Optional[float] = None
-    # Transfer and capturing grasps (core.transfer_grasps, core.capturing_grasps): the pads'
-    # half size (half the side of a square pad, the radius of a round one) and thickness; a
-    # grasp is kept only where both pads seat, no other part of the part in front of them
-    # (core.pad_seating). The transition matrix's exact pivot grasps do not read them: checked
-    # on every arc they would cost the matrix seconds.
+    # Transfer grasps (core.transfer_grasps) only: the pads' half size (half the side of a
+    # square pad, the radius of a round one) and thickness; a grasp is kept only where both
+    # pads seat, no other part of the part in front of them (core.pad_seating). Pivot grasps
+    # do not read them.
     pad_half_size: Optional[float] = None
     pad_depth: Optional[float] = None
     pad_square: bool = True

@@ -192,8 +192,7 @@ def transfer_grasp_limits(model: GripperModel, unit: float = 1.0) -> GripperLimi
     Return the limits of ``model``'s transfer grasps, in a length unit of ``unit`` metres.
 
     They are core.transfer_grasps.transfer_limits of its pivot-grasp limits, with the pads
-    seated (core.pad_seating: the mounted pads' size, shape and thickness, which
-    gripper_limits gives). A transfer prefers the
+    seated (core.pad_seating: the mounted pads' size, shape and thickness). A transfer prefers the
     largest hang, so without it the axis climbs to the top of whatever it grasps: on the
     differential's bevel pinion, 1.2 mm below the top of its 8 mm stub shaft, where the lower
     half of a 12 mm pad meets the gear under the shaft, and the part slipped from 2 of 3
@@ -201,7 +200,10 @@ def transfer_grasp_limits(model: GripperModel, unit: float = 1.0) -> GripperLimi
     even for a part whose pivot matrix it would make too slow.
     """
     from .transfer_grasps import transfer_limits
-    return transfer_limits(gripper_limits(model, unit), NEUTRAL_HANG / unit)
+    limits = transfer_limits(gripper_limits(model, unit), NEUTRAL_HANG / unit)
+    pad = model.mounted_pad
+    return replace(limits, pad_half_size=pad.half_height / unit,
+                   pad_depth=model.pad_thickness / unit, pad_square=pad.shape == 'square')
 
 
 def gripper_limits(model: GripperModel, unit: float = 1.0) -> GripperLimits:
@@ -221,10 +223,7 @@ def gripper_limits(model: GripperModel, unit: float = 1.0) -> GripperLimits:
                          else None,
                          min_axis_height=model.min_axis_height / unit,
                          min_hang_distance=model.min_hang_distance / unit,
-                         min_start_lever=model.min_start_lever / unit,
-                         pad_half_size=model.mounted_pad.half_height / unit,
-                         pad_depth=model.pad_thickness / unit,
-                         pad_square=model.mounted_pad.shape == 'square')
+                         min_start_lever=model.min_start_lever / unit)
 
 
 # -- the YAML ------------------------------------------------------------------------------

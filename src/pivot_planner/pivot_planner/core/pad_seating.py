@@ -42,15 +42,11 @@ filleted or tessellated one (the pinion's shaft meets its gear through small fac
 nearly flat), and costs minutes on such a mesh.
 """
 
-from typing import Optional
-
 import numpy as np
 
-from .grasp_plane import Grasp, GraspFamily, GraspInterval, GripperLimits
 from .part_model import PartModel
-from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
-__all__ = ['pad_seats', 'surface_points', 'seated_grasp', 'grasp_seats', 'SEAT_SAMPLES']
+__all__ = ['pad_seats', 'surface_points']
 
 SPACING_OF_REACH = 0.25   # sample spacing as a fraction of the pad's half size
 _POINTS = {}              # (id(part), spacing) -> (part, points)
@@ -120,90 +116,3 @@ def pad_seats(part: PartModel, contact, toward_pad, up, face_normal, half_size: 
         return bool(np.einsum('ij,ij->i', lateral, lateral).min() > half_size * half_size)
     inside = (np.abs(lateral @ vertical) < half_size) & (np.abs(lateral @ across) < half_size)
     return not bool(inside.any())
-
-
-SEAT_SAMPLES = 24   # at most this many hang distances tried per axis direction for seated pads
-
-
-def seated_grasp(part: PartModel, family: GraspFamily, limits: GripperLimits, up,
-                 tolerances: Tolerances = DEFAULT_TOLERANCES) -> Optional[Grasp]:
-    """
-    Return the family's best grasp on which both pads seat, or None.
-
-    ``up``: the vertical in the part frame while the jaws close (-s of the start pose); the
-    pads' size, shape and thickness from ``limits`` (pad_half_size, pad_square, pad_depth).
-
-    Hang distances on a grid over its accessible intervals (a quarter of the pads' half
-    size apart, at most SEAT_SAMPLES); of the seated ones, those of least friction (tied within
-    friction_tie), and of their runs of neighbouring grid points the longest (the higher of
-    equal ones); the grasp is at the run's middle point, its interval the run.
-    """
-    if not family.accessible:
-        return None
-    bounds = family.interval_bounds
-    low, high = max(float(bounds[0, 0]), 0.0), float(bounds[-1, 1])
-    if high <= low:
-        return None
-    step = max(SPACING_OF_REACH * limits.pad_half_size, (high - low) / SEAT_SAMPLES)
-    grid = low + step * (np.arange(int(np.ceil((high - low) / step))) + 0.5)
-    where = np.searchsorted(bounds[:, 1], grid)
-    inside = (where < len(bounds))
-    inside[inside] = grid[inside] >= bounds[where[inside], 0]
-    tolerance = tolerances.coplanar_distance * part.size
-    mu = family.interval_mu
-    least = float(mu.min())
-    tie = tolerances.friction_tie * max(1.0, least)
-    tier = np.full(len(grid), np.inf)
-    for k in np.flatnonzero(inside):
-        if _pads_seat(part, family, float(grid[k]), family.interval_faces[where[k]], limits,
-                      up, tolerance):
-            value = float(mu[where[k]])
-            tier[k] = least if value <= least + tie else value
-    best = float(tier.min())
-    if not np.isfinite(best):
-        return None
-    chosen = None     # (length, last index) of the longest run of the best tier, higher on ties
-    run = 0
-    for k in range(len(grid)):
-        run = run + 1 if tier[k] == best else 0
-        if run and (chosen is None or run >= chosen[0]):
-            chosen = (run, k)
-    run, last = chosen
-    first = last - run + 1
-    middle = (first + last) // 2 if run % 2 else (first + last + 1) // 2
-    hang = float(grid[middle])
-    interval = int(where[middle])
-    positive, negative = family.contacts_at(hang)
-    faces = family.interval_faces[interval]
-    required = float(mu[interval])
-    return Grasp(contact_positive=positive, contact_negative=negative, axis=family.axis,
-                 configuration=family.configuration, hang_distance=hang,
-                 interval=GraspInterval(float(grid[first] - 0.5 * step),
-                                        float(grid[last] + 0.5 * step), int(faces[0]),
-                                        int(faces[1]), required),
-                 required_mu=required)
-
-
-def grasp_seats(part: PartModel, grasp: Grasp, limits: GripperLimits, up,
-                tolerances: Tolerances = DEFAULT_TOLERANCES) -> bool:
-    """Tell whether both pads seat on ``grasp`` (on its interval's faces), ``up`` vertical."""
-    depth = max(limits.pad_depth if limits.pad_depth is not None else 0.0,
-                2.0 * tolerances.coplanar_distance * part.size)
-    normals = part.face_normals
-    interval = grasp.interval
-    return all(pad_seats(part, contact, toward, up, normals[int(face)], limits.pad_half_size,
-                         depth, tolerances.coplanar_distance * part.size, limits.pad_square)
-               for contact, toward, face in (
-                   (grasp.contact_positive, grasp.axis, interval.face_positive),
-                   (grasp.contact_negative, -grasp.axis, interval.face_negative)))
-
-
-def _pads_seat(part, family, hang, faces, limits, up, tolerance):
-    """Tell whether both pads seat on the family's grasp at ``hang`` on ``faces`` (+, -)."""
-    positive, negative = family.contacts_at(hang)
-    depth = max(limits.pad_depth if limits.pad_depth is not None else 0.0, 2.0 * tolerance)
-    normals = part.face_normals
-    return all(pad_seats(part, contact, toward, up, normals[int(face)], limits.pad_half_size,
-                         depth, tolerance, limits.pad_square)
-               for contact, toward, face in ((positive, family.axis, faces[0]),
-                                             (negative, -family.axis, faces[1])))

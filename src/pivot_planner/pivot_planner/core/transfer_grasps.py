@@ -53,8 +53,8 @@ from typing import List
 import numpy as np
 
 from .errors import InvalidArgumentError, NoTransferGraspError
-from .grasp_plane import NO_LIMITS, Grasp, GripperLimits, grasp_family
-from .pad_seating import seated_grasp
+from .grasp_plane import NO_LIMITS, Grasp, GraspInterval, GripperLimits, grasp_family
+from .pad_seating import SPACING_OF_REACH, pad_seats
 from .part_model import PartModel
 from .stable_poses import StablePose
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
@@ -177,12 +177,81 @@ def transfer_grasps(part: PartModel, pose: StablePose, limits: GripperLimits = N
     for axis in transfer_axis_directions(part, s, directions, tolerances):
         family = grasp_family(part, s, s, limits=limits, start_com_height=pose.com_height,
                               method=method, tolerances=tolerances, axis=axis)
-        # Lifted, the part keeps its pose: the vertical is -s.
         grasp = family.optimal_grasp(tolerances) if limits.pad_half_size is None else \
-            seated_grasp(part, family, limits, -s, tolerances)
+            _seated_grasp(part, family, limits, tolerances)
         if grasp is not None and grasp.hang_distance > 0.0:
             found.append(grasp)
     return _ranked(found, tolerances)
+
+
+SEAT_SAMPLES = 24   # at most this many hang distances tried per axis direction for seated pads
+
+
+def _seated_grasp(part, family, limits, tolerances):
+    """
+    Return the family's best grasp on which both pads seat (core.pad_seating), or None.
+
+    Hang distances on a grid over its accessible intervals (a quarter of the pads' half
+    size apart, at most SEAT_SAMPLES); of the seated ones, those of least friction (tied within
+    friction_tie), and of their runs of neighbouring grid points the longest (the higher of
+    equal ones); the grasp is at the run's middle point, its interval the run.
+    """
+    if not family.accessible:
+        return None
+    bounds = family.interval_bounds
+    low, high = max(float(bounds[0, 0]), 0.0), float(bounds[-1, 1])
+    if high <= low:
+        return None
+    step = max(SPACING_OF_REACH * limits.pad_half_size, (high - low) / SEAT_SAMPLES)
+    grid = low + step * (np.arange(int(np.ceil((high - low) / step))) + 0.5)
+    where = np.searchsorted(bounds[:, 1], grid)
+    inside = (where < len(bounds))
+    inside[inside] = grid[inside] >= bounds[where[inside], 0]
+    tolerance = tolerances.coplanar_distance * part.size
+    mu = family.interval_mu
+    least = float(mu.min())
+    tie = tolerances.friction_tie * max(1.0, least)
+    tier = np.full(len(grid), np.inf)
+    for k in np.flatnonzero(inside):
+        if _pads_seat(part, family, float(grid[k]), family.interval_faces[where[k]], limits,
+                      tolerance):
+            value = float(mu[where[k]])
+            tier[k] = least if value <= least + tie else value
+    best = float(tier.min())
+    if not np.isfinite(best):
+        return None
+    chosen = None     # (length, last index) of the longest run of the best tier, higher on ties
+    run = 0
+    for k in range(len(grid)):
+        run = run + 1 if tier[k] == best else 0
+        if run and (chosen is None or run >= chosen[0]):
+            chosen = (run, k)
+    run, last = chosen
+    first = last - run + 1
+    middle = (first + last) // 2 if run % 2 else (first + last + 1) // 2
+    hang = float(grid[middle])
+    interval = int(where[middle])
+    positive, negative = family.contacts_at(hang)
+    faces = family.interval_faces[interval]
+    required = float(mu[interval])
+    return Grasp(contact_positive=positive, contact_negative=negative, axis=family.axis,
+                 configuration=family.configuration, hang_distance=hang,
+                 interval=GraspInterval(float(grid[first] - 0.5 * step),
+                                        float(grid[last] + 0.5 * step), int(faces[0]),
+                                        int(faces[1]), required),
+                 required_mu=required)
+
+
+def _pads_seat(part, family, hang, faces, limits, tolerance):
+    """Tell whether both pads seat on the family's grasp at ``hang`` on ``faces`` (+, -)."""
+    positive, negative = family.contacts_at(hang)
+    depth = max(limits.pad_depth if limits.pad_depth is not None else 0.0, 2.0 * tolerance)
+    up = -family.configuration      # a transfer: q = s, the resting pose's down direction
+    normals = part.face_normals
+    return all(pad_seats(part, contact, toward, up, normals[int(face)], limits.pad_half_size,
+                         depth, tolerance, limits.pad_square)
+               for contact, toward, face in ((positive, family.axis, faces[0]),
+                                             (negative, -family.axis, faces[1])))
 
 
 def transfer_grasp(part: PartModel, pose: StablePose, mu: float,
