@@ -187,7 +187,7 @@ def _limits(args, part, poses, mu):
     limits = limits_of(gripper.with_pads(choice.pad))
     line = (f'gripper {gripper.name} ({path}): {choice.describe()}; limits in part units: '
             + ', '.join(f'{name} {value:g}' for name, value in vars(limits).items()
-                        if value is not None))
+                        if value is not None and not isinstance(value, bool)))
     return limits, line, {'file': os.path.abspath(path), 'pads': choice.pad,
                           'limits_part_units': {k: v for k, v in vars(limits).items()}}
 

@@ -43,45 +43,63 @@ nearly flat), and costs minutes on such a mesh.
 """
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .part_model import PartModel
 
 __all__ = ['pad_seats', 'surface_points']
 
 SPACING_OF_REACH = 0.25   # sample spacing as a fraction of the pad's half size
-_POINTS = {}              # (id(part), spacing) -> (part, points)
+_POINTS = {}              # (id(part), spacing) -> (part, (points, KD-tree))
 
 
 def surface_points(part: PartModel, spacing: float) -> np.ndarray:
     """
     Return (k, 3) points of the part's surface, every point of it within ``spacing`` of one.
 
-    Each triangle's barycentric grid of k = ceil(longest side / spacing) steps (its corners
-    when k = 1): the grid's small triangles have sides of at most ``spacing``. Cached per part
-    and spacing (a part model is immutable).
+    Each triangle a, b, c gets the grid a + (i / k1)(b - a) + (j / k2)(c - a) with
+    i / k1 + j / k2 <= 1 and k1, k2 the sides ab, ac over ``spacing`` (rounded up), plus points
+    ``spacing`` apart along bc: the grid's cells are parallelograms of sides at most
+    ``spacing`` (a long thin triangle, a tessellated cylinder's, gets a row, not k^2 points).
+    Cached per part and spacing (a part model is immutable).
     """
+    return _surface(part, spacing)[0]
+
+
+def _surface(part, spacing):
+    """Return (points, their KD-tree) of surface_points, cached."""
     key = (id(part), float(spacing))
     cached = _POINTS.get(key)
     if cached is not None and cached[0] is part:
         return cached[1]
     corners = part.vertices[part.triangles]                       # (n, 3, 3)
-    sides = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
-    steps = np.maximum(1, np.ceil(sides / spacing - 1e-9)).astype(int)
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    steps_b = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / spacing - 1e-9)).astype(int)
+    steps_c = np.maximum(1, np.ceil(np.linalg.norm(c - a, axis=1) / spacing - 1e-9)).astype(int)
+    steps_bc = np.maximum(1, np.ceil(np.linalg.norm(c - b, axis=1) / spacing - 1e-9)).astype(int)
     chunks = [part.vertices]
-    for k in np.unique(steps[steps > 1]):
-        i, j = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing='ij')
-        keep = i + j <= k
-        u, v = i[keep] / k, j[keep] / k                            # (g,)
-        chosen = corners[steps == k]                               # (t, 3, 3)
-        grid = chosen[:, None, 0] + u[None, :, None] * (chosen[:, None, 1] - chosen[:, None, 0]) \
-            + v[None, :, None] * (chosen[:, None, 2] - chosen[:, None, 0])
+    for k1, k2 in set(zip(steps_b.tolist(), steps_c.tolist())):
+        if k1 == 1 and k2 == 1:
+            continue
+        i, j = np.meshgrid(np.arange(k1 + 1), np.arange(k2 + 1), indexing='ij')
+        keep = i * k2 + j * k1 <= k1 * k2
+        u, v = i[keep] / k1, j[keep] / k2
+        chosen = (steps_b == k1) & (steps_c == k2)
+        grid = a[chosen][:, None] + u[None, :, None] * (b - a)[chosen][:, None] + \
+            v[None, :, None] * (c - a)[chosen][:, None]
         chunks.append(grid.reshape(-1, 3))
+    for k in np.unique(steps_bc[steps_bc > 1]):
+        chosen = steps_bc == k
+        t = np.arange(1, k) / k
+        chunks.append((b[chosen][:, None] + t[None, :, None] * (c - b)[chosen][:, None])
+                      .reshape(-1, 3))
     points = np.vstack(chunks)
     points.setflags(write=False)
+    tree = cKDTree(points)
     if len(_POINTS) > 64:
         _POINTS.clear()
-    _POINTS[key] = (part, points)
-    return points
+    _POINTS[key] = (part, (points, tree))
+    return points, tree
 
 
 def pad_seats(part: PartModel, contact, toward_pad, up, face_normal, half_size: float,
@@ -102,11 +120,16 @@ def pad_seats(part: PartModel, contact, toward_pad, up, face_normal, half_size: 
         float(np.sqrt(max(0.0, 1.0 - facing * facing)))
     allowed = half_size * spread / facing if facing > 1e-9 else 0.0
     spacing = SPACING_OF_REACH * half_size
-    points = surface_points(part, spacing)
+    points, tree = _surface(part, spacing)
     # A face running out from the contact plane (a flange's side) shows in the slab only
     # where its points are: two spacings deep at least, however thin the pad.
     depth = max(depth, 2.0 * spacing)
-    offsets = points - np.asarray(contact, dtype=np.float64)
+    # Only points the footprint's slab can hold: within its corner's reach of the contact.
+    reach = float(np.sqrt(2.0 * half_size ** 2 + (allowed + depth) ** 2))
+    near = tree.query_ball_point(np.asarray(contact, dtype=np.float64), reach)
+    if not near:
+        return True
+    offsets = points[near] - np.asarray(contact, dtype=np.float64)
     heights = offsets @ d
     front = (heights > allowed + tolerance) & (heights < allowed + depth)
     if not front.any():
