@@ -22,6 +22,7 @@ limited by the cell's gripper (``--gripper``) with the pads the cell mounts for 
 
 import argparse
 from dataclasses import replace
+import functools
 import json
 import os
 import sys
@@ -148,12 +149,12 @@ def _load(args):
     return part, stable_poses(part, min_margin=margin)
 
 
-def _limits(args, part, poses, mu):
+def _limits(args, part, poses, mu, symmetry):
     """
     Return the grasp limits in the part's units, one line saying where they come from, its JSON.
 
     The limits are the gripper's with the pads the cell mounts for the part, overridden by the
-    limit flags.
+    limit flags. ``symmetry()``: the part's group (computed once, when first asked).
     """
     flags = GripperLimits(max_opening=args.max_opening, fingertip_radius=args.fingertip_radius,
                           min_axis_height=args.min_axis_height,
@@ -182,7 +183,8 @@ def _limits(args, part, poses, mu):
     else:
         choice = choose_pads(gripper, *_pad_prediction(part, poses, mu, unit,
                                                        definition.default_target_pose,
-                                                       limits_of, args.transient_depth),
+                                                       limits_of, args.transient_depth,
+                                                       symmetry()),
                              score_seated=seat_scoring(part))
     limits = limits_of(gripper.with_pads(choice.pad))
     line = (f'gripper {gripper.name} ({path}): {choice.describe()}; limits in part units: '
@@ -211,7 +213,7 @@ def ideal_fingers(args) -> bool:
     return False
 
 
-def _pad_prediction(part, poses, mu, unit, target, limits_of, transient_depth):
+def _pad_prediction(part, poses, mu, unit, target, limits_of, transient_depth, group):
     """
     Return choose_pads' inputs as the cell's planner predicts them.
 
@@ -226,7 +228,7 @@ def _pad_prediction(part, poses, mu, unit, target, limits_of, transient_depth):
     depths = capture_regions(gauss).well_depths()
     shallow = set(np.flatnonzero(depths < PlannerSettings.min_well_depth / unit).tolist())
 
-    classes = pose_classes(part_symmetry(part), poses)
+    classes = pose_classes(group, poses)
 
     # As the cell's planner: no pivot arc into a transient pose (a part does not rest there).
     transient = frozenset(int(i) for i in gauss.transient)
@@ -298,7 +300,8 @@ def run(argv=None):
             draw_poses(part, poses, args.figure)
         return 0
     mu = check_mu(args.mu)
-    limits, gripper_line, gripper_json = _limits(args, part, poses, mu)
+    symmetry = functools.cache(lambda: part_symmetry(part))    # the pads' and the captures'
+    limits, gripper_line, gripper_json = _limits(args, part, poses, mu, symmetry)
     print(gripper_line)
     regions = None
     if args.command == 'capture' or args.capture:
@@ -316,7 +319,7 @@ def run(argv=None):
         started = time.perf_counter()
         captures = capturing_grasps(part, poses, regions, limits=limits,
                                     resolution=np.radians(args.resolution),
-                                    symmetry=part_symmetry(part))
+                                    symmetry=symmetry())
         print(f'capturing grasps at {args.resolution:g} deg resolution in '
               f'{time.perf_counter() - started:.2f} s')
         matrix = augmented_matrix(matrix, captures)

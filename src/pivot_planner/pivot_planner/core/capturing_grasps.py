@@ -47,8 +47,8 @@ more friction than the original) sends its pair back to the lattice, and so does
 original has no grasp: a small capture region can hold samples of one start's lattice and
 none of another's, which a lattice of the pair's own start may find. A carried grasp needs
 the friction of its original; a search of its own might refine to another local optimum, a
-fraction of a percent apart (the cross plate's). Measured (docs/results.md): the coupling's
-capturing grasps 16 s -> 1 s, a cube's 2.8 -> 0.5 s.
+fraction of a percent apart (the cross plate's). Measured (docs/results.md, session 14): the
+coupling's capturing grasps 14.5 s -> 0.8 s, a cube's 2.4 -> 0.4 s.
 """
 
 from dataclasses import dataclass

@@ -40,8 +40,8 @@ contacts hold at ``mu`` the choice is, in this order:
      tolerance for an axis misplaced along s either way);
   3. the least jaw opening.
 With the pads' size in the limits (gripper.transfer_grasp_limits) a grasp counts only where
-both pads seat (core.pad_seating): the middle of the longest seated run of the best interval
-that has one, in the same order.
+both pads seat (core.pad_seating): of hang distances on a grid over the family, the seated
+ones of least friction, at the middle of their longest run.
 The axis directions tried are the horizontal normals of the part's vertical faces (a pair of
 parallel vertical faces needs no friction at all) and every ``1 / directions`` of a half turn
 (a and -a give the same line).
@@ -116,14 +116,11 @@ def transfer_problem(part: PartModel, pose, mu: float, limits: GripperLimits):
     """
     Return why no transfer grasp under ``limits`` takes ``pose`` to the output, or None.
 
-    The words of transfer_grasp's NoTransferGraspError (the friction or the limit that rules
-    every one out), without its "no transfer grasp in pose i: " lead.
+    The friction or the limit that rules every one out, as transfer_grasp's
+    NoTransferGraspError says after its "no transfer grasp in pose i: ".
     """
-    try:
-        transfer_grasp(part, pose, mu, limits)
-    except NoTransferGraspError as error:
-        return str(error).split(': ', 1)[-1]
-    return None
+    return _best_transfer(part, pose, check_mu(mu), limits, DEFAULT_DIRECTIONS, 'auto',
+                          DEFAULT_TOLERANCES)[1]
 
 
 def transfer_axis_directions(part: PartModel, normal, directions: int = DEFAULT_DIRECTIONS,
@@ -263,14 +260,20 @@ def transfer_grasp(part: PartModel, pose: StablePose, mu: float,
     Returns a Grasp with configuration = pose.normal (the part keeps its pose). Raises
     NoTransferGraspError naming the limit (or the friction) that rules every one out.
     """
-    mu = check_mu(mu)
+    grasp, problem = _best_transfer(part, pose, check_mu(mu), limits, directions, method,
+                                    tolerances)
+    if grasp is None:
+        raise NoTransferGraspError(f'no transfer grasp in pose {pose.id}: {problem}')
+    return grasp
+
+
+def _best_transfer(part, pose, mu, limits, directions, method, tolerances):
+    """Return (the best transfer grasp holding at ``mu``, None) or (None, why none does)."""
     found = transfer_grasps(part, pose, limits, directions, method, tolerances)
     holding = [grasp for grasp in found if grasp.required_mu <= mu]
     if holding:
-        return _ranked(holding, tolerances)[0]
-    raise NoTransferGraspError(f'no transfer grasp in pose {pose.id}: ' +
-                               _why_none(part, pose, mu, limits, found, directions, method,
-                                         tolerances))
+        return _ranked(holding, tolerances)[0], None
+    return None, _why_none(part, pose, mu, limits, found, directions, method, tolerances)
 
 
 def _ranked(grasps, tolerances):
