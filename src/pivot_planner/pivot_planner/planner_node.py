@@ -46,8 +46,8 @@ from .computations import PlannerBusyError, StillComputingError
 from .planning_service import PartsLibrary, PlannerSettings
 from .readiness import Preparation
 from .result_store import ResultStore
-from .ros_support import (default_parts_dir, latched_qos, publish_diagnostics, run_node,
-                          service_qos)
+from .ros_support import (default_parts_dir, latched_qos, leveled_log, publish_diagnostics,
+                          run_node, service_qos)
 
 LATCHED = latched_qos()
 # Stable pose markers: the first (most stable) poses, and the triangles of all of them
@@ -132,12 +132,7 @@ class PlannerNode(Node):
             return
         first = [p.strip() for p in self.get_parameter('prepare_first').value.split(',')
                  if p.strip()]
-        logger = self.get_logger()
-
-        def log(level, message):
-            getattr(logger, level)(message)
-
-        self._preparation = Preparation(library, first, log).start()
+        self._preparation = Preparation(library, first, leveled_log(self.get_logger())).start()
 
     def _requested(self, part_id):
         """Prepare the part type a request names next (readiness)."""

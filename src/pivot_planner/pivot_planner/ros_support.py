@@ -63,6 +63,25 @@ def declare_bounded(node, name, default, low, high, description):
                                                  step=0.0)]))
 
 
+def leveled_log(logger):
+    """
+    Return log(level, message) writing to an rclpy logger at the level named.
+
+    rclpy keys a log call's severity to the line that calls it (CallerId) and raises
+    ValueError for another severity from the same line, so each severity has a line of its own.
+    """
+    def log(level, message):
+        if level == 'error':
+            logger.error(message)
+        elif level == 'warning':
+            logger.warning(message)
+        elif level == 'debug':
+            logger.debug(message)
+        else:
+            logger.info(message)
+    return log
+
+
 def latched_qos(depth: int = 1) -> QoSProfile:
     """
     Return a reliable and transient-local QoS.

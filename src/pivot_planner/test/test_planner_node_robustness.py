@@ -174,3 +174,12 @@ def test_a_node_refuses_to_start_without_parts(tmp_path, package, name, kind, me
     lines = [line for line in output.splitlines() if 'refusing to start' in line]
     assert len(lines) == 1 and message in lines[0] and parts_dir in lines[0], output
     assert 'Traceback' not in output
+
+
+def test_the_preparations_log_writes_every_level_from_one_logger():
+    """A warning then an info through leveled_log: rclpy refused it from one line (CI, 14)."""
+    import rclpy.logging
+    from pivot_planner.ros_support import leveled_log
+    log = leveled_log(rclpy.logging.get_logger('leveled_log_test'))
+    for level in ('warning', 'info', 'error', 'debug', 'info', 'warning'):
+        log(level, f'a message at {level}')
