@@ -20,7 +20,14 @@ import threading
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-__all__ = ['spinning_node']
+from pivot_executor.feeding import FEEDER_EVENTS_KEPT
+from pivot_planner.ros_support import latched_qos
+
+__all__ = ['spinning_node', 'FEEDER_EVENTS_QOS']
+
+# The executor latches its feeder_events: a test whose discovery of the executor comes after
+# the first part has ended still gets that part's outcome.
+FEEDER_EVENTS_QOS = latched_qos(FEEDER_EVENTS_KEPT)
 
 
 @contextmanager

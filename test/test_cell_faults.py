@@ -43,6 +43,8 @@ from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, rest_rotation
 from pivot_planner.ros_support import default_parts_dir
 
+from spinning_node import FEEDER_EVENTS_QOS
+
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 WALL_LIMIT = 300.0
@@ -67,7 +69,8 @@ class Feeder:
         """
         self.node = rclpy.create_node('stream', namespace=namespace, context=context)
         self.events = []
-        self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 100)
+        self.node.create_subscription(FeederEvent, 'feeder_events',
+                                      self.events.append, FEEDER_EVENTS_QOS)
         self.poses = {}         # instance id -> world <- part Pose, ground truth
         self.node.create_subscription(PartStateArray, 'part_states', self._on_states, 10)
         self.part_type, self.count, self.spawned = part_type, count, []

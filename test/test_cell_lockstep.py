@@ -41,7 +41,7 @@ from pivot_msgs.srv import FeederControl, SpawnPart
 from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, rest_rotation
 from pivot_planner.ros_support import default_parts_dir
-from spinning_node import spinning_node
+from spinning_node import FEEDER_EVENTS_QOS, spinning_node
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -87,7 +87,7 @@ def _fed_with_a_freeze(node, cell):
     def on_clock(message):
         sim_time[0] = message.clock.sec + message.clock.nanosec * 1e-9
 
-    node.create_subscription(FeederEvent, 'feeder_events', events.append, 10)
+    node.create_subscription(FeederEvent, 'feeder_events', events.append, FEEDER_EVENTS_QOS)
     node.create_subscription(ExecutorState, 'executor_state', on_state, 10)
     node.create_subscription(Clock, cell.clock_topic, on_clock, 10)
     executor_pid = cell.processes['executor'].pid
@@ -181,7 +181,7 @@ def _seeded_run(log_dir):
     with spinning_node('repeat_test', '/repeat') as node:
         events = {}
         node.create_subscription(FeederEvent, 'feeder_events',
-                                 lambda e: events.setdefault(e.instance_id, e), 50)
+                                 lambda e: events.setdefault(e.instance_id, e), FEEDER_EVENTS_QOS)
         drops = ScheduledDrops(node)
         # The world's first state waits until the camera, the executor and this test are there.
         everyone = '[/repeat/pose_sensor,/repeat/executor,/repeat/repeat_test]'
@@ -202,8 +202,18 @@ def _seeded_run(log_dir):
             cell.close()
     assert not drops.errors, drops.errors
     assert len(spawned) == len(DROPS) and all(i in events for i in spawned), \
-        f'not every part ended: spawned {spawned}, ended {sorted(events)}'
+        f'not every part ended: spawned {spawned}, ended {sorted(events)}; ' \
+        f'the executor logged: {_outcome_lines(log_dir)}'
     return [events[i] for i in spawned]
+
+
+def _outcome_lines(log_dir):
+    """The executor's log lines that name a part or a fault, for a failure's message."""
+    try:
+        with open(os.path.join(log_dir, 'executor.log'), encoding='utf-8') as stream:
+            return [line.strip() for line in stream if ' part ' in line or 'FAULT' in line]
+    except OSError as error:
+        return [f'no executor log: {error}']
 
 
 def test_a_seed_reproduces_a_lockstep_run_part_by_part(tmp_path):

@@ -37,6 +37,8 @@ from pivot_bringup.cell_launcher import Cell, cell_clock_topic
 from pivot_msgs.msg import ExecutorState, FeederEvent, PartDetectionArray, PartStateArray, Status
 from pivot_msgs.srv import RemovePart, ResetWorld, SpawnPart
 
+from spinning_node import FEEDER_EVENTS_QOS
+
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 NAMESPACE = '/restarts'
@@ -50,7 +52,8 @@ class Watcher:
         self.node = rclpy.create_node('restart_watcher', namespace=NAMESPACE, context=context)
         self.states, self.events, self.phase, self.clock = {}, [], None, 0.0
         self.node.create_subscription(PartStateArray, 'part_states', self._on_states, 10)
-        self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 50)
+        self.node.create_subscription(FeederEvent, 'feeder_events',
+                                      self.events.append, FEEDER_EVENTS_QOS)
         self.node.create_subscription(ExecutorState, 'executor_state', self._on_state, 10)
         # The cell's own sim clock (every node of the cell has '/clock' remapped to it).
         self.node.create_subscription(Clock, cell_clock_topic(NAMESPACE), self._on_clock, 10)

@@ -39,6 +39,8 @@ from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import FeederControl, GetStatistics, SpawnPart
 from pivot_planner.core import load_library_part, read_definition
 
+from spinning_node import FEEDER_EVENTS_QOS
+
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 PARTS = os.path.join(get_package_share_directory('pivot_planner'), 'parts')
@@ -60,7 +62,7 @@ def test_parts_on_the_belt_are_fed_or_recirculated_exactly_once(tmp_path):
             for state in message.parts:
                 last_truth[state.instance_id] = state
 
-    node.create_subscription(FeederEvent, 'feeder_events', events.append, 100)
+    node.create_subscription(FeederEvent, 'feeder_events', events.append, FEEDER_EVENTS_QOS)
     node.create_subscription(PartStateArray, 'part_states', on_truth, 10)
     executor = SingleThreadedExecutor(context=rclpy_context)
     executor.add_node(node)

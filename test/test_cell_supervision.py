@@ -48,6 +48,8 @@ from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import matrix_to_quaternion, rest_rotation
 from pivot_planner.ros_support import default_parts_dir
 
+from spinning_node import FEEDER_EVENTS_QOS
+
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 NAMESPACE = '/supervision'
@@ -77,7 +79,8 @@ class Line:
         self.node.create_subscription(PartDetectionArray, 'part_detections',
                                       self._on_detections, 10)
         self.node.create_subscription(PartStateArray, 'part_states', self._on_truth, 10)
-        self.node.create_subscription(FeederEvent, 'feeder_events', self._on_event, 50)
+        self.node.create_subscription(FeederEvent, 'feeder_events',
+                                      self._on_event, FEEDER_EVENTS_QOS)
         self.node.create_subscription(ExecutorState, 'executor_state', self._on_state, 50)
         self.node.create_subscription(Clock, cell_clock_topic(NAMESPACE), self._on_clock, 10)
         self.spawn = self.node.create_client(SpawnPart, 'spawn_part')

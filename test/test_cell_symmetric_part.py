@@ -49,6 +49,8 @@ from pivot_planner.core.orientation import rest_rotation
 from pivot_planner.core.transition_graph import UNREACHABLE, plan_lengths
 from pivot_planner.planning_service import PartsLibrary, PlannerSettings
 
+from spinning_node import FEEDER_EVENTS_QOS
+
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 WALL_LIMIT = 200.0
@@ -95,7 +97,7 @@ def test_a_symmetric_part_is_fed_from_any_equivalent_pose(tmp_path):
             for state in message.parts:
                 truth[state.instance_id] = state
 
-    node.create_subscription(FeederEvent, 'feeder_events', events.append, 100)
+    node.create_subscription(FeederEvent, 'feeder_events', events.append, FEEDER_EVENTS_QOS)
     node.create_subscription(PartStateArray, 'part_states', on_truth, 10)
     spinner_executor = SingleThreadedExecutor(context=context)
     spinner_executor.add_node(node)

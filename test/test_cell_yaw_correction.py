@@ -44,6 +44,8 @@ from pivot_planner.core import load_library_part, read_definition
 from pivot_planner.core.orientation import quaternion_to_matrix, rest_rotation, \
     yaw_about_vertical
 
+from spinning_node import FEEDER_EVENTS_QOS
+
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 WALL_LIMIT = 300.0
@@ -92,7 +94,7 @@ def test_a_part_off_the_target_yaw_is_turned_by_transfers_and_fed(tmp_path):
         for state in message.parts:
             truth[state.instance_id] = state.pose
 
-    node.create_subscription(FeederEvent, 'feeder_events', events.append, 10)
+    node.create_subscription(FeederEvent, 'feeder_events', events.append, FEEDER_EVENTS_QOS)
     node.create_subscription(ExecutorState, 'executor_state', on_state, 10)
     node.create_subscription(PartStateArray, 'part_states', on_truth, 10)
     spinner_executor = SingleThreadedExecutor(context=context)

@@ -36,7 +36,7 @@ from pivot_msgs.srv import FeederControl, GetStatistics
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from pivot_planner.ros_support import latched_qos
-from spinning_node import spinning_node
+from spinning_node import FEEDER_EVENTS_QOS, spinning_node
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -91,7 +91,7 @@ def test_statistics_and_outcomes_survive_a_kill(tmp_path):
     process = start()
     with spinning_node('restart_peer', NAMESPACE) as node:
         events = []
-        node.create_subscription(FeederEvent, 'feeder_events', events.append, 50)
+        node.create_subscription(FeederEvent, 'feeder_events', events.append, FEEDER_EVENTS_QOS)
         removed = node.create_publisher(FeederEvent, 'removed_parts',
                                         latched_qos(REMOVED_PARTS_KEPT))
         detections = node.create_publisher(PartDetectionArray, 'part_detections', 10)

@@ -56,6 +56,8 @@ from pivot_msgs.msg import (ExecutorState, FeederEvent, PartDetectionArray, Part
 from pivot_msgs.srv import GetStatistics, SpawnPart
 from pivot_planner.ros_support import default_parts_dir
 
+from spinning_node import FEEDER_EVENTS_QOS
+
 pytestmark = pytest.mark.integration
 
 TIMEOUT = 60.0
@@ -91,7 +93,8 @@ class Watcher:
             self.count[topic] = 0
             self.node.create_subscription(kind, topic, lambda m, t=topic: self._keep(t, m), 50)
         self.events = []
-        self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 50)
+        self.node.create_subscription(FeederEvent, 'feeder_events',
+                                      self.events.append, FEEDER_EVENTS_QOS)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

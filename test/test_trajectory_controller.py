@@ -63,6 +63,8 @@ from pivot_planner.ros_support import default_parts_dir
 from pivot_workcell_sim.lockstep import Acknowledgement, LockstepBarrier
 from std_msgs.msg import Float64
 
+from spinning_node import FEEDER_EVENTS_QOS
+
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 NAMESPACE = '/stand_in'
@@ -116,7 +118,8 @@ class StandInController:
         self.frame_published = 0.0
         self.joined = threading.Event()    # the executor has acknowledged a state
         self.running = True
-        self.node.create_subscription(FeederEvent, 'feeder_events', self.events.append, 10)
+        self.node.create_subscription(FeederEvent, 'feeder_events',
+                                      self.events.append, FEEDER_EVENTS_QOS)
         self.node.create_subscription(LockstepAck, 'lockstep_ack', self.on_ack, 10)
         self.node.create_subscription(Float64, 'belt_speed', self.on_belt, 10)
         self.clock = self.node.create_publisher(Clock, f'{NAMESPACE}/clock', 10)

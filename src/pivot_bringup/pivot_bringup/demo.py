@@ -36,6 +36,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
+from pivot_executor.feeding import FEEDER_EVENTS_KEPT
 from pivot_msgs.msg import FeederEvent, PartStateArray
 from pivot_msgs.srv import (FeederControl, GetStatistics, ListParts, LoadPart, SetTargetPose,
                             SpawnPart)
@@ -45,7 +46,7 @@ from pivot_planner.core import (PivotPlannerError, check_library_dir, load_libra
 from pivot_planner.core.orientation import quaternion_to_matrix
 from pivot_planner.core.symmetric_target import check_target
 from pivot_planner.core.symmetry import part_symmetry, pose_classes
-from pivot_planner.ros_support import default_parts_dir
+from pivot_planner.ros_support import default_parts_dir, latched_qos
 
 from .cell_launcher import Cell, cell_pads
 from .recorder import CellRecorder
@@ -216,7 +217,10 @@ class DemoRun:
         self.truth = {}       # instance id -> PartState: at its outcome event, or the latest
         self._recent = {}     # instance id -> deque of (stamp [s], PartState): see _on_event
         self.event_log = []   # every event received, duplicates included
-        self.node.create_subscription(FeederEvent, 'feeder_events', self._on_event, 100)
+        # Transient-local as the executor publishes them: the outcomes of parts that ended
+        # before this subscription matched arrive too.
+        self.node.create_subscription(FeederEvent, 'feeder_events', self._on_event,
+                                      latched_qos(FEEDER_EVENTS_KEPT))
         self.node.create_subscription(PartStateArray, 'part_states', self._on_truth, 10)
         self.node.create_subscription(Clock, self.cell.clock_topic, self._on_clock, 10)
         self.supply = LockstepSupply(self.node, args.part_type, self.part, args.parts,

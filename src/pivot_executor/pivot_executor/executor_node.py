@@ -64,7 +64,8 @@ from pivot_planner.ros_support import (latched_qos, publish_diagnostics, run_nod
 
 from .arm_trajectory import joint_vector
 from .feed_part_server import FeedPartServer
-from .feeding import FAILED, FED, RECIRCULATED, REMOVED_PARTS_KEPT, FeedingLedger
+from .feeding import (FAILED, FED, FEEDER_EVENTS_KEPT, RECIRCULATED, REMOVED_PARTS_KEPT,
+                      FeedingLedger)
 from .executor_parameters import CONFIGURE_TIME, declare_parameters, read_settings
 from .feeding_io import (ArmMotion, BeltSpeed, GripperClose, GripperOpen, PartEnded,
                          PlanRequest, PlanWithdrawn)
@@ -151,8 +152,10 @@ class ExecutorNode(ManagedNode):
         self.machine = None            # the FeedingMachine, while configured
         self._memory_ledger = None     # the ledger without a file, kept over a cleanup
         # The outcome channel lives in every state: cleanup's own outcomes must get out
-        # (a publisher destroyed right after a publish can lose the message).
-        self._events = self.create_publisher(FeederEvent, 'feeder_events', 50)
+        # (a publisher destroyed right after a publish can lose the message). Latched, so that
+        # a subscriber that matches late still gets the latest outcomes.
+        self._events = self.create_publisher(FeederEvent, 'feeder_events',
+                                             latched_qos(FEEDER_EVENTS_KEPT))
         self._remove_client = self.create_client(RemovePart, 'remove_part',
                                                  qos_profile=service_qos())
         self._tick_timer = None        # the picks, while active

@@ -24,12 +24,17 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
 
-__all__ = ['PartRecord', 'FeedingLedger', 'FED', 'RECIRCULATED', 'FAILED', 'REMOVED_PARTS_KEPT']
+__all__ = ['PartRecord', 'FeedingLedger', 'FED', 'RECIRCULATED', 'FAILED', 'REMOVED_PARTS_KEPT',
+           'FEEDER_EVENTS_KEPT']
 
 FED, RECIRCULATED, FAILED = 'fed', 'recirculated', 'failed'
 # removed_parts messages the sim keeps latched for an executor that matches late: the
 # outcomes of the parts the world itself sent to recirculation.
 REMOVED_PARTS_KEPT = 1000
+# feeder_events the executor keeps latched: the latest outcomes reach a subscriber that
+# matches late (a line supervisor restarted; a peer whose discovery of the executor came after
+# the first part had ended: CI of session 14 lost exactly that part's event).
+FEEDER_EVENTS_KEPT = 100
 
 
 @dataclass
