@@ -208,7 +208,7 @@ def _seeded_run(log_dir):
 
 
 def _outcome_lines(log_dir):
-    """The executor's log lines that name a part or a fault, for a failure's message."""
+    """Return the executor's log lines that name a part or a fault, for a failure's message."""
     try:
         with open(os.path.join(log_dir, 'executor.log'), encoding='utf-8') as stream:
             return [line.strip() for line in stream if ' part ' in line or 'FAULT' in line]
