@@ -58,6 +58,38 @@ class Computations:
         self._running: Dict[Hashable, Future] = {}
         self._started: Dict[Hashable, float] = {}
         self._local = threading.local()
+        self._pause: Optional[Callable[[Hashable], None]] = None
+
+    def yield_background_to(self, pause: Optional[Callable[[Hashable], None]]):
+        """
+        Have background computations call ``pause(part_id)`` at their checkpoints.
+
+        ``pause`` returns once that part's background work may go on (readiness.Preparation
+        blocks it while a request for another part is being answered); None: never pause.
+        """
+        self._pause = pause
+
+    @contextmanager
+    def background(self):
+        """
+        Mark what this thread does within this block as a warm-up's work.
+
+        The computations it starts are background too, and wait at their checkpoints while
+        the pause says so; a request that joins one is answered by it all the same, because
+        the pause never holds the part a request names.
+        """
+        previous = getattr(self._local, 'background', False)
+        self._local.background = True
+        try:
+            yield
+        finally:
+            self._local.background = previous
+
+    def checkpoint(self, part_id: Hashable):
+        """In background work for ``part_id``: wait while the pause says so."""
+        pause = self._pause
+        if pause is not None and getattr(self._local, 'background', False):
+            pause(part_id)
 
     @property
     def running(self) -> int:
@@ -105,8 +137,9 @@ class Computations:
                 future = self._running[key] = Future()
                 self._started[key] = time.monotonic()
         if start:
-            threading.Thread(target=self._run, args=(key, future, make), daemon=True,
-                             name=f'planner: {describe}'[:60]).start()
+            background = getattr(self._local, 'background', False)
+            threading.Thread(target=self._run, args=(key, future, make, background),
+                             daemon=True, name=f'planner: {describe}'[:60]).start()
         wait = (self._timeout if timeout is MISSING else timeout) if bounded else None
         try:
             return future.result(timeout=wait)
@@ -118,10 +151,11 @@ class Computations:
                 f'far, longer than the {wait:g} s a request waits); it goes on in the '
                 f'background: ask again later') from None
 
-    def _run(self, key, future, make):
+    def _run(self, key, future, make, background):
         # The computation's own waits (the part it needs, say) are not bounded: only the
         # requests are.
         self._local.unbounded = True
+        self._local.background = background
         try:
             value = make()
         except BaseException as error:  # handed to every waiting request

@@ -19,6 +19,7 @@ A thin layer over planning_service: it declares and validates parameters, transl
 messages, maps the core's exceptions to status codes, and publishes RViz markers.
 """
 
+import contextlib
 import threading
 import time
 
@@ -139,6 +140,13 @@ class PlannerNode(Node):
         preparation = self._preparation
         if preparation is not None and isinstance(part_id, str):
             preparation.promote(part_id)
+
+    def _serving(self, part_id):
+        """Return the block a request for ``part_id`` is answered in (readiness.serving)."""
+        preparation = self._preparation
+        if preparation is None or not isinstance(part_id, str) or not part_id:
+            return contextlib.nullcontext()
+        return preparation.serving(part_id)
 
     def _health(self):
         """/diagnostics: the parts prepared (plan caches warm), load failures, request rate."""
@@ -289,10 +297,16 @@ class PlannerNode(Node):
                                f'{", ".join(ids) or "empty"}')
 
     # -- services ----------------------------------------------------------------------------
-    def _answer(self, response, work):
-        """Run ``work(response)``; every failure becomes a status code and message."""
+    def _answer(self, response, work, part_id=None):
+        """
+        Run ``work(response)``; every failure becomes a status code and message.
+
+        ``part_id``: the part the request names; it is prepared next, and the background
+        preparation of other parts waits while the request is answered (readiness).
+        """
         try:
-            work(response)
+            with self._serving(part_id):
+                work(response)
             if not response.status.message:
                 response.status = convert.status()
         except PivotPlannerError as error:
@@ -333,8 +347,6 @@ class PlannerNode(Node):
 
     def _load_part(self, request, response):
         """Load or reload one part; the core's error text on failure."""
-        self._requested(request.part_id)
-
         def work(response):
             library = self.library
             entry = library.reload(request.part_id) if request.reload else \
@@ -360,33 +372,28 @@ class PlannerNode(Node):
                         + f'; {feeds}'
                         + ''.join(f'; warning: {w}' for w in entry.loaded.model.warnings))
             self._publish_pose_markers(request.part_id, entry.loaded)
-        return self._answer(response, work)
+        return self._answer(response, work, request.part_id)
 
     def _get_stable_poses(self, request, response):
         """Return the part's stable poses in id order."""
-        self._requested(request.part_id)
-
         def work(response):
             part = self.library.part(request.part_id)
             probabilities = self.library.tumbling(request.part_id).probabilities
             response.stable_poses = [convert.stable_pose_message(p, probability)
                                      for p, probability in zip(part.poses, probabilities)]
-        return self._answer(response, work)
+        return self._answer(response, work, request.part_id)
 
     def _get_transition_matrix(self, request, response):
         """Return the m x m matrix at the requested friction (<= 0: the part's default)."""
-        self._requested(request.part_id)
-
         def work(response):
             matrix = self.library.matrix(request.part_id, request.mu)
             response.matrix = convert.transition_matrix_message(request.part_id, matrix,
                                                                 plan_lengths(matrix))
-        return self._answer(response, work)
+        return self._answer(response, work, request.part_id)
 
     def _plan_reorientation(self, request, response):
         """Plan from a pose id or an observed orientation to the goal pose and yaw."""
         self._plan_requests.tick(time.monotonic())
-        self._requested(request.part_id)
 
         def work(response):
             library = self.library
@@ -409,7 +416,7 @@ class PlannerNode(Node):
             response.start_predicted = result.start_predicted
             response.status = convert.status(message=result.message)
             self._publish_plan_markers(library.part(request.part_id), result)
-        return self._answer(response, work)
+        return self._answer(response, work, request.part_id)
 
     # -- markers -----------------------------------------------------------------------------
     def _marker(self, namespace, index, kind):

@@ -312,10 +312,24 @@ class PartsLibrary:
         part's friction, the symmetry and pose classes; waits as long as that takes. Raises the
         part's load error.
         """
-        with self._computations.unbounded():
+        with self._computations.unbounded(), self._computations.background():
             self.tumbling(part_id)
             self.pose_classes(part_id)
             self.planning_matrix(part_id, 0.0, allow_capturing=True)
+
+    def yield_background_to(self, pause):
+        """
+        Have warm_up's computations call ``pause(part_id)`` between their stages.
+
+        readiness.Preparation's pause holds a part's background work while a request for
+        another part is answered (one interpreter: they would share its lock).
+        """
+        self._computations.yield_background_to(pause)
+
+    def _checkpoint(self, part_id: str) -> bool:
+        """Pause background work for the part if asked to; whether the library is closing."""
+        self._computations.checkpoint(part_id)
+        return self._closed.is_set()
 
     def prepared(self, part_id: str) -> bool:
         """Tell whether warm_up's results are all cached (no load is started)."""
@@ -331,7 +345,7 @@ class PartsLibrary:
 
         def compute():
             return capturing_grasps(part.model, part.poses, regions, limits=limits,
-                                    stop=self._closed.is_set, symmetry=group)
+                                    stop=lambda: self._checkpoint(part_id), symmetry=group)
 
         def stored():
             return self._persisted('captures', part,
@@ -394,6 +408,7 @@ class PartsLibrary:
         matrices = {}
 
         def lengths_for(mounted):
+            self._checkpoint(part_id)
             limits = self._limits_of(mounted)
             skip = self._skipped_goals(part_id)
             matrix = self._persisted('matrix', part, {'mu': part.definition.mu, 'limits': limits,
@@ -449,6 +464,7 @@ class PartsLibrary:
 
     def _once(self, store, part_id, part, make, describe, timeout=MISSING):
         def compute():
+            self._checkpoint(part_id)
             value = make()
             with self._lock:
                 if self._parts.get(part_id) is not None and self._parts[part_id].loaded is part:

@@ -23,9 +23,15 @@ this queue: it computes what it needs itself, in its own computations, at once (
 computations), and the part it names moves to the front so that the worker, when it gets to
 it, joins that computation instead of starting another part. So a cell is ready for the part it
 feeds first, whatever the size of the library.
+
+While a request for one part is being answered (``serving``), the worker's computations for
+any other part wait at their next checkpoint (between the stages of a part's preparation, and
+between the start poses of its capture search): in one interpreter they would share its lock
+and slow the answer down, 1.9 s alone to 4.7 s with the warm-up running (session 13).
 """
 
-from collections import deque
+from collections import Counter, deque
+from contextlib import contextmanager
 import threading
 from typing import Callable, Iterable, List, Optional
 
@@ -52,6 +58,8 @@ class Preparation:
         self._done: List[str] = []
         self._current: Optional[str] = None
         self._stopped = False
+        self._serving = Counter()   # part type -> requests being answered for it
+        library.yield_background_to(self.pause)
         try:
             known = set(library.part_ids())
         except PivotPlannerError:
@@ -77,6 +85,33 @@ class Preparation:
         with self._condition:
             self._push(part_id)
             self._condition.notify_all()
+
+    @contextmanager
+    def serving(self, part_id):
+        """
+        Answer a request for ``part_id`` within this block: prepare it next, pause the rest.
+
+        The worker's background work for other parts waits at its next checkpoint until no
+        request is being answered; work for this part goes on (the request may be waiting
+        for it).
+        """
+        self.promote(part_id)
+        with self._condition:
+            self._serving[part_id] += 1
+        try:
+            yield
+        finally:
+            with self._condition:
+                self._serving[part_id] -= 1
+                if self._serving[part_id] <= 0:
+                    del self._serving[part_id]
+                self._condition.notify_all()
+
+    def pause(self, part_id):
+        """Wait while a request for a part other than ``part_id`` is being answered."""
+        with self._condition:
+            while not self._stopped and any(other != part_id for other in self._serving):
+                self._condition.wait(timeout=1.0)
 
     def _push(self, part_id):
         if part_id in self._done or part_id == self._current or part_id in self._urgent:

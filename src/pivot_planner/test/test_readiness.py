@@ -93,3 +93,27 @@ def test_a_request_for_b_is_answered_while_a_is_being_prepared(tmp_path):
     assert preparation.done == ['box', 'zbox', 'pyramid']
     assert all(library.prepared(p) for p in ('box', 'zbox', 'pyramid'))
     print(f'zbox answered in {answered:.2f} s while box was being prepared')
+
+
+@pytest.mark.slow
+def test_the_preparation_of_a_waits_while_a_request_for_b_is_answered(tmp_path):
+    library = library_of(tmp_path)
+    release, held = gate(library, 'box')
+    preparation = Preparation(library).start()
+    try:
+        assert held.wait(120.0), 'the preparation of box did not start'
+        with preparation.serving('zbox'):
+            release.set()            # box's Gauss map ends; its next stage waits for zbox
+            result = library.plan('zbox', 0, 0.0, start_pose=1)
+            time.sleep(1.0)
+            assert 'box' not in library._pose_classes and not library.prepared('box')
+            assert preparation.current == 'box'
+        assert result.plan.poses[0] == 1
+        # A request for the part being prepared is never held: it may wait for that work.
+        with preparation.serving('box'):
+            assert library.plan('box', 0, 0.0, start_pose=1).plan.poses[0] == 1
+    finally:
+        release.set()
+    assert preparation.join(300.0)
+    assert preparation.done == ['box', 'zbox', 'pyramid']   # zbox: named by a request
+    assert all(library.prepared(p) for p in ('box', 'zbox', 'pyramid'))
