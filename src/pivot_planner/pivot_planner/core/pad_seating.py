@@ -111,12 +111,14 @@ def pad_seats(part: PartModel, contact, toward_pad, up, face_normal, half_size: 
     grasp axis; ``up``: the vertical in the part frame (orthogonal to it); lengths in part
     units.
     """
-    d = np.asarray(toward_pad, dtype=np.float64)
-    vertical = np.asarray(up, dtype=np.float64)
-    across = np.cross(d, vertical)
-    n = np.asarray(face_normal, dtype=np.float64)
-    facing = float(n @ d)
-    spread = abs(float(n @ vertical)) + abs(float(n @ across)) if square else \
+    # Plain floats for the few 3-vectors: numpy's cross and outer cost more than the query
+    # (the pad choice calls this some 10^4 times on a sample part).
+    dx, dy, dz = (float(x) for x in toward_pad)
+    vx, vy, vz = (float(x) for x in up)
+    nx, ny, nz = (float(x) for x in face_normal)
+    ax, ay, az = dy * vz - dz * vy, dz * vx - dx * vz, dx * vy - dy * vx    # across = d x up
+    facing = nx * dx + ny * dy + nz * dz
+    spread = abs(nx * vx + ny * vy + nz * vz) + abs(nx * ax + ny * ay + nz * az) if square else \
         float(np.sqrt(max(0.0, 1.0 - facing * facing)))
     allowed = half_size * spread / facing if facing > 1e-9 else 0.0
     spacing = SPACING_OF_REACH * half_size
@@ -126,16 +128,17 @@ def pad_seats(part: PartModel, contact, toward_pad, up, face_normal, half_size: 
     depth = max(depth, 2.0 * spacing)
     # Only points the footprint's slab can hold: within its corner's reach of the contact.
     reach = float(np.sqrt(2.0 * half_size ** 2 + (allowed + depth) ** 2))
-    near = tree.query_ball_point(np.asarray(contact, dtype=np.float64), reach)
+    centre = np.array([float(x) for x in contact])
+    near = tree.query_ball_point(centre, reach)
     if not near:
         return True
-    offsets = points[near] - np.asarray(contact, dtype=np.float64)
-    heights = offsets @ d
+    # Each point's height towards the pad, and its offsets up and across the pad's face.
+    frame = np.array([[dx, vx, ax], [dy, vy, ay], [dz, vz, az]])
+    heights, ups, acrosses = ((points[near] - centre) @ frame).T
     front = (heights > allowed + tolerance) & (heights < allowed + depth)
     if not front.any():
         return True
-    lateral = offsets[front] - np.outer(heights[front], d)
+    ups, acrosses = ups[front], acrosses[front]
     if not square:
-        return bool(np.einsum('ij,ij->i', lateral, lateral).min() > half_size * half_size)
-    inside = (np.abs(lateral @ vertical) < half_size) & (np.abs(lateral @ across) < half_size)
-    return not bool(inside.any())
+        return bool((ups * ups + acrosses * acrosses).min() > half_size * half_size)
+    return not bool(((np.abs(ups) < half_size) & (np.abs(acrosses) < half_size)).any())

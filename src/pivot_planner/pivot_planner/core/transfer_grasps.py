@@ -103,13 +103,38 @@ def transfer_reachable(part: PartModel, poses, lengths, mu: float, limits: Gripp
     return lengths
 
 
-def has_transfer_grasp(part: PartModel, pose, mu: float, limits: GripperLimits) -> bool:
+def has_transfer_grasp(part: PartModel, pose, mu: float, limits: GripperLimits,
+                       directions: int = DEFAULT_DIRECTIONS, method: str = 'auto',
+                       tolerances: Tolerances = DEFAULT_TOLERANCES) -> bool:
     """
     Tell whether a transfer grasp under ``limits`` takes ``pose`` to the output.
 
-    ``limits``: the transfer grasps' limits (transfer_limits).
+    ``limits``: the transfer grasps' limits (transfer_limits). The same grasps as
+    transfer_grasps, but it stops at the first that holds at ``mu``: with seated pads the pad
+    choice asks this of every pose in the target for every pad, and most of its time went to
+    the seating of grasps it then did not need (a sample part's first plan, 1.4 s).
     """
-    return transfer_problem(part, pose, mu, limits) is None
+    mu = check_mu(mu)
+    s = np.asarray(pose.normal, dtype=np.float64)
+    for axis in transfer_axis_directions(part, s, directions, tolerances):
+        family = grasp_family(part, s, s, limits=limits, start_com_height=pose.com_height,
+                              method=method, tolerances=tolerances, axis=axis)
+        if limits.pad_half_size is None:
+            grasp = family.optimal_grasp(tolerances)
+            if grasp is not None and grasp.hang_distance > 0.0 and grasp.required_mu <= mu:
+                return True
+            continue
+        grid = _seat_grid(family, limits)
+        if grid is None:
+            continue
+        hangs, where, inside, _ = grid
+        tolerance = tolerances.coplanar_distance * part.size
+        for k in np.flatnonzero(inside):
+            if float(family.interval_mu[where[k]]) <= mu and _pads_seat(
+                    part, family, float(hangs[k]), family.interval_faces[where[k]], limits,
+                    tolerance):
+                return True
+    return False
 
 
 def transfer_problem(part: PartModel, pose, mu: float, limits: GripperLimits):
@@ -193,17 +218,10 @@ def _seated_grasp(part, family, limits, tolerances):
     friction_tie), and of their runs of neighbouring grid points the longest (the higher of
     equal ones); the grasp is at the run's middle point, its interval the run.
     """
-    if not family.accessible:
+    seat_grid = _seat_grid(family, limits)
+    if seat_grid is None:
         return None
-    bounds = family.interval_bounds
-    low, high = max(float(bounds[0, 0]), 0.0), float(bounds[-1, 1])
-    if high <= low:
-        return None
-    step = max(SPACING_OF_REACH * limits.pad_half_size, (high - low) / SEAT_SAMPLES)
-    grid = low + step * (np.arange(int(np.ceil((high - low) / step))) + 0.5)
-    where = np.searchsorted(bounds[:, 1], grid)
-    inside = (where < len(bounds))
-    inside[inside] = grid[inside] >= bounds[where[inside], 0]
+    grid, where, inside, step = seat_grid
     tolerance = tolerances.coplanar_distance * part.size
     mu = family.interval_mu
     least = float(mu.min())
@@ -237,6 +255,28 @@ def _seated_grasp(part, family, limits, tolerances):
                                         float(grid[last] + 0.5 * step), int(faces[0]),
                                         int(faces[1]), required),
                  required_mu=required)
+
+
+def _seat_grid(family, limits):
+    """
+    Return the hang distances a seated grasp is tried at: (grid, intervals, inside, step).
+
+    A quarter of the pads' half size apart (at most SEAT_SAMPLES; ``step`` apart) over the
+    family's accessible intervals from lambda = 0 up, each point's interval index and whether
+    it lies in one; None if the family has none.
+    """
+    if not family.accessible:
+        return None
+    bounds = family.interval_bounds
+    low, high = max(float(bounds[0, 0]), 0.0), float(bounds[-1, 1])
+    if high <= low:
+        return None
+    step = max(SPACING_OF_REACH * limits.pad_half_size, (high - low) / SEAT_SAMPLES)
+    grid = low + step * (np.arange(int(np.ceil((high - low) / step))) + 0.5)
+    where = np.searchsorted(bounds[:, 1], grid)
+    inside = (where < len(bounds))
+    inside[inside] = grid[inside] >= bounds[where[inside], 0]
+    return grid, where, inside, step
 
 
 def _pads_seat(part, family, hang, faces, limits, tolerance):
