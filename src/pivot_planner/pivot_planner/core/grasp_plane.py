@@ -250,9 +250,12 @@ def grasp_family(part: PartModel, start_normal, configuration,
     if limits.min_hang_distance is not None:
         lambda_low = float(limits.min_hang_distance)
     if limits.min_start_lever is not None and limits.min_start_lever > 0.0 and q @ s < 0.0:
-        # |s x q| is the sine of the turn (not 0: axis_direction found an axis).
+        # |s x q| is the sine of the turn (not 0: axis_direction found an axis); from the
+        # cosine, because np.cross costs more than the rest of this (the capture search
+        # builds thousands of families).
+        cosine = float(q @ s)
         lambda_low = max(lambda_low, float(limits.min_start_lever) /
-                         float(np.linalg.norm(np.cross(s, q))))
+                         float(np.sqrt(max(1.0 - cosine * cosine, 0.0))))
     if limits.min_axis_height is not None:
         if start_com_height is None:
             raise InvalidArgumentError('min_axis_height needs the start pose COG height')
