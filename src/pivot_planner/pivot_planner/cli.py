@@ -21,7 +21,7 @@ limited by the cell's gripper (``--gripper``) with the pads the cell mounts for 
 """
 
 import argparse
-from dataclasses import replace
+from dataclasses import is_dataclass, replace
 import functools
 import json
 import os
@@ -189,9 +189,10 @@ def _limits(args, part, poses, mu, symmetry):
     limits = limits_of(gripper.with_pads(choice.pad))
     line = (f'gripper {gripper.name} ({path}): {choice.describe()}; limits in part units: '
             + ', '.join(f'{name} {value:g}' for name, value in vars(limits).items()
-                        if value is not None and not isinstance(value, bool)))
+                        if isinstance(value, (int, float)) and not isinstance(value, bool)))
     return limits, line, {'file': os.path.abspath(path), 'pads': choice.pad,
-                          'limits_part_units': {k: v for k, v in vars(limits).items()}}
+                          'limits_part_units': {k: vars(v) if is_dataclass(v) else v
+                                                for k, v in vars(limits).items()}}
 
 
 def ideal_fingers(args) -> bool:

@@ -150,7 +150,8 @@ def run(args, part, poses) -> int:
         print(f'gripper {gripper_json["file"]}: {pads.describe()}; best for class {target}: '
               f'{gripper_json["best_pads"]}')
     print('limits in part units: ' + (', '.join(
-        f'{k} {v:g}' for k, v in vars(limits).items() if v is not None) or
+        f'{k} {v:g}' for k, v in vars(limits).items()
+        if isinstance(v, (int, float)) and not isinstance(v, bool)) or
         'none (ideal point fingers)'))
     print(feedability_table(result))
     print(result.summary())

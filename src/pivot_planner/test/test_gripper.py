@@ -222,8 +222,8 @@ def test_seated_pads_take_a_t_profile_to_the_output_clear_of_its_flange(tmp_path
     2.1 mm below the flange, where a 12 mm pad would bear on the flange; with it
     (core.pad_seating, every transfer) and with the seated pads' concave-edge clearance
     (GripperModel.with_seated_pads) it grips the part from the stem's foot to the flange's top
-    instead, both contacts clear of the concave edges by half the pad. Every pad set feeds
-    every drop (the tie the 12 mm pads won before); only the 4 mm pads feed them all seated.
+    instead, both contacts clear of the concave edges by half the pad. The 4 mm pads feed every
+    drop; the 12 mm ones not, their open jaws would come down on the flange.
     """
     root = tmp_path / 'parts'
     root.mkdir()
@@ -255,9 +255,11 @@ def test_seated_pads_take_a_t_profile_to_the_output_clear_of_its_flange(tmp_path
     choice = PartsLibrary(PlannerSettings(parts_dir=str(root), gripper=CELL)).pad_choice('t')
     scores = {score.pad: score for score in choice.scores}
     assert choice.pad == '4mm', choice.describe()
-    assert all(score.fed_probability == pytest.approx(1.0) for score in choice.scores)
-    assert scores['4mm'].seated_probability == pytest.approx(1.0)
-    assert scores['12mm'].seated_probability < 0.9
+    assert scores['4mm'].fed_probability == pytest.approx(1.0)
+    # Lying on the stem's foot, the part is turned onto its end face by a grasp across the stem
+    # 2.1 mm below the flange: the open 12 mm pads, 12 to 16 mm out from the stem, would come
+    # down on the flange (core.jaw_access), and no other grasp takes that pose on.
+    assert scores['12mm'].fed_probability < 0.9
 
 
 def test_pad_clearance_keeps_contacts_off_the_concave_edges_only():

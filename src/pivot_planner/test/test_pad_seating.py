@@ -31,7 +31,8 @@ from shapely.ops import unary_union
 import trimesh
 
 from part_builders import mesh_part
-from pivot_planner.core.pad_seating import pad_seats, surface_points
+from pivot_planner.core.pad_seating import jaws_come_down, OpenJaws, pad_seats, \
+    surface_points
 
 TOLERANCE = 1e-6
 UP = np.array([0.0, 0.0, 1.0])
@@ -105,3 +106,33 @@ def test_surface_points_cover_every_triangle_within_the_spacing(stubbed):
     from scipy.spatial import cKDTree
     distances, _ = cKDTree(points).query(probes)
     assert distances.max() <= 1.5, distances.max()
+
+
+def _jaws(clearance=12.0, half_size=2.0, finger_lowest=15.0):
+    """Return open jaws of the cell's proportions in mm: 4 mm pad and finger, 12 mm finger."""
+    return OpenJaws(clearance=clearance, pad_half_size=half_size, pad_thickness=4.0,
+                    finger_half_width=6.0, finger_thickness=4.0, finger_lowest=finger_lowest)
+
+
+@pytest.mark.parametrize('height, jaws, clear', [
+    # The open pad 12 to 16 mm out from the rib's side, over the base (to x = 20): it comes
+    # down clear of the base's top (z = 10) when its lower edge, z - h, is above it.
+    (13.0, _jaws(), True), (11.5, _jaws(), False), (15.0, _jaws(half_size=4.5), True),
+    (14.0, _jaws(half_size=4.5), False),
+    # Opened 16 mm past the contact, the pad comes down beyond the base's edge.
+    (11.0, _jaws(clearance=16.0), True),
+    # A finger reaching 5 mm below the axis, 12 to 16 mm out: over the base, below its top.
+    (13.0, _jaws(clearance=8.0, finger_lowest=-5.0), False),
+    (13.0, _jaws(clearance=8.0), True)])
+def test_the_open_jaws_come_down_beside_a_stub_only_above_the_base(stubbed, height, jaws,
+                                                                   clear):
+    contact = np.array([5.0, 0.0, height])
+    assert jaws_come_down(stubbed, contact, SIDE, UP, jaws, TOLERANCE) is clear
+
+
+def test_the_open_jaws_come_down_beside_a_box_anywhere():
+    block = mesh_part(trimesh.creation.box((40.0, 30.0, 10.0)))
+    for height in (-4.0, 0.0, 4.0):
+        for side in (SIDE, -SIDE):
+            contact = np.array([20.0 * side[0], 0.0, height])
+            assert jaws_come_down(block, contact, side, UP, _jaws(half_size=6.0), TOLERANCE)

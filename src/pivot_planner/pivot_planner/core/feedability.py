@@ -34,7 +34,7 @@ the planner does. With a limit lifted the capturing grasps are recomputed only w
 ``captures_for`` is given (they take seconds each); else those relaxations use pivot grasps.
 """
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields, is_dataclass, replace
 from typing import Callable, Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -173,7 +173,9 @@ class Feedability:
         document = {
             'target_class': self.target_class, 'target_poses': list(self.target_poses),
             'mu': number(self.mu),
-            'limits': {f.name: getattr(self.limits, f.name) for f in fields(self.limits)},
+            'limits': {f.name: asdict(value) if is_dataclass(value) else value
+                       for f in fields(self.limits)
+                       for value in (getattr(self.limits, f.name),)},
             'start_classes': [{
                 'class': c.class_id, 'poses': list(c.poses), 'probability': c.probability,
                 'reachable': c.reachable, 'grasps': c.grasps if c.reachable else None,

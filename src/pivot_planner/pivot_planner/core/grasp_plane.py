@@ -36,6 +36,7 @@ import numpy as np
 
 from .envelope_sweep import section_segments, star_envelopes, sweep_envelopes
 from .errors import InvalidArgumentError
+from .pad_seating import OpenJaws
 from .part_model import PartModel
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
@@ -73,6 +74,10 @@ class GripperLimits:
     pad_half_size: Optional[float] = None
     pad_depth: Optional[float] = None
     pad_square: bool = True
+    # The open jaws as they come down beside a grasp (core.pad_seating.OpenJaws): a grasp is
+    # kept only where neither open pad nor finger lands on the part (core.jaw_access); every
+    # kind of grasp reads it. None: point fingers, nothing comes down.
+    open_jaws: Optional[OpenJaws] = None
 
     def __post_init__(self):
         for name in ('max_opening', 'fingertip_radius', 'pad_clearance', 'min_axis_height',
@@ -81,6 +86,11 @@ class GripperLimits:
             if value is not None and (not np.isfinite(value) or value < 0.0):
                 raise InvalidArgumentError(f'gripper limit {name} must be a non-negative finite '
                                            f'number or None, got {value!r}')
+        if self.open_jaws is not None:
+            for name, value in vars(self.open_jaws).items():
+                if not np.isfinite(value) or value < 0.0:
+                    raise InvalidArgumentError(f'gripper limit open_jaws.{name} must be a '
+                                               f'non-negative finite number, got {value!r}')
 
 
 NO_LIMITS = GripperLimits()

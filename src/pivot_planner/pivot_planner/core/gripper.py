@@ -30,6 +30,7 @@ import yaml
 
 from .errors import PivotPlannerError
 from .grasp_plane import GripperLimits
+from .pad_seating import OpenJaws
 
 __all__ = ['GripperFileError', 'Pad', 'FingerGeometry', 'GripperModel', 'PAD_SHAPES',
            'read_gripper', 'gripper_from_dict', 'gripper_to_dict', 'default_gripper_file',
@@ -217,13 +218,17 @@ def gripper_limits(model: GripperModel, unit: float = 1.0) -> GripperLimits:
         raise GripperFileError(f'length unit must be a positive number of metres, '
                                f'got {unit!r}')
     margin = model.contact_edge_margin
+    pad, finger = model.mounted_pad, model.finger
+    jaws = OpenJaws(clearance=model.opening_clearance / unit, pad_half_size=pad.half_height / unit,
+                    pad_thickness=model.pad_thickness / unit,
+                    finger_half_width=0.5 * finger.width / unit,
+                    finger_thickness=finger.thickness / unit, finger_lowest=finger.lowest / unit)
     return GripperLimits(max_opening=model.max_contact_distance / unit,
                          fingertip_radius=margin / unit if margin > 0.0 else None,
-                         pad_clearance=model.mounted_pad.half_height / unit if model.seated
-                         else None,
+                         pad_clearance=pad.half_height / unit if model.seated else None,
                          min_axis_height=model.min_axis_height / unit,
                          min_hang_distance=model.min_hang_distance / unit,
-                         min_start_lever=model.min_start_lever / unit)
+                         min_start_lever=model.min_start_lever / unit, open_jaws=jaws)
 
 
 # -- the YAML ------------------------------------------------------------------------------

@@ -42,12 +42,14 @@ filleted or tessellated one (the pinion's shaft meets its gear through small fac
 nearly flat), and costs minutes on such a mesh.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.spatial import cKDTree
 
 from .part_model import PartModel
 
-__all__ = ['pad_seats', 'surface_points']
+__all__ = ['OpenJaws', 'jaws_come_down', 'pad_seats', 'surface_points']
 
 SPACING_OF_REACH = 0.25   # sample spacing as a fraction of the pad's half size
 _POINTS = {}              # (id(part), spacing) -> (part, (points, KD-tree))
@@ -142,3 +144,68 @@ def pad_seats(part: PartModel, contact, toward_pad, up, face_normal, half_size: 
     if not square:
         return bool((ups * ups + acrosses * acrosses).min() > half_size * half_size)
     return not bool(((np.abs(ups) < half_size) & (np.abs(acrosses) < half_size)).any())
+
+
+@dataclass(frozen=True)
+class OpenJaws:
+    """
+    The open jaws as they come down beside a grasp, in the part's length unit.
+
+    Each pad hangs ``clearance`` beyond its contact along the grasp axis (the jaws open that
+    far past the part before they close), ``pad_half_size`` about the axis up, down and across
+    and ``pad_thickness`` thick; its finger stands behind it, ``finger_half_width`` across,
+    ``finger_thickness`` thick, its lower end ``finger_lowest`` above the axis.
+    """
+
+    clearance: float
+    pad_half_size: float
+    pad_thickness: float
+    finger_half_width: float
+    finger_thickness: float
+    finger_lowest: float
+
+
+def jaws_come_down(part: PartModel, contact, toward_pad, up, jaws: OpenJaws,
+                   tolerance: float) -> bool:
+    """
+    Tell whether the open pad and finger of one jaw come down beside ``contact`` untouched.
+
+    Lowered vertically (``up``, the part frame's vertical at the grasp) to the grasp height,
+    the open pad sweeps the column over its footprint at ``jaws.clearance`` to ``clearance +
+    pad_thickness`` from the contact towards it (``toward_pad``), from its lower edge up; the
+    finger the column behind it, from its lower end up. A point of the part's surface in
+    either (more than ``tolerance`` inside) is material the jaw would land on: on the
+    differential's bevel pinion lying on its teeth, a grasp across its 8 mm stub shaft put the
+    open pads over the gear beside the shaft, and the jaws closed on air in 9 of 9 PyBullet
+    trials with 4, 6 and 9 mm pads. Material between the contact and the open pad is the pad's
+    seating (pad_seats), not its descent.
+    """
+    dx, dy, dz = (float(x) for x in toward_pad)
+    vx, vy, vz = (float(x) for x in up)
+    ax, ay, az = dy * vz - dz * vy, dz * vx - dx * vz, dx * vy - dy * vx    # across = d x up
+    near_face = jaws.clearance + tolerance
+    behind_pad = jaws.clearance + jaws.pad_thickness
+    far_face = behind_pad + jaws.finger_thickness - tolerance
+    points, tree = _surface(part, SPACING_OF_REACH * jaws.pad_half_size)
+    centre = np.array([float(x) for x in contact])
+    # No point of the part lies more than its size (the bounding box's diagonal) above the
+    # contact: the ball about the columns' box, from the lower of the pad's edge and the
+    # finger's end up to that height, holds every point that can be in them.
+    half_width = max(jaws.pad_half_size, jaws.finger_half_width)
+    middle = 0.5 * (near_face + far_face)
+    bottom = min(-jaws.pad_half_size, jaws.finger_lowest)
+    rise = 0.5 * (part.size + bottom)
+    radius = float(np.sqrt((0.5 * (far_face - near_face)) ** 2 + half_width ** 2 +
+                           (0.5 * (part.size - bottom)) ** 2))
+    near = tree.query_ball_point(centre + middle * np.array([dx, dy, dz]) +
+                                 rise * np.array([vx, vy, vz]), radius)
+    if not near:
+        return True
+    frame = np.array([[dx, vx, ax], [dy, vy, ay], [dz, vz, az]])
+    heights, ups, acrosses = ((points[near] - centre) @ frame).T
+    spans = np.abs(acrosses)
+    pad = (heights > near_face) & (heights < behind_pad) & \
+        (spans < jaws.pad_half_size - tolerance) & (ups > -jaws.pad_half_size + tolerance)
+    finger = (heights >= behind_pad) & (heights < far_face) & \
+        (spans < jaws.finger_half_width - tolerance) & (ups > jaws.finger_lowest + tolerance)
+    return not bool(pad.any() or finger.any())

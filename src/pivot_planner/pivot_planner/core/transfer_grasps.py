@@ -53,8 +53,9 @@ from typing import List
 import numpy as np
 
 from .errors import InvalidArgumentError, NoTransferGraspError
-from .grasp_plane import NO_LIMITS, Grasp, GraspInterval, GripperLimits, grasp_family
-from .pad_seating import SPACING_OF_REACH, pad_seats
+from .grasp_plane import NO_LIMITS, Grasp, GripperLimits, grasp_family
+from .jaw_access import best_grasp_where, hang_grid, jaws_clear
+from .pad_seating import pad_seats
 from .part_model import PartModel
 from .stable_poses import StablePose
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
@@ -124,7 +125,7 @@ def has_transfer_grasp(part: PartModel, pose, mu: float, limits: GripperLimits,
             if grasp is not None and grasp.hang_distance > 0.0 and grasp.required_mu <= mu:
                 return True
             continue
-        grid = _seat_grid(family, limits)
+        grid = hang_grid(family, limits.pad_half_size)
         if grid is None:
             continue
         hangs, where, inside, _ = grid
@@ -206,77 +207,16 @@ def transfer_grasps(part: PartModel, pose: StablePose, limits: GripperLimits = N
     return _ranked(found, tolerances)
 
 
-SEAT_SAMPLES = 24   # at most this many hang distances tried per axis direction for seated pads
-
-
 def _seated_grasp(part, family, limits, tolerances):
     """
-    Return the family's best grasp on which both pads seat (core.pad_seating), or None.
+    Return the family's best grasp on which both pads seat and the open jaws come down.
 
-    Hang distances on a grid over its accessible intervals (a quarter of the pads' half
-    size apart, at most SEAT_SAMPLES); of the seated ones, those of least friction (tied within
-    friction_tie), and of their runs of neighbouring grid points the longest (the higher of
-    equal ones); the grasp is at the run's middle point, its interval the run.
+    core.jaw_access.best_grasp_where with core.pad_seating's tests; None if no hang has both.
     """
-    seat_grid = _seat_grid(family, limits)
-    if seat_grid is None:
-        return None
-    grid, where, inside, step = seat_grid
     tolerance = tolerances.coplanar_distance * part.size
-    mu = family.interval_mu
-    least = float(mu.min())
-    tie = tolerances.friction_tie * max(1.0, least)
-    tier = np.full(len(grid), np.inf)
-    for k in np.flatnonzero(inside):
-        if _pads_seat(part, family, float(grid[k]), family.interval_faces[where[k]], limits,
-                      tolerance):
-            value = float(mu[where[k]])
-            tier[k] = least if value <= least + tie else value
-    best = float(tier.min())
-    if not np.isfinite(best):
-        return None
-    chosen = None     # (length, last index) of the longest run of the best tier, higher on ties
-    run = 0
-    for k in range(len(grid)):
-        run = run + 1 if tier[k] == best else 0
-        if run and (chosen is None or run >= chosen[0]):
-            chosen = (run, k)
-    run, last = chosen
-    first = last - run + 1
-    middle = (first + last) // 2 if run % 2 else (first + last + 1) // 2
-    hang = float(grid[middle])
-    interval = int(where[middle])
-    positive, negative = family.contacts_at(hang)
-    faces = family.interval_faces[interval]
-    required = float(mu[interval])
-    return Grasp(contact_positive=positive, contact_negative=negative, axis=family.axis,
-                 configuration=family.configuration, hang_distance=hang,
-                 interval=GraspInterval(float(grid[first] - 0.5 * step),
-                                        float(grid[last] + 0.5 * step), int(faces[0]),
-                                        int(faces[1]), required),
-                 required_mu=required)
-
-
-def _seat_grid(family, limits):
-    """
-    Return the hang distances a seated grasp is tried at: (grid, intervals, inside, step).
-
-    A quarter of the pads' half size apart (at most SEAT_SAMPLES; ``step`` apart) over the
-    family's accessible intervals from lambda = 0 up, each point's interval index and whether
-    it lies in one; None if the family has none.
-    """
-    if not family.accessible:
-        return None
-    bounds = family.interval_bounds
-    low, high = max(float(bounds[0, 0]), 0.0), float(bounds[-1, 1])
-    if high <= low:
-        return None
-    step = max(SPACING_OF_REACH * limits.pad_half_size, (high - low) / SEAT_SAMPLES)
-    grid = low + step * (np.arange(int(np.ceil((high - low) / step))) + 0.5)
-    where = np.searchsorted(bounds[:, 1], grid)
-    inside = (where < len(bounds))
-    inside[inside] = grid[inside] >= bounds[where[inside], 0]
-    return grid, where, inside, step
+    return best_grasp_where(family, limits.pad_half_size,
+                            lambda hang, faces: _pads_seat(part, family, hang, faces, limits,
+                                                           tolerance), tolerances)
 
 
 def _pads_seat(part, family, hang, faces, limits, tolerance):
@@ -284,6 +224,9 @@ def _pads_seat(part, family, hang, faces, limits, tolerance):
     positive, negative = family.contacts_at(hang)
     depth = max(limits.pad_depth if limits.pad_depth is not None else 0.0, 2.0 * tolerance)
     up = -family.configuration      # a transfer: q = s, the resting pose's down direction
+    if limits.open_jaws is not None and not jaws_clear(part, positive, negative, family.axis,
+                                                       up, limits.open_jaws, tolerance):
+        return False
     normals = part.face_normals
     return all(pad_seats(part, contact, toward, up, normals[int(face)], limits.pad_half_size,
                          depth, tolerance, limits.pad_square)

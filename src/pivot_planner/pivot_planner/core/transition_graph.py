@@ -33,6 +33,7 @@ import numpy as np
 from .capturing_grasps import CaptureGrasp
 from .errors import InvalidArgumentError, UnknownPoseError
 from .grasp_plane import NO_LIMITS, Grasp, GraspFamily, GripperLimits, grasp_family
+from .jaw_access import best_grasp_where, jaws_clear
 from .part_model import PartModel
 from .stable_poses import StablePose
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
@@ -141,6 +142,19 @@ def transition(part: PartModel, poses: Sequence[StablePose], from_id: int, to_id
                           start_com_height=start.com_height, method=method,
                           tolerances=tolerances)
     grasp = family.optimal_grasp(tolerances) if family is not None else None
+    jaws = limits.open_jaws
+    if grasp is not None and jaws is not None:
+        # The open jaws come down with the part resting on the start pose: up is -s.
+        up = -np.asarray(start.normal, dtype=np.float64)
+        tolerance = tolerances.coplanar_distance * part.size
+
+        def clear(hang, faces):
+            return jaws_clear(part, *family.contacts_at(hang), family.axis, up, jaws,
+                              tolerance)
+
+        if not jaws_clear(part, grasp.contact_positive, grasp.contact_negative, family.axis,
+                          up, jaws, tolerance):
+            grasp = best_grasp_where(family, jaws.pad_half_size, clear, tolerances)
     return Transition(from_id, to_id, family, grasp)
 
 
