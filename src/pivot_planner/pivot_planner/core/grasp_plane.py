@@ -74,9 +74,10 @@ class GripperLimits:
     pad_half_size: Optional[float] = None
     pad_depth: Optional[float] = None
     pad_square: bool = True
-    # The open jaws as they come down beside a grasp (core.pad_seating.OpenJaws): a grasp is
-    # kept only where neither open pad nor finger lands on the part (core.jaw_access); every
-    # kind of grasp reads it. None: point fingers, nothing comes down.
+    # The open jaws as they come down beside a grasp (core.pad_seating.OpenJaws): a pivot or
+    # transfer grasp is kept only where neither open pad nor finger lands on the part
+    # (core.jaw_access). Capturing grasps do not read it yet: their lattice search would test
+    # it at each of thousands of samples. None: point fingers, nothing comes down.
     open_jaws: Optional[OpenJaws] = None
 
     def __post_init__(self):
