@@ -296,3 +296,14 @@ def test_transfer_reachability_tries_one_pose_per_symmetry_class(
     assert len(tried) == 1
     np.testing.assert_array_equal(each, classed)
     np.testing.assert_array_equal(classed, [0 if reachable else -1] * 6)
+
+
+def test_a_near_half_turn_has_its_start_lever_from_the_cross_product():
+    """s and q 1e-8 off antiparallel: an axis exists, and 1 - cos^2 would be 0 (ZeroDivision)."""
+    part = _plate()
+    s = np.array([0.0, 0.0, -1.0])
+    q = np.array([1e-8, 0.0, 1.0]) / np.linalg.norm([1e-8, 0.0, 1.0])
+    assert 1.0 - float(q @ s) ** 2 == 0.0
+    family = grasp_family(part, s, q, limits=GripperLimits(min_start_lever=2.0))
+    # The lever 2 mm needs a hang of 2 / 1e-8 mm: no grasp in a 60 mm part.
+    assert family is not None and not family.accessible

@@ -30,6 +30,7 @@ the interval's midpoint. Sorting the end points makes this O(n log n) per pair.
 
 from dataclasses import dataclass, field
 from functools import cached_property
+import math
 from typing import Optional, Tuple
 
 import numpy as np
@@ -261,12 +262,14 @@ def grasp_family(part: PartModel, start_normal, configuration,
     if limits.min_hang_distance is not None:
         lambda_low = float(limits.min_hang_distance)
     if limits.min_start_lever is not None and limits.min_start_lever > 0.0 and q @ s < 0.0:
-        # |s x q| is the sine of the turn (not 0: axis_direction found an axis); from the
-        # cosine, because np.cross costs more than the rest of this (the capture search
-        # builds thousands of families).
-        cosine = float(q @ s)
-        lambda_low = max(lambda_low, float(limits.min_start_lever) /
-                         float(np.sqrt(max(1.0 - cosine * cosine, 0.0))))
+        # |s x q| is the sine of the turn (not 0: axis_direction found an axis), by
+        # components: np.cross costs more than the rest of this (the capture search builds
+        # thousands of families), and 1 - cos^2 loses a near half turn's sine to rounding.
+        sx, sy, sz = (float(x) for x in s)
+        qx, qy, qz = (float(x) for x in q)
+        sine = math.sqrt((sy * qz - sz * qy) ** 2 + (sz * qx - sx * qz) ** 2 +
+                         (sx * qy - sy * qx) ** 2)
+        lambda_low = max(lambda_low, float(limits.min_start_lever) / sine)
     if limits.min_axis_height is not None:
         if start_com_height is None:
             raise InvalidArgumentError('min_axis_height needs the start pose COG height')
