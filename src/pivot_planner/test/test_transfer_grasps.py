@@ -299,7 +299,7 @@ def test_transfer_reachability_tries_one_pose_per_symmetry_class(
 
 
 def test_a_near_half_turn_has_its_start_lever_from_the_cross_product():
-    """s and q 1e-8 off antiparallel: an axis exists, and 1 - cos^2 would be 0 (ZeroDivision)."""
+    """Check a start normal 1e-8 off antiparallel to q: an axis exists, 1 - cos^2 is 0."""
     part = _plate()
     s = np.array([0.0, 0.0, -1.0])
     q = np.array([1e-8, 0.0, 1.0]) / np.linalg.norm([1e-8, 0.0, 1.0])
