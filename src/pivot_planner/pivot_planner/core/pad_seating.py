@@ -188,17 +188,20 @@ def jaws_come_down(part: PartModel, contact, toward_pad, up, jaws: OpenJaws,
     far_face = behind_pad + jaws.finger_thickness - tolerance
     points, tree = _surface(part, SPACING_OF_REACH * jaws.pad_half_size)
     centre = np.array([float(x) for x in contact])
-    # No point of the part lies more than its size (the bounding box's diagonal) above the
-    # contact: the ball about the columns' box, from the lower of the pad's edge and the
-    # finger's end up to that height, holds every point that can be in them.
+    # The ball about the columns' box, from the lower of the pad's edge and the finger's end
+    # up to the part's top (its highest vertex above the contact), holds every point that can
+    # be in them.
+    vertical = np.array([vx, vy, vz])
+    top = float(np.max((part.vertices - centre) @ vertical))
+    bottom = min(-jaws.pad_half_size, jaws.finger_lowest)
+    if top <= bottom:
+        return True
     half_width = max(jaws.pad_half_size, jaws.finger_half_width)
     middle = 0.5 * (near_face + far_face)
-    bottom = min(-jaws.pad_half_size, jaws.finger_lowest)
-    rise = 0.5 * (part.size + bottom)
     radius = float(np.sqrt((0.5 * (far_face - near_face)) ** 2 + half_width ** 2 +
-                           (0.5 * (part.size - bottom)) ** 2))
+                           (0.5 * (top - bottom)) ** 2))
     near = tree.query_ball_point(centre + middle * np.array([dx, dy, dz]) +
-                                 rise * np.array([vx, vy, vz]), radius)
+                                 0.5 * (top + bottom) * vertical, radius)
     if not near:
         return True
     frame = np.array([[dx, vx, ax], [dy, vy, ay], [dz, vz, az]])
