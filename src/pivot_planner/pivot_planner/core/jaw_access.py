@@ -19,9 +19,10 @@ A grasp family (grasp_plane) holds every grasp line of one axis direction, by it
 distance lambda; the paper's optimum is the least-friction one. The real jaws come down open
 beside the part and close on it, so a grasp they can take must also leave room for that
 (core.pad_seating): the pads seat on their contact faces (transfer grasps, GripperLimits.
-pad_half_size), and the open pads and fingers come down without landing on the part (every
-grasp, GripperLimits.open_jaws). ``best_grasp_where`` tries the family's hang distances on a
-grid and keeps the best that passes; ``jaws_clear`` is the descent test of one grasp.
+pad_half_size), and the open pads and fingers come down without landing on the part (pivot
+and transfer grasps, GripperLimits.open_jaws; not yet the capturing grasps).
+``best_grasp_where`` tries the family's hang distances on a grid and keeps the best that
+passes; ``jaws_clear`` is the descent test of one grasp.
 """
 
 from typing import Callable, Optional
@@ -33,7 +34,7 @@ from .pad_seating import SPACING_OF_REACH, OpenJaws, jaws_come_down
 from .part_model import PartModel
 from .tolerances import Tolerances
 
-__all__ = ['GRID_SAMPLES', 'best_grasp_where', 'jaws_clear']
+__all__ = ['GRID_SAMPLES', 'best_grasp_where', 'hang_grid', 'jaws_clear']
 
 GRID_SAMPLES = 24   # at most this many hang distances tried per family
 

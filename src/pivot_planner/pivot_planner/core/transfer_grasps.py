@@ -116,10 +116,8 @@ def has_transfer_grasp(part: PartModel, pose, mu: float, limits: GripperLimits,
     the seating of grasps it then did not need (a sample part's first plan, 1.4 s).
     """
     mu = check_mu(mu)
-    s = np.asarray(pose.normal, dtype=np.float64)
-    for axis in transfer_axis_directions(part, s, directions, tolerances):
-        family = grasp_family(part, s, s, limits=limits, start_com_height=pose.com_height,
-                              method=method, tolerances=tolerances, axis=axis)
+    tolerance = tolerances.coplanar_distance * part.size
+    for family in _families(part, pose, limits, directions, method, tolerances):
         if limits.pad_half_size is None:
             grasp = family.optimal_grasp(tolerances)
             if grasp is not None and grasp.hang_distance > 0.0 and grasp.required_mu <= mu:
@@ -129,7 +127,6 @@ def has_transfer_grasp(part: PartModel, pose, mu: float, limits: GripperLimits,
         if grid is None:
             continue
         hangs, where, inside, _ = grid
-        tolerance = tolerances.coplanar_distance * part.size
         for k in np.flatnonzero(inside):
             if float(family.interval_mu[where[k]]) <= mu and _pads_seat(
                     part, family, float(hangs[k]), family.interval_faces[where[k]], limits,
@@ -195,16 +192,21 @@ def transfer_grasps(part: PartModel, pose: StablePose, limits: GripperLimits = N
     Whatever friction it needs, best first by the module's order; empty when no horizontal axis
     has one.
     """
-    s = np.asarray(pose.normal, dtype=np.float64)
     found = []
-    for axis in transfer_axis_directions(part, s, directions, tolerances):
-        family = grasp_family(part, s, s, limits=limits, start_com_height=pose.com_height,
-                              method=method, tolerances=tolerances, axis=axis)
+    for family in _families(part, pose, limits, directions, method, tolerances):
         grasp = family.optimal_grasp(tolerances) if limits.pad_half_size is None else \
             _seated_grasp(part, family, limits, tolerances)
         if grasp is not None and grasp.hang_distance > 0.0:
             found.append(grasp)
     return _ranked(found, tolerances)
+
+
+def _families(part, pose, limits, directions, method, tolerances):
+    """Yield the grasp family of each transfer axis direction on ``pose`` (q = s)."""
+    s = np.asarray(pose.normal, dtype=np.float64)
+    for axis in transfer_axis_directions(part, s, directions, tolerances):
+        yield grasp_family(part, s, s, limits=limits, start_com_height=pose.com_height,
+                           method=method, tolerances=tolerances, axis=axis)
 
 
 def _seated_grasp(part, family, limits, tolerances):

@@ -147,14 +147,12 @@ def transition(part: PartModel, poses: Sequence[StablePose], from_id: int, to_id
         # The open jaws come down with the part resting on the start pose: up is -s.
         up = -np.asarray(start.normal, dtype=np.float64)
         tolerance = tolerances.coplanar_distance * part.size
-
-        def clear(hang, faces):
-            return jaws_clear(part, *family.contacts_at(hang), family.axis, up, jaws,
-                              tolerance)
-
         if not jaws_clear(part, grasp.contact_positive, grasp.contact_negative, family.axis,
                           up, jaws, tolerance):
-            grasp = best_grasp_where(family, jaws.pad_half_size, clear, tolerances)
+            grasp = best_grasp_where(
+                family, jaws.pad_half_size,
+                lambda hang, faces: jaws_clear(part, *family.contacts_at(hang), family.axis, up,
+                                               jaws, tolerance), tolerances)
     return Transition(from_id, to_id, family, grasp)
 
 
